@@ -1,0 +1,172 @@
+//! [`Link`] over iceoryx2: the world's topics for the vehicle, beacon topics
+//! for the neighbours, the orchestrator's topics for the mission.
+
+use std::time::Duration;
+
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::prelude::*;
+use shared::ipc::{self, Doorbell, Inbox, IpcError, Svc, wake};
+use shared::msg::{
+    Beacon, Command, LidarScan, Mission, Ready, RunCommand, RunControl, Stamp, VehicleState,
+};
+use shared::topic::{Topics, node_name};
+
+use crate::link::{Health, Link};
+
+pub struct IoxLink {
+    cfg: Config,
+    id: u32,
+    inbox: Inbox,
+    state: Subscriber<Svc, VehicleState, ()>,
+    scan: Option<Subscriber<Svc, LidarScan, ()>>,
+    scan_buf: Box<LidarScan>,
+    has_scan: bool,
+    command: Publisher<Svc, Command, ()>,
+    world: Doorbell,
+    beacon: Publisher<Svc, Beacon, ()>,
+    neighbours: Vec<Doorbell>,
+    beacons: Vec<Subscriber<Svc, Beacon, ()>>,
+    mission: Subscriber<Svc, Mission, ()>,
+    control: Subscriber<Svc, RunControl, ()>,
+    ready: Publisher<Svc, Ready, ()>,
+    orchestrator: Doorbell,
+    // Dropped last: every port above belongs to it.
+    _node: Node<Svc>,
+}
+
+impl IoxLink {
+    /// Opens agent `id`'s ports in a swarm of `vehicles`, hearing
+    /// `neighbours`; `lidar`: whether its vehicle has a scanner.
+    pub fn open(
+        cfg: Config,
+        id: u32,
+        vehicles: usize,
+        neighbours: &[u32],
+        lidar: bool,
+    ) -> Result<Self, IpcError> {
+        let t = Topics::new(vehicles);
+        let node = ipc::node(&cfg, &node_name::agent(id))?;
+        let mut bells = Vec::with_capacity(neighbours.len());
+        let mut beacons = Vec::with_capacity(neighbours.len());
+        for &j in neighbours {
+            // We wake j when our beacon is out, and hear j's beacon.
+            bells.push(Doorbell::open(&node, &t.agent_inbox(j))?);
+            beacons.push(ipc::subscriber(&node, &t.beacon(j), 4)?);
+        }
+        Ok(Self {
+            inbox: Inbox::open(&node, &t.agent_inbox(id))?,
+            state: ipc::subscriber(&node, &t.state(id), 4)?,
+            scan: if lidar {
+                Some(ipc::subscriber(&node, &t.scan(id), 4)?)
+            } else {
+                None
+            },
+            scan_buf: Box::default(),
+            has_scan: false,
+            command: ipc::publisher(&node, &t.command(id))?,
+            world: Doorbell::open(&node, &t.world_inbox())?,
+            beacon: ipc::publisher(&node, &t.beacon(id))?,
+            neighbours: bells,
+            beacons,
+            mission: ipc::subscriber(&node, &t.mission(), 2)?,
+            control: ipc::subscriber(&node, &t.control(), 2)?,
+            ready: ipc::publisher(&node, &t.ready())?,
+            orchestrator: Doorbell::open(&node, &t.orchestrator_inbox())?,
+            cfg,
+            id,
+            _node: node,
+        })
+    }
+}
+
+fn newest<T: Copy + std::fmt::Debug + ZeroCopySend>(sub: &Subscriber<Svc, T, ()>) -> Option<T> {
+    let mut last = None;
+    while let Ok(Some(s)) = sub.receive() {
+        last = Some(*s);
+    }
+    last
+}
+
+impl Link for IoxLink {
+    fn state(&mut self) -> Option<VehicleState> {
+        newest(&self.state)
+    }
+
+    fn poll_scan(&mut self) -> Option<u64> {
+        let sub = self.scan.as_ref()?;
+        while let Ok(Some(s)) = sub.receive() {
+            *self.scan_buf = *s;
+            self.has_scan = true;
+        }
+        self.has_scan.then_some(self.scan_buf.stamp.step)
+    }
+
+    fn last_scan(&self) -> Option<&LidarScan> {
+        self.has_scan.then_some(&*self.scan_buf)
+    }
+
+    fn command(&mut self, c: &Command) {
+        if let Err(e) = self.command.send_copy(*c) {
+            tracing::warn!(agent = self.id, "command not sent: {e:?}");
+        }
+        self.world.ring(wake::COMMAND);
+    }
+
+    fn broadcast(&mut self, b: &Beacon) {
+        if let Err(e) = self.beacon.send_copy(*b) {
+            tracing::warn!(agent = self.id, "beacon not sent: {e:?}");
+        }
+        for bell in &self.neighbours {
+            bell.ring(wake::BEACON);
+        }
+    }
+
+    fn beacons(&mut self, out: &mut Vec<Beacon>) {
+        for sub in &self.beacons {
+            while let Ok(Some(s)) = sub.receive() {
+                out.push(*s);
+            }
+        }
+    }
+
+    fn mission(&mut self) -> Option<Mission> {
+        newest(&self.mission)
+    }
+
+    fn control(&mut self) -> Option<RunCommand> {
+        let mut last = None;
+        while let Ok(Some(s)) = self.control.receive() {
+            last = s.command().or(last);
+        }
+        last
+    }
+
+    fn announce_ready(&mut self) {
+        let r = Ready {
+            stamp: Stamp::now(0),
+            id: self.id,
+            _pad: 0,
+        };
+        if let Err(e) = self.ready.send_copy(r) {
+            tracing::warn!(agent = self.id, "ready not sent: {e:?}");
+        }
+        self.orchestrator.ring(wake::READY);
+    }
+
+    fn health(&mut self, neighbours: &[u32]) -> Health {
+        let nodes = ipc::node_liveness(&self.cfg);
+        Health {
+            dead_neighbours: neighbours
+                .iter()
+                .filter(|j| !ipc::is_alive(&nodes, &node_name::agent(**j)))
+                .copied()
+                .collect(),
+            vehicle_lost: !ipc::is_alive(&nodes, node_name::WORLD),
+        }
+    }
+
+    fn wait(&mut self, timeout: Duration) -> bool {
+        self.inbox.wait(timeout) != 0
+    }
+}

@@ -1,0 +1,258 @@
+//! The LOS leader-follower method as one agent runs it (thesis ch. 3-4):
+//! who leads, which formation is in force, which goal is next, and the
+//! velocity this vehicle flies — all from its own sensors and beacons.
+
+use nalgebra::Vector3;
+use shared::msg::{Beacon, BeaconFlags, LidarScan};
+use shared::scenario::{LosSpec, Scenario};
+
+use crate::attribute::{Assignment, Attribute, assign_by_distance};
+use crate::avoidance::{Other, yield_velocity};
+use crate::chokepoint::{Mount, unexplained};
+use crate::formation::{FormationId, Formations};
+use crate::los::{Gains, follower_velocity, slot_offset, tracking_vector};
+use crate::method::{Method, Own};
+use crate::neighbours::Neighbours;
+
+pub struct LeaderFollower {
+    spec: LosSpec,
+    gains: Gains,
+    speed: f64,
+    formations: Formations,
+    open: FormationId,
+    choke: Option<FormationId>,
+    mount: Option<Mount>,
+    assignment: Assignment,
+    goal_index: usize,
+    formation: FormationId,
+    done: bool,
+    holding: bool,
+    avoiding: bool,
+    sees_obstacle: bool,
+    heading: Option<Vector3<f64>>,
+    tracking_error: f64,
+}
+
+impl LeaderFollower {
+    pub fn new(s: &Scenario, id: u32) -> Self {
+        let formations = Formations::from_scenario(s);
+        let open = formations.id_of(&s.los.formation).unwrap_or(FormationId(0));
+        let choke = s
+            .los
+            .chokepoint_formation
+            .as_deref()
+            .and_then(|n| formations.id_of(n));
+        Self {
+            spec: s.los.clone(),
+            gains: Gains::from(&s.los),
+            speed: s.speed,
+            open,
+            choke,
+            formations,
+            mount: s.has_lidar(id).then(|| Mount::new(&s.lidar)),
+            assignment: Assignment::default(),
+            goal_index: 0,
+            formation: open,
+            done: false,
+            holding: false,
+            avoiding: false,
+            sees_obstacle: false,
+            heading: None,
+            tracking_error: 0.0,
+        }
+    }
+
+    pub fn assignment(&self) -> &Assignment {
+        &self.assignment
+    }
+
+    /// Everyone this agent knows the position of, itself included.
+    fn positions(own: &Own, n: &Neighbours) -> Vec<(u32, Vector3<f64>)> {
+        std::iter::once((own.id, own.position))
+            .chain(n.alive().map(|b| (b.id, shared::msg::v3(b.position))))
+            .collect()
+    }
+
+    /// Re-ranks attributes when the set of living vehicles changed (start,
+    /// or a loss: SPEC §7), by distance to the current goal.
+    fn keep_assignment_current(&mut self, own: &Own, n: &Neighbours, goal: &Vector3<f64>) {
+        let positions = Self::positions(own, n);
+        let same_members = positions.len() == self.assignment.len()
+            && positions
+                .iter()
+                .all(|(id, _)| self.assignment.of(*id).is_some());
+        if !same_members {
+            self.assignment = assign_by_distance(&positions, goal);
+            tracing::info!(step = own.step, leader = ?self.assignment.leader(), "attributes assigned");
+        }
+    }
+
+    /// A vehicle's position and velocity as this agent knows them.
+    fn body(own: &Own, n: &Neighbours, id: u32) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        if id == own.id {
+            return Some((own.position, own.velocity));
+        }
+        n.get(id)
+            .map(|b| (shared::msg::v3(b.position), shared::msg::v3(b.velocity)))
+    }
+
+    /// The leader reached the goal: next goal (attribute change, hold one
+    /// step) or, after the last, hold for good (thesis 4.1, listing A.1).
+    fn on_goal_reached(&mut self, own: &Own, n: &Neighbours, goals: &[Vector3<f64>]) {
+        self.goal_index += 1;
+        tracing::info!(step = own.step, goal = self.goal_index, "goal reached");
+        if self.goal_index >= goals.len() {
+            self.done = true;
+            return;
+        }
+        self.assignment = assign_by_distance(&Self::positions(own, n), &goals[self.goal_index]);
+        self.holding = true;
+        tracing::info!(step = own.step, leader = ?self.assignment.leader(), "attribute change");
+    }
+
+    /// The leader's formation decision from its own evidence and the tail's
+    /// (thesis 4.2): obstacle seen -> chokepoint formation; neither leader
+    /// nor tail sees anything -> open formation again.
+    fn leader_formation(&self, n: &Neighbours) -> FormationId {
+        let Some(choke) = self.choke else {
+            return self.open;
+        };
+        let tail_sees = Attribute::new(2)
+            .and_then(|a| self.assignment.holder(a))
+            .and_then(|id| n.get(id))
+            .is_some_and(|b| b.flags & BeaconFlags::OBSTACLE_SEEN != 0);
+        match (self.formation == choke, self.sees_obstacle, tail_sees) {
+            (_, true, _) => choke,
+            (true, false, true) => choke,
+            _ => self.open,
+        }
+    }
+
+    fn follower_command(
+        &mut self,
+        own: &Own,
+        me: Attribute,
+        leader: (Vector3<f64>, Vector3<f64>),
+        goal: &Vector3<f64>,
+    ) -> Vector3<f64> {
+        let (p_l, v_l) = leader;
+        // v̂_l: the leader's velocity; at rest, the way to its goal.
+        let heading = v_l
+            .try_normalize(1e-9)
+            .or_else(|| (goal - p_l).try_normalize(1e-9))
+            .or(self.heading)
+            .unwrap_or_else(Vector3::x);
+        self.heading = Some(heading);
+        let Some(slot) = self.formations.get(self.formation).and_then(|f| f.slot(me)) else {
+            tracing::warn!(attribute = me.get(), "no slot for this attribute: holding");
+            return Vector3::zeros();
+        };
+        let l = tracking_vector(&p_l, &own.position, &slot_offset(&slot, &heading));
+        self.tracking_error = l.norm();
+        follower_velocity(&l, &v_l, &heading, &self.gains)
+    }
+
+    fn avoid(&mut self, own: &Own, me: Attribute, n: &Neighbours, v: Vector3<f64>) -> Vector3<f64> {
+        self.avoiding = false;
+        if !self.spec.avoidance {
+            return v;
+        }
+        let others: Vec<Other> = n
+            .alive()
+            .filter_map(|b| {
+                Some(Other {
+                    attribute: self.assignment.of(b.id)?,
+                    position: shared::msg::v3(b.position),
+                    velocity: shared::msg::v3(b.velocity),
+                })
+            })
+            .collect();
+        match yield_velocity(me, &own.position, &others, self.spec.avoid_radius) {
+            Some(y) => {
+                self.avoiding = true;
+                y
+            }
+            None => v,
+        }
+    }
+}
+
+impl Method for LeaderFollower {
+    fn observe(
+        &mut self,
+        own: &Own,
+        scan: Option<&LidarScan>,
+        n: &Neighbours,
+        goals: &[Vector3<f64>],
+    ) {
+        let (Some(mount), Some(scan)) = (&self.mount, scan) else {
+            return;
+        };
+        let known: Vec<Vector3<f64>> = n.alive().map(|b| shared::msg::v3(b.position)).collect();
+        let returns = mount.returns(scan, &own.position, own.yaw);
+        // The goal marker is not an obstacle (listing A.3).
+        let goal = goals.get(self.goal_index);
+        self.sees_obstacle =
+            !unexplained(&returns, &known, goal, self.spec.ignore_radius).is_empty();
+    }
+
+    fn beacon(&self, own: &Own) -> Beacon {
+        let flags = [
+            (self.sees_obstacle, BeaconFlags::OBSTACLE_SEEN),
+            (self.done, BeaconFlags::DONE),
+            (self.holding, BeaconFlags::HOLDING),
+            (self.avoiding, BeaconFlags::AVOIDING),
+        ]
+        .iter()
+        .filter(|(on, _)| *on)
+        .fold(0, |acc, (_, bit)| acc | bit);
+        Beacon {
+            attribute: self.assignment.of(own.id).map_or(0, Attribute::get),
+            formation: self.formation.0,
+            goal_index: self.goal_index as u32,
+            flags,
+            leader_id: self.assignment.leader().unwrap_or(u32::MAX),
+            assignment_hash: self.assignment.digest(),
+            position: shared::msg::a3(&own.position),
+            velocity: shared::msg::a3(&own.velocity),
+            tracking_error: self.tracking_error,
+            scale: 1.0,
+            ..Default::default()
+        }
+    }
+
+    fn decide(&mut self, own: &Own, n: &Neighbours, goals: &[Vector3<f64>]) -> Vector3<f64> {
+        self.holding = false;
+        if self.done || goals.is_empty() {
+            return Vector3::zeros();
+        }
+        let goal = goals[self.goal_index.min(goals.len() - 1)];
+        self.keep_assignment_current(own, n, &goal);
+        let (Some(me), Some(leader_id)) = (self.assignment.of(own.id), self.assignment.leader())
+        else {
+            return Vector3::zeros();
+        };
+        let Some(leader) = Self::body(own, n, leader_id) else {
+            tracing::warn!(leader = leader_id, "leader not heard: holding");
+            return Vector3::zeros();
+        };
+        if (goal - leader.0).norm() <= self.spec.goal_tolerance {
+            self.on_goal_reached(own, n, goals);
+            return Vector3::zeros();
+        }
+        if me.is_leader() {
+            self.formation = self.leader_formation(n);
+            self.tracking_error = 0.0;
+            return self.speed * (goal - own.position).normalize();
+        }
+        if let Some(b) = n.get(leader_id) {
+            self.formation = FormationId(b.formation);
+        }
+        let v = self.follower_command(own, me, leader, &goal);
+        self.avoid(own, me, n, v)
+    }
+
+    fn failure(&self) -> Option<&str> {
+        None
+    }
+}

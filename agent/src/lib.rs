@@ -1,0 +1,28 @@
+//! One quadrotor's companion computer. It decides only from its own sensor
+//! topics and its neighbours' beacons.
+//!
+//! Control laws (pure, unit-tested):
+//! * [`los`]: the LOS guidance law, eq. 3.3-3.14;
+//! * [`avoidance`]: priority avoidance, eq. 3.15-3.16;
+//! * [`attribute`]: attribute numbers and their re-assignment;
+//! * [`formation`]: named formations and their slots;
+//! * [`chokepoint`]: LiDAR returns that nothing known explains.
+//!
+//! Methods and glue:
+//! * [`method`]: what a swarm method answers each step;
+//! * [`leader_follower`]: the LOS method's decisions;
+//! * [`neighbours`]: the latest beacon of each neighbour, and who is lost;
+//! * [`pilot`]: the step protocol (lock-step or real time);
+//! * [`link`]: the one messaging seam; [`iox`]: it over iceoryx2.
+
+pub mod attribute;
+pub mod avoidance;
+pub mod chokepoint;
+pub mod formation;
+pub mod iox;
+pub mod leader_follower;
+pub mod link;
+pub mod los;
+pub mod method;
+pub mod neighbours;
+pub mod pilot;

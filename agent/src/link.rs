@@ -1,0 +1,43 @@
+//! The agent's one seam to the outside: its own vehicle (the world's
+//! topics today, a flight controller tomorrow), its radio to the neighbours
+//! and the ground station. The control code sees only this trait, so beacons
+//! can travel over another transport (e.g. Zenoh between hosts) by adding an
+//! implementation, without touching the control laws.
+
+use std::time::Duration;
+
+use shared::msg::{Beacon, Command, LidarScan, Mission, RunCommand, VehicleState};
+
+/// Peers that are known to be gone.
+#[derive(Debug, Default, Clone, PartialEq, Eq)]
+pub struct Health {
+    /// Neighbours whose process is dead or gone.
+    pub dead_neighbours: Vec<u32>,
+    /// The vehicle (world or hardware) no longer answers.
+    pub vehicle_lost: bool,
+}
+
+pub trait Link {
+    /// The newest state of our own vehicle, if a new one arrived.
+    fn state(&mut self) -> Option<VehicleState>;
+    /// Takes in scans that arrived; returns the step of the newest one held.
+    fn poll_scan(&mut self) -> Option<u64>;
+    /// The newest scan held.
+    fn last_scan(&self) -> Option<&LidarScan>;
+    /// Sends the velocity setpoint to our vehicle.
+    fn command(&mut self, c: &Command);
+    /// Broadcasts our beacon to whoever listens.
+    fn broadcast(&mut self, b: &Beacon);
+    /// Neighbours' beacons that arrived since the last call.
+    fn beacons(&mut self, out: &mut Vec<Beacon>);
+    /// The mission, once it is known.
+    fn mission(&mut self) -> Option<Mission>;
+    /// The newest run-control command.
+    fn control(&mut self) -> Option<RunCommand>;
+    /// Says we are ready to fly.
+    fn announce_ready(&mut self);
+    /// Which of `neighbours` are gone, and whether our vehicle is.
+    fn health(&mut self, neighbours: &[u32]) -> Health;
+    /// Blocks until something arrives or `timeout` passes; false on timeout.
+    fn wait(&mut self, timeout: Duration) -> bool;
+}

@@ -1,0 +1,87 @@
+//! `agent`: one quadrotor's companion computer for one run.
+//! Started by `orchestrator up`; see ARCHITECTURE.md.
+
+use std::path::PathBuf;
+use std::time::Duration;
+
+use agent::iox::IoxLink;
+use agent::leader_follower::LeaderFollower;
+use agent::method::Method;
+use agent::neighbours::Neighbours;
+use agent::pilot::{Outcome, Pilot};
+use anyhow::{Context, Result, bail};
+use clap::Parser;
+use shared::scenario::{ClockMode, Method as MethodKind, Scenario};
+use shared::signal::{self, Termination};
+
+#[derive(Parser)]
+#[command(about = "swarmpass agent: one quadrotor's companion computer")]
+struct Args {
+    /// Scenario file.
+    #[arg(long)]
+    scenario: PathBuf,
+    /// The run's iceoryx2 config (written by the orchestrator).
+    #[arg(long)]
+    iox_config: PathBuf,
+    /// This vehicle's id (its index in the scenario's vehicle list).
+    #[arg(long)]
+    id: u32,
+    /// Overrides the scenario's clock.
+    #[arg(long, value_enum)]
+    clock: Option<ClockMode>,
+}
+
+fn main() -> Result<()> {
+    signal::die_with_parent();
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
+        .with_writer(std::io::stderr)
+        .init();
+    let args = Args::parse();
+    let id = args.id;
+    // A panic in our own code is a loss of this vehicle: say who it was.
+    std::panic::set_hook(Box::new(move |info| {
+        tracing::error!(agent = id, "agent panicked: {info}");
+        eprintln!("agent {id} panicked: {info}");
+    }));
+    let term = Termination::install().context("installing signal handlers")?;
+    let scenario = Scenario::load(&args.scenario)?;
+    let n = scenario.vehicles.len();
+    if id as usize >= n {
+        bail!("--id {id}: the scenario has vehicles 0..{n}");
+    }
+    let cfg = shared::ipc::load_config(&args.iox_config)?;
+    let neighbours = scenario.neighbours(id);
+    let lidar = scenario.has_lidar(id);
+    let mut link = IoxLink::open(cfg, id, n, &neighbours, lidar)
+        .with_context(|| format!("agent {id}: opening topics"))?;
+    let mut method: Box<dyn Method> = match scenario.method {
+        MethodKind::Los => Box::new(LeaderFollower::new(&scenario, id)),
+        MethodKind::Containment => bail!("agent {id}: the containment method is not built yet"),
+    };
+    let table = Neighbours::new(neighbours, n as u32);
+    let mut pilot = Pilot::new(
+        id,
+        args.clock.unwrap_or(scenario.clock),
+        scenario.lidar.scan_every,
+        lidar,
+        Duration::from_millis(scenario.comms.lost_after_ms),
+        &mut link,
+        method.as_mut(),
+        table,
+        term,
+    );
+    let outcome = pilot.fly();
+    tracing::info!(
+        agent = id,
+        ?outcome,
+        discarded_beacons = pilot.neighbours.discarded,
+        "agent done"
+    );
+    match outcome {
+        Outcome::Stopped => Ok(()),
+        Outcome::Terminated => std::process::exit(130),
+        Outcome::VehicleLost => std::process::exit(4),
+        Outcome::Crashed => std::process::exit(3),
+    }
+}

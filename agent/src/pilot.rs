@@ -1,0 +1,266 @@
+//! The agent's step protocol around a [`Method`]: sense, broadcast, hear the
+//! neighbours, decide, command — in lock-step or against the wall clock.
+
+use std::time::{Duration, Instant};
+
+use nalgebra::Vector3;
+use shared::msg::{Beacon, Command, RunCommand, Stamp, VehicleFlags, VehicleState};
+use shared::scenario::ClockMode;
+use shared::signal::Termination;
+
+use crate::link::Link;
+use crate::method::{Method, Own};
+use crate::neighbours::Neighbours;
+
+/// How long one wait blocks before the agent re-checks signals and the
+/// liveness of whoever it waits for.
+const SLICE: Duration = Duration::from_millis(50);
+
+/// How the agent's flight ended.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Outcome {
+    /// The orchestrator said stop.
+    Stopped,
+    /// SIGINT/SIGTERM.
+    Terminated,
+    /// No sensor data from the vehicle: holding, then exit.
+    VehicleLost,
+    /// Our vehicle touched something and is down.
+    Crashed,
+}
+
+pub struct Pilot<'a> {
+    pub id: u32,
+    pub clock: ClockMode,
+    pub scan_every: u64,
+    pub has_lidar: bool,
+    /// Real time: a neighbour silent this long is lost.
+    pub lost_after: Duration,
+    /// No state for this long (with the world's node gone) is a lost vehicle.
+    pub vehicle_timeout: Duration,
+    pub link: &'a mut dyn Link,
+    pub method: &'a mut dyn Method,
+    pub neighbours: Neighbours,
+    pub term: Termination,
+    goals: Vec<Vector3<f64>>,
+    inbound: Vec<Beacon>,
+    heard_at: std::collections::BTreeMap<u32, Instant>,
+}
+
+type Flow<T> = Result<T, Outcome>;
+
+impl<'a> Pilot<'a> {
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        id: u32,
+        clock: ClockMode,
+        scan_every: u32,
+        has_lidar: bool,
+        lost_after: Duration,
+        link: &'a mut dyn Link,
+        method: &'a mut dyn Method,
+        neighbours: Neighbours,
+        term: Termination,
+    ) -> Self {
+        Self {
+            id,
+            clock,
+            scan_every: scan_every as u64,
+            has_lidar,
+            lost_after,
+            vehicle_timeout: Duration::from_secs(2),
+            link,
+            method,
+            neighbours,
+            term,
+            goals: Vec::new(),
+            inbound: Vec::new(),
+            heard_at: Default::default(),
+        }
+    }
+
+    /// Announces readiness, waits for the mission and the start, then flies
+    /// until told to stop or the vehicle is gone.
+    pub fn fly(&mut self) -> Outcome {
+        self.link.announce_ready();
+        match self.await_start().and_then(|_| self.steps()) {
+            Ok(()) => Outcome::Stopped,
+            Err(o) => o,
+        }
+    }
+
+    fn check_control(&mut self) -> Flow<()> {
+        if self.term.requested() {
+            return Err(Outcome::Terminated);
+        }
+        match self.link.control() {
+            Some(RunCommand::Stop) => Err(Outcome::Stopped),
+            _ => Ok(()),
+        }
+    }
+
+    fn await_start(&mut self) -> Flow<()> {
+        let mut started = false;
+        let waiting = |started: bool, goals: &[Vector3<f64>]| !started || goals.is_empty();
+        while waiting(started, &self.goals) {
+            if let Some(m) = self.link.mission() {
+                self.goals = m.goals().collect();
+            }
+            if self.term.requested() {
+                return Err(Outcome::Terminated);
+            }
+            match self.link.control() {
+                Some(RunCommand::Stop) => return Err(Outcome::Stopped),
+                Some(RunCommand::Start) => started = true,
+                None => {}
+            }
+            if waiting(started, &self.goals) {
+                self.link.wait(SLICE);
+            }
+        }
+        Ok(())
+    }
+
+    fn steps(&mut self) -> Flow<()> {
+        let mut last_step = None;
+        loop {
+            let state = self.await_state(last_step)?;
+            last_step = Some(state.stamp.step);
+            if state.flags & VehicleFlags::CRASHED != 0 {
+                tracing::error!(agent = self.id, step = state.stamp.step, "vehicle crashed");
+                return Err(Outcome::Crashed);
+            }
+            self.step(&state)?;
+        }
+    }
+
+    /// One control step answering `state`.
+    fn step(&mut self, state: &VehicleState) -> Flow<()> {
+        let own = Own::from_state(state);
+        let scanning = self.has_lidar && own.step.is_multiple_of(self.scan_every);
+        let scan_ok = !scanning || self.await_scan(own.step)?;
+        self.take_beacons();
+        let scan = if scan_ok && scanning {
+            self.link.last_scan()
+        } else {
+            None
+        };
+        self.method
+            .observe(&own, scan, &self.neighbours, &self.goals);
+        let mut beacon = self.method.beacon(&own);
+        beacon.stamp = Stamp::now(own.step);
+        beacon.id = self.id;
+        self.link.broadcast(&beacon);
+        self.await_neighbours(own.step)?;
+        let v = self.method.decide(&own, &self.neighbours, &self.goals);
+        let velocity = if shared::msg::all_finite(v.as_slice()) {
+            shared::msg::a3(&v)
+        } else {
+            tracing::error!(
+                agent = self.id,
+                step = own.step,
+                "method gave a non-finite command: holding"
+            );
+            [0.0; 3]
+        };
+        self.link.command(&Command {
+            stamp: Stamp::now(own.step),
+            answers: state.stamp,
+            id: self.id,
+            _pad: 0,
+            velocity,
+        });
+        Ok(())
+    }
+
+    /// The next state after `last` (lock-step: exactly the next step).
+    fn await_state(&mut self, last: Option<u64>) -> Flow<VehicleState> {
+        let mut silent_since = Instant::now();
+        loop {
+            self.check_control()?;
+            if let Some(s) = self.link.state()
+                && last.is_none_or(|l| s.stamp.step > l)
+            {
+                return Ok(s);
+            }
+            if !self.link.wait(SLICE) && silent_since.elapsed() >= SLICE {
+                if self.link.health(&[]).vehicle_lost
+                    || silent_since.elapsed() > self.vehicle_timeout * 5
+                {
+                    tracing::error!(
+                        agent = self.id,
+                        "no sensor data and the world is gone: holding, exiting"
+                    );
+                    return Err(Outcome::VehicleLost);
+                }
+                if silent_since.elapsed() > self.vehicle_timeout {
+                    silent_since = Instant::now();
+                }
+            }
+        }
+    }
+
+    /// Waits for this step's scan; false in real time if none came in time.
+    fn await_scan(&mut self, step: u64) -> Flow<bool> {
+        let started = Instant::now();
+        loop {
+            if self.link.poll_scan().is_some_and(|s| s >= step) {
+                return Ok(true);
+            }
+            if self.clock == ClockMode::Realtime && started.elapsed() > SLICE {
+                return Ok(false);
+            }
+            self.check_control()?;
+            self.link.wait(SLICE);
+        }
+    }
+
+    fn take_beacons(&mut self) {
+        self.inbound.clear();
+        self.link.beacons(&mut self.inbound);
+        let now = Instant::now();
+        for b in self.inbound.drain(..) {
+            self.heard_at.insert(b.id, now);
+            self.neighbours.accept(b);
+        }
+    }
+
+    fn mark_lost(&mut self, ids: &[u32], step: u64, why: &str) {
+        for &j in ids {
+            if self.neighbours.mark_lost(j) {
+                tracing::warn!(agent = self.id, neighbour = j, step, why, "neighbour lost");
+            }
+        }
+    }
+
+    /// Lock-step: every living neighbour's beacon of `step`. Real time: what
+    /// has arrived; neighbours silent for `lost_after` are lost.
+    fn await_neighbours(&mut self, step: u64) -> Flow<()> {
+        if self.clock == ClockMode::Realtime {
+            self.take_beacons();
+            let silent: Vec<u32> = self
+                .neighbours
+                .expected()
+                .filter(|j| {
+                    self.heard_at
+                        .get(j)
+                        .is_none_or(|t| t.elapsed() > self.lost_after)
+                })
+                .collect();
+            self.mark_lost(&silent, step, "beacon silent");
+            return Ok(());
+        }
+        loop {
+            self.take_beacons();
+            let missing = self.neighbours.missing(step);
+            if missing.is_empty() {
+                return Ok(());
+            }
+            self.check_control()?;
+            if !self.link.wait(SLICE) {
+                let dead = self.link.health(&missing).dead_neighbours;
+                self.mark_lost(&dead, step, "node dead");
+            }
+        }
+    }
+}

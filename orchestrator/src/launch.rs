@@ -1,0 +1,113 @@
+//! Starting and reaping the run's processes: one world, one agent per
+//! vehicle, each with its own log file in the run directory.
+
+use std::os::unix::process::CommandExt;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+
+/// A child process and what it is.
+pub struct Proc {
+    pub name: String,
+    pub child: Child,
+    pub exit: Option<std::process::ExitStatus>,
+}
+
+impl Proc {
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
+    /// Whether it has exited (reaping it if so).
+    pub fn poll(&mut self) -> Option<std::process::ExitStatus> {
+        if self.exit.is_none() {
+            self.exit = self.child.try_wait().ok().flatten();
+        }
+        self.exit
+    }
+
+    pub fn describe_exit(&self) -> String {
+        match self.exit {
+            None => "running".into(),
+            Some(s) if s.success() => "ok".into(),
+            Some(s) => match (s.code(), std::os::unix::process::ExitStatusExt::signal(&s)) {
+                (Some(3), _) => "crashed".into(),
+                (Some(4), _) => "vehicle lost".into(),
+                (Some(c), _) => format!("exit code {c}"),
+                (None, Some(sig)) => format!("killed by signal {sig}"),
+                _ => "unknown".into(),
+            },
+        }
+    }
+}
+
+/// Where the `world` and `agent` binaries are: `--bin-dir`, else beside
+/// this executable.
+pub fn bin_dir(explicit: Option<&Path>) -> Result<PathBuf> {
+    if let Some(d) = explicit {
+        return Ok(d.to_path_buf());
+    }
+    let exe = std::env::current_exe().context("locating the orchestrator executable")?;
+    Ok(exe.parent().map(Path::to_path_buf).unwrap_or_default())
+}
+
+/// Checks the binaries exist before anything starts, naming the missing one.
+pub fn check_binaries(dir: &Path) -> Result<()> {
+    for name in ["world", "agent"] {
+        let p = dir.join(name);
+        if !p.is_file() {
+            bail!(
+                "the `{name}` binary is missing: expected it at {} (build with `cargo build --workspace`, or pass --bin-dir)",
+                p.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Spawns `bin` with `args`, its output into `log`, killed by the kernel if
+/// the orchestrator dies (PR_SET_PDEATHSIG).
+pub fn spawn(name: &str, bin: &Path, args: &[String], log: &Path) -> Result<Proc> {
+    let out = std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
+    let err = out.try_clone()?;
+    let mut cmd = Command::new(bin);
+    cmd.args(args).stdin(Stdio::null()).stdout(out).stderr(err);
+    // SAFETY: prctl is async-signal-safe; nothing else runs between fork and exec.
+    unsafe {
+        cmd.pre_exec(|| {
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+            Ok(())
+        });
+    }
+    let child = cmd
+        .spawn()
+        .with_context(|| format!("starting {name} ({})", bin.display()))?;
+    Ok(Proc {
+        name: name.into(),
+        child,
+        exit: None,
+    })
+}
+
+/// Waits up to `grace` for every child to exit, then SIGTERM, then SIGKILL;
+/// every child is reaped on return.
+pub fn reap_all(procs: &mut [Proc], grace: Duration) {
+    let wait_all = |procs: &mut [Proc], d: Duration| {
+        let until = Instant::now() + d;
+        while procs.iter_mut().any(|p| p.poll().is_none()) && Instant::now() < until {
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    };
+    wait_all(procs, grace);
+    for p in procs.iter_mut().filter(|p| p.exit.is_none()) {
+        // SAFETY: sending a signal to our own child's pid.
+        unsafe { libc::kill(p.pid() as i32, libc::SIGTERM) };
+    }
+    wait_all(procs, Duration::from_secs(1));
+    for p in procs.iter_mut().filter(|p| p.exit.is_none()) {
+        let _ = p.child.kill();
+        p.exit = p.child.wait().ok();
+    }
+}

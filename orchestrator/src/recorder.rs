@@ -1,0 +1,351 @@
+//! Turns telemetry and beacons into `trace.csv`, events and the verdict.
+//!
+//! The row of step k joins the world's record of step k (position, command)
+//! with each agent's beacon of step k+1, which carries what it decided at
+//! step k (attribute, formation, tracking error, flags). So step k is written
+//! when telemetry k+1 arrives: by then every beacon k+1 is out.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use anyhow::Result;
+use shared::msg::{self, Beacon, BeaconFlags, RecordFlags, VehicleRecord};
+
+use crate::ground::Frame;
+use crate::summary::{Collision, Event, EventKind};
+
+/// How the mission ended, as the recorder saw it.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Verdict {
+    Completed,
+    Failed(String),
+}
+
+#[derive(Default, Clone)]
+struct AgentTrack {
+    beacons: BTreeMap<u64, Beacon>,
+    used: Option<Beacon>,
+    max_error: f64,
+    final_error: f64,
+    live: bool,
+    collided: bool,
+}
+
+pub struct Recorder {
+    formations: Vec<String>,
+    max_steps: u64,
+    goal_count: u32,
+    pending: Option<Frame>,
+    agents: Vec<AgentTrack>,
+    trace: csv::Writer<std::fs::File>,
+    pub events: Vec<Event>,
+    pub collisions: Vec<Collision>,
+    pub min_separation: f64,
+    pub min_clearance: f64,
+    pub disagreements: u64,
+    pub goals_reached: u32,
+    pub last_step: u64,
+    pub last_t: f64,
+    pub verdict: Option<(u64, Verdict)>,
+}
+
+const HEADER: [&str; 15] = [
+    "step",
+    "t",
+    "id",
+    "attribute",
+    "formation",
+    "x",
+    "y",
+    "z",
+    "vx",
+    "vy",
+    "vz",
+    "cmd_x",
+    "cmd_y",
+    "cmd_z",
+    "tracking_error",
+];
+
+impl Recorder {
+    pub fn new(
+        run_dir: &Path,
+        vehicles: usize,
+        formations: Vec<String>,
+        max_steps: u64,
+        goal_count: u32,
+    ) -> Result<Self> {
+        let mut trace = csv::Writer::from_path(run_dir.join("trace.csv"))?;
+        trace.write_record(HEADER)?;
+        Ok(Self {
+            formations,
+            max_steps,
+            goal_count,
+            pending: None,
+            agents: vec![
+                AgentTrack {
+                    live: true,
+                    ..Default::default()
+                };
+                vehicles
+            ],
+            trace,
+            events: Vec::new(),
+            collisions: Vec::new(),
+            min_separation: f64::INFINITY,
+            min_clearance: f64::INFINITY,
+            disagreements: 0,
+            goals_reached: 0,
+            last_step: 0,
+            last_t: 0.0,
+            verdict: None,
+        })
+    }
+
+    pub fn beacon(&mut self, b: Beacon) {
+        if let Some(a) = self.agents.get_mut(b.id as usize) {
+            a.beacons.insert(b.stamp.step, b);
+        }
+    }
+
+    /// Takes in telemetry of step k; writes step k−1. Returns the last step
+    /// fully stored, if any.
+    pub fn frame(&mut self, f: Frame) -> Result<Option<u64>> {
+        let k = f.header.stamp.step;
+        let done = match self.pending.take() {
+            Some(prev) if self.verdict.is_none() => {
+                self.store(&prev, k)?;
+                Some(prev.header.stamp.step)
+            }
+            _ => None,
+        };
+        self.pending = Some(f);
+        Ok(done)
+    }
+
+    fn formation_name(&self, i: u32) -> String {
+        self.formations
+            .get(i as usize)
+            .cloned()
+            .unwrap_or_else(|| format!("#{i}"))
+    }
+
+    /// Writes the rows of `frame` (step k) using beacons up to `next` (k+1).
+    fn store(&mut self, frame: &Frame, next: u64) -> Result<()> {
+        let k = frame.header.stamp.step;
+        let previous: Vec<Option<Beacon>> = self.agents.iter().map(|a| a.used).collect();
+        for a in &mut self.agents {
+            a.used = a
+                .beacons
+                .range(..=next)
+                .next_back()
+                .map(|(_, b)| *b)
+                .or(a.used);
+            a.beacons = a.beacons.split_off(&next.saturating_sub(1));
+        }
+        for r in &frame.records {
+            self.row(k, frame.header.t, r)?;
+        }
+        self.note_losses(k, &frame.records);
+        self.note_collisions(k, &frame.records);
+        self.note_decisions(k, &previous);
+        self.note_geometry(&frame.records);
+        self.last_step = k;
+        self.last_t = frame.header.t;
+        self.judge(k, &frame.records);
+        Ok(())
+    }
+
+    fn row(&mut self, k: u64, t: f64, r: &VehicleRecord) -> Result<()> {
+        let a = &mut self.agents[r.id as usize];
+        let b = a.used.unwrap_or_default();
+        if r.flags & RecordFlags::LIVE != 0 {
+            a.max_error = a.max_error.max(b.tracking_error);
+            a.final_error = b.tracking_error;
+        }
+        let formation = self.formation_name(b.formation);
+        let [x, y, z] = r.position;
+        let [vx, vy, vz] = r.velocity;
+        let [cx, cy, cz] = r.command;
+        self.trace.serialize((
+            k,
+            t,
+            r.id,
+            b.attribute,
+            formation,
+            x,
+            y,
+            z,
+            vx,
+            vy,
+            vz,
+            cx,
+            cy,
+            cz,
+            b.tracking_error,
+        ))?;
+        Ok(())
+    }
+
+    fn note_losses(&mut self, k: u64, records: &[VehicleRecord]) {
+        for r in records {
+            let live = r.flags & RecordFlags::LIVE != 0;
+            let a = &mut self.agents[r.id as usize];
+            if a.live && !live {
+                self.events.push(Event {
+                    step: k,
+                    kind: EventKind::AgentLost { id: r.id },
+                });
+            }
+            a.live = live;
+        }
+    }
+
+    fn note_collisions(&mut self, k: u64, records: &[VehicleRecord]) {
+        for r in records.iter().filter(|r| r.contact != msg::CONTACT_NONE) {
+            let a = &mut self.agents[r.id as usize];
+            if a.collided {
+                continue;
+            }
+            a.collided = true;
+            let with = match r.contact {
+                msg::CONTACT_OBSTACLE => "obstacle".to_string(),
+                j => j.to_string(),
+            };
+            self.collisions.push(Collision {
+                step: k,
+                vehicle: r.id,
+                with: with.clone(),
+            });
+            self.events.push(Event {
+                step: k,
+                kind: EventKind::Collision {
+                    vehicle: r.id,
+                    with,
+                },
+            });
+        }
+    }
+
+    fn living_beacons(&self) -> impl Iterator<Item = &Beacon> {
+        self.agents
+            .iter()
+            .filter(|a| a.live)
+            .filter_map(|a| a.used.as_ref())
+    }
+
+    /// Attribute, formation and goal changes decided at step k.
+    fn note_decisions(&mut self, k: u64, previous: &[Option<Beacon>]) {
+        let mut changes = BTreeMap::new();
+        for (a, prev) in self.agents.iter().zip(previous) {
+            if let (Some(now), Some(prev)) = (a.used, prev)
+                && now.attribute != prev.attribute
+                && now.stamp.step > prev.stamp.step
+            {
+                changes.insert(now.id, [prev.attribute, now.attribute]);
+            }
+        }
+        let leader = self.living_beacons().find(|b| b.attribute == 1).copied();
+        if !changes.is_empty() {
+            self.events.push(Event {
+                step: k,
+                kind: EventKind::AttributeChange {
+                    changes,
+                    leader: leader.map_or(u32::MAX, |b| b.id),
+                },
+            });
+        }
+        let hashes: std::collections::BTreeSet<u64> = self
+            .living_beacons()
+            .filter(|b| b.attribute != 0)
+            .map(|b| b.assignment_hash)
+            .collect();
+        if hashes.len() > 1 {
+            self.disagreements += 1;
+        }
+        let Some(leader) = leader else { return };
+        if let Some(prev) = previous[leader.id as usize].filter(|p| p.attribute == 1)
+            && prev.formation != leader.formation
+        {
+            self.events.push(Event {
+                step: k,
+                kind: EventKind::FormationChange {
+                    from: self.formation_name(prev.formation),
+                    to: self.formation_name(leader.formation),
+                    by: leader.id,
+                },
+            });
+        }
+        let reached = self
+            .living_beacons()
+            .map(|b| b.goal_index)
+            .max()
+            .unwrap_or(0);
+        while self.goals_reached < reached {
+            self.goals_reached += 1;
+            self.events.push(Event {
+                step: k,
+                kind: EventKind::GoalReached {
+                    goal: self.goals_reached - 1,
+                },
+            });
+        }
+    }
+
+    fn note_geometry(&mut self, records: &[VehicleRecord]) {
+        let present: Vec<&VehicleRecord> = records
+            .iter()
+            .filter(|r| r.flags & RecordFlags::CRASHED == 0)
+            .collect();
+        for (i, a) in present.iter().enumerate() {
+            self.min_clearance = self.min_clearance.min(a.obstacle_clearance);
+            for b in &present[i + 1..] {
+                let d = (msg::v3(a.position) - msg::v3(b.position)).norm();
+                self.min_separation = self.min_separation.min(d);
+            }
+        }
+    }
+
+    fn judge(&mut self, k: u64, records: &[VehicleRecord]) {
+        if self.verdict.is_some() {
+            return;
+        }
+        let living: Vec<&Beacon> = self.living_beacons().collect();
+        let any_live = records.iter().any(|r| r.flags & RecordFlags::LIVE != 0);
+        let verdict = if !any_live {
+            Some(Verdict::Failed("every agent was lost".into()))
+        } else if let Some(b) = living.iter().find(|b| b.flags & BeaconFlags::FAILED != 0) {
+            Some(Verdict::Failed(format!(
+                "agent {} gave up (see its log)",
+                b.id
+            )))
+        } else if !living.is_empty()
+            && living.iter().all(|b| b.flags & BeaconFlags::DONE != 0)
+            && self.goals_reached >= self.goal_count
+        {
+            Some(Verdict::Completed)
+        } else if k + 1 >= self.max_steps {
+            Some(Verdict::Failed(format!(
+                "timeout: {} of {} goals reached after {} steps",
+                self.goals_reached, self.goal_count, self.max_steps
+            )))
+        } else {
+            None
+        };
+        self.verdict = verdict.map(|v| (k, v));
+    }
+
+    pub fn agent_stats(&self, id: usize) -> (u32, f64, f64) {
+        let a = &self.agents[id];
+        (
+            a.used.map_or(0, |b| b.attribute),
+            a.max_error,
+            a.final_error,
+        )
+    }
+
+    pub fn flush(&mut self) -> Result<()> {
+        self.trace.flush()?;
+        Ok(())
+    }
+}

@@ -1,0 +1,330 @@
+//! `orchestrator up`: launch a swarm, publish its mission, record it, reap it.
+
+use std::io::{IsTerminal, Write};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use shared::msg::{Mission, RunCommand, WORLD_ID};
+use shared::scenario::{ClockMode, Scenario};
+use shared::signal::Termination;
+
+use crate::ground::Ground;
+use crate::launch::{self, Proc};
+use crate::recorder::{Recorder, Verdict};
+use crate::summary::{AgentSummary, Summary};
+
+const SLICE: Duration = Duration::from_millis(50);
+/// How long processes may take to create their ports.
+const READY_TIMEOUT: Duration = Duration::from_secs(30);
+
+pub struct UpArgs {
+    pub scenario: PathBuf,
+    pub out: Option<PathBuf>,
+    pub clock: Option<ClockMode>,
+    pub bin_dir: Option<PathBuf>,
+}
+
+struct Run {
+    scenario: Scenario,
+    dir: PathBuf,
+    prefix: String,
+    ground: Ground,
+    /// The world first, then agent 0, 1, ...
+    procs: Vec<Proc>,
+    term: Termination,
+}
+
+/// Runs a scenario to its end; the verdict is in the returned summary.
+pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
+    let scenario = Scenario::load(&args.scenario)?;
+    let bins = launch::bin_dir(args.bin_dir.as_deref())?;
+    launch::check_binaries(&bins)?;
+    let dir = args.out.unwrap_or_else(|| default_run_dir(&scenario.name));
+    std::fs::create_dir_all(dir.join("logs"))
+        .with_context(|| format!("creating {}", dir.display()))?;
+    let scenario_copy = dir.join("scenario.toml");
+    std::fs::copy(&args.scenario, &scenario_copy)
+        .context("copying the scenario into the run directory")?;
+    let prefix = format!("swarmpass_{}_", std::process::id());
+    let cfg = shared::ipc::run_config(&prefix)?;
+    let cfg_path = shared::ipc::write_config(&cfg, &dir)?;
+    let ground = Ground::open(cfg, scenario.vehicles.len())?;
+    let started = Instant::now();
+    let clock = args.clock.unwrap_or(scenario.clock);
+    let mut run = launch_all(
+        scenario,
+        &bins,
+        &dir,
+        &scenario_copy,
+        &cfg_path,
+        clock,
+        ground,
+        prefix,
+        term,
+    )?;
+    let result = run.fly(started);
+    run.ground.publish_control(RunCommand::Stop);
+    launch::reap_all(&mut run.procs, Duration::from_secs(3));
+    let (recorder, verdict) = result?;
+    let summary = run.summarise(&recorder, verdict, started.elapsed().as_secs_f64());
+    std::fs::write(
+        dir.join("summary.json"),
+        serde_json::to_string_pretty(&summary)?,
+    )?;
+    Ok(summary)
+}
+
+fn default_run_dir(name: &str) -> PathBuf {
+    let stamp = chrono::Local::now().format("%Y%m%d-%H%M%S%.3f");
+    Path::new("runs").join(format!("{name}-{stamp}"))
+}
+
+#[allow(clippy::too_many_arguments)]
+fn launch_all(
+    scenario: Scenario,
+    bins: &Path,
+    dir: &Path,
+    scenario_path: &Path,
+    cfg_path: &Path,
+    clock: ClockMode,
+    ground: Ground,
+    prefix: String,
+    term: Termination,
+) -> Result<Run> {
+    let common = |extra: &[String]| -> Vec<String> {
+        let mut a = vec![
+            "--scenario".into(),
+            scenario_path.display().to_string(),
+            "--iox-config".into(),
+            cfg_path.display().to_string(),
+            "--clock".into(),
+            match clock {
+                ClockMode::Lockstep => "lockstep".into(),
+                ClockMode::Realtime => "realtime".into(),
+            },
+        ];
+        a.extend_from_slice(extra);
+        a
+    };
+    let world = launch::spawn(
+        "world",
+        &bins.join("world"),
+        &common(&[]),
+        &dir.join("logs/world.log"),
+    )?;
+    let mut run = Run {
+        scenario,
+        dir: dir.to_path_buf(),
+        prefix,
+        ground,
+        procs: vec![world],
+        term,
+    };
+    for id in 0..run.scenario.vehicles.len() {
+        let name = format!("agent-{id}");
+        let log = dir.join(format!("logs/{name}.log"));
+        match launch::spawn(
+            &name,
+            &bins.join("agent"),
+            &common(&["--id".into(), id.to_string()]),
+            &log,
+        ) {
+            Ok(p) => run.procs.push(p),
+            Err(e) => {
+                run.ground.publish_control(RunCommand::Stop);
+                launch::reap_all(&mut run.procs, Duration::from_secs(3));
+                return Err(e);
+            }
+        }
+    }
+    Ok(run)
+}
+
+impl Run {
+    fn world(&mut self) -> &mut Proc {
+        &mut self.procs[0]
+    }
+
+    fn agents(&self) -> &[Proc] {
+        &self.procs[1..]
+    }
+
+    /// The first process that exited, by name and how.
+    fn exited(&mut self) -> Option<String> {
+        self.procs.iter_mut().find_map(|p| {
+            p.poll()
+                .map(|_| ())
+                .map(|_| format!("{} ({})", p.name, p.describe_exit()))
+        })
+    }
+
+    fn await_ready(&mut self) -> Result<()> {
+        let n = self.agents().len();
+        let mut ready = vec![false; n];
+        let mut world = false;
+        let mut ids = Vec::new();
+        let until = Instant::now() + READY_TIMEOUT;
+        while !(world && ready.iter().all(|r| *r)) {
+            if self.term.requested() {
+                bail!("interrupted before the swarm was ready");
+            }
+            if let Some(who) = self.exited() {
+                bail!(
+                    "{who} exited before the swarm was ready; see {}/logs",
+                    self.dir.display()
+                );
+            }
+            if Instant::now() > until {
+                let missing: Vec<String> = ready
+                    .iter()
+                    .enumerate()
+                    .filter(|(_, r)| !**r)
+                    .map(|(i, _)| format!("agent-{i}"))
+                    .chain((!world).then(|| "world".to_string()))
+                    .collect();
+                bail!("not ready after {READY_TIMEOUT:?}: {}", missing.join(", "));
+            }
+            self.ground.wait(SLICE);
+            ids.clear();
+            self.ground.ready(&mut ids);
+            for &id in &ids {
+                match id {
+                    WORLD_ID => world = true,
+                    i if (i as usize) < n => ready[i as usize] = true,
+                    _ => {}
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn fly(&mut self, started: Instant) -> Result<(Recorder, Verdict)> {
+        self.await_ready()?;
+        let formations = self
+            .scenario
+            .formations
+            .iter()
+            .map(|f| f.get_ref().name.clone())
+            .collect();
+        let goals = self.scenario.goal_list();
+        let mut rec = Recorder::new(
+            &self.dir,
+            self.agents().len(),
+            formations,
+            self.scenario.max_steps,
+            goals.len() as u32,
+        )?;
+        self.ground.publish_mission(Mission::new(goals))?;
+        self.ground.publish_control(RunCommand::Start);
+        let mut progress = Progress::new(self.scenario.dt);
+        let verdict = loop {
+            if let Some((_, v)) = &rec.verdict {
+                break v.clone();
+            }
+            if self.term.requested() {
+                break Verdict::Failed("interrupted".into());
+            }
+            if self.world().poll().is_some() {
+                break Verdict::Failed(format!("world lost ({})", self.world().describe_exit()));
+            }
+            self.ground.wait(SLICE);
+            self.ground.beacons(|b| rec.beacon(b));
+            while let Some(frame) = self.ground.telemetry() {
+                self.ground.beacons(|b| rec.beacon(b));
+                if let Some(stored) = rec.frame(frame)? {
+                    self.ground.publish_progress(stored);
+                }
+            }
+            progress.show(rec.last_step, started);
+        };
+        progress.finish();
+        rec.flush()?;
+        Ok((rec, verdict))
+    }
+
+    fn summarise(&mut self, rec: &Recorder, verdict: Verdict, wall: f64) -> Summary {
+        let agents = self
+            .agents()
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let (attr, max_e, final_e) = rec.agent_stats(i);
+                AgentSummary {
+                    id: i as u32,
+                    pid: p.pid(),
+                    final_attribute: attr,
+                    max_tracking_error_m: max_e,
+                    final_tracking_error_m: final_e,
+                    exit: p.describe_exit(),
+                }
+            })
+            .collect();
+        let mut outcome = match verdict {
+            Verdict::Completed => "completed".to_string(),
+            Verdict::Failed(why) => format!("failed: {why}"),
+        };
+        if outcome == "completed" && !rec.collisions.is_empty() {
+            outcome = format!("failed: {} collision(s)", rec.collisions.len());
+        }
+        Summary {
+            scenario: self.scenario.name.clone(),
+            outcome,
+            goals_reached: rec.goals_reached,
+            steps: rec.last_step,
+            sim_time_s: rec.last_t,
+            wall_time_s: wall,
+            collisions: rec.collisions.clone(),
+            min_separation_m: rec.min_separation.is_finite().then_some(rec.min_separation),
+            min_obstacle_clearance_m: rec.min_clearance.is_finite().then_some(rec.min_clearance),
+            agents,
+            events: rec.events.clone(),
+            assignment_disagreements: rec.disagreements,
+            run_dir: self.dir.display().to_string(),
+            prefix: self.prefix.clone(),
+            world_pid: self.procs[0].pid(),
+        }
+    }
+}
+
+/// The progress line: steps, sim time, speed-up over real time.
+struct Progress {
+    dt: f64,
+    tty: bool,
+    last: Instant,
+}
+
+impl Progress {
+    fn new(dt: f64) -> Self {
+        Self {
+            dt,
+            tty: std::io::stderr().is_terminal(),
+            last: Instant::now(),
+        }
+    }
+
+    fn show(&mut self, step: u64, started: Instant) {
+        if self.last.elapsed() < Duration::from_millis(500) {
+            return;
+        }
+        self.last = Instant::now();
+        let sim = step as f64 * self.dt;
+        let wall = started.elapsed().as_secs_f64();
+        let line = format!(
+            "step {step:>6}  sim {sim:>8.2} s  {:>6.1}x real time",
+            sim / wall.max(1e-9)
+        );
+        if self.tty {
+            eprint!("\r{line}");
+            let _ = std::io::stderr().flush();
+        } else {
+            eprintln!("{line}");
+        }
+    }
+
+    fn finish(&self) {
+        if self.tty {
+            eprintln!();
+        }
+    }
+}

@@ -1,0 +1,336 @@
+//! iceoryx2 plumbing every process shares: the per-run configuration, nodes,
+//! typed ports with the right limits, inbox events and node liveness.
+//!
+//! A run is isolated by its own `global.prefix` (../shared/NOTES.md: a mere
+//! service-name prefix would still share node lists and cleanup).
+
+use std::collections::HashMap;
+use std::path::Path;
+use std::time::Duration;
+
+use iceoryx2::node::NodeView;
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::prelude::*;
+
+use crate::topic::{Limits, Topic};
+
+/// The iceoryx2 service flavour of every swarmpass process.
+pub type Svc = iceoryx2::service::ipc::Service;
+
+/// Errors of the IPC layer, naming the service or node concerned.
+#[derive(Debug, thiserror::Error)]
+pub enum IpcError {
+    #[error("iceoryx2 config {path}: {reason}")]
+    Config { path: String, reason: String },
+    #[error("node {node}: {reason}")]
+    Node { node: String, reason: String },
+    #[error("service {service}: {reason}")]
+    Service { service: String, reason: String },
+}
+
+fn service_err(topic: &Topic, e: impl std::fmt::Debug) -> IpcError {
+    IpcError::Service {
+        service: topic.name.clone(),
+        reason: format!("{e:?}"),
+    }
+}
+
+/// The iceoryx2 configuration of one run: its own prefix, small
+/// expired-connection buffers (../shared/NOTES.md: 128 costs ~485 KiB a
+/// subscriber), cleanup of dead nodes left to us.
+pub fn run_config(prefix: &str) -> Result<Config, IpcError> {
+    let mut cfg = Config::default();
+    cfg.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| IpcError::Config {
+        path: "global.prefix".into(),
+        reason: format!("{prefix:?} is not a valid file name prefix: {e:?}"),
+    })?;
+    cfg.defaults
+        .publish_subscribe
+        .subscriber_expired_connection_buffer = 4;
+    Ok(cfg)
+}
+
+/// Writes `cfg` as TOML where iceoryx2's own CLI looks for it when started in
+/// `run_dir` (`config/iceoryx2.toml`), and returns that path.
+pub fn write_config(cfg: &Config, run_dir: &Path) -> Result<std::path::PathBuf, IpcError> {
+    let dir = run_dir.join("config");
+    let path = dir.join("iceoryx2.toml");
+    let err = |reason: String| IpcError::Config {
+        path: path.display().to_string(),
+        reason,
+    };
+    std::fs::create_dir_all(&dir).map_err(|e| err(e.to_string()))?;
+    let text = toml::to_string(cfg).map_err(|e| err(e.to_string()))?;
+    std::fs::write(&path, text).map_err(|e| err(e.to_string()))?;
+    Ok(path)
+}
+
+/// Reads a run's iceoryx2 configuration written by [`write_config`].
+pub fn load_config(path: &Path) -> Result<Config, IpcError> {
+    let text = std::fs::read_to_string(path).map_err(|e| IpcError::Config {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    })?;
+    toml::from_str(&text).map_err(|e| IpcError::Config {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    })
+}
+
+/// Creates this process's node, named for people reading `iox2 node list`.
+/// Signal handling stays with the process (see `shared::signal`).
+pub fn node(cfg: &Config, name: &str) -> Result<Node<Svc>, IpcError> {
+    let err = |reason: String| IpcError::Node {
+        node: name.into(),
+        reason,
+    };
+    let node_name = NodeName::new(name).map_err(|e| err(format!("{e:?}")))?;
+    NodeBuilder::new()
+        .name(&node_name)
+        .config(cfg)
+        .signal_handling_mode(SignalHandlingMode::Disabled)
+        .create::<Svc>()
+        .map_err(|e| err(format!("{e:?}")))
+}
+
+type PubSubFactory<T> = iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, T, ()>;
+
+fn pubsub<T>(node: &Node<Svc>, topic: &Topic) -> Result<PubSubFactory<T>, IpcError>
+where
+    T: std::fmt::Debug + ZeroCopySend + 'static,
+{
+    let name = ServiceName::new(&topic.name).map_err(|e| service_err(topic, e))?;
+    let l: Limits = topic.limits;
+    node.service_builder(&name)
+        .publish_subscribe::<T>()
+        .max_publishers(l.publishers)
+        .max_subscribers(l.subscribers)
+        .max_nodes(l.nodes)
+        .subscriber_max_buffer_size(l.buffer)
+        .history_size(l.history)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| service_err(topic, e))
+}
+
+/// A publisher on `topic`.
+pub fn publisher<T>(
+    node: &Node<Svc>,
+    topic: &Topic,
+) -> Result<iceoryx2::port::publisher::Publisher<Svc, T, ()>, IpcError>
+where
+    T: std::fmt::Debug + ZeroCopySend + 'static,
+{
+    pubsub::<T>(node, topic)?
+        .publisher_builder()
+        .create()
+        .map_err(|e| service_err(topic, e))
+}
+
+/// A subscriber on `topic` with a buffer of `buffer` samples (at most the
+/// topic's limit).
+pub fn subscriber<T>(
+    node: &Node<Svc>,
+    topic: &Topic,
+    buffer: usize,
+) -> Result<iceoryx2::port::subscriber::Subscriber<Svc, T, ()>, IpcError>
+where
+    T: std::fmt::Debug + ZeroCopySend + 'static,
+{
+    pubsub::<T>(node, topic)?
+        .subscriber_builder()
+        .buffer_size(buffer.min(topic.limits.buffer))
+        .create()
+        .map_err(|e| service_err(topic, e))
+}
+
+type SliceFactory<T, H> =
+    iceoryx2::service::port_factory::publish_subscribe::PortFactory<Svc, [T], H>;
+
+fn slice_pubsub<T, H>(node: &Node<Svc>, topic: &Topic) -> Result<SliceFactory<T, H>, IpcError>
+where
+    T: std::fmt::Debug + ZeroCopySend + 'static,
+    H: std::fmt::Debug + ZeroCopySend + Default + 'static,
+{
+    let name = ServiceName::new(&topic.name).map_err(|e| service_err(topic, e))?;
+    let l = topic.limits;
+    node.service_builder(&name)
+        .publish_subscribe::<[T]>()
+        .user_header::<H>()
+        .max_publishers(l.publishers)
+        .max_subscribers(l.subscribers)
+        .max_nodes(l.nodes)
+        .subscriber_max_buffer_size(l.buffer)
+        .history_size(l.history)
+        .enable_safe_overflow(true)
+        .open_or_create()
+        .map_err(|e| service_err(topic, e))
+}
+
+/// A publisher of `[T]` slices up to `max_len` long, with header `H`.
+pub fn slice_publisher<T, H>(
+    node: &Node<Svc>,
+    topic: &Topic,
+    max_len: usize,
+) -> Result<iceoryx2::port::publisher::Publisher<Svc, [T], H>, IpcError>
+where
+    T: std::fmt::Debug + ZeroCopySend + 'static,
+    H: std::fmt::Debug + ZeroCopySend + Default + 'static,
+{
+    slice_pubsub::<T, H>(node, topic)?
+        .publisher_builder()
+        .initial_max_slice_len(max_len.max(1))
+        .create()
+        .map_err(|e| service_err(topic, e))
+}
+
+/// A subscriber of `[T]` slices with header `H`.
+pub fn slice_subscriber<T, H>(
+    node: &Node<Svc>,
+    topic: &Topic,
+    buffer: usize,
+) -> Result<iceoryx2::port::subscriber::Subscriber<Svc, [T], H>, IpcError>
+where
+    T: std::fmt::Debug + ZeroCopySend + 'static,
+    H: std::fmt::Debug + ZeroCopySend + Default + 'static,
+{
+    slice_pubsub::<T, H>(node, topic)?
+        .subscriber_builder()
+        .buffer_size(buffer.min(topic.limits.buffer))
+        .create()
+        .map_err(|e| service_err(topic, e))
+}
+
+/// Event ids on an inbox: what woke the owner up.
+pub mod wake {
+    /// New state or scan from the world.
+    pub const SENSOR: usize = 1;
+    /// A neighbour's beacon.
+    pub const BEACON: usize = 2;
+    /// A command from an agent (world inbox).
+    pub const COMMAND: usize = 3;
+    /// Mission or run control from the orchestrator.
+    pub const CONTROL: usize = 4;
+    /// Telemetry from the world (orchestrator inbox).
+    pub const TELEMETRY: usize = 5;
+    /// A process is ready to fly (orchestrator inbox).
+    pub const READY: usize = 6;
+    /// The recorder's progress (world inbox).
+    pub const PROGRESS: usize = 7;
+    /// A process that notified this inbox died (iceoryx2 dead-node cleanup).
+    pub const PEER_DIED: usize = 8;
+    /// Largest id in use.
+    pub const MAX: usize = 15;
+}
+
+fn inbox_service(
+    node: &Node<Svc>,
+    topic: &Topic,
+) -> Result<iceoryx2::service::port_factory::event::PortFactory<Svc>, IpcError> {
+    let name = ServiceName::new(&topic.name).map_err(|e| service_err(topic, e))?;
+    let l = topic.limits;
+    node.service_builder(&name)
+        .event()
+        .max_listeners(l.subscribers)
+        .max_notifiers(l.publishers)
+        .max_nodes(l.nodes)
+        .event_id_max_value(wake::MAX)
+        .notifier_dead_event(EventId::new(wake::PEER_DIED))
+        .open_or_create()
+        .map_err(|e| service_err(topic, e))
+}
+
+/// The listener of a process's own inbox: everything that process waits for
+/// wakes it through here, so one blocking wait serves all its topics.
+pub struct Inbox {
+    listener: Listener<Svc>,
+}
+
+impl Inbox {
+    pub fn open(node: &Node<Svc>, topic: &Topic) -> Result<Self, IpcError> {
+        let listener = inbox_service(node, topic)?
+            .listener_builder()
+            .create()
+            .map_err(|e| service_err(topic, e))?;
+        Ok(Self { listener })
+    }
+
+    /// Blocks until something arrives or `timeout` passes; returns the bit set
+    /// of the [`wake`] ids received (0 on timeout).
+    pub fn wait(&self, timeout: Duration) -> u32 {
+        let mut bits = 0u32;
+        // An interrupted wait (a signal) is a spurious wake-up: the caller
+        // re-checks everything anyway.
+        let _ = self
+            .listener
+            .timed_wait(|a| bits |= 1 << a.id.as_value().min(31), timeout);
+        bits
+    }
+
+    /// Drains pending notifications without blocking.
+    pub fn drain(&self) -> u32 {
+        let mut bits = 0u32;
+        let _ = self
+            .listener
+            .try_wait(|a| bits |= 1 << a.id.as_value().min(31));
+        bits
+    }
+}
+
+/// A notifier on another process's inbox.
+pub struct Doorbell {
+    notifier: Notifier<Svc>,
+}
+
+impl Doorbell {
+    pub fn open(node: &Node<Svc>, topic: &Topic) -> Result<Self, IpcError> {
+        let notifier = inbox_service(node, topic)?
+            .notifier_builder()
+            .create()
+            .map_err(|e| service_err(topic, e))?;
+        Ok(Self { notifier })
+    }
+
+    /// Wakes the inbox's owner with `id` (one of [`wake`]). A missing
+    /// listener is not an error: its owner may have exited.
+    pub fn ring(&self, id: usize) {
+        let _ = self.notifier.notify_with_custom_event_id(EventId::new(id));
+    }
+}
+
+/// Liveness of a node as iceoryx2 sees it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Liveness {
+    Alive,
+    Dead,
+}
+
+/// The nodes of this run by name. A node that is gone (cleaned up) is absent;
+/// a dead one is cleaned up here, which also wakes its peers' inboxes.
+pub fn node_liveness(cfg: &Config) -> HashMap<String, Liveness> {
+    let mut out = HashMap::new();
+    let _ = Node::<Svc>::list(cfg, |state| {
+        match state {
+            NodeState::Alive(view) => {
+                if let Some(d) = view.details() {
+                    out.insert(d.name().to_string(), Liveness::Alive);
+                }
+            }
+            NodeState::Dead(view) => {
+                if let Some(d) = view.details() {
+                    out.insert(d.name().to_string(), Liveness::Dead);
+                }
+                let _ = view.try_remove_stale_resources();
+            }
+            _ => {}
+        }
+        CallbackProgression::Continue
+    });
+    out
+}
+
+/// Whether the node `name` is known and alive in this run.
+pub fn is_alive(liveness: &HashMap<String, Liveness>, name: &str) -> bool {
+    liveness.get(name) == Some(&Liveness::Alive)
+}

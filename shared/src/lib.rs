@@ -1,0 +1,10 @@
+//! What every swarmpass process shares: message types ([`msg`]), the scenario
+//! file ([`scenario`]), topic names ([`topic`]), iceoryx2 plumbing ([`ipc`]),
+//! the clock ([`clock`]) and signal handling ([`signal`]).
+
+pub mod clock;
+pub mod ipc;
+pub mod msg;
+pub mod scenario;
+pub mod signal;
+pub mod topic;

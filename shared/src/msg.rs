@@ -1,0 +1,404 @@
+//! Every message that crosses a process boundary.
+//!
+//! All payloads are plain `#[repr(C)]` values that iceoryx2 hands over in
+//! shared memory without serialisation. Each carries a [`Stamp`]: the step it
+//! belongs to and the monotonic time at which its producer sent it, so that the
+//! latency of every hop can be profiled without changing these types.
+//!
+//! Vectors are `[f64; 3]` in the world frame (x, y, z; z up; metres, m/s).
+
+use iceoryx2::prelude::ZeroCopySend;
+use nalgebra::Vector3;
+
+/// Most goals a mission can hold.
+pub const MAX_GOALS: usize = 32;
+/// Most beams one planar scanner can carry in a [`LidarScan`].
+pub const MAX_BEAMS: usize = 1024;
+/// Scanners on one vehicle (SPEC §1: two planar scanners).
+pub const SCANNERS: usize = 2;
+
+/// Step number and send time of a message.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+pub struct Stamp {
+    /// Control step the message belongs to.
+    pub step: u64,
+    /// `CLOCK_MONOTONIC` nanoseconds when the producer sent it.
+    pub sent_ns: u64,
+}
+
+impl Stamp {
+    /// A stamp for `step`, taken now.
+    pub fn now(step: u64) -> Self {
+        Self {
+            step,
+            sent_ns: crate::clock::monotonic_ns(),
+        }
+    }
+}
+
+/// World -> agent i: its own vehicle's state at the start of a step.
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[type_name("swarmpass::VehicleState")]
+#[repr(C)]
+pub struct VehicleState {
+    pub stamp: Stamp,
+    pub id: u32,
+    /// [`VehicleFlags`] bits.
+    pub flags: u32,
+    /// Simulated time, s.
+    pub t: f64,
+    pub position: [f64; 3],
+    pub velocity: [f64; 3],
+    /// Attitude quaternion body -> world, (w, x, y, z).
+    pub attitude: [f64; 4],
+    /// Body angular rates, rad/s.
+    pub body_rates: [f64; 3],
+}
+
+/// Bits of [`VehicleState::flags`].
+pub struct VehicleFlags;
+impl VehicleFlags {
+    /// The vehicle touched an obstacle or another vehicle: it is down.
+    pub const CRASHED: u32 = 1;
+}
+
+/// World -> agent i: both planar scans of its LiDAR (SPEC §1).
+///
+/// `ranges[s][k]` is beam k of scanner s; a value equal to `max_range` means
+/// "no return". Only the first `beams` entries of each scanner are valid.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[type_name("swarmpass::LidarScan")]
+#[repr(C)]
+pub struct LidarScan {
+    pub stamp: Stamp,
+    pub id: u32,
+    pub beams: u32,
+    pub max_range: f32,
+    pub _pad: u32,
+    pub ranges: [[f32; MAX_BEAMS]; SCANNERS],
+}
+
+impl Default for LidarScan {
+    fn default() -> Self {
+        Self {
+            stamp: Stamp::default(),
+            id: 0,
+            beams: 0,
+            max_range: 0.0,
+            _pad: 0,
+            ranges: [[0.0; MAX_BEAMS]; SCANNERS],
+        }
+    }
+}
+
+impl LidarScan {
+    /// The valid beams of scanner `s`.
+    pub fn scanner(&self, s: usize) -> &[f32] {
+        &self.ranges[s][..self.beams as usize]
+    }
+}
+
+/// Agent i -> world: the velocity setpoint for one step.
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[type_name("swarmpass::Command")]
+#[repr(C)]
+pub struct Command {
+    pub stamp: Stamp,
+    /// Stamp of the [`VehicleState`] this command answers (end-to-end latency).
+    pub answers: Stamp,
+    pub id: u32,
+    pub _pad: u32,
+    /// Velocity setpoint, world frame, m/s.
+    pub velocity: [f64; 3],
+}
+
+/// Agent i -> its neighbours: what a vehicle shares with the swarm.
+///
+/// This is everything another agent may know about vehicle `id`; no agent
+/// ever sees the world's view of another vehicle.
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[type_name("swarmpass::Beacon")]
+#[repr(C)]
+pub struct Beacon {
+    pub stamp: Stamp,
+    pub id: u32,
+    /// Attribute number (LOS: 1 = leader, 2..N followers; containment:
+    /// followers 1..M, leaders M+1..N); 0 before the first assignment.
+    pub attribute: u32,
+    /// Index of the formation in force, into the scenario's formation list.
+    pub formation: u32,
+    /// Index of the goal this vehicle is flying to.
+    pub goal_index: u32,
+    /// [`BeaconFlags`] bits.
+    pub flags: u32,
+    /// Id of the vehicle this agent believes is the leader.
+    pub leader_id: u32,
+    /// Hash of this agent's whole attribute assignment: agents that agree
+    /// on who is who carry the same value.
+    pub assignment_hash: u64,
+    pub position: [f64; 3],
+    pub velocity: [f64; 3],
+    /// Distance to this vehicle's formation slot, m (0 for a leader).
+    pub tracking_error: f64,
+    /// A reference the method shares (containment: the virtual leader).
+    pub reference: [f64; 3],
+    /// Heading of that reference, rad.
+    pub reference_heading: f64,
+    /// Lateral scale of the formation in force (1 = default).
+    pub scale: f64,
+}
+
+/// Bits of [`Beacon::flags`].
+pub struct BeaconFlags;
+impl BeaconFlags {
+    /// The agent's own LiDAR sees an obstacle that no neighbour explains.
+    pub const OBSTACLE_SEEN: u32 = 1;
+    /// The agent has reached the mission's last goal and holds position.
+    pub const DONE: u32 = 1 << 1;
+    /// The agent holds still this step (attribute change).
+    pub const HOLDING: u32 = 1 << 2;
+    /// The agent gave up: the mission cannot be flown (reason in its log).
+    pub const FAILED: u32 = 1 << 3;
+    /// Containment: the formation is complete as this agent sees it.
+    pub const FORMATION_COMPLETE: u32 = 1 << 4;
+    /// Containment: the path ahead of this front leader is blocked.
+    pub const PATH_BLOCKED: u32 = 1 << 5;
+    /// The agent is yielding to a higher-priority vehicle (SPEC §2.3).
+    pub const AVOIDING: u32 = 1 << 6;
+}
+
+/// Orchestrator -> all: the ordered goals of the mission.
+#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[type_name("swarmpass::Mission")]
+#[repr(C)]
+pub struct Mission {
+    pub stamp: Stamp,
+    pub goal_count: u32,
+    pub _pad: u32,
+    pub goals: [[f64; 3]; MAX_GOALS],
+}
+
+impl Mission {
+    /// A mission flying to `goals` in order (at most [`MAX_GOALS`]).
+    pub fn new(goals: &[[f64; 3]]) -> Self {
+        let mut m = Self {
+            stamp: Stamp::now(0),
+            goal_count: goals.len().min(MAX_GOALS) as u32,
+            _pad: 0,
+            goals: [[0.0; 3]; MAX_GOALS],
+        };
+        m.goals[..m.goal_count as usize].copy_from_slice(&goals[..m.goal_count as usize]);
+        m
+    }
+
+    /// The goals, in order.
+    pub fn goals(&self) -> impl Iterator<Item = Vector3<f64>> + '_ {
+        self.goals[..self.goal_count as usize]
+            .iter()
+            .map(|g| v3(*g))
+    }
+}
+
+/// Orchestrator -> all: run control.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[type_name("swarmpass::RunControl")]
+#[repr(C)]
+pub struct RunControl {
+    pub stamp: Stamp,
+    /// [`RunCommand`] as a number.
+    pub command: u32,
+    pub _pad: u32,
+}
+
+/// What a [`RunControl`] asks for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RunCommand {
+    /// Every process is ready: fly.
+    Start,
+    /// The mission is over (or aborted): exit cleanly.
+    Stop,
+}
+
+impl RunControl {
+    pub fn new(command: RunCommand) -> Self {
+        Self {
+            stamp: Stamp::now(0),
+            command: match command {
+                RunCommand::Start => 1,
+                RunCommand::Stop => 2,
+            },
+            _pad: 0,
+        }
+    }
+
+    pub fn command(&self) -> Option<RunCommand> {
+        match self.command {
+            1 => Some(RunCommand::Start),
+            2 => Some(RunCommand::Stop),
+            _ => None,
+        }
+    }
+}
+
+/// World -> recorder: the header of one step's telemetry; the payload is a
+/// slice with one [`VehicleRecord`] per vehicle.
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[type_name("swarmpass::TelemetryHeader")]
+#[repr(C)]
+pub struct TelemetryHeader {
+    pub stamp: Stamp,
+    /// Simulated time, s.
+    pub t: f64,
+    /// Vehicles in the slice.
+    pub vehicles: u32,
+    /// Contacts detected at this step.
+    pub contacts: u32,
+}
+
+/// World -> recorder: one vehicle at one step, with the command it flew.
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[type_name("swarmpass::VehicleRecord")]
+#[repr(C)]
+pub struct VehicleRecord {
+    pub id: u32,
+    /// [`RecordFlags`] bits.
+    pub flags: u32,
+    /// Id of the vehicle it touched, [`CONTACT_OBSTACLE`] for an obstacle,
+    /// [`CONTACT_NONE`] for none.
+    pub contact: u32,
+    pub _pad: u32,
+    pub position: [f64; 3],
+    pub velocity: [f64; 3],
+    pub attitude: [f64; 4],
+    /// The setpoint applied from this step on.
+    pub command: [f64; 3],
+    /// Rotor speeds, rad/s (zero for the kinematic model).
+    pub motor_speeds: [f64; 4],
+    /// Distance from the vehicle's surface to the nearest obstacle, m.
+    pub obstacle_clearance: f64,
+    /// When the world received this step's command (monotonic ns; 0 if none).
+    pub command_received_ns: u64,
+    /// When the agent sent that command (monotonic ns; 0 if none).
+    pub command_sent_ns: u64,
+}
+
+/// Bits of [`VehicleRecord::flags`].
+pub struct RecordFlags;
+impl RecordFlags {
+    /// The vehicle takes part in the lock-step (its agent is alive).
+    pub const LIVE: u32 = 1;
+    /// The vehicle is down (crashed).
+    pub const CRASHED: u32 = 1 << 1;
+    /// The agent answered this step (its command is fresh).
+    pub const ANSWERED: u32 = 1 << 2;
+}
+
+/// No contact in [`VehicleRecord::contact`].
+pub const CONTACT_NONE: u32 = u32::MAX;
+/// A contact with an obstacle in [`VehicleRecord::contact`].
+pub const CONTACT_OBSTACLE: u32 = u32::MAX - 1;
+
+/// Recorder -> world: the last step the recorder has stored, so the world
+/// never runs further ahead than the recorder's buffers hold.
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[type_name("swarmpass::Progress")]
+#[repr(C)]
+pub struct Progress {
+    pub stamp: Stamp,
+}
+
+/// Any process -> orchestrator: "my ports exist, I can fly".
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[type_name("swarmpass::Ready")]
+#[repr(C)]
+pub struct Ready {
+    pub stamp: Stamp,
+    /// Vehicle id of an agent, [`WORLD_ID`] for the world.
+    pub id: u32,
+    pub _pad: u32,
+}
+
+/// The id the world uses where a vehicle id is expected.
+pub const WORLD_ID: u32 = u32::MAX;
+
+/// `[f64; 3]` -> `Vector3`.
+pub fn v3(a: [f64; 3]) -> Vector3<f64> {
+    Vector3::new(a[0], a[1], a[2])
+}
+
+/// `Vector3` -> `[f64; 3]`.
+pub fn a3(v: &Vector3<f64>) -> [f64; 3] {
+    [v.x, v.y, v.z]
+}
+
+/// Whether every number in `xs` is finite: messages with NaN or infinity are
+/// discarded, never acted on.
+pub fn all_finite(xs: &[f64]) -> bool {
+    xs.iter().all(|x| x.is_finite())
+}
+
+impl Beacon {
+    /// Whether the beacon is fit to act on: finite numbers, an attribute in
+    /// range (0 = not assigned yet).
+    pub fn is_sane(&self, max_attribute: u32) -> bool {
+        all_finite(&self.position)
+            && all_finite(&self.velocity)
+            && all_finite(&self.reference)
+            && self.tracking_error.is_finite()
+            && self.reference_heading.is_finite()
+            && self.scale.is_finite()
+            && self.attribute <= max_attribute
+    }
+}
+
+impl Command {
+    /// Whether the command is fit to fly: finite numbers only.
+    pub fn is_sane(&self) -> bool {
+        all_finite(&self.velocity)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mission_keeps_goal_order() {
+        let m = Mission::new(&[[1.0, 2.0, 3.0], [4.0, 5.0, 6.0]]);
+        let g: Vec<_> = m.goals().collect();
+        assert_eq!(
+            g,
+            vec![Vector3::new(1.0, 2.0, 3.0), Vector3::new(4.0, 5.0, 6.0)]
+        );
+    }
+
+    #[test]
+    fn run_control_round_trips() {
+        assert_eq!(
+            RunControl::new(RunCommand::Stop).command(),
+            Some(RunCommand::Stop)
+        );
+        let bogus = RunControl {
+            command: 77,
+            ..Default::default()
+        };
+        assert_eq!(bogus.command(), None);
+    }
+
+    #[test]
+    fn nan_beacon_is_not_sane() {
+        let mut b = Beacon {
+            attribute: 1,
+            ..Default::default()
+        };
+        assert!(b.is_sane(5));
+        b.velocity[1] = f64::NAN;
+        assert!(!b.is_sane(5));
+        b.velocity[1] = 0.0;
+        b.attribute = 9;
+        assert!(!b.is_sane(5));
+        b.attribute = 0;
+        assert!(b.is_sane(5), "unassigned is a valid state");
+    }
+}

@@ -1,0 +1,773 @@
+//! The scenario file: vehicles, formations, goals, obstacles, gains, rates.
+//!
+//! A scenario is TOML read with serde (`deny_unknown_fields` everywhere), then
+//! checked as a whole by [`Scenario::validate`]. Every error names the file,
+//! the field and, where it can, the line — before any process starts.
+
+use std::path::Path;
+
+use serde::Deserialize;
+use toml::Spanned;
+
+/// The swarm method a scenario flies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// LOS leader-follower (thesis ch. 3-4).
+    Los,
+    /// Formation-containment with a virtual leader (thesis ch. 5-6).
+    Containment,
+}
+
+/// How the world integrates vehicles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum DynamicsKind {
+    /// `p(t+dt) = p(t) + dt v_cmd`: the thesis listings' update rule.
+    #[default]
+    Kinematic,
+}
+
+/// How time advances.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum ClockMode {
+    /// The world steps only when every live agent has answered.
+    #[default]
+    Lockstep,
+    /// Fixed rates against the wall clock; everyone uses its latest sample.
+    Realtime,
+}
+
+/// The vehicle's part in the swarm, where the method has parts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Role {
+    /// LOS: leader or follower by attribute; containment: a LiDAR leader.
+    #[default]
+    Leader,
+    /// Containment: a sensorless follower.
+    Follower,
+}
+
+/// Speed law of eq. 3.14.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SpeedLaw {
+    /// The equation: a follower ahead of its slot slows down.
+    #[default]
+    Signed,
+    /// The listing's `abs()` variant (reproduces thesis figs. 3.8-3.11).
+    ListingAbs,
+}
+
+fn default_max_steps() -> u64 {
+    4000
+}
+fn default_radius() -> f64 {
+    0.15
+}
+
+/// A whole scenario file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    pub name: String,
+    #[serde(default)]
+    pub description: String,
+    pub method: Method,
+    /// Control period, s.
+    pub dt: f64,
+    /// Steps after which an unfinished mission fails.
+    #[serde(default = "default_max_steps")]
+    pub max_steps: u64,
+    #[serde(default)]
+    pub dynamics: DynamicsKind,
+    #[serde(default)]
+    pub clock: ClockMode,
+    /// Collision radius of every vehicle, m.
+    #[serde(default = "default_radius")]
+    pub collision_radius: f64,
+    /// Leader (LOS) or virtual-leader (containment) speed, m/s.
+    pub speed: f64,
+    #[serde(default)]
+    pub lidar: LidarSpec,
+    #[serde(default)]
+    pub comms: CommsSpec,
+    #[serde(default)]
+    pub los: LosSpec,
+    #[serde(default)]
+    pub formations: Vec<Spanned<FormationSpec>>,
+    pub vehicles: Vec<Spanned<VehicleSpec>>,
+    pub goals: Spanned<Vec<[f64; 3]>>,
+    #[serde(default)]
+    pub obstacles: Vec<Spanned<ObstacleSpec>>,
+}
+
+/// The LiDAR every sensing vehicle carries (SPEC §1).
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LidarSpec {
+    /// Beams per scanner.
+    pub beams: u32,
+    /// Field of view of each scanner, degrees.
+    pub fov_deg: f64,
+    /// A return of exactly this range means "no hit", m.
+    pub max_range: f64,
+    /// Scanner 1 sits this far ahead of the body centre, scanner 2 as far
+    /// behind it, m.
+    pub offset: f64,
+    /// Scan once every this many control steps.
+    pub scan_every: u32,
+}
+
+impl Default for LidarSpec {
+    fn default() -> Self {
+        Self {
+            beams: 684,
+            fov_deg: 240.0,
+            max_range: 4.0,
+            offset: 0.1,
+            scan_every: 1,
+        }
+    }
+}
+
+/// Who hears whom.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CommsSpec {
+    pub graph: Graph,
+    /// A neighbour whose beacon is missing this long is lost (real time), ms.
+    pub lost_after_ms: u64,
+}
+
+impl Default for CommsSpec {
+    fn default() -> Self {
+        Self {
+            graph: Graph::All,
+            lost_after_ms: 500,
+        }
+    }
+}
+
+/// The communication graph.
+#[derive(Debug, Clone, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Graph {
+    /// Everyone hears everyone.
+    All,
+    /// Each vehicle hears the k nearest at the start (and is heard by them).
+    KNearest(usize),
+    /// Explicit undirected links between vehicle ids.
+    Links(Vec<[u32; 2]>),
+}
+
+/// LOS gains and rules (SPEC §2-§3). Lengths in m.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct LosSpec {
+    pub k0: f64,
+    pub k_l: f64,
+    /// Length unit of eq. 3.13 (the listing's centimetre).
+    pub l_u: f64,
+    pub k_p: f64,
+    pub k_s: f64,
+    pub speed_law: SpeedLaw,
+    /// Horizontal distance below which the lower priority yields (eq. 3.15).
+    pub avoid_radius: f64,
+    pub avoidance: bool,
+    /// The leader has reached a goal within this distance.
+    pub goal_tolerance: f64,
+    /// Formation flown in the open.
+    pub formation: String,
+    /// Formation flown through a chokepoint; none: no formation change.
+    pub chokepoint_formation: Option<String>,
+    /// A LiDAR return this close to a known vehicle is that vehicle.
+    pub ignore_radius: f64,
+}
+
+impl Default for LosSpec {
+    fn default() -> Self {
+        Self {
+            k0: 0.05,
+            k_l: 2.0,
+            l_u: 0.01,
+            k_p: 1.0,
+            k_s: 0.01,
+            speed_law: SpeedLaw::Signed,
+            avoid_radius: 0.8,
+            avoidance: true,
+            goal_tolerance: 0.30,
+            formation: "spread".into(),
+            chokepoint_formation: None,
+            ignore_radius: 1.0,
+        }
+    }
+}
+
+/// A named formation: one slot per follower attribute.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FormationSpec {
+    pub name: String,
+    pub slots: Vec<SlotSpec>,
+}
+
+/// Where the follower with `attribute` flies, seen from the leader (eq. 3.4).
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SlotSpec {
+    pub attribute: u32,
+    /// D, m.
+    pub distance: f64,
+    /// ψ, degrees about the leader's local z.
+    pub yaw_deg: f64,
+    /// φ, degrees about the leader's local x.
+    #[serde(default)]
+    pub pitch_deg: f64,
+}
+
+/// One vehicle; its id is its index in the file.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleSpec {
+    pub position: [f64; 3],
+    #[serde(default)]
+    pub role: Role,
+    /// Whether it carries the LiDAR (default: LOS all, containment leaders).
+    pub lidar: Option<bool>,
+}
+
+/// A box obstacle: its centre, size and yaw.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObstacleSpec {
+    /// Corner with the smallest coordinates, m (before yaw).
+    pub min: [f64; 3],
+    /// Corner with the largest coordinates, m (before yaw).
+    pub max: [f64; 3],
+    /// Rotation about the box's vertical axis through its centre, degrees.
+    #[serde(default)]
+    pub yaw_deg: f64,
+}
+
+impl ObstacleSpec {
+    pub fn center(&self) -> [f64; 3] {
+        std::array::from_fn(|i| 0.5 * (self.min[i] + self.max[i]))
+    }
+    pub fn half_extents(&self) -> [f64; 3] {
+        std::array::from_fn(|i| 0.5 * (self.max[i] - self.min[i]))
+    }
+}
+
+/// What is wrong with a scenario file.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    #[error("{file}: {source}")]
+    Read {
+        file: String,
+        source: std::io::Error,
+    },
+    #[error("{file}: {message}")]
+    Parse { file: String, message: String },
+    #[error("{file}:{line}: `{field}`: {message}")]
+    Invalid {
+        file: String,
+        line: usize,
+        field: String,
+        message: String,
+    },
+}
+
+/// A validation finding before the file name and line are attached.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Finding {
+    pub field: String,
+    /// Byte offset in the file of the element concerned, if known.
+    pub at: Option<usize>,
+    pub message: String,
+}
+
+fn finding(field: impl Into<String>, at: Option<usize>, message: impl Into<String>) -> Finding {
+    Finding {
+        field: field.into(),
+        at,
+        message: message.into(),
+    }
+}
+
+impl Scenario {
+    /// Reads, parses and validates `path`.
+    pub fn load(path: &Path) -> Result<Self, ScenarioError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+            file: file.clone(),
+            source,
+        })?;
+        Self::parse(&text, &file)
+    }
+
+    /// Parses and validates scenario `text`; `file` names it in errors.
+    pub fn parse(text: &str, file: &str) -> Result<Self, ScenarioError> {
+        let scenario: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+            file: file.into(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        if let Err(f) = scenario.validate() {
+            let line = f.at.map_or(1, |at| line_of(text, at));
+            return Err(ScenarioError::Invalid {
+                file: file.into(),
+                line,
+                field: f.field,
+                message: f.message,
+            });
+        }
+        Ok(scenario)
+    }
+
+    /// The whole-file checks serde cannot make.
+    pub fn validate(&self) -> Result<(), Finding> {
+        self.validate_rates()?;
+        self.validate_vehicles()?;
+        self.validate_goals()?;
+        self.validate_obstacles()?;
+        self.validate_formations()?;
+        self.validate_graph()?;
+        Ok(())
+    }
+
+    fn validate_rates(&self) -> Result<(), Finding> {
+        positive("dt", self.dt)?;
+        positive("speed", self.speed)?;
+        positive("collision_radius", self.collision_radius)?;
+        positive("lidar.max_range", self.lidar.max_range)?;
+        positive("lidar.fov_deg", self.lidar.fov_deg)?;
+        finite("lidar.offset", self.lidar.offset)?;
+        let l = &self.los;
+        for (name, v) in [
+            ("los.k_l", l.k_l),
+            ("los.l_u", l.l_u),
+            ("los.k_s", l.k_s),
+            ("los.avoid_radius", l.avoid_radius),
+            ("los.goal_tolerance", l.goal_tolerance),
+            ("los.ignore_radius", l.ignore_radius),
+        ] {
+            positive(name, v)?;
+        }
+        finite("los.k0", l.k0)?;
+        finite("los.k_p", l.k_p)?;
+        if self.max_steps == 0 {
+            return Err(finding("max_steps", None, "must be at least 1"));
+        }
+        if !(1..=crate::msg::MAX_BEAMS as u32).contains(&self.lidar.beams) {
+            return Err(finding(
+                "lidar.beams",
+                None,
+                format!("must be 1..={}", crate::msg::MAX_BEAMS),
+            ));
+        }
+        if self.lidar.scan_every == 0 {
+            return Err(finding("lidar.scan_every", None, "must be at least 1"));
+        }
+        Ok(())
+    }
+
+    fn validate_vehicles(&self) -> Result<(), Finding> {
+        let min_vehicles = match self.method {
+            Method::Los => 1,
+            Method::Containment => 4,
+        };
+        if self.vehicles.len() < min_vehicles {
+            return Err(finding(
+                "vehicles",
+                None,
+                format!(
+                    "{} vehicle(s) given, the {:?} method needs at least {min_vehicles}",
+                    self.vehicles.len(),
+                    self.method
+                ),
+            ));
+        }
+        for (i, v) in self.vehicles.iter().enumerate() {
+            let field = format!("vehicles[{i}].position");
+            if !v.get_ref().position.iter().all(|x| x.is_finite()) {
+                return Err(finding(
+                    field,
+                    Some(v.span().start),
+                    "must be finite numbers",
+                ));
+            }
+        }
+        let min_gap = 2.0 * self.collision_radius;
+        for (i, a) in self.vehicles.iter().enumerate() {
+            for (j, b) in self.vehicles.iter().enumerate().skip(i + 1) {
+                let d = distance(&a.get_ref().position, &b.get_ref().position);
+                if d < min_gap {
+                    return Err(finding(
+                        format!("vehicles[{j}].position"),
+                        Some(b.span().start),
+                        format!(
+                            "is {d:.3} m from vehicles[{i}]: closer than two collision radii ({min_gap:.2} m)"
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_goals(&self) -> Result<(), Finding> {
+        let at = Some(self.goals.span().start);
+        let goals = self.goals.get_ref();
+        if goals.is_empty() {
+            return Err(finding("goals", at, "the mission needs at least one goal"));
+        }
+        if goals.len() > crate::msg::MAX_GOALS {
+            return Err(finding(
+                "goals",
+                at,
+                format!("at most {} goals", crate::msg::MAX_GOALS),
+            ));
+        }
+        for (i, g) in goals.iter().enumerate() {
+            if !g.iter().all(|x| x.is_finite()) {
+                return Err(finding(format!("goals[{i}]"), at, "must be finite numbers"));
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_obstacles(&self) -> Result<(), Finding> {
+        for (i, o) in self.obstacles.iter().enumerate() {
+            let at = Some(o.span().start);
+            let b = o.get_ref();
+            let all = b.min.iter().chain(&b.max).chain([&b.yaw_deg]);
+            if !all.into_iter().all(|x| x.is_finite()) {
+                return Err(finding(
+                    format!("obstacles[{i}]"),
+                    at,
+                    "must be finite numbers",
+                ));
+            }
+            if (0..3).any(|k| b.max[k] <= b.min[k]) {
+                return Err(finding(
+                    format!("obstacles[{i}].max"),
+                    at,
+                    "must exceed `min` on every axis",
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_formations(&self) -> Result<(), Finding> {
+        if self.method != Method::Los {
+            return Ok(());
+        }
+        let n = self.vehicles.len() as u32;
+        for (i, f) in self.formations.iter().enumerate() {
+            let at = Some(f.span().start);
+            let spec = f.get_ref();
+            if self.formations[..i]
+                .iter()
+                .any(|g| g.get_ref().name == spec.name)
+            {
+                return Err(finding(
+                    format!("formations[{i}].name"),
+                    at,
+                    format!("formation {:?} is defined twice", spec.name),
+                ));
+            }
+            for attr in 2..=n {
+                let count = spec.slots.iter().filter(|s| s.attribute == attr).count();
+                if count != 1 {
+                    return Err(finding(
+                        format!("formations[{i}].slots"),
+                        at,
+                        format!(
+                            "formation {:?} needs exactly one slot for attribute {attr} (found {count}); \
+                             followers have attributes 2..={n}",
+                            spec.name
+                        ),
+                    ));
+                }
+            }
+            for (k, s) in spec.slots.iter().enumerate() {
+                let field = format!("formations[{i}].slots[{k}]");
+                if !(2..=n).contains(&s.attribute) {
+                    return Err(finding(
+                        field,
+                        at,
+                        format!("attribute {} is not a follower (2..={n})", s.attribute),
+                    ));
+                }
+                if ![s.distance, s.yaw_deg, s.pitch_deg]
+                    .iter()
+                    .all(|x| x.is_finite())
+                    || s.distance <= 0.0
+                {
+                    return Err(finding(field, at, "distance must be > 0 and all finite"));
+                }
+            }
+        }
+        let names = [
+            Some(&self.los.formation),
+            self.los.chokepoint_formation.as_ref(),
+        ];
+        for (field, name) in ["los.formation", "los.chokepoint_formation"]
+            .iter()
+            .zip(names)
+        {
+            if let Some(name) = name
+                && n > 1
+                && self.formation_index(name).is_none()
+            {
+                return Err(finding(
+                    *field,
+                    None,
+                    format!("no formation named {name:?} in [[formations]]"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    fn validate_graph(&self) -> Result<(), Finding> {
+        let n = self.vehicles.len();
+        match &self.comms.graph {
+            Graph::All => Ok(()),
+            Graph::KNearest(k) if *k == 0 || *k >= n.max(2) => Err(finding(
+                "comms.graph.k-nearest",
+                None,
+                format!("k must be 1..{n}"),
+            )),
+            Graph::KNearest(_) => Ok(()),
+            Graph::Links(links) => {
+                for (i, [a, b]) in links.iter().enumerate() {
+                    if *a as usize >= n || *b as usize >= n || a == b {
+                        return Err(finding(
+                            format!("comms.graph.links[{i}]"),
+                            None,
+                            format!("[{a}, {b}] must join two different vehicles below {n}"),
+                        ));
+                    }
+                }
+                Ok(())
+            }
+        }
+    }
+
+    /// Index of the formation named `name`.
+    pub fn formation_index(&self, name: &str) -> Option<usize> {
+        self.formations
+            .iter()
+            .position(|f| f.get_ref().name == name)
+    }
+
+    /// The goals, in order.
+    pub fn goal_list(&self) -> &[[f64; 3]] {
+        self.goals.get_ref()
+    }
+
+    /// Whether vehicle `id` carries the LiDAR.
+    pub fn has_lidar(&self, id: u32) -> bool {
+        let v = self.vehicles[id as usize].get_ref();
+        v.lidar.unwrap_or(match self.method {
+            Method::Los => true,
+            Method::Containment => v.role == Role::Leader,
+        })
+    }
+
+    /// The vehicles `id` hears, by the communication graph (static: computed
+    /// from the initial positions, the same in every process).
+    pub fn neighbours(&self, id: u32) -> Vec<u32> {
+        let n = self.vehicles.len() as u32;
+        match &self.comms.graph {
+            Graph::All => (0..n).filter(|&j| j != id).collect(),
+            Graph::Links(links) => {
+                let mut out: Vec<u32> = links
+                    .iter()
+                    .filter_map(|&[a, b]| match () {
+                        _ if a == id => Some(b),
+                        _ if b == id => Some(a),
+                        _ => None,
+                    })
+                    .collect();
+                out.sort_unstable();
+                out.dedup();
+                out
+            }
+            Graph::KNearest(k) => {
+                let mut out: Vec<u32> = (0..n)
+                    .filter(|&j| j != id && self.nearest(j, *k).contains(&id))
+                    .chain(self.nearest(id, *k))
+                    .collect();
+                out.sort_unstable();
+                out.dedup();
+                out
+            }
+        }
+    }
+
+    /// The `k` vehicles nearest to `id` at the start, ties by id.
+    fn nearest(&self, id: u32, k: usize) -> Vec<u32> {
+        let p = self.vehicles[id as usize].get_ref().position;
+        let mut others: Vec<(f64, u32)> = (0..self.vehicles.len() as u32)
+            .filter(|&j| j != id)
+            .map(|j| {
+                (
+                    distance(&p, &self.vehicles[j as usize].get_ref().position),
+                    j,
+                )
+            })
+            .collect();
+        others.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+        others.into_iter().take(k).map(|(_, j)| j).collect()
+    }
+}
+
+fn positive(field: &str, v: f64) -> Result<(), Finding> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(finding(
+            field,
+            None,
+            format!("must be a positive number, got {v}"),
+        ))
+    }
+}
+
+fn finite(field: &str, v: f64) -> Result<(), Finding> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(finding(field, None, format!("must be finite, got {v}")))
+    }
+}
+
+fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
+    (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
+}
+
+/// 1-based line of byte offset `at` in `text`.
+fn line_of(text: &str, at: usize) -> usize {
+    text[..at.min(text.len())].matches('\n').count() + 1
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+name = "t"
+method = "los"
+dt = 0.05
+speed = 1.0
+goals = [[5.0, 0.0, 2.0]]
+
+[[formations]]
+name = "spread"
+slots = [{ attribute = 2, distance = 1.0, yaw_deg = 180.0 }]
+
+[[vehicles]]
+position = [0.0, 0.0, 2.0]
+
+[[vehicles]]
+position = [-1.0, 0.0, 2.0]
+"#;
+
+    fn err(text: &str) -> String {
+        Scenario::parse(text, "s.toml").unwrap_err().to_string()
+    }
+
+    #[test]
+    fn minimal_scenario_loads() {
+        let s = Scenario::parse(MINIMAL, "s.toml").unwrap();
+        assert_eq!(s.vehicles.len(), 2);
+        assert_eq!(s.neighbours(0), vec![1]);
+        assert!(s.has_lidar(1));
+    }
+
+    #[test]
+    fn unknown_field_is_named_with_its_line() {
+        let e = err(&MINIMAL.replace("speed = 1.0", "speed = 1.0\nsped = 2.0"));
+        assert!(
+            e.contains("s.toml") && e.contains("sped") && e.contains("line 6"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn wrong_type_is_named() {
+        let e = err(&MINIMAL.replace("dt = 0.05", "dt = \"fast\""));
+        assert!(e.contains("dt") && e.contains("line 4"), "{e}");
+    }
+
+    #[test]
+    fn nan_position_names_vehicle_and_line() {
+        let e = err(&MINIMAL.replace("[-1.0, 0.0, 2.0]", "[nan, 0.0, 2.0]"));
+        assert!(
+            e.contains("vehicles[1].position") && e.contains("s.toml:15"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn empty_goal_list_is_refused() {
+        let e = err(&MINIMAL.replace("[[5.0, 0.0, 2.0]]", "[]"));
+        assert!(
+            e.contains("`goals`") && e.contains("at least one goal"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn two_vehicles_at_one_spot_are_refused() {
+        let e = err(&MINIMAL.replace("[-1.0, 0.0, 2.0]", "[0.1, 0.0, 2.0]"));
+        assert!(
+            e.contains("vehicles[1].position") && e.contains("closer"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn missing_vehicles_are_named() {
+        let text: String = MINIMAL.split("[[vehicles]]").next().unwrap().into();
+        let e = err(&text);
+        assert!(e.contains("vehicles"), "{e}");
+    }
+
+    #[test]
+    fn formation_without_a_slot_for_a_follower_is_refused() {
+        let text = format!("{MINIMAL}\n[[vehicles]]\nposition = [-2.0, 0.0, 2.0]\n");
+        let e = err(&text);
+        assert!(e.contains("attribute 3"), "{e}");
+    }
+
+    #[test]
+    fn k_nearest_graph_is_symmetric() {
+        let mut text = MINIMAL.to_string();
+        for x in 2..6 {
+            text.push_str(&format!(
+                "\n[[vehicles]]\nposition = [{}.0, 3.0, 2.0]\n",
+                -x
+            ));
+        }
+        let slots: Vec<String> = (2..=6)
+            .map(|a| format!("{{ attribute = {a}, distance = {a}.0, yaw_deg = 180.0 }}"))
+            .collect();
+        text = text.replace(
+            "slots = [{ attribute = 2, distance = 1.0, yaw_deg = 180.0 }]",
+            &format!("slots = [{}]", slots.join(", ")),
+        );
+        text.push_str("\n[comms]\ngraph = { k-nearest = 2 }\n");
+        let s = Scenario::parse(&text, "s.toml").unwrap();
+        for i in 0..6 {
+            for j in s.neighbours(i) {
+                assert!(s.neighbours(j).contains(&i), "{i} hears {j} but not back");
+            }
+        }
+    }
+}

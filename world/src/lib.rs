@@ -1,0 +1,15 @@
+//! The world process: physics and sensors only — it never decides.
+//!
+//! * [`dynamics`]: vehicle motion models behind one trait;
+//! * [`scene`]: obstacles (parry3d) and contacts;
+//! * [`lidar`]: the two planar scanners of every sensing vehicle;
+//! * [`sim`]: every vehicle's state, pure;
+//! * [`ports`]: its iceoryx2 topics;
+//! * [`stepper`]: the lock-step and real-time clocks.
+
+pub mod dynamics;
+pub mod lidar;
+pub mod ports;
+pub mod scene;
+pub mod sim;
+pub mod stepper;

@@ -1,0 +1,57 @@
+//! `world`: integrates every vehicle and serves its sensors for one run.
+//! Started by `orchestrator up`; see ARCHITECTURE.md.
+
+use std::path::PathBuf;
+
+use anyhow::{Context, Result};
+use clap::Parser;
+use shared::scenario::{ClockMode, Scenario};
+use shared::signal::{self, Termination};
+use world::ports::Ports;
+use world::sim::Sim;
+use world::stepper::{Exit, Stepper};
+
+#[derive(Parser)]
+#[command(about = "swarmpass world: physics and sensors of one run")]
+struct Args {
+    /// Scenario file.
+    #[arg(long)]
+    scenario: PathBuf,
+    /// The run's iceoryx2 config (written by the orchestrator).
+    #[arg(long)]
+    iox_config: PathBuf,
+    /// Overrides the scenario's clock.
+    #[arg(long, value_enum)]
+    clock: Option<ClockMode>,
+}
+
+fn main() -> Result<()> {
+    signal::die_with_parent();
+    tracing_subscriber::fmt()
+        .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
+        .with_writer(std::io::stderr)
+        .init();
+    let args = Args::parse();
+    let term = Termination::install().context("installing signal handlers")?;
+    let scenario = Scenario::load(&args.scenario)?;
+    let cfg = shared::ipc::load_config(&args.iox_config)?;
+    let sim = Sim::new(&scenario);
+    let ports = Ports::open(cfg, &sim).context("opening the world's topics")?;
+    let mut stepper = Stepper::new(sim, ports, term, scenario.lidar.scan_every);
+    stepper.ports.announce_ready()?;
+    if let Err(exit) = stepper.wait_for_start() {
+        tracing::info!(?exit, "stopped before start");
+        return Ok(());
+    }
+    let exit = stepper.run(args.clock.unwrap_or(scenario.clock));
+    tracing::info!(
+        ?exit,
+        step = stepper.sim.step,
+        bad_commands = stepper.bad_commands,
+        "world done"
+    );
+    if exit == Exit::Terminated {
+        std::process::exit(130);
+    }
+    Ok(())
+}

@@ -1,0 +1,188 @@
+//! The world's physics state: every vehicle's body, the scene, the LiDAR.
+//! Pure (no I/O), so the step protocol around it can be tested apart.
+
+use nalgebra::Vector3;
+use shared::msg::{self, LidarScan, RecordFlags, VehicleFlags, VehicleRecord, VehicleState};
+use shared::scenario::{DynamicsKind, Scenario};
+
+use crate::dynamics::{Dynamics, Kinematic};
+use crate::lidar::Lidar;
+use crate::scene::{Contact, Scene, contacts};
+
+/// One vehicle as the world sees it.
+pub struct Vehicle {
+    pub id: u32,
+    body: Box<dyn Dynamics>,
+    pub has_lidar: bool,
+    /// Its agent takes part in the lock-step.
+    pub live: bool,
+    /// It touched something and is down; it no longer moves or is seen.
+    pub crashed: bool,
+    /// The setpoint it flies until the next command.
+    pub command: Vector3<f64>,
+    /// Stamp of the last command received, with its arrival time.
+    pub last_command: Option<(msg::Stamp, u64)>,
+    pub contact: Option<Contact>,
+}
+
+impl Vehicle {
+    pub fn body(&self) -> &dyn Dynamics {
+        self.body.as_ref()
+    }
+}
+
+/// Every vehicle plus the static scene.
+pub struct Sim {
+    pub vehicles: Vec<Vehicle>,
+    pub scene: Scene,
+    pub lidar: Lidar,
+    pub radius: f64,
+    pub dt: f64,
+    pub step: u64,
+}
+
+impl Sim {
+    pub fn new(s: &Scenario) -> Self {
+        let obstacles: Vec<_> = s.obstacles.iter().map(|o| o.get_ref().clone()).collect();
+        let vehicles = s
+            .vehicles
+            .iter()
+            .enumerate()
+            .map(|(i, v)| Vehicle {
+                id: i as u32,
+                body: body(s.dynamics, msg::v3(v.get_ref().position)),
+                has_lidar: s.has_lidar(i as u32),
+                live: true,
+                crashed: false,
+                command: Vector3::zeros(),
+                last_command: None,
+                contact: None,
+            })
+            .collect();
+        Self {
+            vehicles,
+            scene: Scene::new(&obstacles),
+            lidar: Lidar::new(&s.lidar),
+            radius: s.collision_radius,
+            dt: s.dt,
+            step: 0,
+        }
+    }
+
+    pub fn t(&self) -> f64 {
+        self.step as f64 * self.dt
+    }
+
+    /// Vehicles in the scene (not crashed) by id.
+    fn present(&self) -> Vec<Option<Vector3<f64>>> {
+        self.vehicles
+            .iter()
+            .map(|v| (!v.crashed).then(|| v.body.position()))
+            .collect()
+    }
+
+    /// The state the world serves vehicle `i` at the current step.
+    pub fn state(&self, i: usize) -> VehicleState {
+        let v = &self.vehicles[i];
+        let q = v.body.attitude();
+        VehicleState {
+            stamp: msg::Stamp::now(self.step),
+            id: v.id,
+            flags: if v.crashed { VehicleFlags::CRASHED } else { 0 },
+            t: self.t(),
+            position: msg::a3(&v.body.position()),
+            velocity: msg::a3(&v.body.velocity()),
+            attitude: [q.w, q.i, q.j, q.k],
+            body_rates: msg::a3(&v.body.body_rates()),
+        }
+    }
+
+    /// Vehicle `i`'s LiDAR scan at the current step into `out`.
+    pub fn scan(&self, i: usize, out: &mut LidarScan) {
+        let v = &self.vehicles[i];
+        let others: Vec<Vector3<f64>> = self
+            .present()
+            .into_iter()
+            .enumerate()
+            .filter_map(|(j, p)| p.filter(|_| j != i))
+            .collect();
+        let yaw = v.body.attitude().euler_angles().2;
+        out.stamp = msg::Stamp::now(self.step);
+        out.id = v.id;
+        out.beams = self.lidar.beams() as u32;
+        out.max_range = self.lidar.max_range();
+        let p = v.body.position();
+        self.lidar
+            .scan(&self.scene, &p, yaw, &others, self.radius, &mut out.ranges);
+    }
+
+    /// Detects contacts at the current step; newly crashed vehicles stop.
+    /// Returns the ids that crashed at this step.
+    pub fn detect_contacts(&mut self) -> Vec<(u32, Contact)> {
+        let found = contacts(&self.scene, &self.present(), self.radius);
+        let mut new = Vec::new();
+        for (v, c) in self.vehicles.iter_mut().zip(found) {
+            v.contact = c;
+            if let Some(c) = c
+                && !v.crashed
+            {
+                new.push((v.id, c));
+            }
+        }
+        for &(id, _) in &new {
+            let v = &mut self.vehicles[id as usize];
+            v.crashed = true;
+            v.command = Vector3::zeros();
+        }
+        new
+    }
+
+    /// The record of vehicle `i` at the current step.
+    pub fn record(&self, i: usize) -> VehicleRecord {
+        let v = &self.vehicles[i];
+        let q = v.body.attitude();
+        let p = v.body.position();
+        let answered = v.last_command.is_some_and(|(s, _)| s.step == self.step);
+        let flags = [
+            (v.live, RecordFlags::LIVE),
+            (v.crashed, RecordFlags::CRASHED),
+            (answered, RecordFlags::ANSWERED),
+        ]
+        .iter()
+        .filter(|(on, _)| *on)
+        .fold(0, |acc, (_, bit)| acc | bit);
+        VehicleRecord {
+            id: v.id,
+            flags,
+            contact: match v.contact {
+                None => msg::CONTACT_NONE,
+                Some(Contact::Obstacle) => msg::CONTACT_OBSTACLE,
+                Some(Contact::Vehicle(j)) => j,
+            },
+            _pad: 0,
+            position: msg::a3(&p),
+            velocity: msg::a3(&v.body.velocity()),
+            attitude: [q.w, q.i, q.j, q.k],
+            command: msg::a3(&v.command),
+            motor_speeds: v.body.motor_speeds(),
+            obstacle_clearance: self.scene.distance(&p) - self.radius,
+            command_received_ns: v.last_command.map_or(0, |(_, at)| at),
+            command_sent_ns: v.last_command.map_or(0, |(s, _)| s.sent_ns),
+        }
+    }
+
+    /// Integrates every vehicle in the scene over one control period.
+    pub fn integrate(&mut self) {
+        let dt = self.dt;
+        for v in self.vehicles.iter_mut().filter(|v| !v.crashed) {
+            v.body.step(&v.command, &Vector3::zeros(), dt);
+        }
+        self.step += 1;
+    }
+}
+
+fn body(kind: DynamicsKind, p: Vector3<f64>) -> Box<dyn Dynamics> {
+    match kind {
+        DynamicsKind::Kinematic => Box::new(Kinematic::new(p)),
+    }
+}

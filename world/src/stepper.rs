@@ -1,0 +1,232 @@
+//! The world's clock: lock-step (advance only when every live agent has
+//! answered the step) or real-time (fixed period, latest command wins).
+
+use std::time::{Duration, Instant};
+
+use shared::ipc::{self, wake};
+use shared::msg::RunCommand;
+use shared::scenario::ClockMode;
+use shared::signal::Termination;
+use shared::topic::{RECORDER_WINDOW, node_name};
+
+use crate::ports::{Arrival, Ports};
+use crate::sim::Sim;
+
+/// How long one wait may block before the world re-checks liveness and
+/// signals: bounds how long a dead agent can hold the lock-step.
+const SLICE: Duration = Duration::from_millis(50);
+
+/// Why the world stopped.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Exit {
+    /// The orchestrator said stop.
+    Stopped,
+    /// SIGINT/SIGTERM.
+    Terminated,
+    /// Every agent is gone.
+    NoAgents,
+}
+
+pub struct Stepper {
+    pub sim: Sim,
+    pub ports: Ports,
+    pub term: Termination,
+    scan_every: u64,
+    arrivals: Vec<Arrival>,
+    /// Commands discarded for non-finite numbers.
+    pub bad_commands: u64,
+}
+
+impl Stepper {
+    pub fn new(sim: Sim, ports: Ports, term: Termination, scan_every: u32) -> Self {
+        Self {
+            sim,
+            ports,
+            term,
+            scan_every: scan_every as u64,
+            arrivals: Vec::new(),
+            bad_commands: 0,
+        }
+    }
+
+    /// Waits for the orchestrator's start.
+    pub fn wait_for_start(&mut self) -> Result<(), Exit> {
+        loop {
+            match self.ports.control() {
+                Some(RunCommand::Start) => return Ok(()),
+                Some(RunCommand::Stop) => return Err(Exit::Stopped),
+                None => {}
+            }
+            self.check_signals()?;
+            self.ports.inbox.wait(SLICE);
+        }
+    }
+
+    pub fn run(&mut self, clock: ClockMode) -> Exit {
+        let result = match clock {
+            ClockMode::Lockstep => self.lockstep(),
+            ClockMode::Realtime => self.realtime(),
+        };
+        result.err().unwrap_or(Exit::Stopped)
+    }
+
+    fn check_signals(&self) -> Result<(), Exit> {
+        if self.term.requested() {
+            return Err(Exit::Terminated);
+        }
+        Ok(())
+    }
+
+    fn check_control(&self) -> Result<(), Exit> {
+        self.check_signals()?;
+        match self.ports.control() {
+            Some(RunCommand::Stop) => Err(Exit::Stopped),
+            _ => Ok(()),
+        }
+    }
+
+    fn publish_sensors(&mut self) {
+        let with_scan = self.sim.step.is_multiple_of(self.scan_every);
+        for i in 0..self.sim.vehicles.len() {
+            if self.sim.vehicles[i].live {
+                self.ports.publish_sensors(&self.sim, i, with_scan);
+            }
+        }
+    }
+
+    /// Applies the commands that arrived; in lock-step only those that
+    /// answer the current step count as answers.
+    fn take_commands(&mut self) {
+        self.arrivals.clear();
+        self.ports.drain_commands(&mut self.arrivals);
+        for a in self.arrivals.drain(..) {
+            if !a.command.is_sane() {
+                self.bad_commands += 1;
+                tracing::warn!(
+                    agent = a.index,
+                    "discarded a command with non-finite numbers"
+                );
+                continue;
+            }
+            let v = &mut self.sim.vehicles[a.index];
+            if v.crashed || !v.live {
+                continue;
+            }
+            v.command = shared::msg::v3(a.command.velocity);
+            v.last_command = Some((a.command.stamp, a.at_ns));
+        }
+    }
+
+    fn all_answered(&self) -> bool {
+        let step = self.sim.step;
+        self.sim
+            .vehicles
+            .iter()
+            .filter(|v| v.live && !v.crashed)
+            .all(|v| v.last_command.is_some_and(|(s, _)| s.step == step))
+    }
+
+    /// Drops vehicles whose agent node is dead or gone from the lock-step;
+    /// their bodies leave the scene (SPEC §7: leader loss).
+    fn drop_dead_agents(&mut self) -> Result<(), Exit> {
+        let nodes = ipc::node_liveness(&self.ports.cfg);
+        for v in self.sim.vehicles.iter_mut().filter(|v| v.live) {
+            if !ipc::is_alive(&nodes, &node_name::agent(v.id)) {
+                tracing::warn!(
+                    agent = v.id,
+                    step = self.sim.step,
+                    "agent lost: dropped from lock-step"
+                );
+                v.live = false;
+                v.crashed = true;
+                v.command = nalgebra::Vector3::zeros();
+            }
+        }
+        if self.sim.vehicles.iter().all(|v| !v.live) {
+            return Err(Exit::NoAgents);
+        }
+        Ok(())
+    }
+
+    fn finish_step(&mut self) {
+        let crashed = self.sim.detect_contacts();
+        for (id, c) in &crashed {
+            tracing::warn!(vehicle = id, contact = ?c, step = self.sim.step, "collision");
+        }
+        let contacts = self
+            .sim
+            .vehicles
+            .iter()
+            .filter(|v| v.contact.is_some())
+            .count();
+        self.ports.publish_telemetry(&self.sim, contacts as u32);
+        self.sim.integrate();
+    }
+
+    fn lockstep(&mut self) -> Result<(), Exit> {
+        loop {
+            self.check_control()?;
+            self.publish_sensors();
+            self.await_commands()?;
+            self.finish_step();
+            self.await_recorder()?;
+        }
+    }
+
+    fn await_commands(&mut self) -> Result<(), Exit> {
+        loop {
+            self.take_commands();
+            if self.all_answered() {
+                return Ok(());
+            }
+            let woke = self.ports.inbox.wait(SLICE);
+            self.check_control()?;
+            if woke == 0 || woke & (1 << wake::PEER_DIED) != 0 {
+                self.drop_dead_agents()?;
+            }
+        }
+    }
+
+    /// Keeps the world at most [`RECORDER_WINDOW`] steps ahead of the
+    /// recorder, so its buffers never overflow and no step goes unrecorded.
+    fn await_recorder(&mut self) -> Result<(), Exit> {
+        let mut stored = None;
+        loop {
+            stored = self.ports.recorder_progress().or(stored);
+            let behind = stored.map_or(self.sim.step, |s| self.sim.step.saturating_sub(s + 1));
+            if behind <= RECORDER_WINDOW {
+                return Ok(());
+            }
+            self.ports.inbox.wait(SLICE);
+            self.check_control()?;
+        }
+    }
+
+    fn realtime(&mut self) -> Result<(), Exit> {
+        let period = Duration::from_secs_f64(self.sim.dt);
+        let mut next = Instant::now();
+        let mut last_liveness = Instant::now();
+        loop {
+            self.check_control()?;
+            self.publish_sensors();
+            next += period;
+            while let Some(left) = next.checked_duration_since(Instant::now()) {
+                let woke = self.ports.inbox.wait(left);
+                self.take_commands();
+                self.check_control()?;
+                if woke & (1 << wake::PEER_DIED) != 0 {
+                    self.drop_dead_agents()?;
+                }
+            }
+            if last_liveness.elapsed() > SLICE * 2 {
+                self.drop_dead_agents()?;
+                last_liveness = Instant::now();
+            }
+            self.finish_step();
+            // A world that fell behind does not try to catch up in a burst.
+            if Instant::now() > next + period {
+                next = Instant::now();
+            }
+        }
+    }
+}
