@@ -1,1 +1,186 @@
+//! Helpers for the end-to-end tests: build the binaries, fly a scenario as
+//! real processes, read back its run directory.
 
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+use serde::Deserialize;
+
+/// The workspace root.
+pub fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .parent()
+        .unwrap()
+        .to_path_buf()
+}
+
+/// The folder holding `orchestrator`, `world` and `agent`, built once per
+/// test binary with the same profile as the tests.
+pub fn bin_dir() -> &'static Path {
+    static DIR: OnceLock<PathBuf> = OnceLock::new();
+    DIR.get_or_init(|| {
+        // target/<profile>/deps/<test> -> target/<profile>
+        let exe = std::env::current_exe().unwrap();
+        let dir = exe.parent().unwrap().parent().unwrap().to_path_buf();
+        let profile = dir.file_name().unwrap().to_str().unwrap().to_string();
+        let mut cargo = Command::new(env!("CARGO"));
+        cargo
+            .current_dir(root())
+            .args(["build", "--workspace", "--bins"]);
+        if profile == "release" {
+            cargo.arg("--release");
+        }
+        let status = cargo.status().expect("running cargo build");
+        assert!(status.success(), "cargo build --workspace --bins failed");
+        dir
+    })
+}
+
+/// One row of `trace.csv`.
+#[derive(Debug, Clone, Deserialize)]
+pub struct Row {
+    pub step: u64,
+    pub t: f64,
+    pub id: u32,
+    pub attribute: u32,
+    pub formation: String,
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+    pub vx: f64,
+    pub vy: f64,
+    pub vz: f64,
+    pub cmd_x: f64,
+    pub cmd_y: f64,
+    pub cmd_z: f64,
+    pub tracking_error: f64,
+}
+
+/// A finished `orchestrator up`.
+pub struct Run {
+    pub dir: PathBuf,
+    pub output: Output,
+    pub summary: serde_json::Value,
+    pub rows: Vec<Row>,
+}
+
+impl Run {
+    pub fn outcome(&self) -> &str {
+        self.summary["outcome"].as_str().unwrap_or("")
+    }
+
+    /// Rows of vehicle `id`, in step order.
+    pub fn of(&self, id: u32) -> Vec<&Row> {
+        self.rows.iter().filter(|r| r.id == id).collect()
+    }
+
+    /// Rows of step `step`.
+    pub fn at(&self, step: u64) -> Vec<&Row> {
+        self.rows.iter().filter(|r| r.step == step).collect()
+    }
+
+    pub fn events(&self, kind: &str) -> Vec<&serde_json::Value> {
+        self.summary["events"]
+            .as_array()
+            .map(|a| a.iter().filter(|e| e["kind"] == kind).collect())
+            .unwrap_or_default()
+    }
+
+    pub fn pids(&self) -> Vec<u32> {
+        let agents = self.summary["agents"].as_array().unwrap();
+        let mut pids: Vec<u32> = agents
+            .iter()
+            .map(|a| a["pid"].as_u64().unwrap() as u32)
+            .collect();
+        pids.push(self.summary["world_pid"].as_u64().unwrap() as u32);
+        pids
+    }
+
+    pub fn stderr(&self) -> String {
+        String::from_utf8_lossy(&self.output.stderr).into_owned()
+    }
+}
+
+/// A fresh run directory for `name` under the target folder.
+pub fn run_dir(name: &str) -> PathBuf {
+    let dir = root()
+        .join("target")
+        .join("test-runs")
+        .join(format!("{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// `orchestrator <args>` from the workspace root.
+pub fn orchestrator(args: &[&str]) -> Output {
+    Command::new(bin_dir().join("orchestrator"))
+        .current_dir(root())
+        .env("RUST_LOG", "warn")
+        .args(args)
+        .output()
+        .expect("running the orchestrator")
+}
+
+/// Flies `scenario` (relative to the workspace root) to its end.
+pub fn up(scenario: &str, name: &str, extra: &[&str]) -> Run {
+    let dir = run_dir(name);
+    let d = dir.display().to_string();
+    let mut args = vec!["up", scenario, "--out", &d];
+    args.extend_from_slice(extra);
+    let output = orchestrator(&args);
+    let summary_text = std::fs::read_to_string(dir.join("summary.json")).unwrap_or_else(|_| {
+        panic!(
+            "no summary.json in {d}\nstdout:\n{}\nstderr:\n{}",
+            String::from_utf8_lossy(&output.stdout),
+            String::from_utf8_lossy(&output.stderr)
+        )
+    });
+    let summary = serde_json::from_str(&summary_text).unwrap();
+    let rows = csv::Reader::from_path(dir.join("trace.csv"))
+        .unwrap()
+        .deserialize()
+        .collect::<Result<Vec<Row>, _>>()
+        .unwrap();
+    Run {
+        dir,
+        output,
+        summary,
+        rows,
+    }
+}
+
+/// Whether a process with `pid` still exists (zombies count as gone).
+pub fn alive(pid: u32) -> bool {
+    match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
+        Ok(stat) => !stat
+            .rsplit(')')
+            .next()
+            .unwrap_or("")
+            .trim_start()
+            .starts_with('Z'),
+        Err(_) => false,
+    }
+}
+
+/// Processes whose command line mentions `needle`.
+pub fn processes_mentioning(needle: &str) -> Vec<u32> {
+    let mut out = Vec::new();
+    for entry in std::fs::read_dir("/proc").unwrap().flatten() {
+        let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
+            continue;
+        };
+        if let Ok(cmd) = std::fs::read(entry.path().join("cmdline"))
+            && String::from_utf8_lossy(&cmd).contains(needle)
+            && alive(pid)
+        {
+            out.push(pid);
+        }
+    }
+    out
+}
+
+/// Horizontal distance between two rows.
+pub fn dist_xy(a: &Row, b: &Row) -> f64 {
+    ((a.x - b.x).powi(2) + (a.y - b.y).powi(2)).sqrt()
+}

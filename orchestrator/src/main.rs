@@ -1,6 +1,7 @@
 //! `orchestrator`: launches swarms, publishes their missions, records them.
 //! It computes no control input. See ARCHITECTURE.md.
 
+mod cleanup;
 mod ground;
 mod launch;
 mod recorder;

@@ -46,6 +46,7 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
     let scenario_copy = dir.join("scenario.toml");
     std::fs::copy(&args.scenario, &scenario_copy)
         .context("copying the scenario into the run directory")?;
+    crate::cleanup::stale_runs();
     let prefix = format!("swarmpass_{}_", std::process::id());
     let cfg = shared::ipc::run_config(&prefix)?;
     let cfg_path = shared::ipc::write_config(&cfg, &dir)?;

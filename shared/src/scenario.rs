@@ -315,7 +315,8 @@ impl Scenario {
             message: e.to_string().trim_end().to_string(),
         })?;
         if let Err(f) = scenario.validate() {
-            let line = f.at.map_or(1, |at| line_of(text, at));
+            let line =
+                f.at.map_or(1, |at| line_of(text, field_offset(text, at, &f.field)));
             return Err(ScenarioError::Invalid {
                 file: file.into(),
                 line,
@@ -651,6 +652,18 @@ fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
 }
 
+/// Where the leaf key of `field` (e.g. `position` of `vehicles[2].position`)
+/// is written, searching from the element's start `at`; else `at`.
+fn field_offset(text: &str, at: usize, field: &str) -> usize {
+    let leaf = field.rsplit('.').next().unwrap_or(field);
+    let leaf = leaf.split('[').next().unwrap_or(leaf);
+    if leaf.is_empty() || !field.contains('.') {
+        return at;
+    }
+    let window = &text[at.min(text.len())..(at + 2000).min(text.len())];
+    window.find(leaf).map_or(at, |i| at + i)
+}
+
 /// 1-based line of byte offset `at` in `text`.
 fn line_of(text: &str, at: usize) -> usize {
     text[..at.min(text.len())].matches('\n').count() + 1
@@ -709,7 +722,7 @@ position = [-1.0, 0.0, 2.0]
     fn nan_position_names_vehicle_and_line() {
         let e = err(&MINIMAL.replace("[-1.0, 0.0, 2.0]", "[nan, 0.0, 2.0]"));
         assert!(
-            e.contains("vehicles[1].position") && e.contains("s.toml:15"),
+            e.contains("vehicles[1].position") && e.contains("s.toml:16"),
             "{e}"
         );
     }

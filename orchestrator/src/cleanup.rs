@@ -1,0 +1,59 @@
+//! Leftovers of runs whose orchestrator died (SIGKILL, power loss): their
+//! children died with them (PR_SET_PDEATHSIG), but iceoryx2 resources stay
+//! until someone removes them. `up` does, before it starts.
+
+use std::path::Path;
+
+/// Run prefixes are `swarmpass_<orchestrator pid>_`.
+fn dead_prefix(name: &str) -> Option<String> {
+    let rest = name.strip_prefix("swarmpass_")?;
+    let pid: i32 = rest.split('_').next()?.parse().ok()?;
+    // SAFETY: signal 0 only checks whether the pid exists.
+    let alive = pid == std::process::id() as i32 || unsafe { libc::kill(pid, 0) } == 0;
+    (!alive).then(|| format!("swarmpass_{pid}_"))
+}
+
+fn entries(dir: &Path) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.file_name().to_string_lossy().into_owned())
+                .collect()
+        })
+        .unwrap_or_default()
+}
+
+/// Removes what runs of dead orchestrators left behind; returns how many
+/// runs it cleaned.
+pub fn stale_runs() -> usize {
+    let root = Path::new("/tmp/iceoryx2");
+    let dirs = [
+        root.join("nodes"),
+        root.join("services"),
+        Path::new("/dev/shm").to_path_buf(),
+    ];
+    let mut prefixes: Vec<String> = dirs
+        .iter()
+        .flat_map(|d| entries(d))
+        .filter_map(|n| dead_prefix(&n))
+        .collect();
+    prefixes.sort();
+    prefixes.dedup();
+    for prefix in &prefixes {
+        // iceoryx2's own cleanup first: it knows every resource of a node.
+        if let Ok(cfg) = shared::ipc::run_config(prefix) {
+            let _ = shared::ipc::node_liveness(&cfg);
+        }
+        for d in &dirs {
+            for name in entries(d)
+                .into_iter()
+                .filter(|n| n.starts_with(prefix.as_str()))
+            {
+                let p = d.join(&name);
+                let _ = std::fs::remove_file(&p).or_else(|_| std::fs::remove_dir_all(&p));
+            }
+        }
+        tracing::info!(prefix, "cleaned up a dead run");
+    }
+    prefixes.len()
+}
