@@ -57,6 +57,41 @@ pub fn unexplained(
         .collect()
 }
 
+/// Width of the free corridor along `heading` from `origin`, from obstacle
+/// points up to `lookahead` ahead (beyond the thesis: SPEC §7 chooses from the
+/// measured gap): the nearest point left of the path line plus the nearest
+/// right of it. `None`: nothing ahead. One side only: that side's distance
+/// counts twice (the corridor is at most symmetric about the path).
+pub fn corridor_width(
+    points: &[Vector2<f64>],
+    origin: &Vector2<f64>,
+    heading: &Vector2<f64>,
+    lookahead: f64,
+) -> Option<f64> {
+    let h = heading.try_normalize(1e-12)?;
+    let left_normal = Vector2::new(-h.y, h.x);
+    let (mut left, mut right) = (f64::INFINITY, f64::INFINITY);
+    for q in points {
+        let d = q - origin;
+        let along = d.dot(&h);
+        if along <= 0.0 || along > lookahead {
+            continue;
+        }
+        let lateral = d.dot(&left_normal);
+        if lateral >= 0.0 {
+            left = left.min(lateral);
+        } else {
+            right = right.min(-lateral);
+        }
+    }
+    match (left.is_finite(), right.is_finite()) {
+        (true, true) => Some(left + right),
+        (true, false) => Some(2.0 * left),
+        (false, true) => Some(2.0 * right),
+        (false, false) => None,
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -110,6 +145,25 @@ mod tests {
         let ev = unexplained(&pts, &[neighbour], None, 1.0);
         assert_eq!(ev.len(), 1);
         assert!(ev[0].x > 1.9);
+    }
+
+    #[test]
+    fn corridor_between_two_walls_is_their_distance() {
+        // Wall faces at y = 0.35 and y = −0.65, 2 m ahead: a 1.0 m gap.
+        let pts: Vec<Vector2<f64>> = (0..20)
+            .flat_map(|i| {
+                let y = 0.35 + i as f64 * 0.1;
+                [
+                    Vector2::new(2.0, y),
+                    Vector2::new(2.0, -0.65 - i as f64 * 0.1),
+                ]
+            })
+            .collect();
+        let w = corridor_width(&pts, &Vector2::new(-1.0, -0.15), &Vector2::x(), 4.0).unwrap();
+        assert!((w - 1.0).abs() < 1e-9, "{w}");
+        // Behind us or beyond the look-ahead does not count.
+        assert!(corridor_width(&pts, &Vector2::new(3.0, -0.15), &Vector2::x(), 4.0).is_none());
+        assert!(corridor_width(&pts, &Vector2::new(-3.0, -0.15), &Vector2::x(), 4.0).is_none());
     }
 
     #[test]

@@ -3,12 +3,12 @@
 //! velocity this vehicle flies — all from its own sensors and beacons.
 
 use nalgebra::Vector3;
-use shared::msg::{Beacon, BeaconFlags, LidarScan};
+use shared::msg::{Beacon, BeaconFlags, Failure, LidarScan};
 use shared::scenario::{LosSpec, Scenario};
 
 use crate::attribute::{Assignment, Attribute, assign_by_distance};
 use crate::avoidance::{Other, yield_velocity};
-use crate::chokepoint::{Mount, unexplained};
+use crate::chokepoint::{Mount, corridor_width, unexplained};
 use crate::formation::{FormationId, Formations};
 use crate::los::{Gains, follower_velocity, slot_offset, tracking_vector};
 use crate::method::{Method, Own};
@@ -29,6 +29,12 @@ pub struct LeaderFollower {
     holding: bool,
     avoiding: bool,
     sees_obstacle: bool,
+    /// Free corridor ahead measured at this step, m.
+    gap: Option<f64>,
+    /// Narrowest corridor a single vehicle passes: 2 radii + 0.1 m.
+    needed: f64,
+    lookahead: f64,
+    failed: Option<(Failure, String)>,
     heading: Option<Vector3<f64>>,
     tracking_error: f64,
 }
@@ -57,6 +63,10 @@ impl LeaderFollower {
             holding: false,
             avoiding: false,
             sees_obstacle: false,
+            gap: None,
+            needed: 2.0 * s.collision_radius + 0.1,
+            lookahead: s.lidar.max_range,
+            failed: None,
             heading: None,
             tracking_error: 0.0,
         }
@@ -152,6 +162,12 @@ impl LeaderFollower {
         follower_velocity(&l, &v_l, &heading, &self.gains)
     }
 
+    /// Stops for good: the mission cannot be flown from here.
+    fn give_up(&mut self, own: &Own, f: Failure, why: String) {
+        tracing::error!(agent = own.id, step = own.step, "{}: {why}", f.describe());
+        self.failed = Some((f, why));
+    }
+
     fn avoid(&mut self, own: &Own, me: Attribute, n: &Neighbours, v: Vector3<f64>) -> Vector3<f64> {
         self.avoiding = false;
         if !self.spec.avoidance {
@@ -192,8 +208,11 @@ impl Method for LeaderFollower {
         let returns = mount.returns(scan, &own.position, own.yaw);
         // The goal marker is not an obstacle (listing A.3).
         let goal = goals.get(self.goal_index);
-        self.sees_obstacle =
-            !unexplained(&returns, &known, goal, self.spec.ignore_radius).is_empty();
+        let evidence = unexplained(&returns, &known, goal, self.spec.ignore_radius);
+        self.sees_obstacle = !evidence.is_empty();
+        let heading = goal.map(|g| (g - own.position).xy());
+        self.gap =
+            heading.and_then(|h| corridor_width(&evidence, &own.position.xy(), &h, self.lookahead));
     }
 
     fn beacon(&self, own: &Own) -> Beacon {
@@ -202,6 +221,7 @@ impl Method for LeaderFollower {
             (self.done, BeaconFlags::DONE),
             (self.holding, BeaconFlags::HOLDING),
             (self.avoiding, BeaconFlags::AVOIDING),
+            (self.failed.is_some(), BeaconFlags::FAILED),
         ]
         .iter()
         .filter(|(on, _)| *on)
@@ -217,6 +237,8 @@ impl Method for LeaderFollower {
             velocity: shared::msg::a3(&own.velocity),
             tracking_error: self.tracking_error,
             scale: 1.0,
+            gap_m: self.gap.unwrap_or(f64::INFINITY),
+            failure: self.failed.as_ref().map_or(0, |(f, _)| *f as u32),
             ..Default::default()
         }
     }
@@ -240,7 +262,18 @@ impl Method for LeaderFollower {
             self.on_goal_reached(own, n, goals);
             return Vector3::zeros();
         }
+        if self.failed.is_some() {
+            return Vector3::zeros();
+        }
         if me.is_leader() {
+            if let Some(gap) = self.gap.filter(|g| *g < self.needed) {
+                self.give_up(
+                    own,
+                    Failure::GapTooNarrow,
+                    format!("gap {gap:.2} m ahead, the swarm needs {:.2} m", self.needed),
+                );
+                return Vector3::zeros();
+            }
             self.formation = self.leader_formation(n);
             self.tracking_error = 0.0;
             return self.speed * (goal - own.position).normalize();
@@ -253,6 +286,6 @@ impl Method for LeaderFollower {
     }
 
     fn failure(&self) -> Option<&str> {
-        None
+        self.failed.as_ref().map(|(_, why)| why.as_str())
     }
 }

@@ -67,6 +67,18 @@ const HEADER: [&str; 15] = [
     "tracking_error",
 ];
 
+/// What an agent that gave up says about why, from its beacon.
+fn give_up_reason(b: &Beacon) -> String {
+    match msg::Failure::from_code(b.failure) {
+        Some(msg::Failure::GapTooNarrow) => format!(
+            "agent {} stopped the swarm: the gap ahead is {:.2} m, narrower than the swarm can pass",
+            b.id, b.gap_m
+        ),
+        Some(f) => format!("agent {} gave up: {}", b.id, f.describe()),
+        None => format!("agent {} gave up (see its log)", b.id),
+    }
+}
+
 impl Recorder {
     pub fn new(
         run_dir: &Path,
@@ -315,10 +327,7 @@ impl Recorder {
         let verdict = if !any_live {
             Some(Verdict::Failed("every agent was lost".into()))
         } else if let Some(b) = living.iter().find(|b| b.flags & BeaconFlags::FAILED != 0) {
-            Some(Verdict::Failed(format!(
-                "agent {} gave up (see its log)",
-                b.id
-            )))
+            Some(Verdict::Failed(give_up_reason(b)))
         } else if !living.is_empty()
             && living.iter().all(|b| b.flags & BeaconFlags::DONE != 0)
             && self.goals_reached >= self.goal_count

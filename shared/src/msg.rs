@@ -147,6 +147,46 @@ pub struct Beacon {
     pub reference_heading: f64,
     /// Lateral scale of the formation in force (1 = default).
     pub scale: f64,
+    /// Width of the free corridor ahead measured by this agent's LiDAR, m
+    /// (infinity: nothing measured).
+    pub gap_m: f64,
+    /// Why the agent gave up ([`Failure`] as a number; 0 = it did not).
+    pub failure: u32,
+}
+
+/// Why an agent gave up on the mission (with [`BeaconFlags::FAILED`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u32)]
+pub enum Failure {
+    /// The measured gap is narrower than the swarm can pass.
+    GapTooNarrow = 1,
+    /// Too few leaders are left to enclose the followers (containment).
+    TooFewLeaders = 2,
+    /// A follower has no path from any leader left (containment).
+    FollowerCutOff = 3,
+    /// The method cannot go on for another reason (see the agent's log).
+    Other = 99,
+}
+
+impl Failure {
+    pub fn from_code(code: u32) -> Option<Self> {
+        Some(match code {
+            1 => Self::GapTooNarrow,
+            2 => Self::TooFewLeaders,
+            3 => Self::FollowerCutOff,
+            99 => Self::Other,
+            _ => return None,
+        })
+    }
+
+    pub fn describe(self) -> &'static str {
+        match self {
+            Self::GapTooNarrow => "the gap ahead is narrower than the swarm can pass",
+            Self::TooFewLeaders => "fewer than 3 leaders are left",
+            Self::FollowerCutOff => "a follower has no path from any leader",
+            Self::Other => "the method cannot go on (see the agent's log)",
+        }
+    }
 }
 
 /// Bits of [`Beacon::flags`].
@@ -348,6 +388,7 @@ impl Beacon {
             && self.tracking_error.is_finite()
             && self.reference_heading.is_finite()
             && self.scale.is_finite()
+            && !self.gap_m.is_nan()
             && self.attribute <= max_attribute
     }
 }
