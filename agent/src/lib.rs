@@ -18,6 +18,10 @@
 pub mod attribute;
 pub mod avoidance;
 pub mod chokepoint;
+/// Formation-containment control laws, pure (thesis ch. 5-6).
+pub mod containment;
+/// The containment method's decisions for one agent.
+pub mod containment_method;
 pub mod formation;
 pub mod iox;
 pub mod leader_follower;

@@ -143,9 +143,10 @@ mod tests {
             yaw: PI,
             pitch: PI / 2.0,
         };
-        // Behind the leader, then a quarter turn about x_l = −e_y: up.
+        // Behind the leader (−e_x), then a quarter turn about x_l = −e_y,
+        // which takes −e_x to −e_z: below it.
         let d = slot_offset(&slot, &Vector3::x());
-        assert_relative_eq!(d, Vector3::new(0.0, 0.0, 1.0), epsilon = 1e-12);
+        assert_relative_eq!(d, Vector3::new(0.0, 0.0, -1.0), epsilon = 1e-12);
     }
 
     #[test]

@@ -3,6 +3,8 @@
 //! the clock ([`clock`]) and signal handling ([`signal`]).
 
 pub mod clock;
+/// The `[containment]` table and its checks (thesis ch. 5-6).
+pub mod containment_spec;
 pub mod ipc;
 pub mod msg;
 pub mod scenario;

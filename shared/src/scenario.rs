@@ -26,6 +26,9 @@ pub enum DynamicsKind {
     /// `p(t+dt) = p(t) + dt v_cmd`: the thesis listings' update rule.
     #[default]
     Kinematic,
+    /// Rigid body with four rotors and an onboard flight controller
+    /// (`world::dynamics::quadrotor`); parameters in `[quadrotor]`.
+    Quadrotor,
 }
 
 /// How time advances.
@@ -102,6 +105,13 @@ pub struct Scenario {
     pub goals: Spanned<Vec<[f64; 3]>>,
     #[serde(default)]
     pub obstacles: Vec<Spanned<ObstacleSpec>>,
+    /// Formation-containment set-up, required by `method = "containment"`.
+    #[serde(default)]
+    pub containment: Option<crate::containment_spec::ContainmentSpec>,
+    /// Rigid-body parameters for `dynamics = "quadrotor"` (the world checks
+    /// them; see `world::dynamics::quadrotor_params`).
+    #[serde(default)]
+    pub quadrotor: Option<toml::Table>,
 }
 
 /// The LiDAR every sensing vehicle carries (SPEC §1).
@@ -335,6 +345,7 @@ impl Scenario {
         self.validate_obstacles()?;
         self.validate_formations()?;
         self.validate_graph()?;
+        crate::containment_spec::validate_scenario(self)?;
         Ok(())
     }
 

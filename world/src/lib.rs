@@ -13,3 +13,9 @@ pub mod ports;
 pub mod scene;
 pub mod sim;
 pub mod stepper;
+
+/// What the world checks in a scenario before any process starts (the
+/// orchestrator calls it): the dynamics parameters.
+pub fn validate(s: &shared::scenario::Scenario) -> Result<(), String> {
+    sim::Sim::new(s).map(|_| ())
+}

@@ -35,7 +35,8 @@ fn main() -> Result<()> {
     let term = Termination::install().context("installing signal handlers")?;
     let scenario = Scenario::load(&args.scenario)?;
     let cfg = shared::ipc::load_config(&args.iox_config)?;
-    let sim = Sim::new(&scenario);
+    let sim =
+        Sim::new(&scenario).map_err(|e| anyhow::anyhow!("{}: {e}", args.scenario.display()))?;
     let ports = Ports::open(cfg, &sim).context("opening the world's topics")?;
     let mut stepper = Stepper::new(sim, ports, term, scenario.lidar.scan_every);
     stepper.ports.announce_ready()?;

@@ -5,7 +5,7 @@ use nalgebra::Vector3;
 use shared::msg::{self, LidarScan, RecordFlags, VehicleFlags, VehicleRecord, VehicleState};
 use shared::scenario::{DynamicsKind, Scenario};
 
-use crate::dynamics::{Dynamics, Kinematic};
+use crate::dynamics::{Dynamics, Kinematic, Quadrotor, QuadrotorParams};
 use crate::lidar::Lidar;
 use crate::scene::{Contact, Scene, contacts};
 
@@ -42,7 +42,14 @@ pub struct Sim {
 }
 
 impl Sim {
-    pub fn new(s: &Scenario) -> Self {
+    /// The world of scenario `s`; fails on bad `[quadrotor]` parameters.
+    pub fn new(s: &Scenario) -> Result<Self, String> {
+        let params = match s.dynamics {
+            DynamicsKind::Quadrotor => {
+                Some(crate::dynamics::quadrotor_params(s.quadrotor.as_ref())?)
+            }
+            DynamicsKind::Kinematic => None,
+        };
         let obstacles: Vec<_> = s.obstacles.iter().map(|o| o.get_ref().clone()).collect();
         let vehicles = s
             .vehicles
@@ -50,7 +57,7 @@ impl Sim {
             .enumerate()
             .map(|(i, v)| Vehicle {
                 id: i as u32,
-                body: body(s.dynamics, msg::v3(v.get_ref().position)),
+                body: body(params.as_ref(), msg::v3(v.get_ref().position)),
                 has_lidar: s.has_lidar(i as u32),
                 live: true,
                 crashed: false,
@@ -59,14 +66,14 @@ impl Sim {
                 contact: None,
             })
             .collect();
-        Self {
+        Ok(Self {
             vehicles,
             scene: Scene::new(&obstacles),
             lidar: Lidar::new(&s.lidar),
             radius: s.collision_radius,
             dt: s.dt,
             step: 0,
-        }
+        })
     }
 
     pub fn t(&self) -> f64 {
@@ -181,8 +188,11 @@ impl Sim {
     }
 }
 
-fn body(kind: DynamicsKind, p: Vector3<f64>) -> Box<dyn Dynamics> {
-    match kind {
-        DynamicsKind::Kinematic => Box::new(Kinematic::new(p)),
+fn body(quadrotor: Option<&QuadrotorParams>, p: Vector3<f64>) -> Box<dyn Dynamics> {
+    match quadrotor {
+        None => Box::new(Kinematic::new(p)),
+        Some(params) => {
+            Box::new(Quadrotor::new(params.clone(), p).expect("parameters validated in Sim::new"))
+        }
     }
 }

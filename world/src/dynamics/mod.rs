@@ -2,8 +2,10 @@
 //! kinematic points or rigid bodies without the rest of it changing.
 
 mod kinematic;
+pub mod quadrotor;
 
 pub use kinematic::Kinematic;
+pub use quadrotor::{ParamError, Quadrotor, QuadrotorParams};
 
 use nalgebra::{UnitQuaternion, Vector3};
 
@@ -19,4 +21,42 @@ pub trait Dynamics: Send {
     fn body_rates(&self) -> Vector3<f64>;
     /// Rotor speeds, rad/s; zeros for models without rotors.
     fn motor_speeds(&self) -> [f64; 4];
+}
+
+impl Dynamics for Quadrotor {
+    fn step(&mut self, setpoint: &Vector3<f64>, external_force: &Vector3<f64>, dt: f64) {
+        Quadrotor::step(self, setpoint, external_force, dt);
+    }
+    fn position(&self) -> Vector3<f64> {
+        Quadrotor::position(self)
+    }
+    fn velocity(&self) -> Vector3<f64> {
+        Quadrotor::velocity(self)
+    }
+    fn attitude(&self) -> UnitQuaternion<f64> {
+        Quadrotor::attitude(self)
+    }
+    fn body_rates(&self) -> Vector3<f64> {
+        Quadrotor::body_rates(self)
+    }
+    fn motor_speeds(&self) -> [f64; 4] {
+        Quadrotor::motor_speeds(self)
+    }
+}
+
+/// The rigid-body parameters a scenario asks for (`[quadrotor]`, every field
+/// optional; defaults: AscTec Hummingbird), checked before any process
+/// starts. The error names the field.
+pub fn quadrotor_params(table: Option<&toml::Table>) -> Result<QuadrotorParams, String> {
+    let params: QuadrotorParams = match table {
+        None => QuadrotorParams::default(),
+        Some(t) => t
+            .clone()
+            .try_into()
+            .map_err(|e: toml::de::Error| format!("`quadrotor`: {}", e.message()))?,
+    };
+    params
+        .validate()
+        .map_err(|e| format!("`quadrotor.{}`: {e}", e.field()))?;
+    Ok(params)
 }

@@ -1,0 +1,52 @@
+//! Formation-containment with scaling (thesis ch. 5-6, listing B; SPEC §4,
+//! §5, §7). Pure: no I/O, no clocks; every agent calls these with what its
+//! neighbours broadcast and gets the same answers as every other agent.
+//!
+//! * [`attribute`]: attribute numbers and roles (F 1..M, L M+1..M+L, V).
+//! * [`topology`]: the validated interaction graph (fig. 5.3).
+//! * [`polygon`]: leader polygon, heading, scaling vector, δ_ij (B.4).
+//! * [`law`]: leader and follower commands (eq. 5.1-5.10).
+//! * [`hull`], [`formation`]: convex hull and the formation-complete test (B.3).
+//! * [`virtual_leader`]: V's motion towards the goal.
+//! * [`scaling`]: chokepoint detection (B.5), the shrink state machine, gap
+//!   measurement, the B.7 gain table.
+//! * [`reassign`]: attribute change at a goal, any direction (B.6, B.8).
+//! * [`loss`]: shrinking the formation to the survivors of a loss.
+//! * [`setup`]: everything an agent builds from the scenario's `[containment]`.
+//!
+//! The attribute numbering, the topology and the polygon's shape are
+//! [`shared::containment_spec`]'s, so that a scenario is checked with the
+//! same rules before any process starts; they are re-exported here.
+
+pub use shared::containment_spec::{attribute, topology};
+
+pub mod formation;
+pub mod hull;
+pub mod law;
+pub mod loss;
+pub mod polygon;
+pub mod reassign;
+pub mod scaling;
+pub mod setup;
+pub mod virtual_leader;
+
+#[cfg(test)]
+mod sim;
+
+pub use attribute::{Attribute, LeaderIndex, Role, Roster};
+pub use formation::{
+    CONSTRAINT_TOLERANCE_M, Formation, FormationStatus, formation_complete, formation_status,
+};
+pub use hull::ConvexHull;
+pub use law::{Gains, Kinematics, Neighbours, THESIS_DT_S, follower_command, leader_command};
+pub use loss::{Reattach, Survivors, shrink_to_survivors, shrink_to_survivors_with};
+pub use polygon::{Constraints, Heading, Polygon, ScaleVector, Slot};
+pub use reassign::{Permutation, Reassignment, reassign_at_goal};
+pub use scaling::{
+    Clearance, Corridor, PATH_HALF_WIDTH_M, Scaling, ScalingDecision, ScanSummary, SpacingGain,
+    measure_corridor, path_blocked, spacing_vector,
+};
+pub use setup::{ContainmentSetup, SetupError};
+pub use shared::containment_spec::ContainmentSpec;
+pub use topology::{Edge, Topology, TopologyError};
+pub use virtual_leader::{GOAL_TOLERANCE_M, advance_virtual, goal_reached, virtual_velocity};
