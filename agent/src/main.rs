@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
+use agent::containment_method::Containment;
 use agent::iox::IoxLink;
 use agent::leader_follower::LeaderFollower;
 use agent::method::Method;
@@ -57,7 +58,10 @@ fn main() -> Result<()> {
         .with_context(|| format!("agent {id}: opening topics"))?;
     let mut method: Box<dyn Method> = match scenario.method {
         MethodKind::Los => Box::new(LeaderFollower::new(&scenario, id)),
-        MethodKind::Containment => bail!("agent {id}: the containment method is not built yet"),
+        MethodKind::Containment => Box::new(
+            Containment::new(&scenario, id)
+                .with_context(|| format!("agent {id}: building the containment method"))?,
+        ),
     };
     let table = Neighbours::new(neighbours, n as u32);
     let mut pilot = Pilot::new(

@@ -187,9 +187,7 @@ fn signed_area(corners: &[Vector2<f64>]) -> f64 {
         / 2.0
 }
 
-/// B.6 for any polygon: V is placed so that both new front leaders' V
-/// constraints hold on average, the frame heading from their midpoint to
-/// the goal (or along the edge's outward normal if the goal is there).
+/// B.6 with the old slots `shift`, `shift + 1` as the new front pair.
 fn place_virtual(
     formation: &Formation,
     positions: &[Vector3<f64>],
@@ -198,17 +196,28 @@ fn place_virtual(
     goal: &Vector3<f64>,
 ) -> (Vector3<f64>, Heading) {
     let n = slot_attr.len();
-    let (fr, fl) = (
-        positions[slot_attr[shift].index()],
-        positions[slot_attr[(shift + 1) % n].index()],
-    );
+    let fr = positions[slot_attr[shift].index()];
+    let fl = positions[slot_attr[(shift + 1) % n].index()];
+    virtual_for_front_pair(formation, &fr, &fl, goal)
+}
+
+/// B.6 for any polygon: V is placed so that both front leaders' (at `fr`,
+/// `fl`) V constraints hold on average, the frame heading from their
+/// midpoint to the goal (or along the edge's outward normal if the goal is
+/// there).
+pub fn virtual_for_front_pair(
+    formation: &Formation,
+    fr: &Vector3<f64>,
+    fl: &Vector3<f64>,
+    goal: &Vector3<f64>,
+) -> (Vector3<f64>, Heading) {
     let mid = (fr + fl) / 2.0;
     let normal =
         Heading::new(Vector2::new(fl.y - fr.y, fr.x - fl.x)).unwrap_or(Heading::from_angle(0.0));
     let heading = Heading::towards(&mid, goal).unwrap_or(normal);
     let c = formation.polygon().slots();
     let from = |p: &Vector3<f64>, at: &Vector2<f64>| p.xy() - heading.to_world(at); // V = p_i − R c_i
-    let v = (from(&fr, &c[0].at) + from(&fl, &c[1].at)) / 2.0;
+    let v = (from(fr, &c[0].at) + from(fl, &c[1].at)) / 2.0;
     (Vector3::new(v.x, v.y, mid.z), heading)
 }
 

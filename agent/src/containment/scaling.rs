@@ -606,7 +606,10 @@ mod tests {
                     velocity: Vector3::zeros(),
                 })
                 .collect();
-        assert_eq!(spacing_vector(SpacingGain::ThesisTable, &c, &t), ScaleVector::ONE);
+        assert_eq!(
+            spacing_vector(SpacingGain::ThesisTable, &c, &t),
+            ScaleVector::ONE
+        );
         t[5].position.y -= 2.0; // L6 only 1 m left of L5
         let s = spacing_vector(SpacingGain::ThesisTable, &c, &t);
         assert_eq!(

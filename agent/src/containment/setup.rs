@@ -26,6 +26,8 @@ pub struct ContainmentSetup {
     pub spacing_gain: SpacingGain,
     pub clearance: Clearance,
     pub scaling: Scaling,
+    /// Width lost per blocked step, m (rebuilding [`Scaling`] after a loss).
+    pub width_step_m: f64,
     /// A return this close to a known vehicle is that vehicle (listing B.2).
     pub ignore_radius_m: f64,
     /// V's initial position, if the scenario gives one.
@@ -37,13 +39,15 @@ impl ContainmentSetup {
     pub fn new(spec: &ContainmentSpec, radius_m: f64) -> Result<Self, SetupError> {
         let formation = Formation::new(spec.topology()?, spec.polygon()?)?;
         let clearance = Clearance::new(radius_m, &spec.clearance);
-        let scaling = Scaling::new(&formation, clearance, spec.width_step()?);
+        let width_step_m = spec.width_step()?;
+        let scaling = Scaling::new(&formation, clearance, width_step_m);
         Ok(Self {
             formation,
             gains: Gains { kp: spec.kp()? },
             spacing_gain: spec.spacing_gain,
             clearance,
             scaling,
+            width_step_m,
             ignore_radius_m: spec.ignore_radius_m,
             virtual_start: spec.virtual_start.map(shared::msg::v3),
         })
