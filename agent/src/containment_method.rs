@@ -385,15 +385,16 @@ impl Containment {
             .collect()
     }
 
-    /// A vehicle heard before and missing now, or marked lost, is lost:
-    /// shrink the formation to the survivors (SPEC §7).
+    /// A vehicle heard alive before and missing now is lost: shrink the
+    /// formation to the survivors (SPEC §7). One never heard is waited for
+    /// (its attribute's laws hold) rather than dropped.
     fn note_losses(&mut self, own: &Own, n: &Neighbours) {
         let alive: BTreeSet<u32> = n.alive().map(|b| b.id).chain([own.id]).collect();
         let lost: Vec<u32> = self
             .assignment
             .keys()
             .copied()
-            .filter(|id| n.is_lost(*id) || (self.heard.contains(id) && !alive.contains(id)))
+            .filter(|id| self.heard.contains(id) && !alive.contains(id))
             .collect();
         self.heard.extend(alive);
         if !lost.is_empty() {
@@ -428,6 +429,17 @@ impl Containment {
         self.complete = false;
         tracing::warn!(agent = self.id, step, ?lost, reattached = ?survivors.reattached,
             leader = ?self.holder(LeaderIndex::FRONT_RIGHT), "formation shrunk to the survivors");
+    }
+
+    /// Whether there is a mission to fly this step, after taking in any
+    /// loss; false once failed.
+    fn settle_roster(&mut self, own: &Own, n: &Neighbours, goals: &[Vector3<f64>]) -> bool {
+        if self.failure.is_some() || goals.is_empty() {
+            return false;
+        }
+        self.check_agreement(own, n);
+        self.note_losses(own, n);
+        self.failure.is_none()
     }
 
     /// Everyone flies the lateral scale the scaler broadcast this step.
@@ -633,12 +645,7 @@ impl Method for Containment {
 
     fn decide(&mut self, own: &Own, n: &Neighbours, goals: &[Vector3<f64>]) -> Vector3<f64> {
         self.holding = false;
-        if self.failure.is_some() || goals.is_empty() {
-            return Vector3::zeros();
-        }
-        self.check_agreement(own, n);
-        self.note_losses(own, n);
-        if self.failure.is_some() {
+        if !self.settle_roster(own, n, goals) {
             return Vector3::zeros();
         }
         self.follow_scale(own, n);
@@ -650,11 +657,13 @@ impl Method for Containment {
         }
         let moving = !self.done && self.may_move(n);
         let v_vel = virtual_velocity(&self.v.position, &goal, self.speed, self.dt, moving, false);
+        // V enters the laws like any neighbour: ṗ_V is this step's motion.
         let v_attr = self.setup.formation.roster().virtual_leader();
+        let position = self.v.position;
         table.insert(
             v_attr,
             Kinematics {
-                position: self.v.position,
+                position,
                 velocity: v_vel,
             },
         );

@@ -183,6 +183,9 @@ impl Topology {
     fn follower_equilibrium(&self) -> DMatrix<f64> {
         let r = self.roster;
         let (m, l) = (r.followers(), r.leaders());
+        if m == 0 {
+            return DMatrix::zeros(0, l); // nalgebra's LU does not take 0 x 0
+        }
         let mut lhs = DMatrix::<f64>::zeros(m, m);
         let mut rhs = DMatrix::<f64>::zeros(m, l);
         for e in self.edges.iter().filter(|e| e.to.index() < m) {
@@ -397,6 +400,14 @@ mod tests {
         edges.retain(|e| !matches!((e.to.get(), e.from.get()), (3, 1) | (3, 2)));
         let m = message(Topology::new(4, 4, edges));
         assert_eq!(m, "follower F3 has no directed path from any leader");
+    }
+
+    #[test]
+    fn leaders_alone_are_a_topology() {
+        let e = Edge::new;
+        let edges = vec![e(1, 4, 0.2), e(2, 4, 0.2), e(3, 1, 0.1), e(3, 2, 0.1)];
+        let t = Topology::new(0, 3, edges).unwrap();
+        assert_eq!(t.follower_mixing().shape(), (0, 3));
     }
 
     #[test]
