@@ -23,6 +23,9 @@ pub fn bin_dir() -> &'static Path {
         // target/<profile>/deps/<test> -> target/<profile>
         let exe = std::env::current_exe().unwrap();
         let dir = exe.parent().unwrap().parent().unwrap().to_path_buf();
+        if std::env::var_os("SWARMPASS_NO_BUILD").is_some() {
+            return dir;
+        }
         let profile = dir.file_name().unwrap().to_str().unwrap().to_string();
         let mut cargo = Command::new(env!("CARGO"));
         cargo
@@ -183,4 +186,69 @@ pub fn processes_mentioning(needle: &str) -> Vec<u32> {
 /// Horizontal distance between two rows.
 pub fn dist_xy(a: &Row, b: &Row) -> f64 {
     ((a.x - b.x).powi(2) + (a.y - b.y).powi(2)).sqrt()
+}
+
+/// A copy of bundled `scenario` with `extra` TOML appended (faults, say),
+/// written under the test's run directory; returns its path.
+pub fn scenario_with(scenario: &str, name: &str, extra: &str) -> String {
+    let text = std::fs::read_to_string(root().join(scenario)).unwrap();
+    let dir = run_dir(&format!("{name}-scenario"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join(Path::new(scenario).file_name().unwrap());
+    std::fs::write(&file, format!("{text}\n{extra}\n")).unwrap();
+    file.display().to_string()
+}
+
+/// `orchestrator up` started in the background; finish it with [`finish`].
+pub fn spawn_up(scenario: &str, name: &str, extra: &[&str]) -> (std::process::Child, PathBuf) {
+    let dir = run_dir(name);
+    let child = Command::new(bin_dir().join("orchestrator"))
+        .current_dir(root())
+        .env("RUST_LOG", "warn")
+        .args(["up", scenario, "--out"])
+        .arg(&dir)
+        .args(extra)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("starting the orchestrator");
+    (child, dir)
+}
+
+/// Waits for a background `up` and reads its run directory.
+pub fn finish(child: std::process::Child, dir: PathBuf) -> Run {
+    let output = child.wait_with_output().unwrap();
+    let summary_text = std::fs::read_to_string(dir.join("summary.json")).unwrap_or_else(|_| {
+        panic!(
+            "no summary.json in {}: {}",
+            dir.display(),
+            String::from_utf8_lossy(&output.stderr)
+        )
+    });
+    let rows = csv::Reader::from_path(dir.join("trace.csv"))
+        .unwrap()
+        .deserialize()
+        .collect::<Result<Vec<Row>, _>>()
+        .unwrap();
+    Run {
+        summary: serde_json::from_str(&summary_text).unwrap(),
+        dir,
+        output,
+        rows,
+    }
+}
+
+/// `orchestrator ls --json`: the runs flying now.
+pub fn ls() -> Vec<serde_json::Value> {
+    let out = orchestrator(&["ls", "--json"]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice::<serde_json::Value>(&out.stdout)
+        .unwrap()
+        .as_array()
+        .cloned()
+        .unwrap_or_default()
 }

@@ -835,7 +835,7 @@ mod tests {
             let beacons: Vec<Beacon> = living.iter().map(|&i| self.beacon(i)).collect();
             for &j in &living {
                 for b in beacons.iter().filter(|b| b.id as usize != j) {
-                    self.nbrs[j].accept(*b);
+                    self.nbrs[j].accept(b.id, *b, self.step);
                 }
             }
             let u: Vec<(usize, Vector3<f64>)> = living

@@ -27,6 +27,7 @@ pub struct IoxLink {
     beacon: Publisher<Svc, Beacon, ()>,
     neighbours: Vec<Doorbell>,
     beacons: Vec<Subscriber<Svc, Beacon, ()>>,
+    neighbour_ids: Vec<u32>,
     mission: Subscriber<Svc, Mission, ()>,
     control: Subscriber<Svc, RunControl, ()>,
     ready: Publisher<Svc, Ready, ()>,
@@ -69,6 +70,7 @@ impl IoxLink {
             beacon: ipc::publisher(&node, &t.beacon(id))?,
             neighbours: bells,
             beacons,
+            neighbour_ids: neighbours.to_vec(),
             mission: ipc::subscriber(&node, &t.mission(), 2)?,
             control: ipc::subscriber(&node, &t.control(), 2)?,
             ready: ipc::publisher(&node, &t.ready())?,
@@ -122,10 +124,10 @@ impl Link for IoxLink {
         }
     }
 
-    fn beacons(&mut self, out: &mut Vec<Beacon>) {
-        for sub in &self.beacons {
+    fn beacons(&mut self, out: &mut Vec<(u32, Beacon)>) {
+        for (sub, from) in self.beacons.iter().zip(&self.neighbour_ids) {
             while let Ok(Some(s)) = sub.receive() {
-                out.push(*s);
+                out.push((*from, *s));
             }
         }
     }

@@ -17,6 +17,8 @@
 
 pub mod attribute;
 pub mod avoidance;
+/// The radio's scheduled channel faults.
+pub mod channel;
 pub mod chokepoint;
 /// Formation-containment control laws, pure (thesis ch. 5-6).
 pub mod containment;

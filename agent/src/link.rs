@@ -28,8 +28,9 @@ pub trait Link {
     fn command(&mut self, c: &Command);
     /// Broadcasts our beacon to whoever listens.
     fn broadcast(&mut self, b: &Beacon);
-    /// Neighbours' beacons that arrived since the last call.
-    fn beacons(&mut self, out: &mut Vec<Beacon>);
+    /// Neighbours' beacons that arrived since the last call, each with the
+    /// id of the neighbour whose channel it came on.
+    fn beacons(&mut self, out: &mut Vec<(u32, Beacon)>);
     /// The mission, once it is known.
     fn mission(&mut self) -> Option<Mission>;
     /// The newest run-control command.

@@ -64,9 +64,10 @@ fn main() -> Result<()> {
         ),
     };
     let table = Neighbours::new(neighbours, n as u32);
+    let clock = args.clock.unwrap_or(scenario.clock);
     let mut pilot = Pilot::new(
         id,
-        args.clock.unwrap_or(scenario.clock),
+        clock,
         scenario.lidar.scan_every,
         lidar,
         Duration::from_millis(scenario.comms.lost_after_ms),
@@ -75,6 +76,7 @@ fn main() -> Result<()> {
         table,
         term,
     );
+    pilot.channel = agent::channel::Channel::new(scenario.channel_faults(id), clock);
     let outcome = pilot.fly();
     tracing::info!(
         agent = id,

@@ -3,17 +3,23 @@
 
 use std::collections::{BTreeMap, BTreeSet};
 
-use shared::msg::Beacon;
+use shared::msg::{Beacon, BeaconFlags};
 
 #[derive(Debug, Default)]
 pub struct Neighbours {
     /// Who this agent hears, by the communication graph.
     expected: BTreeSet<u32>,
     latest: BTreeMap<u32, Beacon>,
+    /// Newest step each neighbour's channel has delivered something for
+    /// (a beacon, a discarded one, or a lock-step "dropped" slot).
+    slots: BTreeMap<u32, u64>,
     lost: BTreeSet<u32>,
     max_attribute: u32,
-    /// Beacons discarded as insane (non-finite, bad attribute, old step).
+    /// Beacons discarded as unfit: non-finite numbers, attribute out of
+    /// range, a step that has not begun, an id that is not its channel's.
     pub discarded: u64,
+    /// Beacons lost on the channel (lock-step channel faults).
+    pub dropped: u64,
 }
 
 impl Neighbours {
@@ -25,19 +31,31 @@ impl Neighbours {
         }
     }
 
-    /// Takes in a beacon; insane or stale ones are counted and dropped.
-    pub fn accept(&mut self, b: Beacon) {
-        let known = self.expected.contains(&b.id);
-        let newer = self
-            .latest
-            .get(&b.id)
-            .is_none_or(|old| b.stamp.step >= old.stamp.step);
-        if !known || !newer || !b.is_sane(self.max_attribute) {
-            self.discarded += 1;
-            tracing::warn!(from = b.id, step = b.stamp.step, "discarded a beacon");
+    /// Takes in beacon `b` that came on neighbour `from`'s channel while we
+    /// are at step `now`. Unfit ones are counted and never acted on.
+    pub fn accept(&mut self, from: u32, b: Beacon, now: u64) {
+        if !self.expected.contains(&from) {
             return;
         }
-        self.latest.insert(b.id, b);
+        let step = b.stamp.step;
+        if step <= now {
+            let slot = self.slots.entry(from).or_insert(step);
+            *slot = (*slot).max(step);
+        }
+        if b.flags & BeaconFlags::DROPPED != 0 {
+            self.dropped += 1;
+            return;
+        }
+        let newer = self
+            .latest
+            .get(&from)
+            .is_none_or(|old| step >= old.stamp.step);
+        if b.id != from || step > now || !newer || !b.is_sane(self.max_attribute) {
+            self.discarded += 1;
+            tracing::warn!(from, step, now, "discarded an unfit beacon");
+            return;
+        }
+        self.latest.insert(from, b);
     }
 
     /// Marks `id` lost; returns whether it was news.
@@ -55,7 +73,7 @@ impl Neighbours {
         self.expected
             .iter()
             .filter(|id| !self.lost.contains(id))
-            .filter(|id| self.latest.get(id).is_none_or(|b| b.stamp.step < step))
+            .filter(|id| self.slots.get(id).is_none_or(|s| *s < step))
             .copied()
             .collect()
     }
@@ -91,25 +109,43 @@ mod tests {
     #[test]
     fn waits_for_every_living_neighbour_of_the_step() {
         let mut n = Neighbours::new([1, 2, 3], 4);
-        n.accept(beacon(1, 5));
-        n.accept(beacon(2, 4));
+        n.accept(1, beacon(1, 5), 5);
+        n.accept(2, beacon(2, 4), 5);
         assert_eq!(n.missing(5), vec![2, 3]);
         assert!(n.mark_lost(3));
         assert!(!n.mark_lost(3));
-        n.accept(beacon(2, 5));
+        n.accept(2, beacon(2, 5), 5);
         assert!(n.missing(5).is_empty());
     }
 
     #[test]
-    fn strangers_stale_and_nan_beacons_are_discarded() {
+    fn a_dropped_slot_counts_as_heard_but_keeps_the_last_good_beacon() {
         let mut n = Neighbours::new([1], 4);
-        n.accept(beacon(9, 1));
-        n.accept(beacon(1, 3));
-        n.accept(beacon(1, 2));
-        let mut bad = beacon(1, 4);
-        bad.position[0] = f64::NAN;
-        n.accept(bad);
-        assert_eq!(n.discarded, 3);
+        n.accept(1, beacon(1, 3), 3);
+        let mut lost = beacon(1, 4);
+        lost.flags = BeaconFlags::DROPPED;
+        n.accept(1, lost, 4);
+        assert!(n.missing(4).is_empty());
         assert_eq!(n.get(1).unwrap().stamp.step, 3);
+        assert_eq!(n.dropped, 1);
+    }
+
+    #[test]
+    fn strangers_stale_future_nan_and_impostor_beacons_are_discarded() {
+        let mut n = Neighbours::new([1, 2], 4);
+        n.accept(9, beacon(9, 1), 3);
+        n.accept(1, beacon(1, 3), 3);
+        n.accept(1, beacon(1, 2), 3);
+        n.accept(1, beacon(1, 7), 3);
+        n.accept(2, beacon(1, 3), 3);
+        let mut bad = beacon(1, 3);
+        bad.position[0] = f64::NAN;
+        n.accept(1, bad, 3);
+        let mut out_of_range = beacon(1, 3);
+        out_of_range.attribute = 5;
+        n.accept(1, out_of_range, 3);
+        assert_eq!(n.discarded, 5);
+        assert_eq!(n.get(1).unwrap().stamp.step, 3);
+        assert!(n.get(2).is_none());
     }
 }

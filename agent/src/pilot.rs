@@ -8,6 +8,7 @@ use shared::msg::{Beacon, Command, RunCommand, Stamp, VehicleFlags, VehicleState
 use shared::scenario::ClockMode;
 use shared::signal::Termination;
 
+use crate::channel::Channel;
 use crate::link::Link;
 use crate::method::{Method, Own};
 use crate::neighbours::Neighbours;
@@ -43,8 +44,12 @@ pub struct Pilot<'a> {
     pub neighbours: Neighbours,
     pub term: Termination,
     goals: Vec<Vector3<f64>>,
-    inbound: Vec<Beacon>,
+    inbound: Vec<(u32, Beacon)>,
     heard_at: std::collections::BTreeMap<u32, Instant>,
+    /// The step being answered.
+    now: u64,
+    /// What the radio actually sends (scheduled channel faults).
+    pub channel: Channel,
 }
 
 type Flow<T> = Result<T, Outcome>;
@@ -76,6 +81,8 @@ impl<'a> Pilot<'a> {
             goals: Vec::new(),
             inbound: Vec::new(),
             heard_at: Default::default(),
+            now: 0,
+            channel: Channel::default(),
         }
     }
 
@@ -118,6 +125,13 @@ impl<'a> Pilot<'a> {
                 self.link.wait(SLICE);
             }
         }
+        // Real time: a neighbour's silence counts from the start, not from
+        // before it was ever heard.
+        let now = Instant::now();
+        let expected: Vec<u32> = self.neighbours.expected().collect();
+        for j in expected {
+            self.heard_at.insert(j, now);
+        }
         Ok(())
     }
 
@@ -137,6 +151,7 @@ impl<'a> Pilot<'a> {
     /// One control step answering `state`.
     fn step(&mut self, state: &VehicleState) -> Flow<()> {
         let own = Own::from_state(state);
+        self.now = own.step;
         let scanning = self.has_lidar && own.step.is_multiple_of(self.scan_every);
         let scan_ok = !scanning || self.await_scan(own.step)?;
         self.take_beacons();
@@ -150,7 +165,10 @@ impl<'a> Pilot<'a> {
         let mut beacon = self.method.beacon(&own);
         beacon.stamp = Stamp::now(own.step);
         beacon.id = self.id;
-        self.link.broadcast(&beacon);
+        beacon.discarded = self.neighbours.discarded as u32;
+        if let Some(sent) = self.channel.transmit(beacon) {
+            self.link.broadcast(&sent);
+        }
         self.await_neighbours(own.step)?;
         let v = self.method.decide(&own, &self.neighbours, &self.goals);
         let velocity = if shared::msg::all_finite(v.as_slice()) {
@@ -219,9 +237,9 @@ impl<'a> Pilot<'a> {
         self.inbound.clear();
         self.link.beacons(&mut self.inbound);
         let now = Instant::now();
-        for b in self.inbound.drain(..) {
-            self.heard_at.insert(b.id, now);
-            self.neighbours.accept(b);
+        for (from, b) in self.inbound.drain(..) {
+            self.heard_at.insert(from, now);
+            self.neighbours.accept(from, b, self.now);
         }
     }
 

@@ -9,7 +9,8 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use shared::ipc::{self, Doorbell, Inbox, Svc, wake};
 use shared::msg::{
-    Beacon, Mission, Progress, Ready, RunCommand, RunControl, Stamp, TelemetryHeader, VehicleRecord,
+    Beacon, LidarScan, Mission, Progress, Ready, RunCommand, RunControl, Stamp, TelemetryHeader,
+    VehicleRecord,
 };
 use shared::topic::{Topics, node_name};
 
@@ -21,6 +22,8 @@ pub struct Ground {
     ready: Subscriber<Svc, Ready, ()>,
     telemetry: Subscriber<Svc, [VehicleRecord], TelemetryHeader>,
     beacons: Vec<Subscriber<Svc, Beacon, ()>>,
+    /// LiDAR scans, only when recording (`subscribe_scans`).
+    scans: Option<Vec<Subscriber<Svc, LidarScan, ()>>>,
     bells: Vec<Doorbell>,
     world: Doorbell,
     _node: Node<Svc>,
@@ -48,6 +51,7 @@ impl Ground {
                 .clone()
                 .map(|i| ipc::subscriber(&node, &t.beacon(i), usize::MAX))
                 .collect::<Result<_, _>>()?,
+            scans: None,
             bells: ids
                 .map(|i| Doorbell::open(&node, &t.agent_inbox(i)))
                 .collect::<Result<_, _>>()?,
@@ -105,6 +109,27 @@ impl Ground {
         for sub in &self.beacons {
             while let Ok(Some(b)) = sub.receive() {
                 sink(*b);
+            }
+        }
+    }
+
+    /// Subscribes to the scans of vehicles `ids` (for `up --record`); call
+    /// before the world starts.
+    pub fn subscribe_scans(&mut self, ids: impl IntoIterator<Item = u32>) -> Result<()> {
+        let t = Topics::new(self.bells.len());
+        self.scans = Some(
+            ids.into_iter()
+                .map(|i| ipc::subscriber(&self._node, &t.scan(i), usize::MAX))
+                .collect::<Result<_, _>>()?,
+        );
+        Ok(())
+    }
+
+    /// Every scan waiting, oldest first per vehicle (none unless subscribed).
+    pub fn scans(&self, mut sink: impl FnMut(&LidarScan)) {
+        for sub in self.scans.iter().flatten() {
+            while let Ok(Some(s)) = sub.receive() {
+                sink(&s);
             }
         }
     }

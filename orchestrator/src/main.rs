@@ -2,9 +2,13 @@
 //! It computes no control input. See ARCHITECTURE.md.
 
 mod cleanup;
+mod flight_record;
 mod ground;
+mod inject;
 mod launch;
+mod plot;
 mod recorder;
+mod registry;
 mod summary;
 mod up;
 
@@ -38,6 +42,29 @@ enum Cmd {
         /// Where the `world` and `agent` binaries are (default: beside this one).
         #[arg(long)]
         bin_dir: Option<PathBuf>,
+        /// Draw the figures into the run directory afterwards (as `plot`).
+        #[arg(long)]
+        plot: bool,
+        /// Record flight.mcap (scene, LiDAR, beacons, commands, events) for Foxglove.
+        #[arg(long)]
+        record: bool,
+    },
+    /// Draw top.png, tracking_error.png, leader_velocity.png and
+    /// separation.png into a run directory.
+    Plot { run_dir: PathBuf },
+    /// List the runs flying on this machine, with their agents' pids and
+    /// attributes.
+    Ls {
+        /// Print a JSON list of runs, each with `agents: [{id, pid, attribute}]`.
+        #[arg(long)]
+        json: bool,
+    },
+    /// SIGKILL one agent of a flying run (as a crash would).
+    Kill {
+        /// The run: its directory name, directory, prefix or orchestrator pid.
+        run: String,
+        /// The agent's vehicle id.
+        agent: u32,
     },
     /// Check a scenario file without flying it.
     Check { scenario: PathBuf },
@@ -66,6 +93,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
             out,
             clock,
             bin_dir,
+            plot,
+            record,
         } => {
             let term = Termination::install()?;
             let s = up::up(
@@ -74,6 +103,8 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     out,
                     clock,
                     bin_dir,
+                    plot,
+                    record,
                 },
                 term,
             )?;
@@ -83,6 +114,20 @@ fn run(cli: Cli) -> Result<ExitCode> {
             } else {
                 ExitCode::FAILURE
             })
+        }
+        Cmd::Plot { run_dir } => {
+            for png in plot::run_dir::plot_run(&run_dir)? {
+                println!("{}", png.display());
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::Ls { json } => {
+            registry::print(json)?;
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::Kill { run, agent } => {
+            registry::kill(&run, agent)?;
+            Ok(ExitCode::SUCCESS)
         }
         Cmd::Check { scenario } => {
             let s = shared::scenario::Scenario::load(&scenario)?;

@@ -43,13 +43,17 @@ pub struct Recorder {
     pub min_separation: f64,
     pub min_clearance: f64,
     pub disagreements: u64,
+    /// Commands the world discarded, as its latest telemetry says.
+    pub bad_commands: u64,
     pub goals_reached: u32,
     pub last_step: u64,
     pub last_t: f64,
     pub verdict: Option<(u64, Verdict)>,
 }
 
-const HEADER: [&str; 15] = [
+/// Attitude is ZYX Euler (roll, pitch, yaw, rad) of the body→world
+/// quaternion; rotor speeds in rad/s. Kinematic vehicles: all zeros.
+const HEADER: [&str; 22] = [
     "step",
     "t",
     "id",
@@ -65,6 +69,13 @@ const HEADER: [&str; 15] = [
     "cmd_y",
     "cmd_z",
     "tracking_error",
+    "roll",
+    "pitch",
+    "yaw",
+    "motor_1",
+    "motor_2",
+    "motor_3",
+    "motor_4",
 ];
 
 /// What an agent that gave up says about why, from its beacon.
@@ -107,6 +118,7 @@ impl Recorder {
             min_separation: f64::INFINITY,
             min_clearance: f64::INFINITY,
             disagreements: 0,
+            bad_commands: 0,
             goals_reached: 0,
             last_step: 0,
             last_t: 0.0,
@@ -124,6 +136,7 @@ impl Recorder {
     /// fully stored, if any.
     pub fn frame(&mut self, f: Frame) -> Result<Option<u64>> {
         let k = f.header.stamp.step;
+        self.bad_commands = f.header.bad_commands as u64;
         let done = match self.pending.take() {
             Some(prev) if self.verdict.is_none() => {
                 self.store(&prev, k)?;
@@ -179,6 +192,11 @@ impl Recorder {
         let [x, y, z] = r.position;
         let [vx, vy, vz] = r.velocity;
         let [cx, cy, cz] = r.command;
+        let [qw, qx, qy, qz] = r.attitude;
+        let (roll, pitch, yaw) =
+            nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(qw, qx, qy, qz))
+                .euler_angles();
+        let [m1, m2, m3, m4] = r.motor_speeds;
         self.trace.serialize((
             k,
             t,
@@ -195,6 +213,8 @@ impl Recorder {
             cy,
             cz,
             b.tracking_error,
+            // serde's tuples stop at 16 fields; csv flattens the array.
+            [roll, pitch, yaw, m1, m2, m3, m4],
         ))?;
         Ok(())
     }
@@ -342,6 +362,15 @@ impl Recorder {
             None
         };
         self.verdict = verdict.map(|v| (k, v));
+    }
+
+    /// Beacons discarded by all agents, from their latest beacons.
+    pub fn discarded_beacons(&self) -> u64 {
+        self.agents
+            .iter()
+            .filter_map(|a| a.used)
+            .map(|b| b.discarded as u64)
+            .sum()
     }
 
     pub fn agent_stats(&self, id: usize) -> (u32, f64, f64) {

@@ -22,6 +22,11 @@ pub struct Summary {
     pub events: Vec<Event>,
     /// Steps at which living agents disagreed on the attribute assignment.
     pub assignment_disagreements: u64,
+    /// Beacons the agents discarded as unfit (non-finite, bad step, bad
+    /// attribute), summed over agents.
+    pub discarded_beacons: u64,
+    /// Commands the world discarded as unfit.
+    pub discarded_commands: u64,
     pub run_dir: String,
     pub prefix: String,
     pub world_pid: u32,
@@ -75,5 +80,10 @@ pub enum EventKind {
     Collision {
         vehicle: u32,
         with: String,
+    },
+    /// A scheduled fault the orchestrator injected.
+    Fault {
+        agent: u32,
+        fault: String,
     },
 }

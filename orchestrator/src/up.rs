@@ -9,9 +9,12 @@ use shared::msg::{Mission, RunCommand, WORLD_ID};
 use shared::scenario::{ClockMode, Scenario};
 use shared::signal::Termination;
 
+use crate::flight_record::FlightRecord;
 use crate::ground::Ground;
+use crate::inject::Injector;
 use crate::launch::{self, Proc};
 use crate::recorder::{Recorder, Verdict};
+use crate::registry::{AgentEntry, RunEntry};
 use crate::summary::{AgentSummary, Summary};
 
 const SLICE: Duration = Duration::from_millis(50);
@@ -23,6 +26,10 @@ pub struct UpArgs {
     pub out: Option<PathBuf>,
     pub clock: Option<ClockMode>,
     pub bin_dir: Option<PathBuf>,
+    /// Draw the figures into the run directory at the end.
+    pub plot: bool,
+    /// Record flight.mcap.
+    pub record: bool,
 }
 
 struct Run {
@@ -51,7 +58,12 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
     let prefix = format!("swarmpass_{}_", std::process::id());
     let cfg = shared::ipc::run_config(&prefix)?;
     let cfg_path = shared::ipc::write_config(&cfg, &dir)?;
-    let ground = Ground::open(cfg, scenario.vehicles.len())?;
+    let mut ground = Ground::open(cfg, scenario.vehicles.len())?;
+    if args.record {
+        let n = scenario.vehicles.len() as u32;
+        ground.subscribe_scans((0..n).filter(|&i| scenario.has_lidar(i)))?;
+    }
+    let mut flight = FlightRecord::open(&dir, &scenario, args.record)?;
     let started = Instant::now();
     let clock = args.clock.unwrap_or(scenario.clock);
     let mut run = launch_all(
@@ -65,7 +77,7 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
         prefix,
         term,
     )?;
-    let result = run.fly(started);
+    let result = run.fly(started, &mut flight);
     run.ground.publish_control(RunCommand::Stop);
     launch::reap_all(&mut run.procs, Duration::from_secs(3));
     let (recorder, verdict) = result?;
@@ -74,6 +86,13 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
         dir.join("summary.json"),
         serde_json::to_string_pretty(&summary)?,
     )?;
+    flight.events(&summary.events);
+    flight.finish(&summary.outcome)?;
+    if args.plot
+        && let Err(e) = crate::plot::run_dir::plot_run(&dir)
+    {
+        eprintln!("warning: no figures: {e:#}");
+    }
     Ok(summary)
 }
 
@@ -201,7 +220,7 @@ impl Run {
         Ok(())
     }
 
-    fn fly(&mut self, started: Instant) -> Result<(Recorder, Verdict)> {
+    fn fly(&mut self, started: Instant, flight: &mut FlightRecord) -> Result<(Recorder, Verdict)> {
         self.await_ready()?;
         let formations = self
             .scenario
@@ -220,6 +239,10 @@ impl Run {
         self.ground.publish_mission(Mission::new(goals))?;
         self.ground.publish_control(RunCommand::Start);
         let mut progress = Progress::new(self.scenario.dt);
+        let mut injector = Injector::new(self.scenario.faults.iter().map(|f| *f.get_ref()));
+        let entry = self.entry();
+        self.publish_entry(&entry, &rec);
+        let mut registry_tick = Instant::now();
         let verdict = loop {
             if let Some((_, v)) = &rec.verdict {
                 break v.clone();
@@ -231,18 +254,66 @@ impl Run {
                 break Verdict::Failed(format!("world lost ({})", self.world().describe_exit()));
             }
             self.ground.wait(SLICE);
-            self.ground.beacons(|b| rec.beacon(b));
+            self.ground.beacons(|b| {
+                flight.beacon(&b);
+                rec.beacon(b)
+            });
             while let Some(frame) = self.ground.telemetry() {
-                self.ground.beacons(|b| rec.beacon(b));
-                if let Some(stored) = rec.frame(frame)? {
-                    self.ground.publish_progress(stored);
-                }
+                self.ground.scans(|s| flight.scan(s));
+                flight.frame(&frame);
+                self.ground.beacons(|b| {
+                    flight.beacon(&b);
+                    rec.beacon(b)
+                });
+                let step = frame.header.stamp.step;
+                rec.frame(frame)?;
+                injector.at(step, &mut self.procs[1..], &mut rec.events);
+                self.ground.publish_progress(step);
             }
+            flight.events(&rec.events);
             progress.show(rec.last_step, started);
+            if registry_tick.elapsed() > Duration::from_millis(250) {
+                registry_tick = Instant::now();
+                self.publish_entry(&entry, &rec);
+            }
         };
         progress.finish();
+        entry.withdraw();
         rec.flush()?;
         Ok((rec, verdict))
+    }
+
+    /// This run as `orchestrator ls` shows it.
+    fn entry(&self) -> RunEntry {
+        RunEntry {
+            run: self
+                .dir
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+            run_dir: self.dir.display().to_string(),
+            prefix: self.prefix.clone(),
+            scenario: self.scenario.name.clone(),
+            orchestrator_pid: std::process::id(),
+            world_pid: self.procs[0].pid(),
+            step: 0,
+            agents: Vec::new(),
+        }
+    }
+
+    fn publish_entry(&self, entry: &RunEntry, rec: &Recorder) {
+        let mut e = entry.clone();
+        e.step = rec.last_step;
+        e.agents = (0..self.agents().len())
+            .map(|i| AgentEntry {
+                id: i as u32,
+                pid: self.agents()[i].pid(),
+                attribute: rec.agent_stats(i).0,
+            })
+            .collect();
+        if let Err(err) = e.publish() {
+            tracing::warn!("run registry not written: {err:#}");
+        }
     }
 
     fn summarise(&mut self, rec: &Recorder, verdict: Verdict, wall: f64) -> Summary {
@@ -282,6 +353,8 @@ impl Run {
             agents,
             events: rec.events.clone(),
             assignment_disagreements: rec.disagreements,
+            discarded_beacons: rec.discarded_beacons(),
+            discarded_commands: rec.bad_commands,
             run_dir: self.dir.display().to_string(),
             prefix: self.prefix.clone(),
             world_pid: self.procs[0].pid(),

@@ -5,6 +5,8 @@
 pub mod clock;
 /// The `[containment]` table and its checks (thesis ch. 5-6).
 pub mod containment_spec;
+/// Scheduled faults: kill, stall, beacon loss.
+pub mod fault;
 pub mod ipc;
 pub mod msg;
 pub mod scenario;

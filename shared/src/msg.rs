@@ -152,6 +152,8 @@ pub struct Beacon {
     pub gap_m: f64,
     /// Why the agent gave up ([`Failure`] as a number; 0 = it did not).
     pub failure: u32,
+    /// Neighbours' beacons this agent has discarded as unfit so far.
+    pub discarded: u32,
 }
 
 /// Why an agent gave up on the mission (with [`BeaconFlags::FAILED`]).
@@ -206,6 +208,10 @@ impl BeaconFlags {
     pub const PATH_BLOCKED: u32 = 1 << 5;
     /// The agent is yielding to a higher-priority vehicle (SPEC §2.3).
     pub const AVOIDING: u32 = 1 << 6;
+    /// Lock-step channel fault: this step's beacon was lost on the way. Only
+    /// `stamp` and `id` mean anything; the receiver knows the slot passed
+    /// empty (as a slotted radio does) and keeps the last good beacon.
+    pub const DROPPED: u32 = 1 << 7;
 }
 
 /// Orchestrator -> all: the ordered goals of the mission.
@@ -294,6 +300,9 @@ pub struct TelemetryHeader {
     pub vehicles: u32,
     /// Contacts detected at this step.
     pub contacts: u32,
+    /// Commands the world has discarded as unfit so far.
+    pub bad_commands: u32,
+    pub _pad: u32,
 }
 
 /// World -> recorder: one vehicle at one step, with the command it flew.

@@ -112,6 +112,124 @@ pub struct Scenario {
     /// them; see `world::dynamics::quadrotor_params`).
     #[serde(default)]
     pub quadrotor: Option<toml::Table>,
+    /// Downwash, wind, sensor noise (all off by default).
+    #[serde(default)]
+    pub environment: EnvironmentSpec,
+    /// Scheduled faults (kill, stall, beacon loss), see `shared::fault`.
+    #[serde(default)]
+    pub faults: Vec<Spanned<crate::fault::FaultSpec>>,
+}
+
+/// What the world adds to the vehicles' own physics (SPEC §1, "optional"):
+/// rotor downwash between vehicles, wind, sensor noise. Everything is off by
+/// default; every random draw comes from `seed`, so a lock-step run is
+/// reproduced exactly. The kinematic model ignores forces and wind (noise
+/// still applies). See `world::environment`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnvironmentSpec {
+    /// Seed of every random draw (gusts, state noise, range noise).
+    pub seed: u64,
+    /// A vehicle below another inside its wake cone is pushed down
+    /// (`world::dynamics::quadrotor::downwash_force`).
+    pub downwash: bool,
+    /// Half-angle at which the wake widens below the upper vehicle, degrees
+    /// (0, 90). Chosen: free round jets spread at roughly 10-20°.
+    pub downwash_cone_half_angle_deg: f64,
+    /// Vertical distance beyond which the wake is ignored, m (> 0).
+    pub downwash_max_range_m: f64,
+    /// Fraction of the intercepted wake momentum flux that pushes down
+    /// (1.0: full stagnation, an uncalibrated upper-end choice).
+    pub downwash_coefficient: f64,
+    /// Constant wind, world frame, m/s (air velocity; enters the drag).
+    pub wind: [f64; 3],
+    /// Standard deviation of the gusts on each world axis, m/s: a
+    /// first-order Gauss-Markov process added to `wind`, the same everywhere.
+    pub gust_std_mps: f64,
+    /// Correlation time of the gusts, s (> 0).
+    pub gust_time_constant_s: f64,
+    /// White noise on the position each vehicle is served, per axis, m.
+    pub position_noise_std_m: f64,
+    /// White noise on the velocity each vehicle is served, per axis, m/s.
+    pub velocity_noise_std_mps: f64,
+    /// White noise on each LiDAR return that hits something, m.
+    pub range_noise_std_m: f64,
+}
+
+impl Default for EnvironmentSpec {
+    fn default() -> Self {
+        Self {
+            seed: 0,
+            downwash: false,
+            downwash_cone_half_angle_deg: 15.0,
+            downwash_max_range_m: 1.5,
+            downwash_coefficient: 1.0,
+            wind: [0.0; 3],
+            gust_std_mps: 0.0,
+            gust_time_constant_s: 2.0,
+            position_noise_std_m: 0.0,
+            velocity_noise_std_mps: 0.0,
+            range_noise_std_m: 0.0,
+        }
+    }
+}
+
+impl EnvironmentSpec {
+    /// Whether anything random is drawn.
+    pub fn is_noisy(&self) -> bool {
+        self.gust_std_mps > 0.0
+            || self.position_noise_std_m > 0.0
+            || self.velocity_noise_std_mps > 0.0
+            || self.range_noise_std_m > 0.0
+    }
+
+    fn validate(&self) -> Result<(), Finding> {
+        for (i, w) in self.wind.iter().enumerate() {
+            finite(&format!("environment.wind[{i}]"), *w)?;
+        }
+        for (name, v) in [
+            (
+                "environment.downwash_coefficient",
+                self.downwash_coefficient,
+            ),
+            ("environment.gust_std_mps", self.gust_std_mps),
+            (
+                "environment.position_noise_std_m",
+                self.position_noise_std_m,
+            ),
+            (
+                "environment.velocity_noise_std_mps",
+                self.velocity_noise_std_mps,
+            ),
+            ("environment.range_noise_std_m", self.range_noise_std_m),
+        ] {
+            finite(name, v)?;
+            if v < 0.0 {
+                return Err(finding(
+                    name,
+                    None,
+                    format!("must not be negative, got {v}"),
+                ));
+            }
+        }
+        positive(
+            "environment.downwash_max_range_m",
+            self.downwash_max_range_m,
+        )?;
+        positive(
+            "environment.gust_time_constant_s",
+            self.gust_time_constant_s,
+        )?;
+        let cone = self.downwash_cone_half_angle_deg;
+        if !(cone.is_finite() && cone > 0.0 && cone < 90.0) {
+            return Err(finding(
+                "environment.downwash_cone_half_angle_deg",
+                None,
+                format!("must lie in (0, 90) degrees, got {cone}"),
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// The LiDAR every sensing vehicle carries (SPEC §1).
@@ -345,8 +463,28 @@ impl Scenario {
         self.validate_obstacles()?;
         self.validate_formations()?;
         self.validate_graph()?;
+        self.environment.validate()?;
         crate::containment_spec::validate_scenario(self)?;
+        self.validate_faults()?;
         Ok(())
+    }
+
+    fn validate_faults(&self) -> Result<(), Finding> {
+        for (i, f) in self.faults.iter().enumerate() {
+            if let Some(p) = f.get_ref().problem(self.vehicles.len()) {
+                return Err(finding(format!("faults[{i}]"), Some(f.span().start), p));
+            }
+        }
+        Ok(())
+    }
+
+    /// The faults the agent's own radio injects into its beacons.
+    pub fn channel_faults(&self, agent: u32) -> Vec<crate::fault::FaultSpec> {
+        self.faults
+            .iter()
+            .map(|f| *f.get_ref())
+            .filter(|f| f.agent == agent && !f.is_process_fault())
+            .collect()
     }
 
     fn validate_rates(&self) -> Result<(), Finding> {

@@ -1,6 +1,7 @@
 //! The world process: physics and sensors only — it never decides.
 //!
 //! * [`dynamics`]: vehicle motion models behind one trait;
+//! * [`environment`]: downwash between vehicles, wind, sensor noise (seeded);
 //! * [`scene`]: obstacles (parry3d) and contacts;
 //! * [`lidar`]: the two planar scanners of every sensing vehicle;
 //! * [`sim`]: every vehicle's state, pure;
@@ -8,6 +9,7 @@
 //! * [`stepper`]: the lock-step and real-time clocks.
 
 pub mod dynamics;
+pub mod environment;
 pub mod lidar;
 pub mod ports;
 pub mod scene;

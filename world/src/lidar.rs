@@ -86,10 +86,44 @@ impl Lidar {
     }
 }
 
+/// Adds white Gaussian range noise of `std` (m) to every return in `ranges`
+/// that hit something (below `max_range`): the optional noise source of a
+/// scan, applied after the geometry. A no-hit stays exactly `max_range`; a
+/// hit stays a hit, within `[0, max_range)`.
+pub fn add_range_noise(ranges: &mut [f32], max_range: f32, std: f32, rng: &mut impl rand::Rng) {
+    let below_max = f32::from_bits(max_range.to_bits() - 1);
+    for r in ranges.iter_mut().filter(|r| **r < max_range) {
+        let noisy = *r + std * crate::environment::standard_normal(rng) as f32;
+        *r = noisy.clamp(0.0, below_max);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use shared::scenario::ObstacleSpec;
+
+    #[test]
+    fn range_noise_spreads_hits_and_leaves_no_hits_alone() {
+        use rand::SeedableRng;
+        let mut ranges = vec![4.0f32; 20_000];
+        for r in ranges.iter_mut().step_by(2) {
+            *r = 2.0;
+        }
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        add_range_noise(&mut ranges, 4.0, 0.02, &mut rng);
+        let hits: Vec<f64> = ranges.iter().step_by(2).map(|&r| r as f64).collect();
+        assert!(ranges.iter().skip(1).step_by(2).all(|&r| r == 4.0));
+        let n = hits.len() as f64;
+        let mean = hits.iter().sum::<f64>() / n;
+        let std = (hits.iter().map(|r| (r - mean).powi(2)).sum::<f64>() / n).sqrt();
+        assert!((mean - 2.0).abs() < 0.001, "mean {mean}");
+        assert!((std / 0.02 - 1.0).abs() < 0.03, "std {std}");
+        // Near the ends a hit stays a hit.
+        let mut edge = [0.001f32, 3.999];
+        add_range_noise(&mut edge, 4.0, 0.5, &mut rng);
+        assert!(edge.iter().all(|&r| (0.0..4.0).contains(&r)), "{edge:?}");
+    }
 
     fn lidar() -> Lidar {
         Lidar::new(&LidarSpec::default())

@@ -38,7 +38,13 @@ fn main() -> Result<()> {
     let sim =
         Sim::new(&scenario).map_err(|e| anyhow::anyhow!("{}: {e}", args.scenario.display()))?;
     let ports = Ports::open(cfg, &sim).context("opening the world's topics")?;
-    let mut stepper = Stepper::new(sim, ports, term, scenario.lidar.scan_every);
+    let sync_steps = scenario
+        .faults
+        .iter()
+        .filter(|f| f.get_ref().is_process_fault())
+        .map(|f| f.get_ref().at_step)
+        .collect();
+    let mut stepper = Stepper::new(sim, ports, term, scenario.lidar.scan_every, sync_steps);
     stepper.ports.announce_ready()?;
     if let Err(exit) = stepper.wait_for_start() {
         tracing::info!(?exit, "stopped before start");

@@ -132,7 +132,7 @@ impl Ports {
     }
 
     /// Publishes the step's telemetry and wakes the recorder.
-    pub fn publish_telemetry(&self, sim: &Sim, contacts: u32) {
+    pub fn publish_telemetry(&self, sim: &Sim, contacts: u32, bad_commands: u32) {
         let n = sim.vehicles.len();
         let Ok(sample) = self.telemetry.loan_slice_uninit(n) else {
             tracing::warn!(step = sim.step, "telemetry sample could not be loaned");
@@ -144,6 +144,8 @@ impl Ports {
             t: sim.t(),
             vehicles: n as u32,
             contacts,
+            bad_commands,
+            _pad: 0,
         };
         let _ = sample.send();
         self.orchestrator.ring(wake::TELEMETRY);

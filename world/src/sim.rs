@@ -5,8 +5,9 @@ use nalgebra::Vector3;
 use shared::msg::{self, LidarScan, RecordFlags, VehicleFlags, VehicleRecord, VehicleState};
 use shared::scenario::{DynamicsKind, Scenario};
 
-use crate::dynamics::{Dynamics, Kinematic, Quadrotor, QuadrotorParams};
-use crate::lidar::Lidar;
+use crate::dynamics::{Dynamics, External, Kinematic, Quadrotor, QuadrotorParams};
+use crate::environment::Environment;
+use crate::lidar::{Lidar, add_range_noise};
 use crate::scene::{Contact, Scene, contacts};
 
 /// One vehicle as the world sees it.
@@ -31,14 +32,24 @@ impl Vehicle {
     }
 }
 
-/// Every vehicle plus the static scene.
+/// How often, at most, the vehicles' mutual forces (downwash) are
+/// re-evaluated within a control period, s: the bodies are integrated
+/// together in slices this long, each holding the others' wake fixed.
+pub const INTERACTION_PERIOD: f64 = 0.01;
+
+/// Every vehicle plus the static scene and the surroundings.
 pub struct Sim {
     pub vehicles: Vec<Vehicle>,
     pub scene: Scene,
     pub lidar: Lidar,
+    pub env: Environment,
+    /// The rigid-body parameters, when the vehicles are quadrotors.
+    pub quadrotor: Option<QuadrotorParams>,
     pub radius: f64,
     pub dt: f64,
     pub step: u64,
+    /// Slices per control period (1 for kinematic points).
+    slices: u32,
 }
 
 impl Sim {
@@ -66,13 +77,21 @@ impl Sim {
                 contact: None,
             })
             .collect();
+        // Whole physics periods per slice, so a slice never falls below one.
+        let slices = params.as_ref().map_or(1, |p| {
+            let slice = INTERACTION_PERIOD.max(1.0 / p.physics_rate_hz);
+            (s.dt / slice).round().max(1.0) as u32
+        });
         Ok(Self {
             vehicles,
             scene: Scene::new(&obstacles),
             lidar: Lidar::new(&s.lidar),
+            env: Environment::new(&s.environment),
+            quadrotor: params,
             radius: s.collision_radius,
             dt: s.dt,
             step: 0,
+            slices,
         })
     }
 
@@ -88,17 +107,21 @@ impl Sim {
             .collect()
     }
 
-    /// The state the world serves vehicle `i` at the current step.
+    /// The state the world serves vehicle `i` at the current step (with the
+    /// environment's position/velocity noise; the record keeps the truth).
     pub fn state(&self, i: usize) -> VehicleState {
         let v = &self.vehicles[i];
         let q = v.body.attitude();
+        let (position, velocity) =
+            self.env
+                .observed_state(self.step, v.id, v.body.position(), v.body.velocity());
         VehicleState {
             stamp: msg::Stamp::now(self.step),
             id: v.id,
             flags: if v.crashed { VehicleFlags::CRASHED } else { 0 },
             t: self.t(),
-            position: msg::a3(&v.body.position()),
-            velocity: msg::a3(&v.body.velocity()),
+            position: msg::a3(&position),
+            velocity: msg::a3(&velocity),
             attitude: [q.w, q.i, q.j, q.k],
             body_rates: msg::a3(&v.body.body_rates()),
         }
@@ -121,6 +144,12 @@ impl Sim {
         let p = v.body.position();
         self.lidar
             .scan(&self.scene, &p, yaw, &others, self.radius, &mut out.ranges);
+        if let Some((std, mut rng)) = self.env.range_noise(self.step, v.id) {
+            let beams = self.lidar.beams();
+            for ranges in out.ranges.iter_mut() {
+                add_range_noise(&mut ranges[..beams], out.max_range, std, &mut rng);
+            }
+        }
     }
 
     /// Detects contacts at the current step; newly crashed vehicles stop.
@@ -178,13 +207,38 @@ impl Sim {
         }
     }
 
-    /// Integrates every vehicle in the scene over one control period.
+    /// Integrates every vehicle in the scene over one control period, in
+    /// [`INTERACTION_PERIOD`] slices: each slice re-evaluates the downwash
+    /// from where the vehicles are; the wind is held for the whole period.
+    /// Then the gusts advance.
     pub fn integrate(&mut self) {
-        let dt = self.dt;
-        for v in self.vehicles.iter_mut().filter(|v| !v.crashed) {
-            v.body.step(&v.command, &Vector3::zeros(), dt);
+        let h = self.dt / self.slices as f64;
+        let wind = self.env.wind();
+        for _ in 0..self.slices {
+            let forces = self.downwash();
+            for (v, force) in self.vehicles.iter_mut().zip(forces) {
+                if !v.crashed {
+                    v.body.step(&v.command, &External { force, wind }, h);
+                }
+            }
         }
+        self.env.advance(self.step, self.dt);
         self.step += 1;
+    }
+
+    /// The downwash on each vehicle now (zeros when off or kinematic).
+    fn downwash(&self) -> Vec<Vector3<f64>> {
+        match &self.quadrotor {
+            Some(params) if self.env.has_downwash() => {
+                let bodies: Vec<_> = self
+                    .vehicles
+                    .iter()
+                    .map(|v| (!v.crashed).then(|| (v.body.position(), v.body.thrust())))
+                    .collect();
+                self.env.downwash(&bodies, params)
+            }
+            _ => vec![Vector3::zeros(); self.vehicles.len()],
+        }
     }
 }
 

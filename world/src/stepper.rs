@@ -33,12 +33,22 @@ pub struct Stepper {
     pub term: Termination,
     scan_every: u64,
     arrivals: Vec<Arrival>,
-    /// Commands discarded for non-finite numbers.
+    /// Commands discarded as unfit (non-finite, future step, wrong id).
     pub bad_commands: u64,
+    /// Steps after which the world waits for the recorder (process faults).
+    sync_steps: std::collections::BTreeSet<u64>,
+    /// Newest telemetry step the recorder has received.
+    recorded: Option<u64>,
 }
 
 impl Stepper {
-    pub fn new(sim: Sim, ports: Ports, term: Termination, scan_every: u32) -> Self {
+    pub fn new(
+        sim: Sim,
+        ports: Ports,
+        term: Termination,
+        scan_every: u32,
+        sync_steps: std::collections::BTreeSet<u64>,
+    ) -> Self {
         Self {
             sim,
             ports,
@@ -46,6 +56,8 @@ impl Stepper {
             scan_every: scan_every as u64,
             arrivals: Vec::new(),
             bad_commands: 0,
+            sync_steps,
+            recorded: None,
         }
     }
 
@@ -99,13 +111,14 @@ impl Stepper {
     fn take_commands(&mut self) {
         self.arrivals.clear();
         self.ports.drain_commands(&mut self.arrivals);
+        let step = self.sim.step;
         for a in self.arrivals.drain(..) {
-            if !a.command.is_sane() {
+            // A command for a step that has not begun, from a vehicle it
+            // does not name, or with non-finite numbers is never flown.
+            let wrong_id = a.command.id as usize != a.index;
+            if !a.command.is_sane() || a.command.stamp.step > step || wrong_id {
                 self.bad_commands += 1;
-                tracing::warn!(
-                    agent = a.index,
-                    "discarded a command with non-finite numbers"
-                );
+                tracing::warn!(agent = a.index, step, "discarded an unfit command");
                 continue;
             }
             let v = &mut self.sim.vehicles[a.index];
@@ -159,7 +172,8 @@ impl Stepper {
             .iter()
             .filter(|v| v.contact.is_some())
             .count();
-        self.ports.publish_telemetry(&self.sim, contacts as u32);
+        self.ports
+            .publish_telemetry(&self.sim, contacts as u32, self.bad_commands as u32);
         self.sim.integrate();
     }
 
@@ -168,8 +182,16 @@ impl Stepper {
             self.check_control()?;
             self.publish_sensors();
             self.await_commands()?;
+            let step = self.sim.step;
             self.finish_step();
-            self.await_recorder()?;
+            // At a scheduled process fault the orchestrator acts on this
+            // step's telemetry before the next step starts: reproducible.
+            let window = if self.sync_steps.contains(&step) {
+                0
+            } else {
+                RECORDER_WINDOW
+            };
+            self.await_recorder(step, window)?;
         }
     }
 
@@ -187,14 +209,17 @@ impl Stepper {
         }
     }
 
-    /// Keeps the world at most [`RECORDER_WINDOW`] steps ahead of the
-    /// recorder, so its buffers never overflow and no step goes unrecorded.
-    fn await_recorder(&mut self) -> Result<(), Exit> {
-        let mut stored = None;
+    /// Keeps the world at most `window` steps ahead of the telemetry the
+    /// recorder has received ([`RECORDER_WINDOW`] normally), so its buffers
+    /// never overflow and no step goes unrecorded.
+    fn await_recorder(&mut self, step: u64, window: u64) -> Result<(), Exit> {
         loop {
-            stored = self.ports.recorder_progress().or(stored);
-            let behind = stored.map_or(self.sim.step, |s| self.sim.step.saturating_sub(s + 1));
-            if behind <= RECORDER_WINDOW {
+            self.recorded = self.ports.recorder_progress().or(self.recorded);
+            let caught_up = match self.recorded {
+                Some(r) => r + window >= step,
+                None => window > step,
+            };
+            if caught_up {
                 return Ok(());
             }
             self.ports.inbox.wait(SLICE);

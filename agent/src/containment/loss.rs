@@ -510,3 +510,62 @@ mod tests {
         );
     }
 }
+
+#[cfg(test)]
+mod dbg_tmp {
+    use super::*;
+    use crate::containment::scaling::{Clearance, ScalingLimits};
+    #[test]
+    fn dbg_print() {
+        let f = Formation::thesis();
+        for lost in [vec![5u16], vec![2], vec![6], vec![7]] {
+            let alive: Vec<bool> = f
+                .roster()
+                .vehicle_attributes()
+                .map(|a| !lost.contains(&a.get()))
+                .collect();
+            let s = shrink_to_survivors(&f, &alive).unwrap();
+            let rest = s.formation.rest_positions(&ScaleVector::ONE);
+            println!(
+                "lost {lost:?}: rest {:?}",
+                rest.iter().map(|p| (p.x, p.y)).collect::<Vec<_>>()
+            );
+            println!(
+                "edges {:?}",
+                s.formation
+                    .topology()
+                    .edges()
+                    .iter()
+                    .map(|e| (e.to.get(), e.from.get(), e.weight))
+                    .collect::<Vec<_>>()
+            );
+            let c = Clearance {
+                radius_m: 0.15,
+                separation_margin_m: 0.1,
+                wall_margin_m: 0.35,
+            };
+            let lim = ScalingLimits::new(&s.formation, c);
+            println!(
+                "min lat {} needed {}",
+                lim.min_lateral(),
+                lim.needed_width_m()
+            );
+        }
+        let c = Clearance {
+            radius_m: 0.15,
+            separation_margin_m: 0.1,
+            wall_margin_m: 0.35,
+        };
+        let lim = ScalingLimits::new(&f, c);
+        println!(
+            "thesis min lat {} needed {}",
+            lim.min_lateral(),
+            lim.needed_width_m()
+        );
+        let rest = f.rest_positions(&ScaleVector::ONE);
+        println!(
+            "thesis rest {:?}",
+            rest.iter().map(|p| (p.x, p.y)).collect::<Vec<_>>()
+        );
+    }
+}

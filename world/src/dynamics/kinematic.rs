@@ -2,10 +2,11 @@
 
 use nalgebra::{UnitQuaternion, Vector3};
 
-use super::Dynamics;
+use super::{Dynamics, External};
 
 /// A point that moves exactly as commanded: `p(t+dt) = p(t) + dt v_cmd`
-/// (SPEC §1, listing A.1 l. 349). External forces have no effect on it.
+/// (SPEC §1, listing A.1 l. 349). External forces and wind have no effect on
+/// it.
 #[derive(Debug, Clone)]
 pub struct Kinematic {
     position: Vector3<f64>,
@@ -22,7 +23,7 @@ impl Kinematic {
 }
 
 impl Dynamics for Kinematic {
-    fn step(&mut self, setpoint: &Vector3<f64>, _external_force: &Vector3<f64>, dt: f64) {
+    fn step(&mut self, setpoint: &Vector3<f64>, _external: &External, dt: f64) {
         self.velocity = *setpoint;
         self.position += dt * setpoint;
     }
@@ -41,6 +42,9 @@ impl Dynamics for Kinematic {
     fn motor_speeds(&self) -> [f64; 4] {
         [0.0; 4]
     }
+    fn thrust(&self) -> f64 {
+        0.0
+    }
 }
 
 #[cfg(test)]
@@ -51,7 +55,11 @@ mod tests {
     fn moves_by_dt_times_command_exactly() {
         let mut k = Kinematic::new(Vector3::new(-4.0, 0.0, 2.2));
         let v = Vector3::new(1.0, -0.5, 0.25);
-        k.step(&v, &Vector3::new(0.0, 0.0, -100.0), 0.05);
+        let push = External {
+            force: Vector3::new(0.0, 0.0, -100.0),
+            wind: Vector3::new(5.0, 0.0, 0.0),
+        };
+        k.step(&v, &push, 0.05);
         assert_eq!(
             k.position(),
             Vector3::new(-4.0 + 0.05, -0.025, 2.2 + 0.0125)

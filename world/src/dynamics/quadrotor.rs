@@ -18,9 +18,9 @@
 //! # Model
 //! Each rotor gives thrust `k_f ω²` along body z; rotor speeds follow their
 //! commands with a first-order lag and stay within the speed limits. Drag is
-//! linear in the body frame: `F_body = -c_d ⊙ (Rᵀ v)` (no wind). The external
-//! force passed to [`Quadrotor::step`] acts at the centre of mass in the world
-//! frame. The full state, rotor speeds included, is integrated with classic
+//! linear in the body frame on the velocity relative to the air:
+//! `F_body = -c_d ⊙ (Rᵀ (v - w))` for the wind `w`. The external force passed
+//! to [`Quadrotor::step`] acts at the centre of mass in the world frame. The full state, rotor speeds included, is integrated with classic
 //! RK4 at `physics_rate_hz`; the flight controller runs once per RK4 substep
 //! and its motor commands are held constant during that substep.
 
@@ -28,6 +28,9 @@ use std::f64::consts::PI;
 
 use nalgebra::{Matrix3, Matrix4, Quaternion, Rotation3, UnitQuaternion, Vector3, Vector4};
 use serde::{Deserialize, Serialize};
+use shared::scenario::EnvironmentSpec;
+
+use super::External;
 
 /// Gravitational acceleration, m/s² (the value RotorPy uses).
 pub const GRAVITY: f64 = 9.81;
@@ -86,8 +89,6 @@ pub struct QuadrotorParams {
     pub physics_rate_hz: f64,
     /// Onboard velocity / attitude / rate controller.
     pub controller: ControllerParams,
-    /// Rotor wake model used by [`downwash_force`].
-    pub downwash: DownwashParams,
 }
 
 impl Default for QuadrotorParams {
@@ -105,7 +106,6 @@ impl Default for QuadrotorParams {
             drag_coefficients: Vector3::new(0.223, 0.223, 0.435),
             physics_rate_hz: 1000.0,
             controller: ControllerParams::default(),
-            downwash: DownwashParams::default(),
         }
     }
 }
@@ -181,9 +181,12 @@ impl Default for ControllerParams {
     }
 }
 
-/// Parameters of the simple rotor-wake model in [`downwash_force`].
-#[derive(Debug, Clone, PartialEq, Deserialize, Serialize)]
-#[serde(deny_unknown_fields, default)]
+/// Parameters of the simple rotor-wake model in [`downwash_force`]. The
+/// wake is a property of the air between vehicles, so a scenario sets it in
+/// `[environment]` (`shared::scenario::EnvironmentSpec`, which also holds
+/// the defaults and checks the values); the rotor geometry comes from
+/// [`QuadrotorParams`].
+#[derive(Debug, Clone, PartialEq)]
 pub struct DownwashParams {
     /// Half-angle at which the wake widens below the upper vehicle, degrees.
     /// Chosen value; free round jets spread at roughly 10-20°.
@@ -196,13 +199,19 @@ pub struct DownwashParams {
     pub coefficient: f64,
 }
 
+impl From<&EnvironmentSpec> for DownwashParams {
+    fn from(e: &EnvironmentSpec) -> Self {
+        Self {
+            cone_half_angle_deg: e.downwash_cone_half_angle_deg,
+            max_range: e.downwash_max_range_m,
+            coefficient: e.downwash_coefficient,
+        }
+    }
+}
+
 impl Default for DownwashParams {
     fn default() -> Self {
-        Self {
-            cone_half_angle_deg: 15.0,
-            max_range: 1.5,
-            coefficient: 1.0,
-        }
+        Self::from(&EnvironmentSpec::default())
     }
 }
 
@@ -320,8 +329,7 @@ impl QuadrotorParams {
         non_negative("drag_coefficients.y", self.drag_coefficients.y)?;
         non_negative("drag_coefficients.z", self.drag_coefficients.z)?;
         positive("physics_rate_hz", self.physics_rate_hz)?;
-        self.controller.validate()?;
-        self.downwash.validate()
+        self.controller.validate()
     }
 }
 
@@ -364,19 +372,6 @@ impl ControllerParams {
         non_negative("controller.rate_d_gain.y", self.rate_d_gain.y)?;
         non_negative("controller.rate_d_gain.z", self.rate_d_gain.z)?;
         non_negative("controller.rate_integral_limit", self.rate_integral_limit)
-    }
-}
-
-impl DownwashParams {
-    fn validate(&self) -> Result<(), ParamError> {
-        within(
-            "downwash.cone_half_angle_deg",
-            self.cone_half_angle_deg,
-            0.0,
-            90.0,
-        )?;
-        positive("downwash.max_range", self.max_range)?;
-        non_negative("downwash.coefficient", self.coefficient)
     }
 }
 
@@ -461,21 +456,22 @@ pub fn rk4_step(
 /// unchanged (their derivative is zero), which lets tests drive the rigid
 /// body directly.
 ///
-/// `thrust` (N) acts along body z, `torque` (N·m) is in the body frame,
-/// `external_force` (N) is in the world frame.
+/// `thrust` (N) acts along body z, `torque` (N·m) is in the body frame;
+/// `external.force` (N) is in the world frame, and drag acts on the velocity
+/// relative to the air, `v - external.wind`.
 pub fn rigid_body_derivative(
     state: &VehicleState,
     thrust: f64,
     torque: &Vector3<f64>,
-    external_force: &Vector3<f64>,
+    external: &External,
     params: &QuadrotorParams,
 ) -> StateDerivative {
     let rotation = state.rotation();
-    let body_velocity = rotation.inverse_transform_vector(&state.velocity);
-    let drag_body = -params.drag_coefficients.component_mul(&body_velocity);
+    let air_velocity = rotation.inverse_transform_vector(&(state.velocity - external.wind));
+    let drag_body = -params.drag_coefficients.component_mul(&air_velocity);
     let body_force = Vector3::new(0.0, 0.0, thrust) + drag_body;
     let acceleration =
-        (rotation * body_force + external_force) / params.mass - Vector3::new(0.0, 0.0, GRAVITY);
+        (rotation * body_force + external.force) / params.mass - Vector3::new(0.0, 0.0, GRAVITY);
 
     let w = state.body_rates;
     let inertia = Matrix3::from_diagonal(&params.inertia);
@@ -506,7 +502,7 @@ pub fn motor_speed_derivative(
 pub fn vehicle_derivative(
     state: &VehicleState,
     motor_commands: &Vector4<f64>,
-    external_force: &Vector3<f64>,
+    external: &External,
     params: &QuadrotorParams,
     mixer: &Mixer,
 ) -> StateDerivative {
@@ -514,7 +510,7 @@ pub fn vehicle_derivative(
         .motor_speeds
         .map(|w| params.thrust_coefficient * w * w);
     let (thrust, torque) = mixer.wrench(&rotor_thrusts);
-    let mut derivative = rigid_body_derivative(state, thrust, &torque, external_force, params);
+    let mut derivative = rigid_body_derivative(state, thrust, &torque, external, params);
     derivative.motor_speeds = motor_speed_derivative(
         &state.motor_speeds,
         motor_commands,
@@ -803,18 +799,13 @@ impl Quadrotor {
     }
 
     /// Advances by `dt` seconds under a world-frame velocity setpoint (m/s)
-    /// and a world-frame external force at the centre of mass (N), both held
-    /// for the whole step. Runs `round(dt * physics_rate_hz)` substeps of
+    /// and the surroundings (a world-frame force at the centre of mass, N,
+    /// and the wind, m/s), all held for the whole step. Runs `round(dt * physics_rate_hz)` substeps of
     /// length `dt / n`, so the time advanced is exactly `dt`; a `dt` shorter
     /// than half a physics period (or non-positive) does nothing.
     /// Non-finite setpoint components are treated as 0 (hold still), so a bad
     /// command cannot poison the state.
-    pub fn step(
-        &mut self,
-        velocity_setpoint: &Vector3<f64>,
-        external_force: &Vector3<f64>,
-        dt: f64,
-    ) {
+    pub fn step(&mut self, velocity_setpoint: &Vector3<f64>, external: &External, dt: f64) {
         let substeps = (dt * self.params.physics_rate_hz).round();
         if substeps.is_nan() || substeps < 1.0 {
             return;
@@ -827,7 +818,7 @@ impl Quadrotor {
                     .update(&self.state, &setpoint, &self.params, &self.mixer, h);
             let (params, mixer) = (&self.params, &self.mixer);
             self.state = rk4_step(&self.state, h, |s| {
-                vehicle_derivative(s, &commands, external_force, params, mixer)
+                vehicle_derivative(s, &commands, external, params, mixer)
             });
             self.state.attitude = self.state.attitude.normalize();
         }
@@ -897,14 +888,15 @@ impl Quadrotor {
 /// The last factor tapers the force to zero at `max_range` so it has no jump
 /// there. Zero when the lower vehicle is not below (dz ≤ 0), beyond
 /// `max_range`, or laterally outside `R(dz)`. The wake is taken as vertical
-/// whatever the upper vehicle's tilt.
+/// whatever the upper vehicle's tilt, and is not carried by the wind.
+/// `params` gives the rotor geometry, `dw` the wake.
 pub fn downwash_force(
     upper_pos: &Vector3<f64>,
     lower_pos: &Vector3<f64>,
     upper_thrust_n: f64,
     params: &QuadrotorParams,
+    dw: &DownwashParams,
 ) -> Vector3<f64> {
-    let dw = &params.downwash;
     let offset = upper_pos - lower_pos;
     let dz = offset.z;
     let lateral = offset.xy().norm();
@@ -958,7 +950,7 @@ mod tests {
         let n = (duration / h).round() as usize;
         (1..=n)
             .map(|i| {
-                quad.step(&Vector3::new(speed, 0.0, 0.0), &Vector3::zeros(), h);
+                quad.step(&Vector3::new(speed, 0.0, 0.0), &External::default(), h);
                 (i as f64 * h, quad.clone())
             })
             .collect()
@@ -1008,7 +1000,7 @@ mod tests {
         let start = Vector3::new(1.0, -2.0, 3.0);
         let mut quad = hovering(start);
         for _ in 0..200 {
-            quad.step(&Vector3::zeros(), &Vector3::zeros(), CONTROL_PERIOD);
+            quad.step(&Vector3::zeros(), &External::default(), CONTROL_PERIOD);
         }
         let drift = (quad.position() - start).norm();
         assert!(drift < 1e-3, "drift {drift} m");
@@ -1025,7 +1017,7 @@ mod tests {
         let h = 1e-3;
         for _ in 0..1000 {
             state = rk4_step(&state, h, |s| {
-                vehicle_derivative(s, &Vector4::zeros(), &Vector3::zeros(), &params, &mixer)
+                vehicle_derivative(s, &Vector4::zeros(), &External::default(), &params, &mixer)
             });
         }
         assert!((state.position.z + GRAVITY / 2.0).abs() < 1e-6);
@@ -1041,7 +1033,7 @@ mod tests {
         let mut state = VehicleState::at_rest(Vector3::zeros(), 0.0);
         for i in 1..=1000 {
             state = rk4_step(&state, h, |s| {
-                rigid_body_derivative(s, 0.0, &torque, &Vector3::zeros(), &params)
+                rigid_body_derivative(s, 0.0, &torque, &External::default(), &params)
             });
             state.attitude = state.attitude.normalize();
             let t = i as f64 * h;
@@ -1089,7 +1081,7 @@ mod tests {
             // 5 m/s along a diagonal, then reversed.
             let sign = if i < 80 { 1.0 } else { -1.0 };
             let setpoint = sign * Vector3::new(4.0, 3.0, 0.0);
-            quad.step(&setpoint, &Vector3::zeros(), CONTROL_PERIOD);
+            quad.step(&setpoint, &External::default(), CONTROL_PERIOD);
             max_tilt = max_tilt.max(tilt(&quad.attitude()));
             max_yaw = max_yaw.max(quad.attitude().euler_angles().2.abs());
         }
@@ -1115,7 +1107,7 @@ mod tests {
         let start = mechanical_energy(quad.state(), quad.params());
         let mut worst = 0.0f64;
         for _ in 0..1200 {
-            quad.step(&Vector3::zeros(), &Vector3::zeros(), CONTROL_PERIOD);
+            quad.step(&Vector3::zeros(), &External::default(), CONTROL_PERIOD);
             let energy = mechanical_energy(quad.state(), quad.params());
             assert!(energy.is_finite());
             worst = worst.max((energy - start).abs());
@@ -1140,7 +1132,7 @@ mod tests {
         let mut worst = 0.0f64;
         for _ in 0..60_000 {
             state = rk4_step(&state, 1e-3, |s| {
-                vehicle_derivative(s, &Vector4::zeros(), &Vector3::zeros(), &params, &mixer)
+                vehicle_derivative(s, &Vector4::zeros(), &External::default(), &params, &mixer)
             });
             state.attitude = state.attitude.normalize();
             worst = worst.max((mechanical_energy(&state, &params) - start).abs());
@@ -1156,7 +1148,8 @@ mod tests {
         let params = QuadrotorParams::default();
         let upper = Vector3::new(0.0, 0.0, 5.0);
         let thrust = params.mass * GRAVITY;
-        let force = |lower: Vector3<f64>| downwash_force(&upper, &lower, thrust, &params);
+        let wake = DownwashParams::default();
+        let force = |lower: Vector3<f64>| downwash_force(&upper, &lower, thrust, &params, &wake);
         assert_eq!(force(Vector3::new(0.5, 0.0, 5.0)), Vector3::zeros());
         assert_eq!(force(Vector3::new(0.0, 0.0, 5.5)), Vector3::zeros());
         assert_eq!(force(Vector3::new(1.0, 0.0, 4.5)), Vector3::zeros());
@@ -1185,9 +1178,10 @@ mod tests {
                     &lower.position(),
                     upper.total_thrust(),
                     &params,
+                    &DownwashParams::default(),
                 );
-                upper.step(&Vector3::zeros(), &Vector3::zeros(), CONTROL_PERIOD);
-                lower.step(&Vector3::zeros(), &push, CONTROL_PERIOD);
+                upper.step(&Vector3::zeros(), &External::default(), CONTROL_PERIOD);
+                lower.step(&Vector3::zeros(), &External::force(push), CONTROL_PERIOD);
             }
             for (m, lower) in min_z.iter_mut().zip(&lowers) {
                 *m = m.min(lower.position().z);
@@ -1203,6 +1197,45 @@ mod tests {
     }
 
     #[test]
+    fn steady_wind_is_held_off_by_leaning_into_it() {
+        // 2 m/s of wind along +x: the drag on the air-relative velocity
+        // pushes the vehicle downwind until the velocity integral leans the
+        // thrust into the wind. At rest, Newton: R (0,0,T) + drag = m g ẑ,
+        // with drag = R c_d ⊙ Rᵀ w (v = 0), so the tilt is about
+        // atan(c_x w / (m g)) = atan(0.446 / 4.905) ≈ 5.2°, against the wind.
+        let params = QuadrotorParams::default();
+        let wind = Vector3::new(2.0, 0.0, 0.0);
+        let air = External {
+            force: Vector3::zeros(),
+            wind,
+        };
+        let mut quad = hovering(Vector3::new(0.0, 0.0, 2.0));
+        let mut max_drift = 0.0f64;
+        for _ in 0..400 {
+            quad.step(&Vector3::zeros(), &air, CONTROL_PERIOD);
+            max_drift = max_drift.max(quad.position().x);
+        }
+        let s = quad.state();
+        assert!(s.velocity.norm() < 1e-3, "still moving: {:?}", s.velocity);
+        let r = s.rotation();
+        let drag = r * -params
+            .drag_coefficients
+            .component_mul(&r.inverse_transform_vector(&(s.velocity - wind)));
+        let net = r * Vector3::new(0.0, 0.0, quad.total_thrust()) + drag
+            - Vector3::new(0.0, 0.0, params.mass * GRAVITY);
+        assert!(net.norm() < 1e-3, "forces do not balance: {net:?}");
+        let (_, pitch, _) = r.euler_angles();
+        let expected = -(params.drag_coefficients.x * wind.x / (params.mass * GRAVITY)).atan();
+        println!(
+            "pitch {:.3}° (expected ≈ {:.3}°), blown {max_drift:.3} m downwind",
+            pitch.to_degrees(),
+            expected.to_degrees()
+        );
+        assert!((pitch - expected).abs() < 0.3f64.to_radians());
+        assert!(max_drift > 0.0 && max_drift < 0.5);
+    }
+
+    #[test]
     fn validate_names_the_offending_field() {
         type Spoil = fn(&mut QuadrotorParams);
         let cases: [(Spoil, &str); 7] = [
@@ -1215,7 +1248,7 @@ mod tests {
                 |p| p.controller.max_tilt_deg = 95.0,
                 "controller.max_tilt_deg",
             ),
-            (|p| p.downwash.max_range = 0.0, "downwash.max_range"),
+            (|p| p.physics_rate_hz = 0.0, "physics_rate_hz"),
         ];
         assert_eq!(QuadrotorParams::default().validate(), Ok(()));
         for (spoil, field) in cases {
@@ -1242,38 +1275,13 @@ mod tests {
         let mut quad = hovering(Vector3::zeros());
         quad.step(
             &Vector3::new(f64::NAN, f64::INFINITY, 0.0),
-            &Vector3::zeros(),
+            &External::default(),
             0.05,
         );
         assert!(quad.position().norm() < 1e-9);
         let before = *quad.state();
-        quad.step(&Vector3::new(1.0, 0.0, 0.0), &Vector3::zeros(), 1e-4);
-        quad.step(&Vector3::new(1.0, 0.0, 0.0), &Vector3::zeros(), -1.0);
+        quad.step(&Vector3::new(1.0, 0.0, 0.0), &External::default(), 1e-4);
+        quad.step(&Vector3::new(1.0, 0.0, 0.0), &External::default(), -1.0);
         assert_eq!(*quad.state(), before);
-    }
-
-    /// Run with `cargo test --release -- --ignored --nocapture bench`.
-    #[test]
-    #[ignore]
-    fn bench_physics_steps_per_second() {
-        for count in [1usize, 8, 64, 256] {
-            let mut fleet: Vec<Quadrotor> = (0..count)
-                .map(|i| hovering(Vector3::new(i as f64, 0.0, 1.0)))
-                .collect();
-            let setpoint = Vector3::new(1.0, 0.5, 0.2);
-            let started = std::time::Instant::now();
-            for _ in 0..20 {
-                for quad in &mut fleet {
-                    quad.step(&setpoint, &Vector3::zeros(), CONTROL_PERIOD);
-                }
-            }
-            let wall = started.elapsed().as_secs_f64();
-            let substeps = count as f64 * 1000.0;
-            println!(
-                "{count:>4} vehicles x 1 s: {wall:.4} s wall, {:.3e} physics steps/s, {:.1}x real time",
-                substeps / wall,
-                1.0 / wall
-            );
-        }
     }
 }

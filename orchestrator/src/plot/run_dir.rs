@@ -1,0 +1,166 @@
+//! A run directory as a [`PlotInput`]: `trace.csv` for the rows,
+//! `scenario.toml` for obstacles, goals, radius, Δt and who is a leader,
+//! `summary.json` (if there) for the outcome and the events.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result};
+use serde_json::Value;
+use shared::scenario::{self, Method, Scenario};
+
+use crate::plot::{Event, Obstacle, PlotInput, Role, read_trace_csv, render};
+
+/// Writes `top.png`, `tracking_error.png`, `leader_velocity.png` and
+/// `separation.png` into `dir`; returns their paths.
+pub fn plot_run(dir: &Path) -> Result<Vec<PathBuf>> {
+    let input = load(dir)?;
+    render(&input, dir).with_context(|| format!("plotting {}", dir.display()))
+}
+
+/// Reads the run directory `dir`.
+pub fn load(dir: &Path) -> Result<PlotInput> {
+    let scenario_path = dir.join("scenario.toml");
+    let scenario = Scenario::load(&scenario_path)
+        .with_context(|| format!("{} is not a run directory", dir.display()))?;
+    let summary = read_summary(&dir.join("summary.json"))?;
+    let roles = roles(&scenario);
+    let rows = read_trace_csv(dir.join("trace.csv"), &roles)?;
+    let outcome = summary
+        .as_ref()
+        .and_then(|s| s["outcome"].as_str())
+        .map(str::to_string);
+    let events = summary.as_ref().map(events).unwrap_or_default();
+    Ok(PlotInput {
+        title: match outcome {
+            Some(o) => format!("{} ({o})", scenario.name),
+            None => scenario.name.clone(),
+        },
+        obstacles: scenario
+            .obstacles
+            .iter()
+            .map(|o| footprint(o.get_ref()))
+            .collect(),
+        goals: scenario.goal_list().to_vec(),
+        collision_radius: scenario.collision_radius,
+        rows,
+        events,
+        dt: scenario.dt,
+    })
+}
+
+fn read_summary(path: &Path) -> Result<Option<Value>> {
+    match std::fs::read_to_string(path) {
+        Ok(text) => Ok(Some(
+            serde_json::from_str(&text).with_context(|| format!("reading {}", path.display()))?,
+        )),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(e).with_context(|| format!("reading {}", path.display())),
+    }
+}
+
+/// Who is a leader: LOS, the vehicle with attribute 1 at that step;
+/// containment, the vehicles the scenario does not make followers.
+pub fn roles(scenario: &Scenario) -> impl Fn(u32, u32) -> Role + use<> {
+    let method = scenario.method;
+    let followers: Vec<bool> = scenario
+        .vehicles
+        .iter()
+        .map(|v| v.get_ref().role == scenario::Role::Follower)
+        .collect();
+    move |id: u32, attribute: u32| match method {
+        Method::Los if attribute == 1 => Role::Leader,
+        Method::Los => Role::Follower,
+        Method::Containment if followers.get(id as usize).copied().unwrap_or(false) => {
+            Role::Follower
+        }
+        Method::Containment => Role::Leader,
+    }
+}
+
+/// The box's x–y bounding box (exact for `yaw_deg = 0`, which every bundled
+/// scenario uses; a yawed box is drawn as the box around its footprint).
+fn footprint(o: &scenario::ObstacleSpec) -> Obstacle {
+    if o.yaw_deg == 0.0 {
+        return Obstacle {
+            min: o.min,
+            max: o.max,
+        };
+    }
+    let c = o.center();
+    let h = o.half_extents();
+    let (s, k) = o.yaw_deg.to_radians().sin_cos();
+    let hx = (h[0] * k).abs() + (h[1] * s).abs();
+    let hy = (h[0] * s).abs() + (h[1] * k).abs();
+    Obstacle {
+        min: [c[0] - hx, c[1] - hy, o.min[2]],
+        max: [c[0] + hx, c[1] + hy, o.max[2]],
+    }
+}
+
+/// `summary.json`'s events with a short label each.
+pub fn events(summary: &Value) -> Vec<Event> {
+    let Some(list) = summary["events"].as_array() else {
+        return Vec::new();
+    };
+    list.iter()
+        .filter_map(|e| {
+            let step = e["step"].as_u64()?;
+            let kind = e["kind"].as_str()?.to_string();
+            Some(Event {
+                step,
+                label: label(&kind, e),
+                kind,
+            })
+        })
+        .collect()
+}
+
+fn label(kind: &str, e: &Value) -> String {
+    let id = |v: &Value| match v {
+        Value::Number(n) if n.as_u64() == Some(u64::from(u32::MAX)) => "none".to_string(),
+        Value::String(s) => s.clone(),
+        other => other.to_string(),
+    };
+    match kind {
+        "formation_change" => format!(
+            "{} -> {}",
+            e["from"].as_str().unwrap_or("?"),
+            e["to"].as_str().unwrap_or("?")
+        ),
+        "attribute_change" => {
+            let n = e["changes"].as_object().map_or(0, |c| c.len());
+            match e.get("leader") {
+                Some(l) if l.as_u64() != Some(u64::from(u32::MAX)) => {
+                    format!("attributes: {n} changed, attribute 1 = vehicle {}", id(l))
+                }
+                _ => format!("attributes: {n} changed"),
+            }
+        }
+        "goal_reached" => format!("goal {} reached", id(&e["goal"])),
+        "agent_lost" => format!("vehicle {} lost", id(&e["id"])),
+        "collision" => match e["with"].as_str() {
+            Some("obstacle") => format!("vehicle {} hit an obstacle", id(&e["vehicle"])),
+            _ => format!(
+                "vehicle {} hit vehicle {}",
+                id(&e["vehicle"]),
+                id(&e["with"])
+            ),
+        },
+        other => {
+            // Kinds added later (e.g. faults): the kind and its fields.
+            let fields: Vec<String> = e
+                .as_object()
+                .into_iter()
+                .flatten()
+                .filter(|(k, _)| *k != "step" && *k != "kind")
+                .map(|(k, v)| format!("{k} {}", id(v)))
+                .collect();
+            let name = other.replace('_', " ");
+            if fields.is_empty() {
+                name
+            } else {
+                format!("{name}: {}", fields.join(", "))
+            }
+        }
+    }
+}

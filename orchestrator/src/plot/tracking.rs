@@ -1,0 +1,184 @@
+//! `tracking_error.png`: tracking error vs step, one panel per follower.
+
+use crate::plot::data::{Agent, Prepared};
+use crate::plot::frame::{self, LegendItem, Marker, PanelSpec};
+use crate::plot::style::{event_colour, pretty_label};
+use crate::plot::{FIGURE_WIDTH, PlotError, Role};
+use std::path::Path;
+
+const PANEL_MIN_PX: u32 = 174;
+const CHROME_PX: u32 = 84 + 44;
+const MARKED: [&str; 2] = ["formation_change", "attribute_change"];
+
+/// (columns, rows) of the panel grid.
+fn grid(n: usize) -> (usize, usize) {
+    let cols = match n {
+        0..=5 => 1,
+        6..=12 => 2,
+        13..=24 => 3,
+        _ => 4,
+    };
+    (cols, n.div_ceil(cols).max(1))
+}
+
+pub(crate) fn canvas_size(followers: usize) -> (u32, u32) {
+    let rows = grid(followers).1 as u32;
+    (FIGURE_WIDTH, (CHROME_PX + rows * PANEL_MIN_PX).max(1000))
+}
+
+pub(crate) fn draw(p: &Prepared, path: &Path) -> Result<(), PlotError> {
+    let followers: Vec<&Agent> = p.agents.iter().filter(|a| a.ever(Role::Follower)).collect();
+    let root = frame::canvas(path, canvas_size(followers.len()))?;
+    let body = frame::header(&root, &p.title("follower tracking error"), &p.subtitle())?;
+    let (legend, panels) = body.split_vertically(44);
+    frame::legend_row(&legend, &legend_items(p))?;
+    if followers.is_empty() {
+        frame::empty_panel(&panels, "no follower rows in this run")?;
+        return frame::finish(&root);
+    }
+    let (cols, rows) = grid(followers.len());
+    let marks = event_marks(p);
+    let areas = panels.split_evenly((rows, cols));
+    for (i, (agent, area)) in followers.iter().zip(&areas).enumerate() {
+        let place = Place {
+            top: i < cols,
+            bottom: i + cols >= followers.len(),
+        };
+        panel(p, agent, area, &marks, place)?;
+    }
+    frame::finish(&root)
+}
+
+#[derive(Clone, Copy)]
+struct Place {
+    top: bool,
+    bottom: bool,
+}
+
+fn panel(
+    p: &Prepared,
+    agent: &Agent,
+    area: &frame::Area,
+    marks: &[Marker],
+    place: Place,
+) -> Result<(), PlotError> {
+    let pts: Vec<(f64, f64)> = agent
+        .rows
+        .iter()
+        .map(|r| {
+            let e = if r.role == Role::Follower {
+                r.tracking_error
+            } else {
+                f64::NAN
+            };
+            (r.step as f64, e)
+        })
+        .collect();
+    let stats = Stats::of(&pts);
+    let captions = stats.captions(agent.id);
+    let x_desc = p.step_axis_desc();
+    let spec = PanelSpec {
+        captions: &captions,
+        x: p.step_range(),
+        y: stats.y_range(),
+        y_desc: "error (m)",
+        x_desc: place.bottom.then_some(x_desc.as_str()),
+        headroom: place.top && !marks.is_empty(),
+    };
+    let mut chart = frame::time_panel(area, &spec)?;
+    frame::markers(&mut chart, marks, place.top)?;
+    frame::series(&mut chart, &pts, agent.colour(Role::Follower), 2)
+}
+
+struct Stats {
+    min: f64,
+    max: f64,
+    max_step: f64,
+    rms: f64,
+    n: usize,
+}
+
+impl Stats {
+    fn of(pts: &[(f64, f64)]) -> Stats {
+        let mut s = Stats {
+            min: f64::INFINITY,
+            max: f64::NEG_INFINITY,
+            max_step: 0.0,
+            rms: 0.0,
+            n: 0,
+        };
+        for &(x, e) in pts.iter().filter(|p| p.1.is_finite()) {
+            if e > s.max {
+                (s.max, s.max_step) = (e, x);
+            }
+            s.min = s.min.min(e);
+            s.rms += e * e;
+            s.n += 1;
+        }
+        s.rms = (s.rms / s.n.max(1) as f64).sqrt();
+        s
+    }
+
+    fn captions(&self, id: u32) -> Vec<String> {
+        if self.n == 0 {
+            return vec![
+                format!("Follower {id} — no tracking error recorded"),
+                format!("Follower {id} — no data"),
+            ];
+        }
+        vec![
+            format!(
+                "Follower {id} — RMS {:.3} m, max {:.3} m at step {:.0}",
+                self.rms, self.max, self.max_step
+            ),
+            format!(
+                "Follower {id} — RMS {:.2} m, max {:.2} m",
+                self.rms, self.max
+            ),
+            format!("Follower {id} — RMS {:.2} m", self.rms),
+            format!("Follower {id}"),
+        ]
+    }
+
+    fn y_range(&self) -> (f64, f64) {
+        if self.n == 0 {
+            return (0.0, 1.0);
+        }
+        let lo = self.min.min(0.0);
+        let hi = if self.max > lo { self.max } else { lo + 1.0 };
+        (lo, hi + 0.08 * (hi - lo))
+    }
+}
+
+fn event_marks(p: &Prepared) -> Vec<Marker> {
+    p.input
+        .events
+        .iter()
+        .filter(|e| MARKED.contains(&e.kind.as_str()))
+        .map(|e| Marker {
+            x: e.step as f64,
+            colour: event_colour(&e.kind),
+            label: if e.label.is_empty() {
+                e.kind.replace('_', " ")
+            } else {
+                pretty_label(&e.label)
+            },
+        })
+        .collect()
+}
+
+fn legend_items(p: &Prepared) -> Vec<LegendItem> {
+    let mut items = vec![LegendItem::new(
+        frame::Glyph::None,
+        "tracking error of each follower (m)   ",
+    )];
+    for kind in MARKED {
+        if p.input.events.iter().any(|e| e.kind == kind) {
+            items.push(LegendItem::new(
+                frame::Glyph::Dashed(event_colour(kind)),
+                kind.replace('_', " "),
+            ));
+        }
+    }
+    items
+}

@@ -1,0 +1,213 @@
+//! Issue 5 acceptance: lost agents, lost world, concurrent runs, bad
+//! messages — real processes, lock-step.
+
+use std::time::{Duration, Instant};
+
+use harness::{Run, alive, finish, ls, processes_mentioning, scenario_with, spawn_up, up};
+
+fn kill_fault(agent: u32, step: u64) -> String {
+    format!("[[faults]]\nagent = {agent}\nat_step = {step}\nkind = \"kill\"\n")
+}
+
+/// The step of `kind` events for `agent`, and the first attribute change at or after it.
+fn loss_and_takeover(run: &Run, agent: u32) -> (u64, u64, u64) {
+    let lost = run
+        .events("agent_lost")
+        .iter()
+        .find(|e| e["id"] == agent)
+        .map(|e| e["step"].as_u64().unwrap())
+        .expect("an agent_lost event");
+    let change = run
+        .events("attribute_change")
+        .into_iter()
+        .find(|e| e["step"].as_u64().unwrap() >= lost)
+        .expect("an attribute change after the loss");
+    (
+        lost,
+        change["step"].as_u64().unwrap(),
+        change["leader"].as_u64().unwrap(),
+    )
+}
+
+fn assert_clean_pass(run: &Run, goals: u64) {
+    assert_eq!(run.outcome(), "completed", "{}", run.stderr());
+    assert_eq!(run.summary["goals_reached"], goals);
+    assert!(run.summary["collisions"].as_array().unwrap().is_empty());
+    assert_eq!(run.summary["assignment_disagreements"], 0);
+}
+
+#[test]
+fn los_leader_killed_at_step_60_is_replaced_within_3_steps() {
+    let file = scenario_with(
+        "scenarios/los-chokepoint.toml",
+        "los-kill-leader",
+        &kill_fault(0, 60),
+    );
+    let run = up(&file, "los-kill-leader", &[]);
+    assert_clean_pass(&run, 2);
+    let (lost, change, leader) = loss_and_takeover(&run, 0);
+    assert!(
+        change - 60 <= 3,
+        "new leader at step {change}, lost at {lost}"
+    );
+    assert_ne!(leader, 0);
+    // Every survivor agrees from then on (no disagreement was counted) and
+    // the new leader flies attribute 1 in the trace.
+    let rows = run.at(change + 1);
+    assert_eq!(
+        rows.iter()
+            .find(|r| r.id == leader as u32)
+            .unwrap()
+            .attribute,
+        1
+    );
+    assert_eq!(
+        rows.iter()
+            .filter(|r| r.attribute == 1 && r.id != 0)
+            .count(),
+        1
+    );
+}
+
+#[test]
+fn los_leader_killed_with_kill_9_from_ls() {
+    let (child, dir) = spawn_up("scenarios/los-chokepoint.toml", "los-kill-9", &[]);
+    let run_name = dir.file_name().unwrap().to_str().unwrap().to_string();
+    let until = Instant::now() + Duration::from_secs(60);
+    let pid = loop {
+        assert!(Instant::now() < until, "the run never showed in `ls`");
+        let runs = ls();
+        let leader = runs
+            .iter()
+            .find(|r| r["run"] == run_name.as_str())
+            .and_then(|r| {
+                r["agents"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .find(|a| a["attribute"] == 1 && r["step"].as_u64() > Some(5))
+                    .cloned()
+            });
+        if let Some(a) = leader {
+            break a["pid"].as_u64().unwrap() as i32;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    // A plain kill -9, as from a shell.
+    assert!(
+        std::process::Command::new("kill")
+            .args(["-9", &pid.to_string()])
+            .status()
+            .unwrap()
+            .success()
+    );
+    let run = finish(child, dir);
+    assert_clean_pass(&run, 2);
+    let lost_id = run.summary["agents"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|a| a["pid"] == pid)
+        .unwrap()["id"]
+        .as_u64()
+        .unwrap() as u32;
+    let (lost, change, leader) = loss_and_takeover(&run, lost_id);
+    assert!(change <= lost + 3, "lost at {lost}, new leader at {change}");
+    assert_ne!(leader, lost_id as u64);
+}
+
+#[test]
+fn los_follower_killed_slots_close_up() {
+    let file = scenario_with(
+        "scenarios/los-chokepoint.toml",
+        "los-kill-follower",
+        &kill_fault(2, 80),
+    );
+    let run = up(&file, "los-kill-follower", &[]);
+    assert_clean_pass(&run, 2);
+    // Four survivors hold attributes 1..=4 after the loss.
+    let (_, change, _) = loss_and_takeover(&run, 2);
+    let mut attrs: Vec<u32> = run
+        .at(change + 1)
+        .iter()
+        .filter(|r| r.id != 2)
+        .map(|r| r.attribute)
+        .collect();
+    attrs.sort_unstable();
+    assert_eq!(attrs, vec![1, 2, 3, 4]);
+}
+
+#[test]
+fn world_killed_mid_run_every_agent_exits_and_the_run_fails() {
+    let (child, dir) = spawn_up(
+        "scenarios/los-follow.toml",
+        "world-killed",
+        &["--clock", "realtime"],
+    );
+    let run_name = dir.file_name().unwrap().to_str().unwrap().to_string();
+    let until = Instant::now() + Duration::from_secs(60);
+    let (world, agents) = loop {
+        assert!(Instant::now() < until, "the run never showed in `ls`");
+        if let Some(r) = ls()
+            .into_iter()
+            .find(|r| r["run"] == run_name.as_str() && r["step"].as_u64() > Some(10))
+        {
+            let agents: Vec<u32> = r["agents"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|a| a["pid"].as_u64().unwrap() as u32)
+                .collect();
+            break (r["world_pid"].as_u64().unwrap() as i32, agents);
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    // SAFETY: killing the run's world, a pid `ls` just gave us.
+    unsafe { libc::kill(world, libc::SIGKILL) };
+    let killed = Instant::now();
+    while agents.iter().any(|&p| alive(p)) {
+        assert!(
+            killed.elapsed() < Duration::from_secs(2),
+            "an agent outlived the world by 2 s"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let run = finish(child, dir);
+    assert!(
+        run.outcome().starts_with("failed: world lost"),
+        "{}",
+        run.outcome()
+    );
+    assert!(processes_mentioning(run.dir.to_str().unwrap()).is_empty());
+}
+
+#[test]
+fn two_concurrent_runs_match_solo_runs() {
+    let solo = up("scenarios/los-chokepoint.toml", "solo", &[]);
+    let (a, da) = spawn_up("scenarios/los-chokepoint.toml", "concurrent-a", &[]);
+    let (b, db) = spawn_up("scenarios/los-chokepoint.toml", "concurrent-b", &[]);
+    let (a, b) = (finish(a, da), finish(b, db));
+    let trace = |r: &Run| std::fs::read_to_string(r.dir.join("trace.csv")).unwrap();
+    for r in [&a, &b] {
+        assert_eq!(r.outcome(), "completed");
+        assert!(
+            trace(r) == trace(&solo),
+            "{} differs from the solo run",
+            r.dir.display()
+        );
+    }
+    assert_ne!(a.summary["prefix"], b.summary["prefix"]);
+}
+
+#[test]
+fn corrupted_and_dropped_beacons_are_counted_never_flown() {
+    let faults = "[[faults]]\nagent = 3\nat_step = 10\nkind = \"corrupt-beacons\"\npercent = 20.0\n\n\
+                  [[faults]]\nagent = 4\nat_step = 10\nkind = \"drop-beacons\"\npercent = 20.0\n";
+    let file = scenario_with("scenarios/los-follow.toml", "bad-beacons", faults);
+    let run = up(&file, "bad-beacons", &[]);
+    assert_clean_pass(&run, 1);
+    // Each of the 4 listeners discards every corrupted beacon of agent 3.
+    let discarded = run.summary["discarded_beacons"].as_u64().unwrap();
+    assert!(discarded >= 4 * 10, "only {discarded} discarded");
+    assert_eq!(run.summary["discarded_commands"], 0);
+}
