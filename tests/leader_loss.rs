@@ -211,3 +211,42 @@ fn corrupted_and_dropped_beacons_are_counted_never_flown() {
     assert!(discarded >= 4 * 10, "only {discarded} discarded");
     assert_eq!(run.summary["discarded_commands"], 0);
 }
+
+/// Real time: from `kill -9` of the leader to the first command the new
+/// leader sends. A measurement, not a pass/fail test: run with
+/// `cargo test -p swarmpass-tests --test leader_loss -- --ignored --nocapture`.
+#[test]
+#[ignore]
+fn realtime_takeover_latency() {
+    let mut ms = Vec::new();
+    for i in 0..10 {
+        let name = format!("rt-takeover-{i}");
+        let (child, dir) = spawn_up("scenarios/los-follow.toml", &name, &["--clock", "realtime"]);
+        let run_name = dir.file_name().unwrap().to_str().unwrap().to_string();
+        let pid = loop {
+            let leader = ls().into_iter().find(|r| r["run"] == run_name.as_str() && r["step"].as_u64() > Some(40)).and_then(|r| {
+                r["agents"].as_array().unwrap().iter().find(|a| a["attribute"] == 1).cloned()
+            });
+            if let Some(a) = leader {
+                break a["pid"].as_u64().unwrap() as i32;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        };
+        let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+        // SAFETY: plain syscalls on valid arguments.
+        let killed_ns = unsafe {
+            libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts);
+            libc::kill(pid, libc::SIGKILL);
+            ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
+        };
+        let run = finish(child, dir);
+        let change = run
+            .events("attribute_change")
+            .into_iter()
+            .find(|e| e["leader_command_sent_ns"].as_u64().unwrap_or(0) > killed_ns)
+            .expect("a take-over");
+        ms.push((change["leader_command_sent_ns"].as_u64().unwrap() - killed_ns) as f64 / 1e6);
+    }
+    ms.sort_by(f64::total_cmp);
+    println!("take-over latency over {} runs (ms): {ms:.1?}; median {:.1}", ms.len(), (ms[4] + ms[5]) / 2.0);
+}

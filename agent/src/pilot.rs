@@ -266,6 +266,18 @@ impl<'a> Pilot<'a> {
                 })
                 .collect();
             self.mark_lost(&silent, step, "beacon silent");
+            // A neighbour late by more than a slice may be dead: iceoryx2
+            // knows at once, without waiting for the silence timeout.
+            let late: Vec<u32> = self
+                .neighbours
+                .expected()
+                .filter(|j| !self.neighbours.is_lost(*j))
+                .filter(|j| self.heard_at.get(j).is_some_and(|t| t.elapsed() > SLICE))
+                .collect();
+            if !late.is_empty() {
+                let dead = self.link.health(&late).dead_neighbours;
+                self.mark_lost(&dead, step, "node dead");
+            }
             return Ok(());
         }
         loop {

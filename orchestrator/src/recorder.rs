@@ -173,7 +173,7 @@ impl Recorder {
         }
         self.note_losses(k, &frame.records);
         self.note_collisions(k, &frame.records);
-        self.note_decisions(k, &previous);
+        self.note_decisions(k, &previous, &frame.records);
         self.note_geometry(&frame.records);
         self.last_step = k;
         self.last_t = frame.header.t;
@@ -267,7 +267,7 @@ impl Recorder {
     }
 
     /// Attribute, formation and goal changes decided at step k.
-    fn note_decisions(&mut self, k: u64, previous: &[Option<Beacon>]) {
+    fn note_decisions(&mut self, k: u64, previous: &[Option<Beacon>], records: &[VehicleRecord]) {
         let mut changes = BTreeMap::new();
         for (a, prev) in self.agents.iter().zip(previous) {
             if let (Some(now), Some(prev)) = (a.used, prev)
@@ -284,6 +284,9 @@ impl Recorder {
                 kind: EventKind::AttributeChange {
                     changes,
                     leader: leader.map_or(u32::MAX, |b| b.id),
+                    leader_command_sent_ns: leader
+                        .and_then(|b| records.iter().find(|r| r.id == b.id))
+                        .map_or(0, |r| r.command_sent_ns),
                 },
             });
         }

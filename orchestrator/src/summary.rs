@@ -65,6 +65,9 @@ pub enum EventKind {
         /// id -> [old, new] for every vehicle whose attribute changed.
         changes: BTreeMap<u32, [u32; 2]>,
         leader: u32,
+        /// When the leader sent its first command under the new assignment
+        /// (CLOCK_MONOTONIC ns): for take-over latency in real time.
+        leader_command_sent_ns: u64,
     },
     FormationChange {
         from: String,
