@@ -95,9 +95,22 @@ fn read_mcap(path: &Path) -> (BTreeMap<String, Vec<u64>>, BTreeMap<String, Strin
 fn once_per_step(topic: &str, steps: &[u64], last: u64, every: u64) {
     let set: BTreeSet<u64> = steps.iter().copied().collect();
     assert_eq!(set.len(), steps.len(), "{topic}: a step twice");
-    let want: Vec<u64> = (0..=last).filter(|k| k % every == 0).collect();
-    let got: Vec<u64> = set.range(..=last).copied().collect();
-    assert_eq!(got, want, "{topic}: steps 0..={last}");
+    let missing: Vec<u64> = (0..=last)
+        .filter(|k| k % every == 0 && !set.contains(k))
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "{topic}: no message at steps {missing:?}"
+    );
+    let extra: Vec<u64> = set
+        .range(..=last)
+        .filter(|k| *k % every != 0)
+        .copied()
+        .collect();
+    assert!(
+        extra.is_empty(),
+        "{topic}: messages off the period at {extra:?}"
+    );
 }
 
 #[test]

@@ -224,15 +224,26 @@ fn realtime_takeover_latency() {
         let (child, dir) = spawn_up("scenarios/los-follow.toml", &name, &["--clock", "realtime"]);
         let run_name = dir.file_name().unwrap().to_str().unwrap().to_string();
         let pid = loop {
-            let leader = ls().into_iter().find(|r| r["run"] == run_name.as_str() && r["step"].as_u64() > Some(40)).and_then(|r| {
-                r["agents"].as_array().unwrap().iter().find(|a| a["attribute"] == 1).cloned()
-            });
+            let leader = ls()
+                .into_iter()
+                .find(|r| r["run"] == run_name.as_str() && r["step"].as_u64() > Some(40))
+                .and_then(|r| {
+                    r["agents"]
+                        .as_array()
+                        .unwrap()
+                        .iter()
+                        .find(|a| a["attribute"] == 1)
+                        .cloned()
+                });
             if let Some(a) = leader {
                 break a["pid"].as_u64().unwrap() as i32;
             }
             std::thread::sleep(Duration::from_millis(5));
         };
-        let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+        let mut ts = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
         // SAFETY: plain syscalls on valid arguments.
         let killed_ns = unsafe {
             libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts);
@@ -248,5 +259,9 @@ fn realtime_takeover_latency() {
         ms.push((change["leader_command_sent_ns"].as_u64().unwrap() - killed_ns) as f64 / 1e6);
     }
     ms.sort_by(f64::total_cmp);
-    println!("take-over latency over {} runs (ms): {ms:.1?}; median {:.1}", ms.len(), (ms[4] + ms[5]) / 2.0);
+    println!(
+        "take-over latency over {} runs (ms): {ms:.1?}; median {:.1}",
+        ms.len(),
+        (ms[4] + ms[5]) / 2.0
+    );
 }

@@ -22,7 +22,7 @@
 use std::collections::{BTreeMap, BTreeSet};
 
 use nalgebra::{Vector2, Vector3};
-use shared::msg::{Beacon, BeaconFlags, LidarScan};
+use shared::msg::{Beacon, BeaconFlags, Failure, LidarScan};
 use shared::scenario::{Role as VehicleRole, Scenario};
 use thiserror::Error;
 
@@ -30,10 +30,10 @@ use crate::chokepoint::{Mount, unexplained};
 use crate::containment::law::LawError;
 use crate::containment::reassign::virtual_for_front_pair;
 use crate::containment::{
-    Attribute, Constraints, ContainmentSetup, Corridor, Heading, Kinematics, LeaderIndex, Role,
-    Scaling, ScalingDecision, ScanSummary, SetupError, Topology, follower_command,
-    formation_status, goal_reached, leader_command, measure_corridor, path_blocked,
-    reassign_at_goal, shrink_to_survivors, spacing_vector, virtual_velocity,
+    Attribute, Constraints, ContainmentSetup, Corridor, Heading, Kinematics, LeaderIndex,
+    LossError, Reattach, Role, Scaling, ScalingDecision, ScanSummary, SetupError, Topology,
+    follower_command, formation_status, goal_reached, leader_command, measure_corridor,
+    path_blocked, reassign_at_goal, shrink_to_survivors_with, spacing_vector, virtual_velocity,
 };
 use crate::method::{Method, Own};
 use crate::neighbours::Neighbours;
@@ -94,7 +94,10 @@ pub struct Containment {
     complete: bool,
     holding: bool,
     done: bool,
-    failure: Option<String>,
+    /// Why the mission cannot be flown, once known (code for the beacon).
+    failure: Option<(Failure, String)>,
+    /// Width of the gap that made the chokepoint impassable, m.
+    gap_m: Option<f64>,
     stalled: u32,
     tracking_error: f64,
     disagreements: u64,
@@ -127,6 +130,7 @@ impl Containment {
             holding: false,
             done: false,
             failure: None,
+            gap_m: None,
             stalled: 0,
             tracking_error: 0.0,
             disagreements: 0,
@@ -173,10 +177,10 @@ impl Containment {
         self.role(id) == Some(Role::Leader(LeaderIndex::FRONT_RIGHT))
     }
 
-    fn fail(&mut self, step: u64, reason: String) {
+    fn fail(&mut self, step: u64, code: Failure, reason: String) {
         if self.failure.is_none() {
-            tracing::error!(agent = self.id, step, "{reason}");
-            self.failure = Some(reason);
+            tracing::error!(agent = self.id, step, "{}: {reason}", code.describe());
+            self.failure = Some((code, reason));
         }
     }
 
@@ -335,18 +339,28 @@ impl Containment {
                 let why = format!(
                     "chokepoint impassable: the gap is {gap_m:.2} m, the swarm needs {needed_m:.2} m"
                 );
-                self.fail(step, why);
+                self.gap_m.get_or_insert(gap_m);
+                self.fail(step, Failure::GapTooNarrow, why);
             }
             ScalingDecision::Stuck { .. } | ScalingDecision::Misaligned { .. } => {
                 self.stalled += 1;
                 if self.stalled > STALL_PATIENCE_STEPS {
                     let why =
                         format!("path still blocked after {STALL_PATIENCE_STEPS} steps: {d:?}");
-                    self.fail(step, why);
+                    self.fail(step, Failure::Other, why);
                 }
             }
             _ => self.stalled = 0,
         }
+    }
+}
+
+/// The beacon's failure code for a loss the formation cannot absorb.
+fn loss_failure(e: &LossError) -> Failure {
+    match e {
+        LossError::TooFewLeaders { .. } => Failure::TooFewLeaders,
+        e if e.is_follower_cut_off() => Failure::FollowerCutOff,
+        _ => Failure::Other,
     }
 }
 
@@ -409,9 +423,20 @@ impl Containment {
             holder.is_some_and(|(id, _)| !lost.contains(id))
         };
         let alive: Vec<bool> = roster.vehicle_attributes().map(survives).collect();
-        let survivors = match shrink_to_survivors(&self.setup.formation, &alive) {
+        let c = &self.setup.clearance;
+        let spacing = 2.0 * c.radius_m + c.separation_margin_m;
+        let shrunk = shrink_to_survivors_with(
+            &self.setup.formation,
+            &alive,
+            Reattach::NearestLeader,
+            spacing,
+        );
+        let survivors = match shrunk {
             Ok(s) => s,
-            Err(e) => return self.fail(step, format!("lost vehicle(s) {lost:?}: {e}")),
+            Err(e) => {
+                let code = loss_failure(&e);
+                return self.fail(step, code, format!("lost vehicle(s) {lost:?}: {e}"));
+            }
         };
         self.assignment = self
             .assignment
@@ -536,6 +561,7 @@ impl Containment {
             }
             Err(e) => self.fail(
                 step,
+                Failure::Other,
                 format!("attribute change at goal {}: {e}", self.goal_index),
             ),
         }
@@ -639,6 +665,11 @@ impl Method for Containment {
             reference: shared::msg::a3(&self.v.position),
             reference_heading: self.v.heading.angle(),
             scale: self.setup.scaling.lateral(),
+            gap_m: self
+                .gap_m
+                .or(self.look.corridor.map(|c| c.width_m()))
+                .unwrap_or(f64::INFINITY),
+            failure: self.failure.as_ref().map_or(0, |(code, _)| *code as u32),
             ..Default::default()
         }
     }
@@ -674,7 +705,7 @@ impl Method for Containment {
     }
 
     fn failure(&self) -> Option<&str> {
-        self.failure.as_deref()
+        self.failure.as_ref().map(|(_, why)| why.as_str())
     }
 }
 
@@ -1105,7 +1136,63 @@ mod tests {
         swarm.step();
         let why = swarm.agents[4].failure().unwrap();
         assert!(why.contains("only 2 leaders survive"), "{why}");
-        assert_ne!(swarm.beacon(4).flags & BeaconFlags::FAILED, 0);
+        let b = swarm.beacon(4);
+        assert_ne!(b.flags & BeaconFlags::FAILED, 0);
+        assert_eq!(Failure::from_code(b.failure), Some(Failure::TooFewLeaders));
+    }
+
+    /// Issue 5: L5 (vehicle 0), the front-right leader and scaler, dies
+    /// before the gap; L7 takes its vertex and the three shrink through.
+    #[test]
+    fn front_right_leader_lost_before_the_gap_the_three_pass_it() {
+        let mut swarm = Swarm::new(scenario("containment"));
+        fly(&mut swarm, 21);
+        swarm.kill(0);
+        let f = fly(&mut swarm, 1500);
+        assert!(swarm.all_done(), "{f:?} {:?}", swarm.failed());
+        let roster = swarm.agents[1].setup.formation.roster();
+        assert_eq!((roster.followers(), roster.leaders()), (4, 3));
+        assert!(swarm.agents[1].is_scaler(2), "L7 is the new front-right");
+        assert!(f.min_scale < 0.34, "{f:?}");
+        assert!(
+            f.min_wall > 0.3 && f.min_margin > 0.0 && f.min_separation > 0.3,
+            "{f:?}"
+        );
+    }
+
+    /// Issue 5: F2 (vehicle 5) dies; the other three stay inside the hull
+    /// (with F2's edges gone F1 and F3 used to rest on the rectangle's
+    /// edge, so the formation was never complete again).
+    #[test]
+    fn follower_lost_the_rest_close_up_and_pass() {
+        let mut swarm = Swarm::new(scenario("containment"));
+        fly(&mut swarm, 31);
+        swarm.kill(5);
+        let f = fly(&mut swarm, 1500);
+        assert!(swarm.all_done(), "{f:?} {:?}", swarm.failed());
+        let roster = swarm.agents[0].setup.formation.roster();
+        assert_eq!((roster.followers(), roster.leaders()), (3, 4));
+        assert!(
+            f.min_wall > 0.3 && f.min_margin > 0.0 && f.min_separation > 0.3,
+            "{f:?}"
+        );
+    }
+
+    /// Two leaders lost one after the other: the second loss leaves two.
+    #[test]
+    fn two_leaders_lost_fail_with_too_few_leaders() {
+        let mut swarm = Swarm::new(scenario("containment"));
+        fly(&mut swarm, 21);
+        swarm.kill(0);
+        fly(&mut swarm, 41);
+        assert!(swarm.failed().is_none());
+        swarm.kill(1);
+        swarm.step();
+        for i in swarm.living() {
+            let b = swarm.beacon(i);
+            assert_ne!(b.flags & BeaconFlags::FAILED, 0, "agent {i}");
+            assert_eq!(Failure::from_code(b.failure), Some(Failure::TooFewLeaders));
+        }
     }
 
     #[test]
@@ -1117,5 +1204,62 @@ mod tests {
             f.min_wall > 0.3 && f.min_margin > 0.0 && f.min_separation > 0.3,
             "{f:?}"
         );
+    }
+
+    #[test]
+    fn dbg_trace() {
+        let kill: Vec<(u64, usize)> = std::env::var("DBG_KILL")
+            .unwrap_or_default()
+            .split(',')
+            .filter(|x| !x.is_empty())
+            .map(|x| {
+                let mut p = x.split(':');
+                (
+                    p.next().unwrap().parse().unwrap(),
+                    p.next().unwrap().parse().unwrap(),
+                )
+            })
+            .collect();
+        if kill.is_empty() {
+            return;
+        }
+        let mut swarm = Swarm::new(scenario("containment"));
+        while swarm.step < 1500 && !swarm.all_done() && swarm.failed().is_none() {
+            for &(k, i) in &kill {
+                if swarm.step == k {
+                    swarm.kill(i);
+                }
+            }
+            swarm.step();
+            let living = swarm.living();
+            let any = &swarm.agents[living[0]];
+            let mut pair = (f64::INFINITY, 0, 0);
+            for (a, &i) in living.iter().enumerate() {
+                for &j in &living[a + 1..] {
+                    let d = (swarm.pos[i] - swarm.pos[j]).norm();
+                    if d < pair.0 {
+                        pair = (d, i, j);
+                    }
+                }
+            }
+            let pos: Vec<String> = living
+                .iter()
+                .map(|&i| format!("{i}:({:.2},{:.2})", swarm.pos[i].x, swarm.pos[i].y))
+                .collect();
+            println!(
+                "{} s={:.3} c={} V=({:.2},{:.2}) margin={:.3} sep={:.3} {}-{} {}",
+                swarm.step,
+                any.lateral_scale(),
+                any.complete,
+                any.v.position.x,
+                any.v.position.y,
+                swarm.containment_margin(),
+                pair.0,
+                pair.1,
+                pair.2,
+                pos.join(" ")
+            );
+        }
+        println!("failed {:?}", swarm.failed());
     }
 }

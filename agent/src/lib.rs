@@ -32,3 +32,5 @@ pub mod los;
 pub mod method;
 pub mod neighbours;
 pub mod pilot;
+/// Latency histograms of the agent's hops (`up --profile`).
+pub mod profile;

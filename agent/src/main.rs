@@ -30,6 +30,9 @@ struct Args {
     /// Overrides the scenario's clock.
     #[arg(long, value_enum)]
     clock: Option<ClockMode>,
+    /// Write latency histograms to this file at exit.
+    #[arg(long)]
+    profile: Option<PathBuf>,
 }
 
 fn main() -> Result<()> {
@@ -77,7 +80,14 @@ fn main() -> Result<()> {
         term,
     );
     pilot.channel = agent::channel::Channel::new(scenario.channel_faults(id), clock);
+    if args.profile.is_some() {
+        pilot.profile = Some(agent::profile::Profile::default());
+    }
     let outcome = pilot.fly();
+    if let (Some(path), Some(p)) = (&args.profile, &pilot.profile) {
+        p.write(path)
+            .with_context(|| format!("writing {}", path.display()))?;
+    }
     tracing::info!(
         agent = id,
         ?outcome,

@@ -12,6 +12,7 @@ use crate::channel::Channel;
 use crate::link::Link;
 use crate::method::{Method, Own};
 use crate::neighbours::Neighbours;
+use crate::profile::{self, Profile};
 
 /// How long one wait blocks before the agent re-checks signals and the
 /// liveness of whoever it waits for.
@@ -50,6 +51,8 @@ pub struct Pilot<'a> {
     now: u64,
     /// What the radio actually sends (scheduled channel faults).
     pub channel: Channel,
+    /// Latency histograms, when profiling.
+    pub profile: Option<Profile>,
 }
 
 type Flow<T> = Result<T, Outcome>;
@@ -83,6 +86,7 @@ impl<'a> Pilot<'a> {
             heard_at: Default::default(),
             now: 0,
             channel: Channel::default(),
+            profile: None,
         }
     }
 
@@ -160,8 +164,10 @@ impl<'a> Pilot<'a> {
         } else {
             None
         };
+        let observe_from = shared::clock::monotonic_ns();
         self.method
             .observe(&own, scan, &self.neighbours, &self.goals);
+        let observe_ns = shared::clock::monotonic_ns() - observe_from;
         let mut beacon = self.method.beacon(&own);
         beacon.stamp = Stamp::now(own.step);
         beacon.id = self.id;
@@ -170,6 +176,7 @@ impl<'a> Pilot<'a> {
             self.link.broadcast(&sent);
         }
         self.await_neighbours(own.step)?;
+        let decide_from = shared::clock::monotonic_ns();
         let v = self.method.decide(&own, &self.neighbours, &self.goals);
         let velocity = if shared::msg::all_finite(v.as_slice()) {
             shared::msg::a3(&v)
@@ -188,6 +195,11 @@ impl<'a> Pilot<'a> {
             _pad: 0,
             velocity,
         });
+        if let Some(p) = &mut self.profile {
+            let now = shared::clock::monotonic_ns();
+            p.compute
+                .saturating_record((observe_ns + now.saturating_sub(decide_from)).max(1));
+        }
         Ok(())
     }
 
@@ -199,6 +211,9 @@ impl<'a> Pilot<'a> {
             if let Some(s) = self.link.state()
                 && last.is_none_or(|l| s.stamp.step > l)
             {
+                if let Some(p) = &mut self.profile {
+                    profile::record(&mut p.state, s.stamp.sent_ns, shared::clock::monotonic_ns());
+                }
                 return Ok(s);
             }
             if !self.link.wait(SLICE) && silent_since.elapsed() >= SLICE {
@@ -237,7 +252,11 @@ impl<'a> Pilot<'a> {
         self.inbound.clear();
         self.link.beacons(&mut self.inbound);
         let now = Instant::now();
+        let now_ns = shared::clock::monotonic_ns();
         for (from, b) in self.inbound.drain(..) {
+            if let Some(p) = &mut self.profile {
+                profile::record(&mut p.beacon, b.stamp.sent_ns, now_ns);
+            }
             self.heard_at.insert(from, now);
             self.neighbours.accept(from, b, self.now);
         }

@@ -7,6 +7,7 @@ mod ground;
 mod inject;
 mod launch;
 mod plot;
+mod profile;
 mod recorder;
 mod registry;
 mod summary;
@@ -48,10 +49,19 @@ enum Cmd {
         /// Record flight.mcap (scene, LiDAR, beacons, commands, events) for Foxglove.
         #[arg(long)]
         record: bool,
+        /// Profile per-hop latency against a raw iceoryx2 baseline into latency.json.
+        #[arg(long)]
+        profile: bool,
     },
     /// Draw top.png, tracking_error.png, leader_velocity.png and
     /// separation.png into a run directory.
     Plot { run_dir: PathBuf },
+    /// The peer of the latency baseline (started by `up --profile`).
+    #[command(hide = true)]
+    PingPeer {
+        #[arg(long)]
+        prefix: String,
+    },
     /// List the runs flying on this machine, with their agents' pids and
     /// attributes.
     Ls {
@@ -95,6 +105,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             bin_dir,
             plot,
             record,
+            profile,
         } => {
             let term = Termination::install()?;
             let s = up::up(
@@ -105,6 +116,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
                     bin_dir,
                     plot,
                     record,
+                    profile,
                 },
                 term,
             )?;
@@ -119,6 +131,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
             for png in plot::run_dir::plot_run(&run_dir)? {
                 println!("{}", png.display());
             }
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::PingPeer { prefix } => {
+            profile::ping_peer(&prefix)?;
             Ok(ExitCode::SUCCESS)
         }
         Cmd::Ls { json } => {

@@ -13,6 +13,7 @@ use crate::flight_record::FlightRecord;
 use crate::ground::Ground;
 use crate::inject::Injector;
 use crate::launch::{self, Proc};
+use crate::profile::Latency;
 use crate::recorder::{Recorder, Verdict};
 use crate::registry::{AgentEntry, RunEntry};
 use crate::summary::{AgentSummary, Summary};
@@ -30,6 +31,8 @@ pub struct UpArgs {
     pub plot: bool,
     /// Record flight.mcap.
     pub record: bool,
+    /// Profile per-hop latency into latency.json.
+    pub profile: bool,
 }
 
 struct Run {
@@ -39,6 +42,8 @@ struct Run {
     ground: Ground,
     /// The world first, then agent 0, 1, ...
     procs: Vec<Proc>,
+    /// World-side latency histograms, when profiling.
+    latency: Option<Latency>,
     term: Termination,
 }
 
@@ -56,6 +61,15 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
         .context("copying the scenario into the run directory")?;
     crate::cleanup::stale_runs();
     let prefix = format!("swarmpass_{}_", std::process::id());
+    // The machine's own floor, measured minutes (seconds) before the swarm.
+    let baseline = if args.profile {
+        Some(crate::profile::baseline(&format!(
+            "swarmpass_{}_baseline_",
+            std::process::id()
+        ))?)
+    } else {
+        None
+    };
     let cfg = shared::ipc::run_config(&prefix)?;
     let cfg_path = shared::ipc::write_config(&cfg, &dir)?;
     let mut ground = Ground::open(cfg, scenario.vehicles.len())?;
@@ -76,11 +90,28 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
         ground,
         prefix,
         term,
+        args.profile,
     )?;
+    if args.profile {
+        std::fs::create_dir_all(dir.join("profile"))?;
+        run.latency = Some(Latency::default());
+    }
     let result = run.fly(started, &mut flight);
     run.ground.publish_control(RunCommand::Stop);
     launch::reap_all(&mut run.procs, Duration::from_secs(3));
     let (recorder, verdict) = result?;
+    if let Some(latency) = &run.latency {
+        let files: Vec<PathBuf> = (0..run.agents().len())
+            .map(|i| dir.join(format!("profile/agent-{i}.hdr")))
+            .filter(|f| f.exists())
+            .collect();
+        let report = latency.write(
+            baseline.as_ref().expect("measured when profiling"),
+            &files,
+            &dir.join("latency.json"),
+        )?;
+        print!("{}", report.table());
+    }
     let summary = run.summarise(&recorder, verdict, started.elapsed().as_secs_f64());
     std::fs::write(
         dir.join("summary.json"),
@@ -101,6 +132,19 @@ fn default_run_dir(name: &str) -> PathBuf {
     Path::new("runs").join(format!("{name}-{stamp}"))
 }
 
+fn agent_args(id: usize, dir: &Path, profile: bool) -> Vec<String> {
+    let mut a = vec!["--id".into(), id.to_string()];
+    if profile {
+        a.push("--profile".into());
+        a.push(
+            dir.join(format!("profile/agent-{id}.hdr"))
+                .display()
+                .to_string(),
+        );
+    }
+    a
+}
+
 #[allow(clippy::too_many_arguments)]
 fn launch_all(
     scenario: Scenario,
@@ -112,6 +156,7 @@ fn launch_all(
     ground: Ground,
     prefix: String,
     term: Termination,
+    profile: bool,
 ) -> Result<Run> {
     let common = |extra: &[String]| -> Vec<String> {
         let mut a = vec![
@@ -128,10 +173,17 @@ fn launch_all(
         a.extend_from_slice(extra);
         a
     };
+    // Profiling stops the world exactly one step past the end (no
+    // look-ahead), so every message exchanged is accounted for.
+    let world_extra: Vec<String> = if profile {
+        vec!["--recorder-window".into(), "0".into()]
+    } else {
+        vec![]
+    };
     let world = launch::spawn(
         "world",
         &bins.join("world"),
-        &common(&[]),
+        &common(&world_extra),
         &dir.join("logs/world.log"),
     )?;
     let mut run = Run {
@@ -140,6 +192,7 @@ fn launch_all(
         prefix,
         ground,
         procs: vec![world],
+        latency: None,
         term,
     };
     for id in 0..run.scenario.vehicles.len() {
@@ -148,7 +201,7 @@ fn launch_all(
         match launch::spawn(
             &name,
             &bins.join("agent"),
-            &common(&["--id".into(), id.to_string()]),
+            &common(&agent_args(id, dir, profile)),
             &log,
         ) {
             Ok(p) => run.procs.push(p),
@@ -266,9 +319,15 @@ impl Run {
                     rec.beacon(b)
                 });
                 let step = frame.header.stamp.step;
+                if let Some(l) = &mut self.latency {
+                    l.frame(&frame.records);
+                }
                 rec.frame(frame)?;
                 injector.at(step, &mut self.procs[1..], &mut rec.events);
-                self.ground.publish_progress(step);
+                // Once the verdict is in, the world is held where it is.
+                if rec.verdict.is_none() {
+                    self.ground.publish_progress(step);
+                }
             }
             flight.events(&rec.events);
             progress.show(rec.last_step, started);

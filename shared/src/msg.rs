@@ -330,6 +330,9 @@ pub struct VehicleRecord {
     pub command_received_ns: u64,
     /// When the agent sent that command (monotonic ns; 0 if none).
     pub command_sent_ns: u64,
+    /// When the world published this step's state to the vehicle
+    /// (monotonic ns): with `command_received_ns`, the end-to-end latency.
+    pub state_sent_ns: u64,
 }
 
 /// Bits of [`VehicleRecord::flags`].

@@ -60,9 +60,12 @@ impl Topics {
         Self::point_to_point(format!("swarmpass/vehicle/{id}/state"))
     }
 
-    /// World -> agent `id`: its LiDAR scans.
+    /// World -> agent `id` (and the recorder with `up --record`, which may
+    /// lag up to `RECORDER_WINDOW` steps): its LiDAR scans.
     pub fn scan(&self, id: u32) -> Topic {
-        Self::point_to_point(format!("swarmpass/vehicle/{id}/lidar"))
+        let mut t = Self::point_to_point(format!("swarmpass/vehicle/{id}/lidar"));
+        t.limits.buffer = RECORDER_BUFFER;
+        t
     }
 
     /// Agent `id` -> world: its velocity setpoint.

@@ -55,12 +55,13 @@ fn run(n: usize, environment: &str, label: &str) {
         let a = i as f64 * 0.7;
         v.command = nalgebra::Vector3::new(a.cos(), a.sin(), 0.1 * a.sin());
     }
-    // Enough periods for about a second of wall time on a slow machine.
-    let periods = (400 / n).clamp(2, 200);
     sim.integrate(); // warm-up
+    // Whole control periods until at least a second of wall time.
     let started = Instant::now();
-    for _ in 0..periods {
+    let mut periods = 0u64;
+    while periods < 2 || started.elapsed().as_secs_f64() < 1.0 {
         sim.integrate();
+        periods += 1;
     }
     let wall = started.elapsed().as_secs_f64();
     let swarm_steps = periods as f64 * SUBSTEPS / wall;

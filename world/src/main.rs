@@ -23,6 +23,9 @@ struct Args {
     /// Overrides the scenario's clock.
     #[arg(long, value_enum)]
     clock: Option<ClockMode>,
+    /// Steps the world may run ahead of the recorder in lock-step.
+    #[arg(long, default_value_t = shared::topic::RECORDER_WINDOW)]
+    recorder_window: u64,
 }
 
 fn main() -> Result<()> {
@@ -45,6 +48,7 @@ fn main() -> Result<()> {
         .map(|f| f.get_ref().at_step)
         .collect();
     let mut stepper = Stepper::new(sim, ports, term, scenario.lidar.scan_every, sync_steps);
+    stepper.window = args.recorder_window.min(shared::topic::RECORDER_WINDOW);
     stepper.ports.announce_ready()?;
     if let Err(exit) = stepper.wait_for_start() {
         tracing::info!(?exit, "stopped before start");

@@ -27,6 +27,8 @@ pub struct Ports {
     ready: Publisher<Svc, Ready, ()>,
     /// Scratch scan, reused every step (8 KiB: no allocation per step).
     scratch: Box<LidarScan>,
+    /// When each vehicle's state of the current step went out.
+    state_sent_ns: Vec<u64>,
     // Dropped last: every port above belongs to it.
     _node: Node<Svc>,
 }
@@ -69,6 +71,7 @@ impl Ports {
             commands,
             agents,
             scratch: Box::default(),
+            state_sent_ns: vec![0; n],
             cfg,
             _node: node,
         })
@@ -110,12 +113,17 @@ impl Ports {
     /// Publishes vehicle `i`'s state (and scan, if `with_scan`) and wakes its
     /// agent.
     pub fn publish_sensors(&mut self, sim: &Sim, i: usize, with_scan: bool) {
-        let _ = self.states[i].send_copy(sim.state(i));
+        let state = sim.state(i);
+        self.state_sent_ns[i] = state.stamp.sent_ns;
+        let _ = self.states[i].send_copy(state);
+        // Wake the agent for the state at once: it may start while the
+        // world still casts this vehicle's rays.
+        self.agents[i].ring(wake::SENSOR);
         if with_scan && let Some(p) = &self.scans[i] {
             sim.scan(i, &mut self.scratch);
             let _ = p.send_copy(*self.scratch);
+            self.agents[i].ring(wake::SENSOR);
         }
-        self.agents[i].ring(wake::SENSOR);
     }
 
     /// Every command waiting in the subscribers, oldest first per agent.
@@ -138,7 +146,10 @@ impl Ports {
             tracing::warn!(step = sim.step, "telemetry sample could not be loaned");
             return;
         };
-        let mut sample = sample.write_from_fn(|i| sim.record(i));
+        let mut sample = sample.write_from_fn(|i| VehicleRecord {
+            state_sent_ns: self.state_sent_ns[i],
+            ..sim.record(i)
+        });
         *sample.user_header_mut() = TelemetryHeader {
             stamp: Stamp::now(sim.step),
             t: sim.t(),

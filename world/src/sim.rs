@@ -204,6 +204,8 @@ impl Sim {
             obstacle_clearance: self.scene.distance(&p) - self.radius,
             command_received_ns: v.last_command.map_or(0, |(_, at)| at),
             command_sent_ns: v.last_command.map_or(0, |(s, _)| s.sent_ns),
+            // Filled in by the ports, which know when the state went out.
+            state_sent_ns: 0,
         }
     }
 
@@ -248,5 +250,81 @@ fn body(quadrotor: Option<&QuadrotorParams>, p: Vector3<f64>) -> Box<dyn Dynamic
         Some(params) => {
             Box::new(Quadrotor::new(params.clone(), p).expect("parameters validated in Sim::new"))
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two vehicles, the second 0.5 m straight below the first.
+    fn stacked(dynamics: &str, environment: &str) -> Sim {
+        let text = format!(
+            "name = \"t\"\nmethod = \"los\"\ndt = 0.05\nspeed = 1.0\n\
+             dynamics = \"{dynamics}\"\ngoals = [[5.0, 0.0, 2.0]]\n\
+             [[formations]]\nname = \"spread\"\n\
+             slots = [{{ attribute = 2, distance = 1.0, yaw_deg = 180.0 }}]\n\
+             [[vehicles]]\nposition = [0.0, 0.0, 2.5]\n\
+             [[vehicles]]\nposition = [0.0, 0.0, 2.0]\n{environment}"
+        );
+        Sim::new(&Scenario::parse(&text, "t.toml").unwrap()).unwrap()
+    }
+
+    fn fly(sim: &mut Sim, steps: usize) -> f64 {
+        let mut lowest = f64::INFINITY;
+        for _ in 0..steps {
+            sim.integrate();
+            lowest = lowest.min(sim.vehicles[1].body().position().z);
+        }
+        lowest
+    }
+
+    #[test]
+    fn the_vehicle_below_sinks_only_with_downwash_on() {
+        let mut off = stacked("quadrotor", "");
+        let mut on = stacked("quadrotor", "[environment]\ndownwash = true\n");
+        let (calm, washed) = (fly(&mut off, 40), fly(&mut on, 40));
+        println!("lowest z: {calm:.4} m without, {washed:.4} m with downwash");
+        assert!(2.0 - calm < 1e-6);
+        assert!(2.0 - washed > 0.05);
+        // The upper one feels nothing.
+        assert!((on.vehicles[0].body().position().z - 2.5).abs() < 1e-6);
+        // A kinematic point ignores the wake.
+        let mut points = stacked("kinematic", "[environment]\ndownwash = true\n");
+        assert_eq!(fly(&mut points, 40), 2.0);
+    }
+
+    #[test]
+    fn noise_reaches_the_served_state_not_the_record() {
+        let env = "[environment]\nseed = 9\nposition_noise_std_m = 0.02\n\
+                   velocity_noise_std_mps = 0.05\n";
+        let sim = stacked("kinematic", env);
+        let served = sim.state(1);
+        let record = sim.record(1);
+        assert_eq!(record.position, [0.0, 0.0, 2.0]);
+        assert_ne!(served.position, record.position);
+        assert_ne!(served.velocity, record.velocity);
+        // Served twice at the same step: the same numbers.
+        assert_eq!(sim.state(1).position, served.position);
+        assert_eq!(stacked("kinematic", env).state(1).position, served.position);
+    }
+
+    #[test]
+    fn gusty_flight_replays_exactly() {
+        let env = "[environment]\nseed = 5\nwind = [1.0, 0.5, 0.0]\ngust_std_mps = 0.7\n\
+                   gust_time_constant_s = 0.5\ndownwash = true\n";
+        let run = || {
+            let mut sim = stacked("quadrotor", env);
+            sim.vehicles[1].command = Vector3::new(0.3, 0.0, 0.0);
+            fly(&mut sim, 60);
+            (
+                sim.vehicles[0].body().position(),
+                sim.vehicles[1].body().position(),
+            )
+        };
+        let (a, b) = (run(), run());
+        assert_eq!(a, b);
+        // And the wind did move the vehicle that was told to hold.
+        assert!(a.0.xy().norm() > 0.05, "{:?}", a.0);
     }
 }

@@ -39,6 +39,9 @@ pub struct Stepper {
     sync_steps: std::collections::BTreeSet<u64>,
     /// Newest telemetry step the recorder has received.
     recorded: Option<u64>,
+    /// How many steps the world may run ahead of the recorder (profiling
+    /// sets 0, so a run stops at an exact step).
+    pub window: u64,
 }
 
 impl Stepper {
@@ -58,6 +61,7 @@ impl Stepper {
             bad_commands: 0,
             sync_steps,
             recorded: None,
+            window: RECORDER_WINDOW,
         }
     }
 
@@ -189,7 +193,7 @@ impl Stepper {
             let window = if self.sync_steps.contains(&step) {
                 0
             } else {
-                RECORDER_WINDOW
+                self.window
             };
             self.await_recorder(step, window)?;
         }

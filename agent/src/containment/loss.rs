@@ -19,9 +19,16 @@
 //!   an error.
 //! * Survivors are renumbered compactly, keeping their order: followers
 //!   1..M', leaders M'+1..M'+L', V = M'+L'+1.
+//! * Followers are then re-anchored ([`super::anchor`]): each keeps its
+//!   edges from surviving followers and gets edges from every surviving
+//!   leader, weighted so that it comes to rest at a point safely inside the
+//!   new polygon, far enough from the others for the swarm to narrow.
 
 use thiserror::Error;
 
+use nalgebra::Vector2;
+
+use super::anchor::{Follower, anchor_edges, rest_points};
 use super::attribute::{Attribute, LeaderIndex, Role, Roster};
 use super::formation::{Formation, FormationError};
 use super::polygon::{Polygon, PolygonError, ScaleVector, Slot};
@@ -44,7 +51,7 @@ pub enum LossError {
     #[error("{agent} would have no path from {source_kind} after losing {lost}")]
     CutOff {
         agent: String,
-        source_kind: &'static str,
+        source_kind: Source,
         lost: String,
     },
     #[error("rebuilding the topology: {0}")]
@@ -54,6 +61,41 @@ pub enum LossError {
     #[error("rebuilding the formation: {0}")]
     Formation(#[from] FormationError),
 }
+
+/// What a cut-off agent has no path from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Source {
+    /// A follower: from any leader.
+    AnyLeader,
+    /// A leader: from V.
+    Virtual,
+}
+
+impl std::fmt::Display for Source {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Self::AnyLeader => "any leader",
+            Self::Virtual => "V",
+        })
+    }
+}
+
+impl LossError {
+    /// A follower left without a path from any leader.
+    pub fn is_follower_cut_off(&self) -> bool {
+        matches!(
+            self,
+            Self::CutOff {
+                source_kind: Source::AnyLeader,
+                ..
+            }
+        )
+    }
+}
+
+/// Vehicle centres stay this far apart by default (SPEC §1 radius 0.15 m
+/// twice, plus the default 0.1 m separation margin).
+pub const DEFAULT_SPACING_M: f64 = 0.4;
 
 /// Old attribute -> new attribute, `None` for a lost vehicle.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -80,20 +122,25 @@ impl Renumbering {
 pub struct Survivors {
     pub formation: Formation,
     pub renumbering: Renumbering,
-    /// Edges added to reconnect cut-off agents (new numbering).
+    /// Edges added to reconnect cut-off leaders (new numbering); cut-off
+    /// followers are re-anchored with the others.
     pub reattached: Vec<Edge>,
 }
 
-/// [`shrink_to_survivors_with`] and [`Reattach::NearestLeader`]. `alive` is
-/// indexed by attribute (entry 0 is attribute 1), one per vehicle.
+/// [`shrink_to_survivors_with`], [`Reattach::NearestLeader`] and
+/// [`DEFAULT_SPACING_M`]. `alive` is indexed by attribute (entry 0 is
+/// attribute 1), one per vehicle.
 pub fn shrink_to_survivors(formation: &Formation, alive: &[bool]) -> Result<Survivors, LossError> {
-    shrink_to_survivors_with(formation, alive, Reattach::NearestLeader)
+    shrink_to_survivors_with(formation, alive, Reattach::NearestLeader, DEFAULT_SPACING_M)
 }
 
+/// `spacing_m`: how far apart vehicle centres must stay, for laying out
+/// the followers' new rest points.
 pub fn shrink_to_survivors_with(
     formation: &Formation,
     alive: &[bool],
     policy: Reattach,
+    spacing_m: f64,
 ) -> Result<Survivors, LossError> {
     let r = formation.roster();
     if alive.len() != r.vehicles() {
@@ -106,13 +153,24 @@ pub fn shrink_to_survivors_with(
     if remaining < 3 {
         return Err(LossError::TooFewLeaders { remaining });
     }
+    if alive.iter().all(|a| *a) {
+        return Ok(Survivors {
+            formation: formation.clone(),
+            renumbering: Renumbering {
+                new_of_old: (0..=r.vehicles())
+                    .map(|k| Some(Attribute::from_index(k)))
+                    .collect(),
+            },
+            reattached: Vec::new(),
+        });
+    }
     let holders = role_holders(formation, alive);
     let kept: Vec<bool> = (0..=r.vehicles())
         .map(|k| k == r.vehicles() || holders[k].is_some())
         .collect();
     let mut plan = Plan::new(formation, kept);
     plan.reconnect(policy)?;
-    plan.build(&holders)
+    plan.build(&holders, spacing_m)
 }
 
 /// Which old vehicle plays each old role (indexed by role attribute).
@@ -207,9 +265,9 @@ impl<'f> Plan<'f> {
     fn cut_error(&self, agent: Attribute) -> LossError {
         let r = self.roster();
         let source_kind = if r.role(agent) == Some(Role::Follower) {
-            "any leader"
+            Source::AnyLeader
         } else {
-            "V"
+            Source::Virtual
         };
         let lost: Vec<String> = r
             .vehicle_attributes()
@@ -270,8 +328,9 @@ impl<'f> Plan<'f> {
             .collect()
     }
 
-    /// Renumbers and validates; `holders[role] = vehicle`.
-    fn build(self, holders: &[Option<Attribute>]) -> Result<Survivors, LossError> {
+    /// Renumbers, re-anchors the followers and validates;
+    /// `holders[role] = vehicle`.
+    fn build(self, holders: &[Option<Attribute>], spacing_m: f64) -> Result<Survivors, LossError> {
         let r = self.roster();
         let mut new_role = vec![None; r.vehicles() + 1];
         let mut next = 0;
@@ -289,8 +348,14 @@ impl<'f> Plan<'f> {
             from: new_role[e.from.index()].unwrap(),
             ..*e
         };
-        let topology = Topology::new(m, l, self.edges.iter().map(renumber).collect())?;
         let polygon = self.polygon(&new_role, m)?;
+        let mut edges = self.anchor_followers(&polygon, &new_role, m, spacing_m);
+        let into_leaders = self
+            .edges
+            .iter()
+            .filter(|e| r.role(e.to) != Some(Role::Follower));
+        edges.extend(into_leaders.map(renumber));
+        let topology = Topology::new(m, l, edges)?;
         let mut new_of_old = vec![None; r.vehicles() + 1];
         for (role, holder) in holders.iter().enumerate() {
             if let Some(vehicle) = holder {
@@ -298,24 +363,133 @@ impl<'f> Plan<'f> {
             }
         }
         new_of_old[r.vehicles()] = new_role[r.vehicles()];
+        let reattached = self
+            .added
+            .iter()
+            .filter(|e| r.role(e.to) != Some(Role::Follower));
         Ok(Survivors {
             formation: Formation::new(topology, polygon)?,
             renumbering: Renumbering { new_of_old },
-            reattached: self.added.iter().map(renumber).collect(),
+            reattached: reattached.map(renumber).collect(),
         })
     }
 
+    /// Every edge into a surviving follower, new numbering: its kept edges
+    /// from followers, and from each leader the weight that makes its rest
+    /// point ([`rest_points`]) its equilibrium.
+    fn anchor_followers(
+        &self,
+        polygon: &Polygon,
+        new_role: &[Option<Attribute>],
+        m: u16,
+        spacing_m: f64,
+    ) -> Vec<Edge> {
+        let r = self.roster();
+        let old = self.formation.topology();
+        let old_rest = self.formation.rest_positions(&ScaleVector::ONE);
+        let followers: Vec<Attribute> = r
+            .follower_attributes()
+            .filter(|f| self.kept[f.index()])
+            .collect();
+        let unchanged = r.leader_attributes().all(|a| self.kept[a.index()]);
+        let seeds: Vec<Follower> = followers
+            .iter()
+            .map(|f| Follower {
+                old_rest: old_rest[f.index()],
+            })
+            .collect();
+        let rest: Vec<Vector2<f64>> = rest_points(polygon, &seeds, spacing_m, unchanged);
+        let leader_of_slot: Vec<Attribute> = polygon
+            .slots()
+            .iter()
+            .map(|s| Attribute::from_index(m as usize + s.leader.get()))
+            .collect();
+        let mut out = Vec::new();
+        for (k, f) in followers.iter().enumerate() {
+            let to = Attribute::from_index(k);
+            let from_followers: Vec<Edge> = self
+                .edges
+                .iter()
+                .filter(|e| e.to == *f && r.role(e.from) == Some(Role::Follower))
+                .map(|e| Edge {
+                    to,
+                    from: new_role[e.from.index()].expect("kept edge"),
+                    weight: e.weight,
+                })
+                .collect();
+            let pulls: Vec<(f64, Vector2<f64>)> = from_followers
+                .iter()
+                .map(|e| (e.weight, rest[e.from.index()]))
+                .collect();
+            let leader_weight = old
+                .neighbours(*f)
+                .iter()
+                .filter(|(j, _)| matches!(r.role(*j), Some(Role::Leader(_))))
+                .map(|(_, w)| w)
+                .sum::<f64>();
+            let leader_weight = if leader_weight > 0.0 {
+                leader_weight
+            } else {
+                old.gamma(*f).max(f64::MIN_POSITIVE)
+            };
+            let weights = anchor_edges(polygon, &rest[k], &pulls, leader_weight);
+            out.extend(from_followers);
+            for (from, weight) in leader_of_slot.iter().zip(weights) {
+                if weight.is_finite() && weight > 0.0 {
+                    out.push(Edge {
+                        to,
+                        from: *from,
+                        weight,
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    /// The survivors' polygon: the front pair keeps its vertices; if a
+    /// vertex was lost, the rear leaders are spread evenly along the old
+    /// polygon's rear boundary (from the front-left vertex round to the
+    /// front-right one), so the polygon stays as wide and as deep as it can
+    /// and, for a symmetric one, symmetric about V's path.
     fn polygon(&self, new_role: &[Option<Attribute>], m: u16) -> Result<Polygon, PolygonError> {
         let r = self.roster();
-        let slots = self.formation.polygon().slots().iter().filter_map(|s| {
-            let new = new_role[r.leader(s.leader).index()]?;
-            Some(Slot {
-                leader: LeaderIndex(new.get() - m - 1),
-                at: s.at,
+        let old = self.formation.polygon().slots();
+        let kept: Vec<Slot> = old
+            .iter()
+            .filter_map(|s| {
+                let new = new_role[r.leader(s.leader).index()]?;
+                Some(Slot {
+                    leader: LeaderIndex(new.get() - m - 1),
+                    at: s.at,
+                })
             })
-        });
-        Polygon::new(slots.collect())
+            .collect();
+        if kept.len() == old.len() {
+            return Polygon::new(kept);
+        }
+        let mut spread = kept.clone();
+        let rear = spread.len() - 2;
+        let chain: Vec<Vector2<f64>> = old[1..].iter().chain(&old[..1]).map(|s| s.at).collect();
+        for (k, slot) in spread[2..].iter_mut().enumerate() {
+            slot.at = along(&chain, (k + 1) as f64 / (rear + 1) as f64);
+        }
+        Polygon::new(spread).or_else(|_| Polygon::new(kept))
     }
+}
+
+/// The point a `fraction` of the way along the polyline `chain`.
+fn along(chain: &[Vector2<f64>], fraction: f64) -> Vector2<f64> {
+    let total: f64 = chain.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
+    let mut left = fraction * total;
+    for w in chain.windows(2) {
+        let len = (w[1] - w[0]).norm();
+        if left <= len && len > 0.0 {
+            return w[0] + (w[1] - w[0]) * (left / len);
+        }
+        left -= len;
+    }
+    chain[chain.len() - 1]
 }
 
 #[cfg(test)]
@@ -456,7 +630,8 @@ mod tests {
     #[test]
     fn cut_off_follower_fails_without_reattach() {
         let f = chain();
-        let e = shrink_to_survivors_with(&f, &dead(&f, &[1]), Reattach::Never).unwrap_err();
+        let e = shrink_to_survivors_with(&f, &dead(&f, &[1]), Reattach::Never, DEFAULT_SPACING_M)
+            .unwrap_err();
         assert_eq!(
             e.to_string(),
             "F2 would have no path from any leader after losing F1"
@@ -464,11 +639,18 @@ mod tests {
     }
 
     #[test]
-    fn cut_off_follower_reattaches_to_nearest_leader() {
+    fn cut_off_follower_is_re_anchored_on_the_leaders() {
         let f = chain();
         let s = shrink_to_survivors(&f, &dead(&f, &[1])).unwrap();
-        // F1 rested on L3 (its only neighbour); F2 (now F1) hears L3 (now L2).
-        assert_eq!(s.reattached, vec![Edge::new(1, 2, 0.2)]);
+        // F2 (now F1) rested on F1, which rested on L3's vertex: it now
+        // hears every leader and rests strictly inside the triangle.
+        assert!(s.reattached.is_empty());
+        let t = s.formation.topology();
+        let from: Vec<u16> = t.neighbours(attr(1)).iter().map(|(j, _)| j.get()).collect();
+        assert_eq!(from, vec![2, 3, 4]);
+        let rest = s.formation.rest_positions(&ScaleVector::ONE)[0];
+        let shape = crate::containment::anchor::Shape::new(s.formation.polygon());
+        assert!(shape.margin(&rest) > 0.2, "{rest}");
     }
 
     #[test]
@@ -503,69 +685,11 @@ mod tests {
         // L6 (now L5) lost its only edge, from the rear-left vertex; the
         // nearest source with a path from V is L4 at the front-left.
         assert_eq!(s.reattached, vec![Edge::new(5, 4, 0.15)]);
-        let e = shrink_to_survivors_with(&f, &dead(&f, &[5]), Reattach::Never).unwrap_err();
+        let e = shrink_to_survivors_with(&f, &dead(&f, &[5]), Reattach::Never, DEFAULT_SPACING_M)
+            .unwrap_err();
         assert_eq!(
             e.to_string(),
             "L6 would have no path from V after losing L5"
-        );
-    }
-}
-
-#[cfg(test)]
-mod dbg_tmp {
-    use super::*;
-    use crate::containment::scaling::{Clearance, ScalingLimits};
-    #[test]
-    fn dbg_print() {
-        let f = Formation::thesis();
-        for lost in [vec![5u16], vec![2], vec![6], vec![7]] {
-            let alive: Vec<bool> = f
-                .roster()
-                .vehicle_attributes()
-                .map(|a| !lost.contains(&a.get()))
-                .collect();
-            let s = shrink_to_survivors(&f, &alive).unwrap();
-            let rest = s.formation.rest_positions(&ScaleVector::ONE);
-            println!(
-                "lost {lost:?}: rest {:?}",
-                rest.iter().map(|p| (p.x, p.y)).collect::<Vec<_>>()
-            );
-            println!(
-                "edges {:?}",
-                s.formation
-                    .topology()
-                    .edges()
-                    .iter()
-                    .map(|e| (e.to.get(), e.from.get(), e.weight))
-                    .collect::<Vec<_>>()
-            );
-            let c = Clearance {
-                radius_m: 0.15,
-                separation_margin_m: 0.1,
-                wall_margin_m: 0.35,
-            };
-            let lim = ScalingLimits::new(&s.formation, c);
-            println!(
-                "min lat {} needed {}",
-                lim.min_lateral(),
-                lim.needed_width_m()
-            );
-        }
-        let c = Clearance {
-            radius_m: 0.15,
-            separation_margin_m: 0.1,
-            wall_margin_m: 0.35,
-        };
-        let lim = ScalingLimits::new(&f, c);
-        println!(
-            "thesis min lat {} needed {}",
-            lim.min_lateral(),
-            lim.needed_width_m()
-        );
-        let rest = f.rest_positions(&ScaleVector::ONE);
-        println!(
-            "thesis rest {:?}",
-            rest.iter().map(|p| (p.x, p.y)).collect::<Vec<_>>()
         );
     }
 }

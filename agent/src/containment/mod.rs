@@ -11,7 +11,8 @@
 //! * [`scaling`]: chokepoint detection (B.5), the shrink state machine, gap
 //!   measurement, the B.7 gain table.
 //! * [`reassign`]: attribute change at a goal, any direction (B.6, B.8).
-//! * [`loss`]: shrinking the formation to the survivors of a loss.
+//! * [`loss`]: shrinking the formation to the survivors of a loss;
+//!   [`anchor`]: where the surviving followers come to rest.
 //! * [`setup`]: everything an agent builds from the scenario's `[containment]`.
 //!
 //! The attribute numbering, the topology and the polygon's shape are
@@ -20,6 +21,7 @@
 
 pub use shared::containment_spec::{attribute, topology};
 
+pub mod anchor;
 pub mod formation;
 pub mod hull;
 pub mod law;
@@ -39,7 +41,10 @@ pub use formation::{
 };
 pub use hull::ConvexHull;
 pub use law::{Gains, Kinematics, Neighbours, THESIS_DT_S, follower_command, leader_command};
-pub use loss::{Reattach, Survivors, shrink_to_survivors, shrink_to_survivors_with};
+pub use loss::{
+    DEFAULT_SPACING_M, LossError, Reattach, Survivors, shrink_to_survivors,
+    shrink_to_survivors_with,
+};
 pub use polygon::{Constraints, Heading, Polygon, ScaleVector, Slot};
 pub use reassign::{Permutation, Reassignment, reassign_at_goal};
 pub use scaling::{

@@ -195,8 +195,10 @@ impl ScalingLimits {
 }
 
 /// Smallest s with `‖(dx, s·dy)‖ ≥ d`; > 1 when even s = 1 is too close.
+/// A pair `d` apart along the heading needs no lateral room, whatever the
+/// rounding of its rest positions.
 fn pair_min_lateral(delta: &Vector2<f64>, d: f64) -> f64 {
-    if delta.x.abs() >= d {
+    if delta.x.abs() >= d - 1e-9 {
         0.0
     } else if delta.y.abs() > 1e-12 {
         (d * d - delta.x * delta.x).sqrt() / delta.y.abs()

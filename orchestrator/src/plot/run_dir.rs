@@ -29,7 +29,8 @@ pub fn load(dir: &Path) -> Result<PlotInput> {
         .as_ref()
         .and_then(|s| s["outcome"].as_str())
         .map(str::to_string);
-    let events = summary.as_ref().map(events).unwrap_or_default();
+    let los = scenario.method == Method::Los;
+    let events = summary.as_ref().map(|s| events(s, los)).unwrap_or_default();
     Ok(PlotInput {
         title: match outcome {
             Some(o) => format!("{} ({o})", scenario.name),
@@ -97,8 +98,9 @@ fn footprint(o: &scenario::ObstacleSpec) -> Obstacle {
     }
 }
 
-/// `summary.json`'s events with a short label each.
-pub fn events(summary: &Value) -> Vec<Event> {
+/// `summary.json`'s events with a short label each (`los`: the run's
+/// attribute 1 is its leader).
+pub fn events(summary: &Value, los: bool) -> Vec<Event> {
     let Some(list) = summary["events"].as_array() else {
         return Vec::new();
     };
@@ -108,14 +110,14 @@ pub fn events(summary: &Value) -> Vec<Event> {
             let kind = e["kind"].as_str()?.to_string();
             Some(Event {
                 step,
-                label: label(&kind, e),
+                label: label(&kind, e, los),
                 kind,
             })
         })
         .collect()
 }
 
-fn label(kind: &str, e: &Value) -> String {
+fn label(kind: &str, e: &Value, los: bool) -> String {
     let id = |v: &Value| match v {
         Value::Number(n) if n.as_u64() == Some(u64::from(u32::MAX)) => "none".to_string(),
         Value::String(s) => s.clone(),
@@ -130,10 +132,10 @@ fn label(kind: &str, e: &Value) -> String {
         "attribute_change" => {
             let n = e["changes"].as_object().map_or(0, |c| c.len());
             match e.get("leader") {
-                Some(l) if l.as_u64() != Some(u64::from(u32::MAX)) => {
-                    format!("attributes: {n} changed, attribute 1 = vehicle {}", id(l))
+                Some(l) if l.as_u64() != Some(u64::from(u32::MAX)) && los => {
+                    format!("leader → vehicle {}, {n} re-numbered", id(l))
                 }
-                _ => format!("attributes: {n} changed"),
+                _ => format!("{n} attributes changed"),
             }
         }
         "goal_reached" => format!("goal {} reached", id(&e["goal"])),

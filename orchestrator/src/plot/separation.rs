@@ -30,7 +30,7 @@ pub(crate) fn draw(p: &Prepared, path: &Path) -> Result<(), PlotError> {
     };
     let bottom = Series {
         pts: &clearance,
-        what: "Minimum vehicle–obstacle clearance",
+        what: "Minimum vehicle–obstacle clearance (centre to box surface)",
         y_desc: "clearance (m)",
         empty: "no obstacles in this run",
     };

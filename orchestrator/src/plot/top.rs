@@ -239,7 +239,7 @@ fn goals(
         frame::draw_target(plot, c, style::GOAL)?;
         let marker = PxRect::sized(c.0 - 14, c.1 - 14, 28, 28);
         placer.reserve(marker);
-        let label = format!("goal {}", i + 1);
+        let label = format!("goal {i}"); // 0-based, as summary.json counts
         place_label(plot, placer, &label, marker, style::GOAL, false)?;
     }
     Ok(())

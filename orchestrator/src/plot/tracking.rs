@@ -1,4 +1,9 @@
 //! `tracking_error.png`: tracking error vs step, one panel per follower.
+//!
+//! Containment followers have no slot (their beacons carry 0); there the
+//! leaders' formation error (largest `‖p_i − p_j − δ_ij‖`) is what the
+//! beacons carry, so a run whose followers never report an error but whose
+//! leaders do gets one panel per leader instead.
 
 use crate::plot::data::{Agent, Prepared};
 use crate::plot::frame::{self, LegendItem, Marker, PanelSpec};
@@ -26,12 +31,41 @@ pub(crate) fn canvas_size(followers: usize) -> (u32, u32) {
     (FIGURE_WIDTH, (CHROME_PX + rows * PANEL_MIN_PX).max(1000))
 }
 
+/// Whose error the figure shows: followers, unless only leaders report one.
+fn tracked_role(p: &Prepared) -> Role {
+    let reports = |role: Role| {
+        p.input
+            .rows
+            .iter()
+            .any(|r| r.role == role && r.tracking_error.is_finite() && r.tracking_error != 0.0)
+    };
+    if !reports(Role::Follower) && reports(Role::Leader) {
+        Role::Leader
+    } else {
+        Role::Follower
+    }
+}
+
+fn who(role: Role) -> &'static str {
+    if role == Role::Leader {
+        "Leader"
+    } else {
+        "Follower"
+    }
+}
+
 pub(crate) fn draw(p: &Prepared, path: &Path) -> Result<(), PlotError> {
-    let followers: Vec<&Agent> = p.agents.iter().filter(|a| a.ever(Role::Follower)).collect();
+    let role = tracked_role(p);
+    let followers: Vec<&Agent> = p.agents.iter().filter(|a| a.ever(role)).collect();
     let root = frame::canvas(path, canvas_size(followers.len()))?;
-    let body = frame::header(&root, &p.title("follower tracking error"), &p.subtitle())?;
+    let title = if role == Role::Leader {
+        "leader formation error (followers report none)"
+    } else {
+        "follower tracking error"
+    };
+    let body = frame::header(&root, &p.title(title), &p.subtitle())?;
     let (legend, panels) = body.split_vertically(44);
-    frame::legend_row(&legend, &legend_items(p))?;
+    frame::legend_row(&legend, &legend_items(p, role))?;
     if followers.is_empty() {
         frame::empty_panel(&panels, "no follower rows in this run")?;
         return frame::finish(&root);
@@ -44,7 +78,7 @@ pub(crate) fn draw(p: &Prepared, path: &Path) -> Result<(), PlotError> {
             top: i < cols,
             bottom: i + cols >= followers.len(),
         };
-        panel(p, agent, area, &marks, place)?;
+        panel(p, agent, role, area, &marks, place)?;
     }
     frame::finish(&root)
 }
@@ -58,6 +92,7 @@ struct Place {
 fn panel(
     p: &Prepared,
     agent: &Agent,
+    role: Role,
     area: &frame::Area,
     marks: &[Marker],
     place: Place,
@@ -66,7 +101,7 @@ fn panel(
         .rows
         .iter()
         .map(|r| {
-            let e = if r.role == Role::Follower {
+            let e = if r.role == role {
                 r.tracking_error
             } else {
                 f64::NAN
@@ -75,7 +110,7 @@ fn panel(
         })
         .collect();
     let stats = Stats::of(&pts);
-    let captions = stats.captions(agent.id);
+    let captions = stats.captions(who(role), agent.id);
     let x_desc = p.step_axis_desc();
     let spec = PanelSpec {
         captions: &captions,
@@ -87,7 +122,7 @@ fn panel(
     };
     let mut chart = frame::time_panel(area, &spec)?;
     frame::markers(&mut chart, marks, place.top)?;
-    frame::series(&mut chart, &pts, agent.colour(Role::Follower), 2)
+    frame::series(&mut chart, &pts, agent.colour(role), 2)
 }
 
 struct Stats {
@@ -119,24 +154,21 @@ impl Stats {
         s
     }
 
-    fn captions(&self, id: u32) -> Vec<String> {
+    fn captions(&self, who: &str, id: u32) -> Vec<String> {
         if self.n == 0 {
             return vec![
-                format!("Follower {id} — no tracking error recorded"),
-                format!("Follower {id} — no data"),
+                format!("{who} {id} — no tracking error recorded"),
+                format!("{who} {id} — no data"),
             ];
         }
         vec![
             format!(
-                "Follower {id} — RMS {:.3} m, max {:.3} m at step {:.0}",
+                "{who} {id} — RMS {:.3} m, max {:.3} m at step {:.0}",
                 self.rms, self.max, self.max_step
             ),
-            format!(
-                "Follower {id} — RMS {:.2} m, max {:.2} m",
-                self.rms, self.max
-            ),
-            format!("Follower {id} — RMS {:.2} m", self.rms),
-            format!("Follower {id}"),
+            format!("{who} {id} — RMS {:.2} m, max {:.2} m", self.rms, self.max),
+            format!("{who} {id} — RMS {:.2} m", self.rms),
+            format!("{who} {id}"),
         ]
     }
 
@@ -167,11 +199,13 @@ fn event_marks(p: &Prepared) -> Vec<Marker> {
         .collect()
 }
 
-fn legend_items(p: &Prepared) -> Vec<LegendItem> {
-    let mut items = vec![LegendItem::new(
-        frame::Glyph::None,
-        "tracking error of each follower (m)   ",
-    )];
+fn legend_items(p: &Prepared, role: Role) -> Vec<LegendItem> {
+    let what = if role == Role::Leader {
+        "formation error of each leader (m)   "
+    } else {
+        "tracking error of each follower (m)   "
+    };
+    let mut items = vec![LegendItem::new(frame::Glyph::None, what)];
     for kind in MARKED {
         if p.input.events.iter().any(|e| e.kind == kind) {
             items.push(LegendItem::new(

@@ -1198,11 +1198,12 @@ mod tests {
 
     #[test]
     fn steady_wind_is_held_off_by_leaning_into_it() {
-        // 2 m/s of wind along +x: the drag on the air-relative velocity
-        // pushes the vehicle downwind until the velocity integral leans the
-        // thrust into the wind. At rest, Newton: R (0,0,T) + drag = m g ẑ,
-        // with drag = R c_d ⊙ Rᵀ w (v = 0), so the tilt is about
-        // atan(c_x w / (m g)) = atan(0.446 / 4.905) ≈ 5.2°, against the wind.
+        // 2 m/s of wind along +x, from rest: the drag on the air-relative
+        // velocity pushes the vehicle downwind until the velocity integral
+        // leans the thrust into the wind. At rest, Newton:
+        // R (0,0,T) + drag = m g ẑ with drag = R c_d ⊙ Rᵀ w (v = 0), so the
+        // tilt is about atan(c_x w / (m g)) = atan(0.446 / 4.905) ≈ 5.2°,
+        // against the wind.
         let params = QuadrotorParams::default();
         let wind = Vector3::new(2.0, 0.0, 0.0);
         let air = External {
@@ -1232,7 +1233,16 @@ mod tests {
             expected.to_degrees()
         );
         assert!((pitch - expected).abs() < 0.3f64.to_radians());
-        assert!(max_drift > 0.0 && max_drift < 0.5);
+        // A velocity-mode autopilot does not return: the velocity integral
+        // that holds the drag acceleration d = c_x w / m is ∫(0 - v) dt, so
+        // the vehicle ends d / K_i downwind (0.595 m).
+        let offset = params.drag_coefficients.x * wind.x
+            / params.mass
+            / params.controller.velocity_i_gain_xy;
+        assert!(
+            (max_drift / offset - 1.0).abs() < 0.05,
+            "{max_drift} vs {offset}"
+        );
     }
 
     #[test]

@@ -130,3 +130,28 @@ fn non_finite_values_do_not_break_rendering() {
     }
     render_and_check(&input, 5);
 }
+
+#[test]
+fn leaders_get_the_panels_when_only_leaders_report_an_error() {
+    // Containment: followers carry 0, leaders their formation error.
+    let mut input = synthetic_run(4, 120, true);
+    for r in &mut input.rows {
+        r.tracking_error = match r.role {
+            crate::plot::Role::Follower => 0.0,
+            _ => 0.3,
+        };
+    }
+    let leaders = {
+        let mut ids: Vec<u32> = input
+            .rows
+            .iter()
+            .filter(|r| r.role == crate::plot::Role::Leader)
+            .map(|r| r.id)
+            .collect();
+        ids.sort_unstable();
+        ids.dedup();
+        ids.len()
+    };
+    assert!(leaders > 0);
+    render_and_check(&input, leaders);
+}

@@ -76,7 +76,7 @@ fn los_roles_follow_attribute_1_and_events_get_labels() {
         labels,
         [
             "spread -> line",
-            "attributes: 2 changed, attribute 1 = vehicle 1",
+            "leader → vehicle 1, 2 re-numbered",
             "goal 0 reached",
             "fault injected: agent 3, fault kill",
         ]

@@ -1,0 +1,276 @@
+//! `up --profile`: per-hop latency from each message's producer stamp to its
+//! consumer's receipt, as HDR histograms, beside a raw iceoryx2 ping-pong
+//! baseline measured in the same run with the same wait strategy.
+//!
+//! Hops: `state` (world -> agent, measured by the agent), `beacon`
+//! (agent -> neighbour, by the neighbour), `command` (agent -> world, from
+//! the world's receipt time in telemetry), `end_to_end` (state published ->
+//! that step's command received by the world) and `compute` (the agent's own
+//! observe + decide time per step).
+
+use std::io::Read;
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::Duration;
+
+use anyhow::{Context, Result, bail};
+use hdrhistogram::Histogram;
+use hdrhistogram::serialization::Deserializer;
+use serde::Serialize;
+use shared::ipc::{self, Doorbell, Inbox};
+use shared::msg::{RecordFlags, Stamp, VehicleRecord};
+use shared::topic::{Limits, Topic};
+
+fn histogram() -> Histogram<u64> {
+    Histogram::new_with_bounds(1, 60_000_000_000, 3).expect("valid bounds")
+}
+
+/// One histogram as `latency.json` shows it, in microseconds.
+#[derive(Debug, Serialize)]
+pub struct Stats {
+    pub count: u64,
+    pub min_us: f64,
+    pub p50_us: f64,
+    pub p90_us: f64,
+    pub p99_us: f64,
+    pub p999_us: f64,
+    pub max_us: f64,
+}
+
+impl From<&Histogram<u64>> for Stats {
+    fn from(h: &Histogram<u64>) -> Self {
+        let us = |ns: u64| ns as f64 / 1e3;
+        Self {
+            count: h.len(),
+            min_us: us(h.min()),
+            p50_us: us(h.value_at_quantile(0.5)),
+            p90_us: us(h.value_at_quantile(0.9)),
+            p99_us: us(h.value_at_quantile(0.99)),
+            p999_us: us(h.value_at_quantile(0.999)),
+            max_us: us(h.max()),
+        }
+    }
+}
+
+/// The world-side hops, fed from telemetry as the run flies.
+pub struct Latency {
+    command: Histogram<u64>,
+    end_to_end: Histogram<u64>,
+}
+
+impl Default for Latency {
+    fn default() -> Self {
+        Self {
+            command: histogram(),
+            end_to_end: histogram(),
+        }
+    }
+}
+
+impl Latency {
+    /// Takes in one step's records: every command that answered the step.
+    pub fn frame(&mut self, records: &[VehicleRecord]) {
+        let answered = RecordFlags::LIVE | RecordFlags::ANSWERED;
+        for r in records.iter().filter(|r| r.flags & answered == answered) {
+            let received = r.command_received_ns;
+            self.command
+                .saturating_record(received.saturating_sub(r.command_sent_ns).max(1));
+            self.end_to_end
+                .saturating_record(received.saturating_sub(r.state_sent_ns).max(1));
+        }
+    }
+
+    /// Merges the agents' histogram files in `dir` and writes
+    /// `latency.json` beside it; returns the report.
+    pub fn write(
+        &self,
+        baseline: &Histogram<u64>,
+        agent_files: &[std::path::PathBuf],
+        out: &Path,
+    ) -> Result<Report> {
+        let (mut state, mut beacon, mut compute) = (histogram(), histogram(), histogram());
+        for f in agent_files {
+            let [s, b, c] = read_agent(f)?;
+            state.add(&s)?;
+            beacon.add(&b)?;
+            compute.add(&c)?;
+        }
+        let report = Report {
+            baseline: Stats::from(baseline),
+            hops: Hops {
+                state: Stats::from(&state),
+                beacon: Stats::from(&beacon),
+                command: Stats::from(&self.command),
+                end_to_end: Stats::from(&self.end_to_end),
+                compute: Stats::from(&compute),
+            },
+        };
+        std::fs::write(out, serde_json::to_string_pretty(&report)?)?;
+        Ok(report)
+    }
+}
+
+#[derive(Debug, Serialize)]
+pub struct Hops {
+    pub state: Stats,
+    pub beacon: Stats,
+    pub command: Stats,
+    pub end_to_end: Stats,
+    pub compute: Stats,
+}
+
+#[derive(Debug, Serialize)]
+pub struct Report {
+    pub baseline: Stats,
+    pub hops: Hops,
+}
+
+impl Report {
+    /// The table `up --profile` prints.
+    pub fn table(&self) -> String {
+        let base = self.baseline.p50_us.max(1e-9);
+        let mut out = format!(
+            "{:<11} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10}  p50/baseline\n",
+            "hop", "count", "p50 µs", "p90 µs", "p99 µs", "p99.9 µs", "max µs"
+        );
+        let rows = [
+            ("baseline", &self.baseline),
+            ("state", &self.hops.state),
+            ("beacon", &self.hops.beacon),
+            ("command", &self.hops.command),
+            ("end_to_end", &self.hops.end_to_end),
+            ("compute", &self.hops.compute),
+        ];
+        for (name, s) in rows {
+            out.push_str(&format!(
+                "{name:<11} {:>9} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>10.1}  {:>6.1}x\n",
+                s.count,
+                s.p50_us,
+                s.p90_us,
+                s.p99_us,
+                s.p999_us,
+                s.max_us,
+                s.p50_us / base
+            ));
+        }
+        out
+    }
+}
+
+fn read_agent(path: &Path) -> Result<[Histogram<u64>; 3]> {
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .with_context(|| format!("agent profile {}", path.display()))?
+        .read_to_end(&mut bytes)?;
+    let mut at = 0usize;
+    let mut next = || -> Result<Histogram<u64>> {
+        let len = u32::from_le_bytes(
+            bytes
+                .get(at..at + 4)
+                .context("truncated profile")?
+                .try_into()?,
+        ) as usize;
+        let blob = bytes
+            .get(at + 4..at + 4 + len)
+            .context("truncated profile")?;
+        at += 4 + len;
+        Deserializer::new()
+            .deserialize(&mut &blob[..])
+            .map_err(|e| anyhow::anyhow!("{}: {e:?}", path.display()))
+    };
+    Ok([next()?, next()?, next()?])
+}
+
+const ROUND_TRIPS: usize = 10_000;
+
+fn baseline_topics() -> [Topic; 4] {
+    let l = Limits {
+        publishers: 2,
+        subscribers: 2,
+        nodes: 3,
+        buffer: 4,
+        history: 0,
+    };
+    [
+        "swarmpass/baseline/ping",
+        "swarmpass/baseline/pong",
+        "swarmpass/baseline/ping-inbox",
+        "swarmpass/baseline/pong-inbox",
+    ]
+    .map(|n| Topic {
+        name: n.into(),
+        limits: l,
+    })
+}
+
+/// The baseline: a raw iceoryx2 ping-pong with a second process (this
+/// binary as `ping-peer`), one 16-byte stamp each way, both waking on an
+/// inbox event exactly as the swarm does. Returns the one-way latency of
+/// the peer -> us direction.
+pub fn baseline(prefix: &str) -> Result<Histogram<u64>> {
+    let cfg = ipc::run_config(prefix)?;
+    let node = ipc::node(&cfg, "baseline-ping")?;
+    let [ping, pong, ping_inbox, pong_inbox] = baseline_topics();
+    let tx = ipc::publisher::<Stamp>(&node, &ping)?;
+    let rx = ipc::subscriber::<Stamp>(&node, &pong, 4)?;
+    let inbox = Inbox::open(&node, &ping_inbox)?;
+    let peer_bell = Doorbell::open(&node, &pong_inbox)?;
+    let exe = std::env::current_exe()?;
+    let mut peer = Command::new(exe)
+        .args(["ping-peer", "--prefix", prefix])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .context("starting the baseline peer")?;
+    // The peer says it is ready on stdout.
+    let mut ready = [0u8; 1];
+    peer.stdout
+        .take()
+        .context("peer stdout")?
+        .read_exact(&mut ready)?;
+    let mut h = histogram();
+    for k in 0..ROUND_TRIPS as u64 {
+        tx.send_copy(Stamp::now(k))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        peer_bell.ring(ipc::wake::BEACON);
+        let reply = loop {
+            if let Ok(Some(s)) = rx.receive() {
+                break *s;
+            }
+            if inbox.wait(Duration::from_secs(2)) == 0 && peer.try_wait()?.is_some() {
+                bail!("the baseline peer died");
+            }
+        };
+        let now = shared::clock::monotonic_ns();
+        h.saturating_record(now.saturating_sub(reply.sent_ns).max(1));
+    }
+    let _ = peer.kill();
+    let _ = peer.wait();
+    Ok(h)
+}
+
+/// The peer side of [`baseline`]: answers every ping at once.
+pub fn ping_peer(prefix: &str) -> Result<()> {
+    use std::io::Write;
+    let cfg = ipc::run_config(prefix)?;
+    let node = ipc::node(&cfg, "baseline-pong")?;
+    let [ping, pong, ping_inbox, pong_inbox] = baseline_topics();
+    let rx = ipc::subscriber::<Stamp>(&node, &ping, 4)?;
+    let tx = ipc::publisher::<Stamp>(&node, &pong)?;
+    let inbox = Inbox::open(&node, &pong_inbox)?;
+    let bell = Doorbell::open(&node, &ping_inbox)?;
+    std::io::stdout().write_all(b"r")?;
+    std::io::stdout().flush()?;
+    for _ in 0..ROUND_TRIPS {
+        let ping = loop {
+            if let Ok(Some(s)) = rx.receive() {
+                break *s;
+            }
+            inbox.wait(Duration::from_secs(2));
+        };
+        tx.send_copy(Stamp::now(ping.step))
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        bell.ring(ipc::wake::BEACON);
+    }
+    Ok(())
+}
