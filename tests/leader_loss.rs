@@ -265,3 +265,82 @@ fn realtime_takeover_latency() {
         (ms[4] + ms[5]) / 2.0
     );
 }
+
+/// Whether point `p` is strictly inside the convex hull of `pts` (xy).
+fn inside_hull(pts: &[(f64, f64)], p: (f64, f64)) -> bool {
+    let mut pts = pts.to_vec();
+    pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    let cross = |o: (f64, f64), a: (f64, f64), b: (f64, f64)| {
+        (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
+    };
+    let mut hull: Vec<(f64, f64)> = Vec::new();
+    for pass in 0..2 {
+        let start = hull.len();
+        let iter: Box<dyn Iterator<Item = &(f64, f64)>> = if pass == 0 {
+            Box::new(pts.iter())
+        } else {
+            Box::new(pts.iter().rev())
+        };
+        for &q in iter {
+            while hull.len() >= start + 2
+                && cross(hull[hull.len() - 2], hull[hull.len() - 1], q) <= 0.0
+            {
+                hull.pop();
+            }
+            hull.push(q);
+        }
+        hull.pop();
+    }
+    hull.len() >= 3 && (0..hull.len()).all(|i| cross(hull[i], hull[(i + 1) % hull.len()], p) > 0.0)
+}
+
+/// Containment: leaders are vehicles 0..=3 (L5 front-right is vehicle 0),
+/// followers 4..=7.
+fn assert_followers_contained_after(run: &Run, from: u64, lost: u32) {
+    let last = run.summary["steps"].as_u64().unwrap();
+    for k in from..=last {
+        let rows = run.at(k);
+        let leaders: Vec<(f64, f64)> = rows
+            .iter()
+            .filter(|r| r.id < 4 && r.id != lost)
+            .map(|r| (r.x, r.y))
+            .collect();
+        for f in rows.iter().filter(|r| r.id >= 4 && r.id != lost) {
+            assert!(
+                inside_hull(&leaders, (f.x, f.y)),
+                "follower {} outside the leaders at step {k}",
+                f.id
+            );
+        }
+    }
+}
+
+#[test]
+fn containment_front_leader_killed_before_the_gap_reforms_with_three() {
+    let file = scenario_with(
+        "scenarios/containment.toml",
+        "cont-kill-leader",
+        &kill_fault(0, 20),
+    );
+    let run = up(&file, "cont-kill-leader", &[]);
+    assert_clean_pass(&run, 1);
+    let (lost, change, _) = loss_and_takeover(&run, 0);
+    assert!(change <= lost + 3);
+    let clearance = run.summary["min_obstacle_clearance_m"].as_f64().unwrap() + 0.15;
+    assert!(clearance >= 0.30, "{clearance}");
+    // Once the three survivors have re-formed, the followers stay inside them.
+    assert_followers_contained_after(&run, change + 40, 0);
+}
+
+#[test]
+fn containment_follower_killed_the_rest_complete() {
+    let file = scenario_with(
+        "scenarios/containment.toml",
+        "cont-kill-follower",
+        &kill_fault(5, 30),
+    );
+    let run = up(&file, "cont-kill-follower", &[]);
+    assert_clean_pass(&run, 1);
+    let (_, change, _) = loss_and_takeover(&run, 5);
+    assert_followers_contained_after(&run, change + 40, 5);
+}

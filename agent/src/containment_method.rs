@@ -17,7 +17,11 @@
 //!   heard, because only it has its returns to measure the gap with;
 //! * at a goal with another after it, every agent re-labels from the same
 //!   step-k positions (SPEC §5); after a loss every agent shrinks the
-//!   formation to the same survivors (SPEC §7).
+//!   formation to the same survivors (SPEC §7, [`crate::containment::loss`]);
+//! * an agent that gives up says why in its beacon: FAILED and a
+//!   [`Failure`] code (`TooFewLeaders`, `FollowerCutOff` for a loss the
+//!   formation cannot absorb, `GapTooNarrow` with `gap_m` for an
+//!   impassable chokepoint, `Other` otherwise).
 
 use std::collections::{BTreeMap, BTreeSet};
 
@@ -452,8 +456,9 @@ impl Containment {
         );
         self.setup.scaling.set_lateral(lateral);
         self.complete = false;
-        tracing::warn!(agent = self.id, step, ?lost, reattached = ?survivors.reattached,
-            leader = ?self.holder(LeaderIndex::FRONT_RIGHT), "formation shrunk to the survivors");
+        tracing::warn!(agent = self.id, step, ?lost, redirected = ?survivors.redirected,
+            reattached = ?survivors.reattached, leader = ?self.holder(LeaderIndex::FRONT_RIGHT),
+            "formation shrunk to the survivors");
     }
 
     /// Whether there is a mission to fly this step, after taking in any
@@ -1141,6 +1146,31 @@ mod tests {
         assert_eq!(Failure::from_code(b.failure), Some(Failure::TooFewLeaders));
     }
 
+    #[test]
+    fn loss_errors_map_to_beacon_failure_codes() {
+        use crate::containment::{Formation, Polygon, Topology, topology::Edge};
+        // F2 hears only F1; losing F1 cuts it off from every leader.
+        let e = Edge::new;
+        let edges = vec![
+            e(1, 3, 0.3),
+            e(2, 1, 0.2),
+            e(3, 6, 0.2),
+            e(4, 6, 0.2),
+            e(3, 4, 0.1),
+            e(4, 3, 0.1),
+            e(5, 3, 0.1),
+        ];
+        let t = Topology::new(2, 3, edges).unwrap();
+        let f = Formation::new(t, Polygon::regular(3, 1.5, 0.8).unwrap()).unwrap();
+        let alive = [false, true, true, true, true];
+        let cut = shrink_to_survivors_with(&f, &alive, Reattach::Never, 0.4).unwrap_err();
+        assert_eq!(loss_failure(&cut), Failure::FollowerCutOff);
+        let few =
+            shrink_to_survivors_with(&f, &[true, true, false, true, true], Reattach::Never, 0.4)
+                .unwrap_err();
+        assert_eq!(loss_failure(&few), Failure::TooFewLeaders);
+    }
+
     /// Issue 5: L5 (vehicle 0), the front-right leader and scaler, dies
     /// before the gap; L7 takes its vertex and the three shrink through.
     #[test]
@@ -1204,62 +1234,5 @@ mod tests {
             f.min_wall > 0.3 && f.min_margin > 0.0 && f.min_separation > 0.3,
             "{f:?}"
         );
-    }
-
-    #[test]
-    fn dbg_trace() {
-        let kill: Vec<(u64, usize)> = std::env::var("DBG_KILL")
-            .unwrap_or_default()
-            .split(',')
-            .filter(|x| !x.is_empty())
-            .map(|x| {
-                let mut p = x.split(':');
-                (
-                    p.next().unwrap().parse().unwrap(),
-                    p.next().unwrap().parse().unwrap(),
-                )
-            })
-            .collect();
-        if kill.is_empty() {
-            return;
-        }
-        let mut swarm = Swarm::new(scenario("containment"));
-        while swarm.step < 1500 && !swarm.all_done() && swarm.failed().is_none() {
-            for &(k, i) in &kill {
-                if swarm.step == k {
-                    swarm.kill(i);
-                }
-            }
-            swarm.step();
-            let living = swarm.living();
-            let any = &swarm.agents[living[0]];
-            let mut pair = (f64::INFINITY, 0, 0);
-            for (a, &i) in living.iter().enumerate() {
-                for &j in &living[a + 1..] {
-                    let d = (swarm.pos[i] - swarm.pos[j]).norm();
-                    if d < pair.0 {
-                        pair = (d, i, j);
-                    }
-                }
-            }
-            let pos: Vec<String> = living
-                .iter()
-                .map(|&i| format!("{i}:({:.2},{:.2})", swarm.pos[i].x, swarm.pos[i].y))
-                .collect();
-            println!(
-                "{} s={:.3} c={} V=({:.2},{:.2}) margin={:.3} sep={:.3} {}-{} {}",
-                swarm.step,
-                any.lateral_scale(),
-                any.complete,
-                any.v.position.x,
-                any.v.position.y,
-                swarm.containment_margin(),
-                pair.0,
-                pair.1,
-                pair.2,
-                pos.join(" ")
-            );
-        }
-        println!("failed {:?}", swarm.failed());
     }
 }

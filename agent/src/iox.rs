@@ -28,6 +28,7 @@ pub struct IoxLink {
     neighbours: Vec<Doorbell>,
     beacons: Vec<Subscriber<Svc, Beacon, ()>>,
     neighbour_ids: Vec<u32>,
+    obituaries: ipc::Obituaries,
     mission: Subscriber<Svc, Mission, ()>,
     control: Subscriber<Svc, RunControl, ()>,
     ready: Publisher<Svc, Ready, ()>,
@@ -71,6 +72,7 @@ impl IoxLink {
             neighbours: bells,
             beacons,
             neighbour_ids: neighbours.to_vec(),
+            obituaries: ipc::Obituaries::default(),
             mission: ipc::subscriber(&node, &t.mission(), 2)?,
             control: ipc::subscriber(&node, &t.control(), 2)?,
             ready: ipc::publisher(&node, &t.ready())?,
@@ -157,14 +159,16 @@ impl Link for IoxLink {
     }
 
     fn health(&mut self, neighbours: &[u32]) -> Health {
-        let nodes = ipc::node_liveness(&self.cfg);
+        let mut names: Vec<String> = neighbours.iter().map(|j| node_name::agent(*j)).collect();
+        names.push(node_name::WORLD.to_string());
+        let gone = self.obituaries.confirm(&self.cfg, &names);
         Health {
             dead_neighbours: neighbours
                 .iter()
-                .filter(|j| !ipc::is_alive(&nodes, &node_name::agent(**j)))
+                .filter(|j| gone.contains(&node_name::agent(**j)))
                 .copied()
                 .collect(),
-            vehicle_lost: !ipc::is_alive(&nodes, node_name::WORLD),
+            vehicle_lost: gone.iter().any(|n| n == node_name::WORLD),
         }
     }
 

@@ -1,6 +1,7 @@
 //! `orchestrator`: launches swarms, publishes their missions, records them.
 //! It computes no control input. See ARCHITECTURE.md.
 
+mod bench;
 mod cleanup;
 mod flight_record;
 mod ground;
@@ -56,6 +57,12 @@ enum Cmd {
     /// Draw top.png, tracking_error.png, leader_velocity.png and
     /// separation.png into a run directory.
     Plot { run_dir: PathBuf },
+    /// Measure lock-step throughput, real-time capacity, LiDAR rays/s and
+    /// memory; write them into BENCHMARKS.md. Run from the workspace root.
+    Bench {
+        #[arg(long, default_value = "BENCHMARKS.md")]
+        out: PathBuf,
+    },
     /// The peer of the latency baseline (started by `up --profile`).
     #[command(hide = true)]
     PingPeer {
@@ -131,6 +138,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
             for png in plot::run_dir::plot_run(&run_dir)? {
                 println!("{}", png.display());
             }
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::Bench { out } => {
+            bench::run(&out)?;
             Ok(ExitCode::SUCCESS)
         }
         Cmd::PingPeer { prefix } => {

@@ -334,3 +334,32 @@ pub fn node_liveness(cfg: &Config) -> HashMap<String, Liveness> {
 pub fn is_alive(liveness: &HashMap<String, Liveness>, name: &str) -> bool {
     liveness.get(name) == Some(&Liveness::Alive)
 }
+
+/// Node liveness that must say "gone" twice in a row before it is believed:
+/// a node list read while the machine is loaded (or while a node is being
+/// cleaned up) can miss a living node once, and dropping a living agent or
+/// abandoning a living world would be far worse than noticing a death one
+/// wait slice later.
+#[derive(Debug, Default)]
+pub struct Obituaries {
+    suspects: std::collections::HashSet<String>,
+}
+
+impl Obituaries {
+    /// Which of `names` are gone, confirmed by this check and the last one.
+    pub fn confirm(&mut self, cfg: &Config, names: &[String]) -> Vec<String> {
+        let nodes = node_liveness(cfg);
+        let gone: std::collections::HashSet<String> = names
+            .iter()
+            .filter(|n| !is_alive(&nodes, n))
+            .cloned()
+            .collect();
+        let confirmed = names
+            .iter()
+            .filter(|n| gone.contains(*n) && self.suspects.contains(*n))
+            .cloned()
+            .collect();
+        self.suspects = gone;
+        confirmed
+    }
+}

@@ -42,6 +42,7 @@ pub struct Stepper {
     /// How many steps the world may run ahead of the recorder (profiling
     /// sets 0, so a run stops at an exact step).
     pub window: u64,
+    obituaries: ipc::Obituaries,
 }
 
 impl Stepper {
@@ -62,6 +63,7 @@ impl Stepper {
             sync_steps,
             recorded: None,
             window: RECORDER_WINDOW,
+            obituaries: ipc::Obituaries::default(),
         }
     }
 
@@ -146,9 +148,16 @@ impl Stepper {
     /// Drops vehicles whose agent node is dead or gone from the lock-step;
     /// their bodies leave the scene (SPEC §7: leader loss).
     fn drop_dead_agents(&mut self) -> Result<(), Exit> {
-        let nodes = ipc::node_liveness(&self.ports.cfg);
+        let names: Vec<String> = self
+            .sim
+            .vehicles
+            .iter()
+            .filter(|v| v.live)
+            .map(|v| node_name::agent(v.id))
+            .collect();
+        let gone = self.obituaries.confirm(&self.ports.cfg, &names);
         for v in self.sim.vehicles.iter_mut().filter(|v| v.live) {
-            if !ipc::is_alive(&nodes, &node_name::agent(v.id)) {
+            if gone.contains(&node_name::agent(v.id)) {
                 tracing::warn!(
                     agent = v.id,
                     step = self.sim.step,

@@ -117,17 +117,27 @@ pub struct Follower {
     pub old_rest: Vector2<f64>,
 }
 
+/// How [`rest_points`] lays followers out.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Layout {
+    /// How far apart two vehicle centres must stay, m.
+    pub spacing_m: f64,
+    /// The narrowest lateral factor the swarm is expected to fly at (the
+    /// old formation's); rows are placed to keep followers far from the
+    /// leaders at that width.
+    pub narrowest: f64,
+}
+
 /// Rest points (local, unscaled) for `followers` in `polygon`, in the same
-/// order; `spacing_m` is how far apart two vehicle centres must stay.
-/// `polygon_unchanged`: no leader was lost (see the module docs).
+/// order. `polygon_unchanged`: no leader was lost (see the module docs).
 pub fn rest_points(
     polygon: &Polygon,
     followers: &[Follower],
-    spacing_m: f64,
+    layout: Layout,
     polygon_unchanged: bool,
 ) -> Vec<Vector2<f64>> {
     let shape = Shape::new(polygon);
-    let keep_margin = (spacing_m / 2.0).min(shape.margin(&shape.centroid()) / 2.0);
+    let keep_margin = (layout.spacing_m / 2.0).min(shape.margin(&shape.centroid()) / 2.0);
     let keep = polygon_unchanged
         && followers
             .iter()
@@ -135,21 +145,25 @@ pub fn rest_points(
     if keep {
         return followers.iter().map(|f| f.old_rest).collect();
     }
-    layout(&shape, followers, spacing_m)
+    rows(&shape, followers, layout)
 }
 
-/// Rows across the heading, front to rear (see the module docs).
-fn layout(shape: &Shape, followers: &[Follower], spacing_m: f64) -> Vec<Vector2<f64>> {
+/// Rows across the heading, front to rear (see the module docs): evenly
+/// spaced through the polygon's depth, then shifted as one block (by up
+/// to half a row spacing) to where the nearest leader is farthest at the
+/// narrowest width: a triangle's apex is a worse neighbour than its wide
+/// front edge.
+fn rows(shape: &Shape, followers: &[Follower], layout: Layout) -> Vec<Vector2<f64>> {
     let m = followers.len();
-    let mut out = vec![Vector2::zeros(); m];
     if m == 0 {
-        return out;
+        return Vec::new();
     }
     let (rear, front) = shape.forward_range();
     let depth = front - rear;
     // Rows strictly inside, `depth / (rows + 1)` apart and from the ends.
-    let fit = (depth / spacing_m + 1e-9).floor() as usize;
+    let fit = (depth / layout.spacing_m + 1e-9).floor() as usize;
     let rows = fit.saturating_sub(1).clamp(1, m);
+    let pitch = depth / (rows + 1) as f64;
     let mut order: Vec<usize> = (0..m).collect();
     let key = |k: &usize| followers[*k].old_rest;
     order.sort_by(|a, b| {
@@ -158,22 +172,75 @@ fn layout(shape: &Shape, followers: &[Follower], spacing_m: f64) -> Vec<Vector2<
             .then(pa.y.total_cmp(&pb.y))
             .then(a.cmp(b))
     });
-    let mut next = order.into_iter();
-    for row in 0..rows {
-        let count = m / rows + usize::from(row < m % rows);
-        let x = front - (row + 1) as f64 * depth / (rows + 1) as f64;
-        let (lo, hi) = shape.section(x).unwrap_or_else(|| {
-            let c = shape.centroid();
-            (c.y, c.y)
-        });
-        let mut members: Vec<usize> = next.by_ref().take(count).collect();
-        members.sort_by(|a, b| key(a).y.total_cmp(&key(b).y).then(a.cmp(b)));
-        for (j, k) in members.into_iter().enumerate() {
-            let y = lo + (j + 1) as f64 * (hi - lo) / (count + 1) as f64;
-            out[k] = Vector2::new(x, y);
+    let place = |shift: f64| {
+        let xs: Vec<f64> = (0..rows)
+            .map(|row| front - (row + 1) as f64 * pitch + shift)
+            .collect();
+        let sections: Vec<(f64, f64)> = xs
+            .iter()
+            .map(|x| {
+                shape.section(*x).unwrap_or_else(|| {
+                    let c = shape.centroid();
+                    (c.y, c.y)
+                })
+            })
+            .collect();
+        let counts = row_counts(&sections, m);
+        let mut out = vec![Vector2::zeros(); m];
+        let mut next = order.iter().copied();
+        for ((x, (lo, hi)), count) in xs.iter().zip(&sections).zip(counts) {
+            let mut members: Vec<usize> = next.by_ref().take(count).collect();
+            members.sort_by(|a, b| key(a).y.total_cmp(&key(b).y).then(a.cmp(b)));
+            // Each member in the middle of its equal share of the row.
+            for (j, k) in members.into_iter().enumerate() {
+                let y = lo + (j as f64 + 0.5) * (hi - lo) / count as f64;
+                out[k] = Vector2::new(*x, y);
+            }
+        }
+        out
+    };
+    let s = layout.narrowest.clamp(0.0, 1.0);
+    let nearest_leader = |points: &[Vector2<f64>]| {
+        let pairs = points
+            .iter()
+            .flat_map(|p| shape.vertices.iter().map(move |v| p - v));
+        pairs
+            .map(|d| Vector2::new(d.x, s * d.y).norm())
+            .fold(f64::INFINITY, f64::min)
+    };
+    // Shifts 0, +h, −h, +2h, … : ties keep the smaller shift.
+    const STEPS: i32 = 20;
+    let h = pitch / 2.0 / STEPS as f64;
+    let candidates = (0..=2 * STEPS).map(|k| {
+        let j = (k + 1) / 2;
+        if k % 2 == 1 { j } else { -j }
+    });
+    let mut best = (place(0.0), f64::NEG_INFINITY);
+    for k in candidates {
+        let points = place(k as f64 * h);
+        let score = nearest_leader(&points);
+        if score > best.1 + 1e-12 {
+            best = (points, score);
         }
     }
-    out
+    best.0
+}
+
+/// How many followers each row takes: one each while they last, then
+/// every extra one where it leaves the widest share (ties: the front).
+fn row_counts(sections: &[(f64, f64)], m: usize) -> Vec<usize> {
+    let mut counts: Vec<usize> = (0..sections.len()).map(|r| usize::from(r < m)).collect();
+    for _ in sections.len().min(m)..m {
+        let share = |r: usize| (sections[r].1 - sections[r].0) / (counts[r] + 1) as f64;
+        let mut best = 0;
+        for r in 1..sections.len() {
+            if share(r) > share(best) + 1e-12 {
+                best = r;
+            }
+        }
+        counts[best] += 1;
+    }
+    counts
 }
 
 /// Leader weights (slot order) that, with follower in-edges
@@ -211,6 +278,11 @@ mod tests {
         Vector2::new(x, y)
     }
 
+    const LAYOUT: Layout = Layout {
+        spacing_m: 0.4,
+        narrowest: 0.25,
+    };
+
     #[test]
     fn sections_and_margins_of_the_thesis_rectangle() {
         let s = Shape::new(&Polygon::thesis());
@@ -244,11 +316,14 @@ mod tests {
         let tri = Polygon::new(slots).unwrap();
         let old = [v(-1.4, -1.0), v(-1.4, 1.0), v(-1.8, -0.9), v(-1.8, 0.9)];
         let f: Vec<Follower> = old.iter().map(|&old_rest| Follower { old_rest }).collect();
-        let p = rest_points(&tri, &f, 0.4, false);
+        let p = rest_points(&tri, &f, LAYOUT, false);
+        // Four rows 0.4 m apart, in the old front-to-rear order, the block
+        // shifted forward, away from the rear apex.
         let xs: Vec<f64> = p.iter().map(|p| p.x).collect();
-        for (x, want) in xs.iter().zip([-1.2, -1.6, -2.0, -2.4]) {
-            assert!((x - want).abs() < 1e-12, "{xs:?}");
+        for pair in xs.windows(2) {
+            assert!((pair[0] - pair[1] - 0.4).abs() < 1e-9, "{xs:?}");
         }
+        assert!(xs[0] > -1.2 && xs[0] < -0.8 - 0.2, "{xs:?}");
         let s = Shape::new(&tri);
         assert!(p.iter().all(|p| s.margin(p) > 0.1), "{p:?}");
     }
@@ -259,11 +334,14 @@ mod tests {
         let inside = [Follower {
             old_rest: v(-1.4, -1.0),
         }];
-        assert_eq!(rest_points(&rect, &inside, 0.4, true), vec![v(-1.4, -1.0)]);
+        assert_eq!(
+            rest_points(&rect, &inside, LAYOUT, true),
+            vec![v(-1.4, -1.0)]
+        );
         let on_edge = [Follower {
             old_rest: v(-1.4, -1.5),
         }];
-        let p = rest_points(&rect, &on_edge, 0.4, true);
+        let p = rest_points(&rect, &on_edge, LAYOUT, true);
         assert!(Shape::new(&rect).margin(&p[0]) > 0.5, "{p:?}");
     }
 

@@ -9,14 +9,19 @@
 //!   the front width the chokepoint logic relies on. The replacement's own
 //!   vertex and role are what the polygon loses.
 //! * A lost rear leader or follower simply takes its role with it.
-//! * Edges touching a lost role are dropped. If that leaves a leader without
-//!   a path from V, or a follower without a path from a leader, then with
-//!   [`Reattach::NearestLeader`] (the default) the agent gets one new edge,
-//!   with the weight of its heaviest lost edge, from the surviving source
-//!   nearest the lost neighbour's nominal place (a leader's vertex, a
-//!   follower's rest point, V's origin): V or a leader with a path from V
-//!   for a leader, a leader for a follower. With [`Reattach::Never`] it is
-//!   an error.
+//! * Edges touching a lost role are dropped. With [`Reattach::NearestLeader`]
+//!   (the default) each lost edge into a leader is first redirected to the
+//!   surviving leader nearest the lost source's vertex, so a leader keeps
+//!   its pulls from the same sides (in the thesis topology the rear leader
+//!   left of a lost rear-right one would otherwise follow the front-left
+//!   leader alone and swing across the swarm whenever the width changes).
+//!   If an agent is still without its path (a leader from V, a follower
+//!   from a leader), it gets one new edge, with the weight of its heaviest
+//!   lost edge, from the surviving source nearest the lost neighbour's
+//!   nominal place (a leader's vertex, a follower's rest point, V's
+//!   origin): V or a leader with a path from V for a leader, a leader for a
+//!   follower. With [`Reattach::Never`] nothing is redirected and a cut-off
+//!   agent is an error.
 //! * Survivors are renumbered compactly, keeping their order: followers
 //!   1..M', leaders M'+1..M'+L', V = M'+L'+1.
 //! * Followers are then re-anchored ([`super::anchor`]): each keeps its
@@ -28,10 +33,11 @@ use thiserror::Error;
 
 use nalgebra::Vector2;
 
-use super::anchor::{Follower, anchor_edges, rest_points};
+use super::anchor::{Follower, Layout, anchor_edges, rest_points};
 use super::attribute::{Attribute, LeaderIndex, Role, Roster};
 use super::formation::{Formation, FormationError};
 use super::polygon::{Polygon, PolygonError, ScaleVector, Slot};
+use super::scaling::narrowest_lateral;
 use super::topology::{Edge, Topology, TopologyError, reachable};
 
 /// What to do for an agent cut off by a loss.
@@ -125,6 +131,8 @@ pub struct Survivors {
     /// Edges added to reconnect cut-off leaders (new numbering); cut-off
     /// followers are re-anchored with the others.
     pub reattached: Vec<Edge>,
+    /// Lost edges into leaders, redirected (new numbering, the lost weight).
+    pub redirected: Vec<Edge>,
 }
 
 /// [`shrink_to_survivors_with`], [`Reattach::NearestLeader`] and
@@ -162,6 +170,7 @@ pub fn shrink_to_survivors_with(
                     .collect(),
             },
             reattached: Vec::new(),
+            redirected: Vec::new(),
         });
     }
     let holders = role_holders(formation, alive);
@@ -169,6 +178,9 @@ pub fn shrink_to_survivors_with(
         .map(|k| k == r.vehicles() || holders[k].is_some())
         .collect();
     let mut plan = Plan::new(formation, kept);
+    if policy == Reattach::NearestLeader {
+        plan.redirect();
+    }
     plan.reconnect(policy)?;
     plan.build(&holders, spacing_m)
 }
@@ -209,6 +221,7 @@ struct Plan<'f> {
     edges: Vec<Edge>,
     lost: Vec<Edge>,
     added: Vec<Edge>,
+    redirected: Vec<Edge>,
 }
 
 impl<'f> Plan<'f> {
@@ -223,6 +236,41 @@ impl<'f> Plan<'f> {
             edges,
             lost,
             added: Vec::new(),
+            redirected: Vec::new(),
+        }
+    }
+
+    /// Every lost edge into a kept leader is redirected to the surviving
+    /// leader nearest the lost source's vertex (not the leader itself),
+    /// merged with an edge it already has from there: a leader keeps as
+    /// many pulls, from the same sides, as before the loss.
+    fn redirect(&mut self) {
+        let r = self.roster();
+        let rest = self.formation.rest_positions(&ScaleVector::ONE);
+        let into_leaders = self
+            .lost
+            .iter()
+            .filter(|e| matches!(r.role(e.to), Some(Role::Leader(_))));
+        let gone: Vec<Edge> = into_leaders.copied().collect();
+        for gone in gone {
+            let distance = |a: &Attribute| (rest[a.index()] - rest[gone.from.index()]).norm();
+            let nearest = r
+                .leader_attributes()
+                .filter(|l| self.kept[l.index()] && *l != gone.to)
+                .min_by(|a, b| distance(a).total_cmp(&distance(b)).then(a.cmp(b)));
+            let Some(from) = nearest else {
+                continue;
+            };
+            let edge = Edge { from, ..gone };
+            match self
+                .edges
+                .iter_mut()
+                .find(|e| e.to == edge.to && e.from == from)
+            {
+                Some(e) => e.weight += edge.weight,
+                None => self.edges.push(edge),
+            }
+            self.redirected.push(edge);
         }
     }
 
@@ -371,6 +419,7 @@ impl<'f> Plan<'f> {
             formation: Formation::new(topology, polygon)?,
             renumbering: Renumbering { new_of_old },
             reattached: reattached.map(renumber).collect(),
+            redirected: self.redirected.iter().map(renumber).collect(),
         })
     }
 
@@ -398,7 +447,11 @@ impl<'f> Plan<'f> {
                 old_rest: old_rest[f.index()],
             })
             .collect();
-        let rest: Vec<Vector2<f64>> = rest_points(polygon, &seeds, spacing_m, unchanged);
+        let layout = Layout {
+            spacing_m,
+            narrowest: narrowest_lateral(self.formation, spacing_m),
+        };
+        let rest: Vec<Vector2<f64>> = rest_points(polygon, &seeds, layout, unchanged);
         let leader_of_slot: Vec<Attribute> = polygon
             .slots()
             .iter()
@@ -683,13 +736,131 @@ mod tests {
         let f = square_chain();
         let s = shrink_to_survivors(&f, &dead(&f, &[5])).unwrap();
         // L6 (now L5) lost its only edge, from the rear-left vertex; the
-        // nearest source with a path from V is L4 at the front-left.
-        assert_eq!(s.reattached, vec![Edge::new(5, 4, 0.15)]);
+        // nearest surviving leader is L4 at the front-left.
+        assert_eq!(s.redirected, vec![Edge::new(5, 4, 0.15)]);
+        assert!(s.reattached.is_empty());
         let e = shrink_to_survivors_with(&f, &dead(&f, &[5]), Reattach::Never, DEFAULT_SPACING_M)
             .unwrap_err();
         assert_eq!(
             e.to_string(),
             "L6 would have no path from V after losing L5"
         );
+    }
+
+    /// Smallest centre distance between rest positions at lateral scale `s`.
+    fn closest_pair(f: &Formation, s: f64) -> f64 {
+        let rest = f.rest_positions(&ScaleVector::lateral(s));
+        let bodies = &rest[..f.roster().vehicles()];
+        let mut best = f64::INFINITY;
+        for (k, a) in bodies.iter().enumerate() {
+            for b in &bodies[k + 1..] {
+                best = best.min((a - b).norm());
+            }
+        }
+        best
+    }
+
+    fn strictly_inside(f: &Formation, s: f64) -> f64 {
+        let rest = f.rest_positions(&ScaleVector::lateral(s));
+        let r = f.roster();
+        let corners: Vec<_> = r.leader_attributes().map(|l| rest[l.index()]).collect();
+        let hull = crate::containment::ConvexHull::new(&corners).unwrap();
+        r.follower_attributes()
+            .map(|a| hull.signed_clearance(&rest[a.index()]))
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    #[test]
+    fn front_right_lost_the_triangle_still_narrows_to_a_third() {
+        // The `containment` scenario's clearance: radius 0.15 m, 0.35 m
+        // from the walls; a 2.0 m gap needs the 3.0 m front edge at 1/3.
+        let f = Formation::thesis();
+        let s = shrink_to_survivors(&f, &dead(&f, &[5])).unwrap();
+        let g = &s.formation;
+        // The rear leader left (L8, now L7) moves to the rear middle.
+        let rear = g.polygon().slots()[2].at;
+        assert!((rear - Vector2::new(-2.8, 0.0)).norm() < 1e-12, "{rear}");
+        let c = crate::containment::Clearance {
+            radius_m: 0.15,
+            separation_margin_m: 0.1,
+            wall_margin_m: 0.35,
+        };
+        let limits = crate::containment::scaling::ScalingLimits::new(g, c);
+        assert!(limits.min_lateral() < 0.2, "{limits:?}");
+        assert!(limits.needed_width_m() < 2.0, "{limits:?}");
+        for scale in [1.0, 1.0 / 3.0, 0.25] {
+            assert!(closest_pair(g, scale) >= 0.4 - 1e-9, "{scale}");
+            assert!(strictly_inside(g, scale) > 0.05, "{scale}");
+        }
+        // Both losses of a rear vertex redirect the edges from it.
+        assert_eq!(
+            s.redirected,
+            vec![Edge::new(5, 7, 0.2), Edge::new(7, 5, 0.1)],
+            "L5's role hears the rear leader, the rear leader the new front-right"
+        );
+    }
+
+    #[test]
+    fn follower_lost_the_others_keep_their_rest_points_inside() {
+        let f = Formation::thesis();
+        let before = f.rest_positions(&ScaleVector::ONE);
+        let s = shrink_to_survivors(&f, &dead(&f, &[2])).unwrap();
+        let after = s.formation.rest_positions(&ScaleVector::ONE);
+        // F1, F3, F4 become F1, F2, F3 and rest where they did.
+        for (old, new) in [(0, 0), (2, 1), (3, 2)] {
+            assert!((before[old] - after[new]).norm() < 1e-9, "{old}");
+        }
+        assert!(strictly_inside(&s.formation, 1.0) > 0.4);
+        assert!(strictly_inside(&s.formation, 0.25) > 0.05);
+        // Their edges among themselves survive.
+        let t = s.formation.topology();
+        assert!(
+            t.neighbours(attr(1))
+                .iter()
+                .any(|&(j, w)| j == attr(2) && w == 0.1)
+        );
+    }
+
+    #[test]
+    fn every_single_loss_of_the_thesis_and_hexagon_formations_can_narrow() {
+        // The `containment-hexagon` scenario's formation.
+        let hexagon = {
+            let e = Edge::new;
+            #[rustfmt::skip]
+            let edges = vec![
+                e(7, 13, 0.2), e(7, 8, 0.1), e(7, 12, 0.2),
+                e(8, 13, 0.2), e(8, 7, 0.1), e(8, 9, 0.2),
+                e(9, 8, 0.2), e(9, 10, 0.1), e(10, 9, 0.2), e(10, 11, 0.1),
+                e(11, 12, 0.2), e(11, 10, 0.1), e(12, 7, 0.2), e(12, 11, 0.1),
+                e(1, 7, 0.182), e(1, 8, 0.106), e(1, 12, 0.212),
+                e(2, 7, 0.106), e(2, 8, 0.182), e(2, 9, 0.212),
+                e(3, 7, 0.149), e(3, 8, 0.149), e(3, 10, 0.101), e(3, 11, 0.101),
+                e(4, 9, 0.182), e(4, 12, 0.182), e(4, 10, 0.068), e(4, 11, 0.068),
+                e(5, 12, 0.211), e(5, 10, 0.105), e(5, 11, 0.184),
+                e(6, 9, 0.211), e(6, 10, 0.184), e(6, 11, 0.105),
+            ];
+            let t = Topology::new(6, 6, edges).unwrap();
+            Formation::new(t, Polygon::regular(6, 1.5, 0.8).unwrap()).unwrap()
+        };
+        let c = crate::containment::Clearance {
+            radius_m: 0.15,
+            separation_margin_m: 0.1,
+            wall_margin_m: 0.35,
+        };
+        let gap = crate::containment::Corridor {
+            left_m: 1.0,
+            right_m: -1.0,
+        };
+        for f in [Formation::thesis(), hexagon] {
+            for lost in f.roster().vehicle_attributes() {
+                let s = shrink_to_survivors(&f, &dead(&f, &[lost.get()])).unwrap();
+                // The scenarios' 2.0 m gap, 0.5 m wall distance each side.
+                let limits = crate::containment::scaling::ScalingLimits::new(&s.formation, c);
+                assert!(limits.needed_width_m() < 2.0, "lost {lost}: {limits:?}");
+                let fit = limits.fit(&gap);
+                assert!(strictly_inside(&s.formation, fit) > 0.0, "lost {lost}");
+                assert!(closest_pair(&s.formation, fit) >= 0.4 - 1e-9, "lost {lost}");
+            }
+        }
     }
 }

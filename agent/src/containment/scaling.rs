@@ -143,18 +143,10 @@ pub struct ScalingLimits {
 
 impl ScalingLimits {
     pub fn new(formation: &Formation, clearance: Clearance) -> Self {
-        let rest = formation.rest_positions(&ScaleVector::ONE);
-        let bodies = &rest[..formation.roster().vehicles()];
         let d = 2.0 * clearance.radius_m + clearance.separation_margin_m;
-        let mut min_lateral: f64 = 0.0;
-        for (k, a) in bodies.iter().enumerate() {
-            for b in &bodies[k + 1..] {
-                min_lateral = min_lateral.max(pair_min_lateral(&(a - b), d));
-            }
-        }
         let lateral_range = formation.polygon().lateral_range();
         Self {
-            min_lateral: min_lateral.min(1.0),
+            min_lateral: narrowest_lateral(formation, d).min(1.0),
             lateral_range,
             clearance,
         }
@@ -192,6 +184,20 @@ impl ScalingLimits {
         };
         left.min(right).min(1.0)
     }
+}
+
+/// The smallest lateral factor that keeps every pair of `formation`'s
+/// rest positions `spacing_m` apart (> 1 if even full width does not).
+pub fn narrowest_lateral(formation: &Formation, spacing_m: f64) -> f64 {
+    let rest = formation.rest_positions(&ScaleVector::ONE);
+    let bodies = &rest[..formation.roster().vehicles()];
+    let mut min_lateral: f64 = 0.0;
+    for (k, a) in bodies.iter().enumerate() {
+        for b in &bodies[k + 1..] {
+            min_lateral = min_lateral.max(pair_min_lateral(&(a - b), spacing_m));
+        }
+    }
+    min_lateral
 }
 
 /// Smallest s with `‖(dx, s·dy)‖ ≥ d`; > 1 when even s = 1 is too close.

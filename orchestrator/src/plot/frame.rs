@@ -14,17 +14,38 @@ pub(crate) type Area<'b> = DrawingArea<BitMapBackend<'b>, Shift>;
 pub(crate) type Chart<'a, 'b> =
     ChartContext<'a, BitMapBackend<'b>, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
 
-/// A white canvas that is written to `path` by `present()`.
-pub(crate) fn canvas(path: &Path, size: (u32, u32)) -> Result<Area<'_>, PlotError> {
-    let root = BitMapBackend::new(path, size).into_drawing_area();
-    root.fill(&WHITE)?;
-    Ok(root)
+/// Draws on a white RGB canvas of `size` and writes it to `path` as a PNG
+/// (encoded with the `png` crate: plotters' `image` encoder is not built).
+pub(crate) fn render(
+    path: &Path,
+    size: (u32, u32),
+    draw: impl FnOnce(&Area<'_>) -> Result<(), PlotError>,
+) -> Result<(), PlotError> {
+    let mut rgb = vec![0u8; size.0 as usize * size.1 as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
+        root.fill(&WHITE)?;
+        draw(&root)?;
+        root.present()?;
+    }
+    write_png(path, size, &rgb)
 }
 
-/// Write the canvas to its file.
-pub(crate) fn finish(root: &Area<'_>) -> Result<(), PlotError> {
-    root.present()?;
-    Ok(())
+fn write_png(path: &Path, (w, h): (u32, u32), rgb: &[u8]) -> Result<(), PlotError> {
+    let io = |source: std::io::Error| PlotError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let encoding = |e: png::EncodingError| PlotError::Draw(format!("{}: {e}", path.display()));
+    let file = std::fs::File::create(path).map_err(io)?;
+    let mut encoder = png::Encoder::new(std::io::BufWriter::new(file), w, h);
+    encoder.set_color(png::ColorType::Rgb);
+    encoder.set_depth(png::BitDepth::Eight);
+    // As plotters' own encoder: about a third of the size of the default.
+    encoder.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
+    let mut writer = encoder.write_header().map_err(encoding)?;
+    writer.write_image_data(rgb).map_err(encoding)?;
+    writer.finish().map_err(encoding)
 }
 
 /// Bold centred title and a grey subtitle; returns the area below them.

@@ -15,28 +15,29 @@ const MARKED: [&str; 2] = ["collision", "agent_lost"];
 
 pub(crate) fn draw(p: &Prepared, path: &Path) -> Result<(), PlotError> {
     let (pairs, clearance) = metrics(p);
-    let root = frame::canvas(path, SEPARATION_SIZE)?;
-    let body = frame::header(&root, &p.title("separation"), &p.subtitle())?;
-    let (legend, panels) = body.split_vertically(44);
-    frame::legend_row(&legend, &legend_items(p))?;
-    let marks = marks(p);
-    let areas = panels.split_evenly((2, 1));
-    let x_desc = p.step_axis_desc();
-    let top = Series {
-        pts: &pairs,
-        what: "Minimum vehicle–vehicle distance",
-        y_desc: "distance (m)",
-        empty: "fewer than two vehicles at every step",
-    };
-    let bottom = Series {
-        pts: &clearance,
-        what: "Minimum vehicle–obstacle clearance (centre to box surface)",
-        y_desc: "clearance (m)",
-        empty: "no obstacles in this run",
-    };
-    panel(p, &areas[0], &top, None, &marks)?;
-    panel(p, &areas[1], &bottom, Some(&x_desc), &marks)?;
-    frame::finish(&root)
+    frame::render(path, SEPARATION_SIZE, |root| {
+        let body = frame::header(root, &p.title("separation"), &p.subtitle())?;
+        let (legend, panels) = body.split_vertically(44);
+        frame::legend_row(&legend, &legend_items(p))?;
+        let marks = marks(p);
+        let areas = panels.split_evenly((2, 1));
+        let x_desc = p.step_axis_desc();
+        let top = Series {
+            pts: &pairs,
+            what: "Minimum vehicle–vehicle distance",
+            y_desc: "distance (m)",
+            empty: "fewer than two vehicles at every step",
+        };
+        let bottom = Series {
+            pts: &clearance,
+            what: "Minimum vehicle–obstacle clearance (centre to box surface)",
+            y_desc: "clearance (m)",
+            empty: "no obstacles in this run",
+        };
+        panel(p, &areas[0], &top, None, &marks)?;
+        panel(p, &areas[1], &bottom, Some(&x_desc), &marks)?;
+        Ok(())
+    })
 }
 
 struct Series<'s> {

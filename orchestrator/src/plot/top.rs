@@ -25,28 +25,29 @@ pub(crate) struct Snapshot<'e> {
 }
 
 pub(crate) fn draw(p: &Prepared, path: &Path) -> Result<(), PlotError> {
-    let root = frame::canvas(path, TOP_SIZE)?;
-    let body = frame::header(&root, &p.title("top view (x–y)"), &p.subtitle())?;
-    let (interval, snaps) = snapshots(p);
-    let keys = legend::key_items(p, interval, &snaps);
-    let (x, y) = data_extent(p);
-    let placement = choose_placement(&body, (x, y), keys.len(), p.input.events.len());
-    let (plot, legend_area) = match placement {
-        Placement::Right => body.split_horizontally(body.dim_in_pixel().0 - legend::COLUMN_W),
-        Placement::Below { .. } => {
-            body.split_vertically(body.dim_in_pixel().1 - placement.height())
-        }
-    };
-    let probe = builder(&plot).build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
-    let (x, y) = layout::equal_aspect(x, y, probe.plotting_area().dim_in_pixel());
-    let mut chart = build(&plot, x, y)?;
-    obstacles(&mut chart, p)?;
-    paths(&mut chart, &plot, p)?;
-    let mut placer = LabelPlacer::new(plot_bounds(&chart, &plot));
-    goals(&chart, &plot, p, &mut placer)?;
-    hulls(&chart, &plot, p, &snaps, &mut placer)?;
-    legend::draw(&legend_area, p, keys, placement)?;
-    frame::finish(&root)
+    frame::render(path, TOP_SIZE, |root| {
+        let body = frame::header(root, &p.title("top view (x–y)"), &p.subtitle())?;
+        let (interval, snaps) = snapshots(p);
+        let keys = legend::key_items(p, interval, &snaps);
+        let (x, y) = data_extent(p);
+        let placement = choose_placement(&body, (x, y), keys.len(), p.input.events.len());
+        let (plot, legend_area) = match placement {
+            Placement::Right => body.split_horizontally(body.dim_in_pixel().0 - legend::COLUMN_W),
+            Placement::Below { .. } => {
+                body.split_vertically(body.dim_in_pixel().1 - placement.height())
+            }
+        };
+        let probe = builder(&plot).build_cartesian_2d(0.0..1.0, 0.0..1.0)?;
+        let (x, y) = layout::equal_aspect(x, y, probe.plotting_area().dim_in_pixel());
+        let mut chart = build(&plot, x, y)?;
+        obstacles(&mut chart, p)?;
+        paths(&mut chart, &plot, p)?;
+        let mut placer = LabelPlacer::new(plot_bounds(&chart, &plot));
+        goals(&chart, &plot, p, &mut placer)?;
+        hulls(&chart, &plot, p, &snaps, &mut placer)?;
+        legend::draw(&legend_area, p, keys, placement)?;
+        Ok(())
+    })
 }
 
 /// Legend under the plot when that makes one metre clearly longer on screen.

@@ -32,7 +32,7 @@ pub(crate) fn canvas_size(followers: usize) -> (u32, u32) {
 }
 
 /// Whose error the figure shows: followers, unless only leaders report one.
-fn tracked_role(p: &Prepared) -> Role {
+pub(crate) fn tracked_role(p: &Prepared) -> Role {
     let reports = |role: Role| {
         p.input
             .rows
@@ -57,30 +57,31 @@ fn who(role: Role) -> &'static str {
 pub(crate) fn draw(p: &Prepared, path: &Path) -> Result<(), PlotError> {
     let role = tracked_role(p);
     let followers: Vec<&Agent> = p.agents.iter().filter(|a| a.ever(role)).collect();
-    let root = frame::canvas(path, canvas_size(followers.len()))?;
-    let title = if role == Role::Leader {
-        "leader formation error (followers report none)"
-    } else {
-        "follower tracking error"
-    };
-    let body = frame::header(&root, &p.title(title), &p.subtitle())?;
-    let (legend, panels) = body.split_vertically(44);
-    frame::legend_row(&legend, &legend_items(p, role))?;
-    if followers.is_empty() {
-        frame::empty_panel(&panels, "no follower rows in this run")?;
-        return frame::finish(&root);
-    }
-    let (cols, rows) = grid(followers.len());
-    let marks = event_marks(p);
-    let areas = panels.split_evenly((rows, cols));
-    for (i, (agent, area)) in followers.iter().zip(&areas).enumerate() {
-        let place = Place {
-            top: i < cols,
-            bottom: i + cols >= followers.len(),
+    frame::render(path, canvas_size(followers.len()), |root| {
+        let title = if role == Role::Leader {
+            "leader formation error (followers report none)"
+        } else {
+            "follower tracking error"
         };
-        panel(p, agent, role, area, &marks, place)?;
-    }
-    frame::finish(&root)
+        let body = frame::header(root, &p.title(title), &p.subtitle())?;
+        let (legend, panels) = body.split_vertically(44);
+        frame::legend_row(&legend, &legend_items(p, role))?;
+        if followers.is_empty() {
+            frame::empty_panel(&panels, "no follower rows in this run")?;
+            return Ok(());
+        }
+        let (cols, rows) = grid(followers.len());
+        let marks = event_marks(p);
+        let areas = panels.split_evenly((rows, cols));
+        for (i, (agent, area)) in followers.iter().zip(&areas).enumerate() {
+            let place = Place {
+                top: i < cols,
+                bottom: i + cols >= followers.len(),
+            };
+            panel(p, agent, role, area, &marks, place)?;
+        }
+        Ok(())
+    })
 }
 
 #[derive(Clone, Copy)]

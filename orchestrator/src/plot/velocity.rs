@@ -66,22 +66,23 @@ pub(crate) fn draw(p: &Prepared, path: &Path) -> Result<(), PlotError> {
         .steps()
         .map(|(s, rows)| (s as f64, rule.pick(rows)))
         .collect();
-    let root = frame::canvas(path, VELOCITY_SIZE)?;
-    let body = frame::header(&root, &p.title("leader velocity"), &p.subtitle())?;
-    let (legend, panels) = body.split_vertically(44);
-    let marks = marks(p, &track, rule);
-    frame::legend_row(&legend, &legend_items(rule, &marks))?;
-    if track.iter().all(|(_, r)| r.is_none()) {
-        frame::empty_panel(
-            &panels,
-            "no leader rows (no attribute 1, leader or virtual rows)",
-        )?;
-        return frame::finish(&root);
-    }
-    for (axis, area) in panels.split_evenly((3, 1)).iter().enumerate() {
-        panel(p, &track, axis, area, &marks)?;
-    }
-    frame::finish(&root)
+    frame::render(path, VELOCITY_SIZE, |root| {
+        let body = frame::header(root, &p.title("leader velocity"), &p.subtitle())?;
+        let (legend, panels) = body.split_vertically(44);
+        let marks = marks(p, &track, rule);
+        frame::legend_row(&legend, &legend_items(rule, &marks))?;
+        if track.iter().all(|(_, r)| r.is_none()) {
+            frame::empty_panel(
+                &panels,
+                "no leader rows (no attribute 1, leader or virtual rows)",
+            )?;
+            return Ok(());
+        }
+        for (axis, area) in panels.split_evenly((3, 1)).iter().enumerate() {
+            panel(p, &track, axis, area, &marks)?;
+        }
+        Ok(())
+    })
 }
 
 fn panel(

@@ -133,25 +133,13 @@ fn non_finite_values_do_not_break_rendering() {
 
 #[test]
 fn leaders_get_the_panels_when_only_leaders_report_an_error() {
+    use crate::plot::{Role, data::Prepared, tracking::tracked_role};
+    let mut input = synthetic_run(5, 120, false);
+    assert_eq!(tracked_role(&Prepared::new(&input)), Role::Follower);
     // Containment: followers carry 0, leaders their formation error.
-    let mut input = synthetic_run(4, 120, true);
     for r in &mut input.rows {
-        r.tracking_error = match r.role {
-            crate::plot::Role::Follower => 0.0,
-            _ => 0.3,
-        };
+        r.tracking_error = if r.role == Role::Follower { 0.0 } else { 0.3 };
     }
-    let leaders = {
-        let mut ids: Vec<u32> = input
-            .rows
-            .iter()
-            .filter(|r| r.role == crate::plot::Role::Leader)
-            .map(|r| r.id)
-            .collect();
-        ids.sort_unstable();
-        ids.dedup();
-        ids.len()
-    };
-    assert!(leaders > 0);
-    render_and_check(&input, leaders);
+    assert_eq!(tracked_role(&Prepared::new(&input)), Role::Leader);
+    render_and_check(&input, 2);
 }

@@ -1,0 +1,293 @@
+//! `orchestrator bench`: lock-step throughput, the largest real-time swarm
+//! that keeps its deadlines, LiDAR rays per second and per-process memory,
+//! written as Markdown tables into `BENCHMARKS.md`.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result};
+use nalgebra::Vector3;
+use shared::scenario::Scenario;
+
+/// A generated LOS swarm: a leader with `n − 1` followers in a grid behind
+/// it, each starting on its own slot; communication graph = 8 nearest.
+/// Followers carry no LiDAR, so the figure is the swarm's, not the rays'.
+pub fn generated_swarm(n: usize) -> String {
+    let cols = (n as f64).sqrt().ceil() as usize;
+    let offsets: Vec<(f64, f64)> = (1..n)
+        .map(|k| {
+            let (row, col) = ((k - 1) / cols, (k - 1) % cols);
+            (
+                -(row as f64 + 1.0),
+                (col as f64 - (cols as f64 - 1.0) / 2.0),
+            )
+        })
+        .collect();
+    // Attributes by distance to the goal far ahead on +x (listing A.2): the
+    // leader is 1; the nearest follower N, ..., the farthest 2.
+    let goal = (1000.0, 0.0);
+    let mut order: Vec<usize> = (0..offsets.len()).collect();
+    let d = |i: usize| ((goal.0 - offsets[i].0).powi(2) + (goal.1 - offsets[i].1).powi(2)).sqrt();
+    order.sort_by(|&a, &b| d(a).total_cmp(&d(b)).then(a.cmp(&b)));
+    let mut slots = String::new();
+    for (rank, &i) in order.iter().enumerate() {
+        let attribute = n - rank;
+        let (x, y) = offsets[i];
+        let dist = (x * x + y * y).sqrt();
+        let yaw = y.atan2(x).to_degrees();
+        let _ = writeln!(
+            slots,
+            "  {{ attribute = {attribute}, distance = {dist:.6}, yaw_deg = {yaw:.6} }},"
+        );
+    }
+    let mut vehicles = String::from("[[vehicles]]\nposition = [0.0, 0.0, 2.0]\n");
+    for (x, y) in &offsets {
+        let _ = write!(
+            vehicles,
+            "[[vehicles]]\nposition = [{x}, {y}, 2.0]\nlidar = false\n"
+        );
+    }
+    format!(
+        "name = \"grid-{n}\"\nmethod = \"los\"\ndt = 0.05\nspeed = 1.0\nmax_steps = 200\n\
+         goals = [[{}, {}, 2.0]]\n\n[los]\nk_s = 0.05\navoidance = false\nformation = \"grid\"\n\n\
+         [comms]\ngraph = {{ k-nearest = 8 }}\n\n[[formations]]\nname = \"grid\"\nslots = [\n{slots}]\n\n{vehicles}",
+        goal.0, goal.1
+    )
+}
+
+struct Flight {
+    steps: u64,
+    wall_s: f64,
+    sim_s: f64,
+}
+
+fn fly(exe: &Path, scenario: &Path, out: &Path, extra: &[&str]) -> Result<Flight> {
+    let started = Instant::now();
+    let status = Command::new(exe)
+        .arg("up")
+        .arg(scenario)
+        .arg("--out")
+        .arg(out)
+        .args(extra)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .status()?;
+    let wall = started.elapsed().as_secs_f64();
+    let s: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(out.join("summary.json"))
+            .with_context(|| format!("{} ({status})", out.display()))?,
+    )?;
+    Ok(Flight {
+        steps: s["steps"].as_u64().unwrap_or(0) + 1,
+        wall_s: s["wall_time_s"].as_f64().unwrap_or(wall),
+        sim_s: s["sim_time_s"].as_f64().unwrap_or(0.0),
+    })
+}
+
+fn lockstep_table(exe: &Path, work: &Path) -> Result<String> {
+    let mut t = String::from(
+        "| swarm | vehicles | steps | wall s | steps/s | x real time |\n|---|---|---|---|---|---|\n",
+    );
+    let mut cases: Vec<(String, PathBuf)> = ["los-follow", "los-chokepoint", "containment"]
+        .iter()
+        .map(|n| (n.to_string(), PathBuf::from(format!("scenarios/{n}.toml"))))
+        .collect();
+    for n in [32, 128, 256] {
+        let p = work.join(format!("grid-{n}.toml"));
+        std::fs::write(&p, generated_swarm(n))?;
+        cases.push((format!("grid-{n} (k = 8)"), p));
+    }
+    for (name, path) in cases {
+        let n = Scenario::load(&path)?.vehicles.len();
+        let f = fly(
+            exe,
+            &path,
+            &work.join(format!("run-{}", name.replace(' ', "_"))),
+            &[],
+        )?;
+        let _ = writeln!(
+            t,
+            "| {name} | {n} | {} | {:.2} | {:.0} | {:.1} |",
+            f.steps,
+            f.wall_s,
+            f.steps as f64 / f.wall_s,
+            f.sim_s / f.wall_s
+        );
+        eprintln!("lock-step {name}: {:.0} steps/s", f.steps as f64 / f.wall_s);
+    }
+    Ok(t)
+}
+
+/// Share of live vehicle-steps whose command missed the step, and the
+/// end-to-end p99 in ms, for a real-time run of the generated `n` swarm.
+fn realtime_case(exe: &Path, work: &Path, n: usize) -> Result<(f64, f64)> {
+    let p = work.join(format!("rt-grid-{n}.toml"));
+    std::fs::write(
+        &p,
+        generated_swarm(n).replace("max_steps = 200", "max_steps = 100"),
+    )?;
+    let out = work.join(format!("rt-run-{n}"));
+    fly(exe, &p, &out, &["--clock", "realtime", "--profile"])?;
+    let latency: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("latency.json"))?)?;
+    let e2e = &latency["hops"]["end_to_end"];
+    // Commands that answered their step vs vehicle-steps flown.
+    let rows = std::fs::read_to_string(out.join("trace.csv"))?
+        .lines()
+        .count()
+        .saturating_sub(1) as f64;
+    let answered = e2e["count"].as_f64().unwrap_or(0.0);
+    let missed = ((rows - answered) / rows.max(1.0)).max(0.0);
+    Ok((
+        missed,
+        e2e["p99_us"].as_f64().unwrap_or(f64::INFINITY) / 1e3,
+    ))
+}
+
+fn realtime_table(exe: &Path, work: &Path) -> Result<String> {
+    let mut t = String::from(
+        "| vehicles | missed steps | end-to-end p99 ms | within budget |\n|---|---|---|---|\n",
+    );
+    let mut largest = 0;
+    for n in [8, 16, 32, 64, 128] {
+        let (missed, p99) = realtime_case(exe, work, n)?;
+        let ok = missed < 0.001 && p99 < 5.0;
+        let _ = writeln!(
+            t,
+            "| {n} | {:.3} % | {p99:.2} | {} |",
+            missed * 100.0,
+            if ok { "yes" } else { "no" }
+        );
+        eprintln!(
+            "real time {n}: missed {:.3} %, p99 {p99:.2} ms",
+            missed * 100.0
+        );
+        if !ok {
+            break;
+        }
+        largest = n;
+    }
+    let _ = writeln!(
+        t,
+        "\nLargest swarm within budget (< 0.1 % missed, p99 < 5 ms): **{largest}** vehicles."
+    );
+    Ok(t)
+}
+
+fn rays_table() -> Result<String> {
+    let mut t = String::from("| scene | rays | s | rays/s |\n|---|---|---|---|\n");
+    for name in ["los-chokepoint", "containment-turn"] {
+        let s = Scenario::load(Path::new(&format!("scenarios/{name}.toml")))?;
+        let obstacles: Vec<_> = s.obstacles.iter().map(|o| o.get_ref().clone()).collect();
+        let scene = world::scene::Scene::new(&obstacles);
+        let lidar = world::lidar::Lidar::new(&s.lidar);
+        let others: Vec<Vector3<f64>> = s
+            .vehicles
+            .iter()
+            .skip(1)
+            .map(|v| shared::msg::v3(v.get_ref().position))
+            .collect();
+        let mut out = Box::new([[0.0f32; shared::msg::MAX_BEAMS]; shared::msg::SCANNERS]);
+        let scans = 2000;
+        let started = Instant::now();
+        for k in 0..scans {
+            // March the scanner up to the gap and through it.
+            let p = Vector3::new(-2.0 + 8.0 * k as f64 / scans as f64, 0.0, 2.5);
+            lidar.scan(&scene, &p, 0.0, &others, s.collision_radius, &mut out);
+        }
+        let secs = started.elapsed().as_secs_f64();
+        let rays = (scans * 2 * lidar.beams()) as f64;
+        let _ = writeln!(
+            t,
+            "| {name} | {rays:.0} | {secs:.3} | {:.2} M |",
+            rays / secs / 1e6
+        );
+    }
+    Ok(t)
+}
+
+/// RSS and PSS (KiB) of a process, from /proc.
+fn memory_kib(pid: u32) -> Option<(u64, u64)> {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/smaps_rollup")).ok()?;
+    let field = |name: &str| {
+        text.lines()
+            .find(|l| l.starts_with(name))
+            .and_then(|l| l.split_whitespace().nth(1))
+            .and_then(|v| v.parse().ok())
+    };
+    Some((field("Rss:")?, field("Pss:")?))
+}
+
+fn memory_table(exe: &Path, work: &Path) -> Result<String> {
+    let out = work.join("mem-run");
+    let mut child = Command::new(exe)
+        .args([
+            "up",
+            "scenarios/los-chokepoint.toml",
+            "--clock",
+            "realtime",
+            "--out",
+        ])
+        .arg(&out)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()?;
+    std::thread::sleep(Duration::from_secs(4));
+    let runs = crate::registry::list();
+    let run = runs
+        .iter()
+        .find(|r| r.orchestrator_pid == child.id())
+        .context("the memory run is not listed")?;
+    let world = memory_kib(run.world_pid).context("world memory")?;
+    let agent = memory_kib(run.agents[1].pid).context("agent memory")?;
+    let orch = memory_kib(child.id()).context("orchestrator memory")?;
+    let _ = child.kill();
+    let _ = child.wait();
+    let mut t = String::from("| process | RSS MiB | PSS MiB |\n|---|---|---|\n");
+    for (name, (rss, pss)) in [
+        ("world", world),
+        ("agent (LiDAR follower)", agent),
+        ("orchestrator", orch),
+    ] {
+        let _ = writeln!(
+            t,
+            "| {name} | {:.1} | {:.1} |",
+            rss as f64 / 1024.0,
+            pss as f64 / 1024.0
+        );
+    }
+    Ok(t)
+}
+
+/// Runs everything and writes `BENCHMARKS.md` at `out`.
+pub fn run(out: &Path) -> Result<()> {
+    let exe = std::env::current_exe()?;
+    let work = std::env::temp_dir().join(format!("swarmpass-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&work)?;
+    let profile = if cfg!(debug_assertions) {
+        "debug"
+    } else {
+        "release"
+    };
+    let mut md = format!(
+        "# Benchmarks\n\nMeasured by `orchestrator bench` ({profile} build) on this machine: {} cores. \
+         Reproduce with\n\n```sh\ncargo build --release --workspace && ./target/release/orchestrator bench\n```\n\n",
+        std::thread::available_parallelism().map_or(0, |n| n.get())
+    );
+    md.push_str("## Lock-step throughput\n\nEvery agent a process; the world steps only when all have answered. \
+        `grid-N`: a leader and N − 1 followers in a grid (generated, `orchestrator::bench::generated_swarm`), \
+        communication graph = 8 nearest, followers without LiDAR; followers that do not hear the leader hold.\n\n");
+    md.push_str(&lockstep_table(&exe, &work)?);
+    md.push_str("\n## Real time\n\nThe same generated swarms at dt = 50 ms against the wall clock, 100 steps each.\n\n");
+    md.push_str(&realtime_table(&exe, &work)?);
+    md.push_str("\n## LiDAR\n\nOne thread, 2 × 684 beams a scan, against the scene's boxes and the other vehicles.\n\n");
+    md.push_str(&rays_table()?);
+    md.push_str("\n## Memory\n\nDuring a real-time `los-chokepoint` flight, from `/proc/<pid>/smaps_rollup`.\n\n");
+    md.push_str(&memory_table(&exe, &work)?);
+    std::fs::write(out, &md)?;
+    println!("{md}");
+    let _ = std::fs::remove_dir_all(&work);
+    Ok(())
+}
