@@ -203,6 +203,7 @@ mod tests {
         let t = Topics::new(5);
         assert!(t.beacon(0).limits.buffer as u64 > RECORDER_WINDOW);
         assert!(t.telemetry().limits.buffer as u64 > RECORDER_WINDOW);
+        assert!(t.scan(0).limits.buffer as u64 > RECORDER_WINDOW);
         // Every vehicle may subscribe to a beacon, plus the recorder.
         assert!(t.beacon(0).limits.subscribers > 5);
     }
