@@ -176,33 +176,55 @@ fn realtime_table(exe: &Path, work: &Path) -> Result<String> {
     Ok(t)
 }
 
-fn rays_table() -> Result<String> {
-    let mut t = String::from("| scene | rays | s | rays/s |\n|---|---|---|---|\n");
-    for name in ["los-chokepoint", "containment-turn"] {
-        let s = Scenario::load(Path::new(&format!("scenarios/{name}.toml")))?;
-        let obstacles: Vec<_> = s.obstacles.iter().map(|o| o.get_ref().clone()).collect();
-        let scene = world::scene::Scene::new(&obstacles);
-        let lidar = world::lidar::Lidar::new(&s.lidar);
-        let others: Vec<Vector3<f64>> = s
-            .vehicles
-            .iter()
-            .skip(1)
-            .map(|v| shared::msg::v3(v.get_ref().position))
-            .collect();
-        let mut out = Box::new([[0.0f32; shared::msg::MAX_BEAMS]; shared::msg::SCANNERS]);
-        let scans = 2000;
-        let started = Instant::now();
-        for k in 0..scans {
-            // March the scanner up to the gap and through it.
-            let p = Vector3::new(-2.0 + 8.0 * k as f64 / scans as f64, 0.0, 2.5);
+/// Rays per second of one scanner implementation marching a vehicle up to
+/// the gap of `name`'s scene and through it, beside its neighbours.
+fn rays_per_second(name: &str, planar: bool) -> Result<(f64, f64)> {
+    let s = Scenario::load(Path::new(&format!("scenarios/{name}.toml")))?;
+    let obstacles: Vec<_> = s.obstacles.iter().map(|o| o.get_ref().clone()).collect();
+    let scene = world::scene::Scene::new(&obstacles);
+    let lidar = world::lidar::Lidar::new(&s.lidar);
+    let start: Vec<Vector3<f64>> = s
+        .vehicles
+        .iter()
+        .map(|v| shared::msg::v3(v.get_ref().position))
+        .collect();
+    let mut out = Box::new([[0.0f32; shared::msg::MAX_BEAMS]; shared::msg::SCANNERS]);
+    let scans = if planar { 20_000 } else { 2_000 };
+    let started = Instant::now();
+    for k in 0..scans {
+        // The whole swarm marches through the scene in its start layout.
+        let shift = Vector3::new(10.0 * k as f64 / scans as f64, 0.0, 0.0);
+        let p = start[0] + shift;
+        let others: Vec<Vector3<f64>> = start[1..].iter().map(|q| q + shift).collect();
+        if planar {
             lidar.scan(&scene, &p, 0.0, &others, s.collision_radius, &mut out);
+        } else {
+            lidar.scan_3d(&scene, &p, 0.0, &others, s.collision_radius, &mut out);
         }
-        let secs = started.elapsed().as_secs_f64();
-        let rays = (scans * 2 * lidar.beams()) as f64;
+    }
+    let secs = started.elapsed().as_secs_f64();
+    let rays = (scans * shared::msg::SCANNERS * lidar.beams()) as f64;
+    Ok((rays, rays / secs))
+}
+
+fn rays_table() -> Result<String> {
+    let mut t = String::from(
+        "| scene | planar scanner rays/s | parry3d 3-D ray casts rays/s | speed-up |\n|---|---|---|---|\n",
+    );
+    for name in ["los-chokepoint", "containment-turn"] {
+        let (_, planar) = rays_per_second(name, true)?;
+        let (_, parry) = rays_per_second(name, false)?;
         let _ = writeln!(
             t,
-            "| {name} | {rays:.0} | {secs:.3} | {:.2} M |",
-            rays / secs / 1e6
+            "| {name} | {:.1} M | {:.1} M | {:.0}x |",
+            planar / 1e6,
+            parry / 1e6,
+            planar / parry
+        );
+        eprintln!(
+            "rays {name}: {:.1} M/s planar, {:.1} M/s parry3d",
+            planar / 1e6,
+            parry / 1e6
         );
     }
     Ok(t)
@@ -261,8 +283,18 @@ fn memory_table(exe: &Path, work: &Path) -> Result<String> {
     Ok(t)
 }
 
-/// Runs everything and writes `BENCHMARKS.md` at `out`.
-pub fn run(out: &Path) -> Result<()> {
+/// One part of the benchmark.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+pub enum Part {
+    Lockstep,
+    Realtime,
+    Lidar,
+    Memory,
+}
+
+/// Runs `parts` (all when empty) and writes them as `BENCHMARKS.md` at
+/// `out`.
+pub fn run(out: &Path, parts: &[Part]) -> Result<()> {
     let exe = std::env::current_exe()?;
     let work = std::env::temp_dir().join(format!("swarmpass-bench-{}", std::process::id()));
     std::fs::create_dir_all(&work)?;
@@ -271,23 +303,40 @@ pub fn run(out: &Path) -> Result<()> {
     } else {
         "release"
     };
+    let wanted = |p: Part| parts.is_empty() || parts.contains(&p);
     let mut md = format!(
         "# Benchmarks\n\nMeasured by `orchestrator bench` ({profile} build) on this machine: {} cores. \
          Reproduce with\n\n```sh\ncargo build --release --workspace && ./target/release/orchestrator bench\n```\n\n",
         std::thread::available_parallelism().map_or(0, |n| n.get())
     );
-    md.push_str("## Lock-step throughput\n\nEvery agent a process; the world steps only when all have answered. \
-        `grid-N`: a leader and N − 1 followers in a grid (generated, `orchestrator::bench::generated_swarm`), \
-        communication graph = 8 nearest, followers without LiDAR; followers that do not hear the leader hold.\n\n");
-    md.push_str(&lockstep_table(&exe, &work)?);
-    md.push_str("\n## Real time\n\nThe same generated swarms at dt = 50 ms against the wall clock, 100 steps each.\n\n");
-    md.push_str(&realtime_table(&exe, &work)?);
-    md.push_str("\n## LiDAR\n\nOne thread, 2 × 684 beams a scan, against the scene's boxes and the other vehicles.\n\n");
-    md.push_str(&rays_table()?);
-    md.push_str("\n## Memory\n\nDuring a real-time `los-chokepoint` flight, from `/proc/<pid>/smaps_rollup`.\n\n");
-    md.push_str(&memory_table(&exe, &work)?);
+    if wanted(Part::Lockstep) {
+        md.push_str(LOCKSTEP_TEXT);
+        md.push_str(&lockstep_table(&exe, &work)?);
+    }
+    if wanted(Part::Realtime) {
+        md.push_str(REALTIME_TEXT);
+        md.push_str(&realtime_table(&exe, &work)?);
+    }
+    if wanted(Part::Lidar) {
+        md.push_str(LIDAR_TEXT);
+        md.push_str(&rays_table()?);
+    }
+    if wanted(Part::Memory) {
+        md.push_str(MEMORY_TEXT);
+        md.push_str(&memory_table(&exe, &work)?);
+    }
     std::fs::write(out, &md)?;
     println!("{md}");
     let _ = std::fs::remove_dir_all(&work);
     Ok(())
 }
+
+const LOCKSTEP_TEXT: &str = "## Lock-step throughput\n\nEvery agent a process; the world steps only when all have answered. \
+    `grid-N`: a leader and N − 1 followers in a grid (`orchestrator bench --print-grid N` prints it), \
+    communication graph = 8 nearest, followers without LiDAR.\n\n";
+const REALTIME_TEXT: &str = "\n## Real time\n\nThe same generated swarms at dt = 50 ms against the wall clock, 100 steps each.\n\n";
+const LIDAR_TEXT: &str = "\n## LiDAR\n\nOne thread, 2 × 684 beams a scan, the scanning vehicle and its neighbours \
+    (in their start layout) marching 10 m through the scene: its boxes and the other vehicles. \
+    The planar scanner (`world::lidar::Lidar::scan`) is what the world runs; the parry3d column \
+    casts the same beams as 3-D rays (`Lidar::scan_3d`, the reference its tests compare against).\n\n";
+const MEMORY_TEXT: &str = "\n## Memory\n\nDuring a real-time `los-chokepoint` flight, from `/proc/<pid>/smaps_rollup`.\n\n";

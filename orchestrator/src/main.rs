@@ -62,6 +62,13 @@ enum Cmd {
     Bench {
         #[arg(long, default_value = "BENCHMARKS.md")]
         out: PathBuf,
+        /// Print the generated grid scenario of this many vehicles (the
+        /// bench's `grid-N` swarm) to stdout instead of benchmarking.
+        #[arg(long, value_name = "N")]
+        print_grid: Option<usize>,
+        /// Run only these parts (repeatable; default: all).
+        #[arg(long, value_enum)]
+        only: Vec<bench::Part>,
     },
     /// The peer of the latency baseline (started by `up --profile`).
     #[command(hide = true)]
@@ -140,8 +147,15 @@ fn run(cli: Cli) -> Result<ExitCode> {
             }
             Ok(ExitCode::SUCCESS)
         }
-        Cmd::Bench { out } => {
-            bench::run(&out)?;
+        Cmd::Bench {
+            print_grid: Some(n),
+            ..
+        } => {
+            print!("{}", bench::generated_swarm(n));
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::Bench { out, only, .. } => {
+            bench::run(&out, &only)?;
             Ok(ExitCode::SUCCESS)
         }
         Cmd::PingPeer { prefix } => {

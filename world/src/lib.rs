@@ -4,6 +4,7 @@
 //! * [`environment`]: downwash between vehicles, wind, sensor noise (seeded);
 //! * [`scene`]: obstacles (parry3d) and contacts;
 //! * [`lidar`]: the two planar scanners of every sensing vehicle;
+//! * [`section`]: the scene cut at a scanner's height, where beams are 2-D rays;
 //! * [`sim`]: every vehicle's state, pure;
 //! * [`ports`]: its iceoryx2 topics;
 //! * [`stepper`]: the lock-step and real-time clocks.
@@ -13,6 +14,7 @@ pub mod environment;
 pub mod lidar;
 pub mod ports;
 pub mod scene;
+pub mod section;
 pub mod sim;
 pub mod stepper;
 

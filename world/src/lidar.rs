@@ -1,15 +1,22 @@
-//! Two planar scanners per vehicle, cast with parry3d against the obstacles
-//! and the other vehicles (a real LiDAR sees its neighbours), SPEC §1.
+//! Two planar scanners per vehicle against the obstacles and the other
+//! vehicles (a real LiDAR sees its neighbours), SPEC §1.
+//!
+//! Beams are horizontal, so a scan is cast in the scene's cross-section at
+//! the scanner's height ([`crate::section`]): each shape in range is cast
+//! only for the beams inside its angular span, instead of every beam
+//! against every shape. [`Lidar::scan_3d`] is the same scan cast with
+//! parry3d in 3-D: the reference the tests hold the planar scan to.
 
-use nalgebra::Vector3;
+use nalgebra::{Vector2, Vector3};
 use parry3d::math::{Pose, Vector};
 use parry3d::query::{Ray, RayCast};
 use parry3d::shape::Ball;
 use shared::msg::{MAX_BEAMS, SCANNERS};
 use shared::scenario::LidarSpec;
-use std::f64::consts::PI;
+use std::f64::consts::{PI, TAU};
 
 use crate::scene::{Scene, vec};
+use crate::section::disc;
 
 /// Scanner geometry.
 #[derive(Debug, Clone)]
@@ -18,15 +25,28 @@ pub struct Lidar {
     fov: f64,
     max_range: f32,
     offset: f64,
+    /// Angular step between beams, rad.
+    step: f64,
+    /// (cos, sin) of beam k's angle from the first beam: one sincos per
+    /// scan instead of one per beam.
+    fan: Vec<(f64, f64)>,
 }
 
 impl Lidar {
     pub fn new(spec: &LidarSpec) -> Self {
+        let beams = spec.beams as usize;
+        let fov = spec.fov_deg.to_radians();
+        let step = fov / beams as f64;
         Self {
-            beams: spec.beams as usize,
-            fov: spec.fov_deg.to_radians(),
+            beams,
+            fov,
             max_range: spec.max_range as f32,
             offset: spec.offset,
+            step,
+            fan: (0..beams)
+                .map(|k| (k as f64 * step).sin_cos())
+                .map(|(s, c)| (c, s))
+                .collect(),
         }
     }
 
@@ -47,6 +67,28 @@ impl Lidar {
         (origin, yaw + facing - self.fov / 2.0)
     }
 
+    /// Beam k's direction for a scanner whose first beam is at `first`
+    /// = (cos, sin): SPEC §1, beam k at first + k·fov/beams.
+    fn direction(&self, first: (f64, f64), k: usize) -> Vector2<f64> {
+        let ((c0, s0), (c, s)) = (first, self.fan[k]);
+        Vector2::new(c0 * c - s0 * s, s0 * c + c0 * s)
+    }
+
+    /// Indices of the beams whose angle lies in `[lo, hi]` (absolute, rad),
+    /// one beam of margin each side: the exact cast decides the edges.
+    fn beams_within(&self, first: f64, lo: f64, hi: f64) -> impl Iterator<Item = usize> + '_ {
+        let from = (lo - first).rem_euclid(TAU);
+        let to = from + (hi - lo);
+        // The span may wrap past the first beam's angle + 2π.
+        [0.0, -TAU].into_iter().flat_map(move |wrap| {
+            let a = ((from + wrap) / self.step).floor() - 1.0;
+            let b = ((to + wrap) / self.step).ceil() + 1.0;
+            let a = a.max(0.0) as usize;
+            let b = (b.min(self.beams as f64 - 1.0)).max(-1.0);
+            a..(b + 1.0) as usize
+        })
+    }
+
     /// Scans from a body at `p` with yaw `yaw` into `out` (max range = no hit).
     /// `others` are the other vehicles' centres, spheres of `radius`.
     pub fn scan(
@@ -58,10 +100,50 @@ impl Lidar {
         radius: f64,
         out: &mut [[f32; MAX_BEAMS]; SCANNERS],
     ) {
+        let max = self.max_range as f64;
+        for (s, ranges) in out.iter_mut().enumerate() {
+            let ranges = &mut ranges[..self.beams];
+            ranges.fill(self.max_range);
+            let (origin, first) = self.mount(s, p, yaw);
+            let o = origin.xy();
+            let (s0, c0) = first.sin_cos();
+            let shapes = scene
+                .footprints()
+                .iter()
+                .filter_map(|f| f.at(origin.z))
+                .chain(others.iter().filter_map(|q| disc(q, radius, origin.z)))
+                .filter(|shape| shape.distance(&o) <= max);
+            for shape in shapes {
+                if shape.distance(&o) == 0.0 {
+                    ranges.fill(0.0); // inside a solid: every beam at 0
+                    break;
+                }
+                let (lo, hi) = shape.angular_span(&o);
+                for k in self.beams_within(first, lo, hi) {
+                    let hit = shape.cast(&o, &self.direction((c0, s0), k));
+                    if let Some(t) = hit.filter(|t| *t <= max) {
+                        ranges[k] = ranges[k].min(t as f32);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The same scan cast with parry3d against the 3-D shapes: spheres for
+    /// the vehicles, the scene's compound (with its BVH) for the boxes. The
+    /// reference for [`Lidar::scan`]'s tests and the bench's comparison.
+    pub fn scan_3d(
+        &self,
+        scene: &Scene,
+        p: &Vector3<f64>,
+        yaw: f64,
+        others: &[Vector3<f64>],
+        radius: f64,
+        out: &mut [[f32; MAX_BEAMS]; SCANNERS],
+    ) {
         let ball = Ball::new(radius as f32);
         for (s, ranges) in out.iter_mut().enumerate() {
             let (origin, first) = self.mount(s, p, yaw);
-            // Only vehicles that can be in range and cut the scan plane.
             let near: Vec<Pose> = others
                 .iter()
                 .filter(|q| {
@@ -71,16 +153,14 @@ impl Lidar {
                 .map(|q| Pose::from_translation(vec(q)))
                 .collect();
             let o = vec(&origin);
-            let step = self.fov / self.beams as f64;
             for (k, r) in ranges.iter_mut().take(self.beams).enumerate() {
-                let a = first + k as f64 * step; // SPEC §1: beam k at first + k·fov/beams
+                let a = first + k as f64 * self.step; // SPEC §1
                 let ray = Ray::new(o, Vector::new(a.cos() as f32, a.sin() as f32, 0.0));
-                let hit = near
+                *r = near
                     .iter()
                     .filter_map(|pose| ball.cast_ray(pose, &ray, self.max_range, true))
                     .chain(scene.cast(&ray, self.max_range))
                     .fold(self.max_range, f32::min);
-                *r = hit;
             }
         }
     }
@@ -161,6 +241,82 @@ mod tests {
         assert!((straight - 1.9).abs() < 1e-4, "{straight}"); // 2.0 − 0.1 offset
         // Scanner 2's middle beam points backwards: nothing there.
         assert_eq!(out[1][342], 4.0);
+    }
+
+    /// A random scene around the origin: yawed boxes of any height and
+    /// vehicles near the scan plane (some cut it, some do not).
+    fn random_scene(rng: &mut impl rand::Rng) -> (Scene, Vec<Vector3<f64>>) {
+        let boxes: Vec<ObstacleSpec> = (0..rng.random_range(0..6))
+            .map(|_| {
+                let (x, y) = (rng.random_range(-4.0..4.0), rng.random_range(-4.0..4.0));
+                let (w, d) = (rng.random_range(0.1..2.0), rng.random_range(0.1..2.0));
+                ObstacleSpec {
+                    min: [x - w, y - d, 0.0],
+                    max: [x + w, y + d, rng.random_range(1.0..4.0)],
+                    yaw_deg: rng.random_range(-180.0..180.0),
+                }
+            })
+            .collect();
+        let others = (0..rng.random_range(0..10))
+            .map(|_| {
+                Vector3::new(
+                    rng.random_range(-4.0..4.0),
+                    rng.random_range(-4.0..4.0),
+                    2.0 + rng.random_range(-0.25..0.25),
+                )
+            })
+            .collect();
+        (Scene::new(&boxes), others)
+    }
+
+    /// The planar scan gives parry3d's 3-D answer beam for beam: the same
+    /// hits, and the same ranges to 0.1 mm but for the odd beam grazing a
+    /// disc, where parry3d's f32 direction moves the range (never by 1 cm).
+    #[test]
+    fn planar_scan_matches_parry3d_ray_casts() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let lidar = lidar();
+        let (mut fast, mut reference) = (scan(&Scene::new(&[]), &[]), scan(&Scene::new(&[]), &[]));
+        let (mut beams, mut hits, mut off, mut worst) = (0, 0, 0, 0.0f32);
+        for case in 0..300 {
+            let (scene, others) = random_scene(&mut rng);
+            let p = Vector3::new(
+                rng.random_range(-1.0..1.0),
+                rng.random_range(-1.0..1.0),
+                2.0,
+            );
+            let yaw = rng.random_range(-PI..PI);
+            lidar.scan(&scene, &p, yaw, &others, 0.15, &mut fast);
+            lidar.scan_3d(&scene, &p, yaw, &others, 0.15, &mut reference);
+            for s in 0..SCANNERS {
+                for k in 0..lidar.beams() {
+                    let (a, b) = (fast[s][k], reference[s][k]);
+                    assert_eq!(
+                        a < 4.0,
+                        b < 4.0,
+                        "case {case} scanner {s} beam {k}: {a} vs {b}"
+                    );
+                    beams += 1;
+                    hits += (b < 4.0) as usize;
+                    off += ((a - b).abs() > 1e-4) as usize;
+                    worst = worst.max((a - b).abs());
+                }
+            }
+        }
+        eprintln!("{beams} beams, {hits} hits, {off} off by > 0.1 mm, worst {worst} m");
+        // Only beams grazing a disc may differ by more than 0.1 mm: there the
+        // range is sensitive to parry3d's f32 rounding of the direction.
+        assert!(
+            off * 10_000 < beams,
+            "{off} of {beams} beams off by > 0.1 mm"
+        );
+        assert!(worst < 0.01, "{worst} m");
+        // The cases really exercise hits, misses and both kinds of shape.
+        assert!(
+            hits > beams / 5 && hits < beams * 4 / 5,
+            "{hits} of {beams}"
+        );
     }
 
     #[test]

@@ -25,8 +25,6 @@ pub struct Ports {
     progress: Subscriber<Svc, Progress, ()>,
     control: Subscriber<Svc, RunControl, ()>,
     ready: Publisher<Svc, Ready, ()>,
-    /// Scratch scan, reused every step (8 KiB: no allocation per step).
-    scratch: Box<LidarScan>,
     /// When each vehicle's state of the current step went out.
     state_sent_ns: Vec<u64>,
     // Dropped last: every port above belongs to it.
@@ -70,7 +68,6 @@ impl Ports {
             scans,
             commands,
             agents,
-            scratch: Box::default(),
             state_sent_ns: vec![0; n],
             cfg,
             _node: node,
@@ -120,8 +117,15 @@ impl Ports {
         // world still casts this vehicle's rays.
         self.agents[i].ring(wake::SENSOR);
         if with_scan && let Some(p) = &self.scans[i] {
-            sim.scan(i, &mut self.scratch);
-            let _ = p.send_copy(*self.scratch);
+            // The rays are cast straight into the loaned shared-memory
+            // sample: no copy of the 8 KiB scan on its way to the agent.
+            match p.loan() {
+                Ok(mut sample) => {
+                    sim.scan(i, &mut sample);
+                    let _ = sample.send();
+                }
+                Err(e) => tracing::warn!(vehicle = i, step = sim.step, "scan not loaned: {e:?}"),
+            }
             self.agents[i].ring(wake::SENSOR);
         }
     }

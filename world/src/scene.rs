@@ -6,9 +6,13 @@ use parry3d::query::{PointQuery, Ray, RayCast};
 use parry3d::shape::{Compound, SharedShape};
 use shared::scenario::ObstacleSpec;
 
-/// Obstacles as one parry3d compound (it builds its own BVH).
+use crate::section::Footprint;
+
+/// Obstacles as one parry3d compound (it builds its own BVH) for contacts
+/// and clearances, and as footprints for the planar scanners.
 pub struct Scene {
     obstacles: Option<Compound>,
+    footprints: Vec<Footprint>,
 }
 
 /// What a vehicle touches, if anything.
@@ -39,7 +43,13 @@ impl Scene {
             .collect();
         Self {
             obstacles: (!shapes.is_empty()).then(|| Compound::new(shapes)),
+            footprints: specs.iter().map(Footprint::new).collect(),
         }
+    }
+
+    /// The obstacles' footprints, for casting in a scan plane.
+    pub fn footprints(&self) -> &[Footprint] {
+        &self.footprints
     }
 
     /// Distance from `p` to the nearest obstacle surface (0 inside), m;
