@@ -57,6 +57,11 @@ impl Assignment {
         self.0.iter().map(|(id, a)| (*id, *a))
     }
 
+    /// An assignment given before take-off (`[[vehicles]] attribute`).
+    pub fn fixed(attributes: impl IntoIterator<Item = (u32, Attribute)>) -> Self {
+        Self(attributes.into_iter().collect())
+    }
+
     /// A digest of the whole assignment: agents that agree carry equal ones.
     pub fn digest(&self) -> u64 {
         let mut h = std::hash::DefaultHasher::new();

@@ -12,7 +12,7 @@ use shared::msg::{
 };
 use shared::topic::{Topics, node_name};
 
-use crate::link::{Health, Link};
+use crate::link::{Health, Link, Wake};
 
 pub struct IoxLink {
     cfg: Config,
@@ -169,10 +169,15 @@ impl Link for IoxLink {
                 .copied()
                 .collect(),
             vehicle_lost: gone.iter().any(|n| n == node_name::WORLD),
+            unsure: self.obituaries.has_suspects(),
         }
     }
 
-    fn wait(&mut self, timeout: Duration) -> bool {
-        self.inbox.wait(timeout) != 0
+    fn wait(&mut self, timeout: Duration) -> Wake {
+        match self.inbox.wait(timeout) {
+            0 => Wake::Timeout,
+            bits if bits & (1 << wake::PEER_DIED) != 0 => Wake::PeerDied,
+            _ => Wake::Message,
+        }
     }
 }

@@ -13,6 +13,7 @@ use crate::formation::{FormationId, Formations};
 use crate::los::{Gains, follower_velocity, slot_offset, tracking_vector};
 use crate::method::{Method, Own};
 use crate::neighbours::Neighbours;
+use crate::relay::{Sighting, freshest};
 
 pub struct LeaderFollower {
     spec: LosSpec,
@@ -37,6 +38,14 @@ pub struct LeaderFollower {
     failed: Option<(Failure, String)>,
     heading: Option<Vector3<f64>>,
     tracking_error: f64,
+    /// Attributes fixed before take-off (`[[vehicles]] attribute`): kept
+    /// for the whole flight instead of ranked by distance (listing A.2),
+    /// which needs every agent to hear every other.
+    fixed: Option<Assignment>,
+    /// The leader as this agent knew it at its last decision: relayed in
+    /// the next beacon (never this step's, so lock-step stays exact).
+    sighting: Option<Sighting>,
+    dt: f64,
 }
 
 impl LeaderFollower {
@@ -69,6 +78,15 @@ impl LeaderFollower {
             failed: None,
             heading: None,
             tracking_error: 0.0,
+            fixed: s.fixed_attributes().map(|a| {
+                Assignment::fixed(
+                    (0u32..)
+                        .zip(a)
+                        .filter_map(|(id, a)| Some((id, Attribute::new(a)?))),
+                )
+            }),
+            sighting: None,
+            dt: s.dt,
         }
     }
 
@@ -86,6 +104,11 @@ impl LeaderFollower {
     /// Re-ranks attributes when the set of living vehicles changed (start,
     /// or a loss: SPEC §7), by distance to the current goal.
     fn keep_assignment_current(&mut self, own: &Own, n: &Neighbours, goal: &Vector3<f64>) {
+        if let Some(fixed) = &self.fixed {
+            // A lost vehicle leaves its slot empty; nobody moves up.
+            self.assignment = Assignment::fixed(fixed.iter().filter(|(id, _)| !n.is_lost(*id)));
+            return;
+        }
         let positions = Self::positions(own, n);
         let same_members = positions.len() == self.assignment.len()
             && positions
@@ -115,9 +138,37 @@ impl LeaderFollower {
             self.done = true;
             return;
         }
-        self.assignment = assign_by_distance(&Self::positions(own, n), &goals[self.goal_index]);
+        if self.fixed.is_none() {
+            self.assignment = assign_by_distance(&Self::positions(own, n), &goals[self.goal_index]);
+        }
         self.holding = true;
         tracing::info!(step = own.step, leader = ?self.assignment.leader(), "attribute change");
+    }
+
+    /// The leader's position and velocity at this step: heard directly, or
+    /// else the freshest sighting a neighbour relays, brought forward to now.
+    /// Either way it is what this agent's next beacon relays.
+    fn find_leader(
+        &mut self,
+        own: &Own,
+        n: &Neighbours,
+        leader_id: u32,
+    ) -> Option<(Vector3<f64>, Vector3<f64>)> {
+        self.sighting = match Self::body(own, n, leader_id) {
+            Some((position, velocity)) => Some(Sighting {
+                position,
+                velocity,
+                step: own.step,
+            }),
+            None => freshest(n.alive().filter(|b| b.leader_id == leader_id)),
+        };
+        self.sighting.map(|s| s.at(own.step, self.dt))
+    }
+
+    /// The neighbour whose relayed sighting of the leader is the freshest.
+    fn relay_source<'a>(&self, n: &'a Neighbours) -> Option<&'a Beacon> {
+        let step = self.sighting?.step;
+        n.alive().find(|b| b.reference_step == step)
     }
 
     /// The leader's formation decision from its own evidence and the tail's
@@ -226,7 +277,7 @@ impl Method for LeaderFollower {
         .iter()
         .filter(|(on, _)| *on)
         .fold(0, |acc, (_, bit)| acc | bit);
-        Beacon {
+        let mut beacon = Beacon {
             attribute: self.assignment.of(own.id).map_or(0, Attribute::get),
             formation: self.formation.0,
             goal_index: self.goal_index as u32,
@@ -238,9 +289,12 @@ impl Method for LeaderFollower {
             tracking_error: self.tracking_error,
             scale: 1.0,
             gap_m: self.gap.unwrap_or(f64::INFINITY),
+            reference_step: u64::MAX,
             failure: self.failed.as_ref().map_or(0, |(f, _)| *f as u32),
             ..Default::default()
-        }
+        };
+        Sighting::relay(self.sighting.as_ref(), &mut beacon);
+        beacon
     }
 
     fn decide(&mut self, own: &Own, n: &Neighbours, goals: &[Vector3<f64>]) -> Vector3<f64> {
@@ -254,8 +308,8 @@ impl Method for LeaderFollower {
         else {
             return Vector3::zeros();
         };
-        let Some(leader) = Self::body(own, n, leader_id) else {
-            tracing::warn!(leader = leader_id, "leader not heard: holding");
+        let Some(leader) = self.find_leader(own, n, leader_id) else {
+            tracing::warn!(leader = leader_id, "leader not heard, nor relayed: holding");
             return Vector3::zeros();
         };
         if (goal - leader.0).norm() <= self.spec.goal_tolerance {
@@ -278,7 +332,7 @@ impl Method for LeaderFollower {
             self.tracking_error = 0.0;
             return self.speed * (goal - own.position).normalize();
         }
-        if let Some(b) = n.get(leader_id) {
+        if let Some(b) = n.get(leader_id).or_else(|| self.relay_source(n)) {
             self.formation = FormationId(b.formation);
         }
         let v = self.follower_command(own, me, leader, &goal);

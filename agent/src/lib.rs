@@ -12,6 +12,7 @@
 //! * [`method`]: what a swarm method answers each step;
 //! * [`leader_follower`]: the LOS method's decisions;
 //! * [`neighbours`]: the latest beacon of each neighbour, and who is lost;
+//! * [`relay`]: the leader's state passed on hop by hop;
 //! * [`pilot`]: the step protocol (lock-step or real time);
 //! * [`link`]: the one messaging seam; [`iox`]: it over iceoryx2.
 
@@ -34,3 +35,4 @@ pub mod neighbours;
 pub mod pilot;
 /// Latency histograms of the agent's hops (`up --profile`).
 pub mod profile;
+pub mod relay;

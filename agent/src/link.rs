@@ -15,6 +15,19 @@ pub struct Health {
     pub dead_neighbours: Vec<u32>,
     /// The vehicle (world or hardware) no longer answers.
     pub vehicle_lost: bool,
+    /// Some peer looked gone but is not confirmed yet: ask again soon.
+    pub unsure: bool,
+}
+
+/// What ended a [`Link::wait`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Wake {
+    /// Nothing arrived in time.
+    Timeout,
+    /// Something arrived.
+    Message,
+    /// A peer that could wake us has died: worth a [`Link::health`] check.
+    PeerDied,
 }
 
 pub trait Link {
@@ -39,6 +52,6 @@ pub trait Link {
     fn announce_ready(&mut self);
     /// Which of `neighbours` are gone, and whether our vehicle is.
     fn health(&mut self, neighbours: &[u32]) -> Health;
-    /// Blocks until something arrives or `timeout` passes; false on timeout.
-    fn wait(&mut self, timeout: Duration) -> bool;
+    /// Blocks until something arrives or `timeout` passes.
+    fn wait(&mut self, timeout: Duration) -> Wake;
 }

@@ -94,6 +94,12 @@ fn main() -> Result<()> {
         discarded_beacons = pilot.neighbours.discarded,
         "agent done"
     );
+    // Close the ports and the node cleanly before exiting: a node left
+    // behind looks dead, and whoever cleans it up would also take the
+    // sign-off beacon its neighbours have yet to read.
+    drop(pilot);
+    drop(method);
+    drop(link);
     match outcome {
         Outcome::Stopped => Ok(()),
         Outcome::Terminated => std::process::exit(130),

@@ -37,6 +37,17 @@ impl Neighbours {
         if !self.expected.contains(&from) {
             return;
         }
+        // Whatever step it carries: the sender will say nothing more.
+        if b.flags & BeaconFlags::SIGNING_OFF != 0 && b.id == from {
+            if self.mark_lost(from) {
+                tracing::warn!(
+                    neighbour = from,
+                    step = b.stamp.step,
+                    "neighbour signed off"
+                );
+            }
+            return;
+        }
         let step = b.stamp.step;
         if step <= now {
             let slot = self.slots.entry(from).or_insert(step);
@@ -128,6 +139,22 @@ mod tests {
         assert!(n.missing(4).is_empty());
         assert_eq!(n.get(1).unwrap().stamp.step, 3);
         assert_eq!(n.dropped, 1);
+    }
+
+    #[test]
+    fn a_neighbour_that_signs_off_is_lost_at_once_even_a_step_ahead() {
+        let mut n = Neighbours::new([1, 2], 4);
+        n.accept(1, beacon(1, 3), 3);
+        let mut bye = beacon(1, 4);
+        bye.flags = BeaconFlags::SIGNING_OFF;
+        n.accept(1, bye, 3);
+        assert!(n.is_lost(1) && n.get(1).is_none());
+        assert_eq!(n.missing(3), vec![2]);
+        // An impostor cannot sign another vehicle off.
+        let mut forged = beacon(1, 3);
+        forged.flags = BeaconFlags::SIGNING_OFF;
+        n.accept(2, forged, 3);
+        assert!(!n.is_lost(2));
     }
 
     #[test]

@@ -4,19 +4,24 @@
 use std::time::{Duration, Instant};
 
 use nalgebra::Vector3;
-use shared::msg::{Beacon, Command, RunCommand, Stamp, VehicleFlags, VehicleState};
+use shared::msg::{Beacon, BeaconFlags, Command, RunCommand, Stamp, VehicleFlags, VehicleState};
 use shared::scenario::ClockMode;
 use shared::signal::Termination;
 
 use crate::channel::Channel;
-use crate::link::Link;
+use crate::link::{Link, Wake};
 use crate::method::{Method, Own};
 use crate::neighbours::Neighbours;
 use crate::profile::{self, Profile};
 
-/// How long one wait blocks before the agent re-checks signals and the
-/// liveness of whoever it waits for.
+/// How long one wait blocks before the agent re-checks signals.
 const SLICE: Duration = Duration::from_millis(50);
+
+/// Lock-step: how long a neighbour may keep us waiting before we ask
+/// whether its process still lives, unless a death was signalled. Listing
+/// the run's nodes costs a file read per node, so a slow step (hundreds of
+/// agents on two cores) must not set every agent listing them.
+const SUSPECT_AFTER: Duration = Duration::from_secs(1);
 
 /// How the agent's flight ended.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -53,6 +58,8 @@ pub struct Pilot<'a> {
     pub channel: Channel,
     /// Latency histograms, when profiling.
     pub profile: Option<Profile>,
+    /// The last beacon sent: repeated with `SIGNING_OFF` on the way out.
+    last_beacon: Option<Beacon>,
 }
 
 type Flow<T> = Result<T, Outcome>;
@@ -87,6 +94,7 @@ impl<'a> Pilot<'a> {
             now: 0,
             channel: Channel::default(),
             profile: None,
+            last_beacon: None,
         }
     }
 
@@ -94,9 +102,25 @@ impl<'a> Pilot<'a> {
     /// until told to stop or the vehicle is gone.
     pub fn fly(&mut self) -> Outcome {
         self.link.announce_ready();
-        match self.await_start().and_then(|_| self.steps()) {
+        let outcome = match self.await_start().and_then(|_| self.steps()) {
             Ok(()) => Outcome::Stopped,
             Err(o) => o,
+        };
+        self.sign_off();
+        outcome
+    }
+
+    /// Tells the neighbours this vehicle is leaving, so none of them waits
+    /// for it (a crashed vehicle's radio still works; a killed one says
+    /// nothing and liveness finds it).
+    fn sign_off(&mut self) {
+        let Some(mut b) = self.last_beacon else {
+            return;
+        };
+        b.stamp = Stamp::now(self.now);
+        b.flags |= BeaconFlags::SIGNING_OFF;
+        if let Some(sent) = self.channel.transmit(b) {
+            self.link.broadcast(&sent);
         }
     }
 
@@ -145,6 +169,7 @@ impl<'a> Pilot<'a> {
             let state = self.await_state(last_step)?;
             last_step = Some(state.stamp.step);
             if state.flags & VehicleFlags::CRASHED != 0 {
+                self.now = state.stamp.step;
                 tracing::error!(agent = self.id, step = state.stamp.step, "vehicle crashed");
                 return Err(Outcome::Crashed);
             }
@@ -175,6 +200,7 @@ impl<'a> Pilot<'a> {
         if let Some(sent) = self.channel.transmit(beacon) {
             self.link.broadcast(&sent);
         }
+        self.last_beacon = Some(beacon);
         self.await_neighbours(own.step)?;
         let decide_from = shared::clock::monotonic_ns();
         let v = self.method.decide(&own, &self.neighbours, &self.goals);
@@ -205,7 +231,8 @@ impl<'a> Pilot<'a> {
 
     /// The next state after `last` (lock-step: exactly the next step).
     fn await_state(&mut self, last: Option<u64>) -> Flow<VehicleState> {
-        let mut silent_since = Instant::now();
+        let silent_since = Instant::now();
+        let mut looked = silent_since;
         loop {
             self.check_control()?;
             if let Some(s) = self.link.state()
@@ -216,7 +243,13 @@ impl<'a> Pilot<'a> {
                 }
                 return Ok(s);
             }
-            if !self.link.wait(SLICE) && silent_since.elapsed() >= SLICE {
+            // The world's death reaches us as the orchestrator's stop, or
+            // as a signalled death; only a long silence makes us look.
+            let woke = self.link.wait(SLICE);
+            let long_silence =
+                silent_since.elapsed() >= self.vehicle_timeout && looked.elapsed() >= SUSPECT_AFTER;
+            if woke == Wake::PeerDied || long_silence {
+                looked = Instant::now();
                 if self.link.health(&[]).vehicle_lost
                     || silent_since.elapsed() > self.vehicle_timeout * 5
                 {
@@ -225,9 +258,6 @@ impl<'a> Pilot<'a> {
                         "no sensor data and the world is gone: holding, exiting"
                     );
                     return Err(Outcome::VehicleLost);
-                }
-                if silent_since.elapsed() > self.vehicle_timeout {
-                    silent_since = Instant::now();
                 }
             }
         }
@@ -299,6 +329,8 @@ impl<'a> Pilot<'a> {
             }
             return Ok(());
         }
+        let waiting_since = Instant::now();
+        let mut recheck = false;
         loop {
             self.take_beacons();
             let missing = self.neighbours.missing(step);
@@ -306,9 +338,12 @@ impl<'a> Pilot<'a> {
                 return Ok(());
             }
             self.check_control()?;
-            if !self.link.wait(SLICE) {
-                let dead = self.link.health(&missing).dead_neighbours;
-                self.mark_lost(&dead, step, "node dead");
+            let woke = self.link.wait(SLICE);
+            let stalled = woke == Wake::Timeout && waiting_since.elapsed() >= SUSPECT_AFTER;
+            if woke == Wake::PeerDied || stalled || (recheck && woke == Wake::Timeout) {
+                let health = self.link.health(&missing);
+                self.mark_lost(&health.dead_neighbours, step, "node dead");
+                recheck = health.unsure;
             }
         }
     }

@@ -12,7 +12,8 @@ use nalgebra::Vector3;
 use shared::scenario::Scenario;
 
 /// A generated LOS swarm: a leader with `n − 1` followers in a grid behind
-/// it, each starting on its own slot; communication graph = 8 nearest.
+/// it, each starting on its own slot; communication graph = 8 nearest, so
+/// most followers fly on the leader's state relayed by their neighbours.
 /// Followers carry no LiDAR, so the figure is the swarm's, not the rays'.
 pub fn generated_swarm(n: usize) -> String {
     let cols = (n as f64).sqrt().ceil() as usize;
@@ -27,26 +28,30 @@ pub fn generated_swarm(n: usize) -> String {
         .collect();
     // Attributes by distance to the goal far ahead on +x (listing A.2): the
     // leader is 1; the nearest follower N, ..., the farthest 2.
-    let goal = (1000.0, 0.0);
+    let goal = (9.0, 0.0);
     let mut order: Vec<usize> = (0..offsets.len()).collect();
     let d = |i: usize| ((goal.0 - offsets[i].0).powi(2) + (goal.1 - offsets[i].1).powi(2)).sqrt();
     order.sort_by(|&a, &b| d(a).total_cmp(&d(b)).then(a.cmp(&b)));
     let mut slots = String::new();
+    let mut attribute = vec![0; offsets.len()];
     for (rank, &i) in order.iter().enumerate() {
-        let attribute = n - rank;
+        attribute[i] = n - rank;
         let (x, y) = offsets[i];
         let dist = (x * x + y * y).sqrt();
         let yaw = y.atan2(x).to_degrees();
         let _ = writeln!(
             slots,
-            "  {{ attribute = {attribute}, distance = {dist:.6}, yaw_deg = {yaw:.6} }},"
+            "  {{ attribute = {}, distance = {dist:.6}, yaw_deg = {yaw:.6} }},",
+            attribute[i]
         );
     }
-    let mut vehicles = String::from("[[vehicles]]\nposition = [0.0, 0.0, 2.0]\n");
-    for (x, y) in &offsets {
+    // Fixed attributes: with 8 neighbours each, nobody could rank the whole
+    // swarm by distance; the ranks are the ones listing A.2 would give.
+    let mut vehicles = String::from("[[vehicles]]\nposition = [0.0, 0.0, 2.0]\nattribute = 1\n");
+    for ((x, y), a) in offsets.iter().zip(&attribute) {
         let _ = write!(
             vehicles,
-            "[[vehicles]]\nposition = [{x}, {y}, 2.0]\nlidar = false\n"
+            "[[vehicles]]\nposition = [{x}, {y}, 2.0]\nlidar = false\nattribute = {a}\n"
         );
     }
     format!(
@@ -59,8 +64,13 @@ pub fn generated_swarm(n: usize) -> String {
 
 struct Flight {
     steps: u64,
+    /// Processes started, flown, stopped.
     wall_s: f64,
+    /// The flight alone (start command to verdict).
+    flight_s: f64,
     sim_s: f64,
+    outcome: String,
+    collisions: usize,
 }
 
 fn fly(exe: &Path, scenario: &Path, out: &Path, extra: &[&str]) -> Result<Flight> {
@@ -81,14 +91,18 @@ fn fly(exe: &Path, scenario: &Path, out: &Path, extra: &[&str]) -> Result<Flight
     )?;
     Ok(Flight {
         steps: s["steps"].as_u64().unwrap_or(0) + 1,
-        wall_s: s["wall_time_s"].as_f64().unwrap_or(wall),
+        wall_s: wall,
+        flight_s: s["flight_wall_time_s"].as_f64().unwrap_or(wall),
         sim_s: s["sim_time_s"].as_f64().unwrap_or(0.0),
+        outcome: s["outcome"].as_str().unwrap_or("?").to_string(),
+        collisions: s["collisions"].as_array().map_or(0, Vec::len),
     })
 }
 
 fn lockstep_table(exe: &Path, work: &Path) -> Result<String> {
     let mut t = String::from(
-        "| swarm | vehicles | steps | wall s | steps/s | x real time |\n|---|---|---|---|---|---|\n",
+        "| swarm | vehicles | outcome | steps | whole run s | flight s | steps/s | vehicle-steps/s | x real time |\n\
+         |---|---|---|---|---|---|---|---|---|\n",
     );
     let mut cases: Vec<(String, PathBuf)> = ["los-follow", "los-chokepoint", "containment"]
         .iter()
@@ -107,15 +121,24 @@ fn lockstep_table(exe: &Path, work: &Path) -> Result<String> {
             &work.join(format!("run-{}", name.replace(' ', "_"))),
             &[],
         )?;
+        let rate = f.steps as f64 / f.flight_s;
+        let outcome = match f.collisions {
+            0 => f.outcome.clone(),
+            c => format!("{} ({c} contacts)", f.outcome),
+        };
         let _ = writeln!(
             t,
-            "| {name} | {n} | {} | {:.2} | {:.0} | {:.1} |",
+            "| {name} | {n} | {outcome} | {} | {:.2} | {:.3} | {rate:.0} | {:.0} | {:.0} |",
             f.steps,
             f.wall_s,
-            f.steps as f64 / f.wall_s,
-            f.sim_s / f.wall_s
+            f.flight_s,
+            rate * n as f64,
+            f.sim_s / f.flight_s
         );
-        eprintln!("lock-step {name}: {:.0} steps/s", f.steps as f64 / f.wall_s);
+        eprintln!(
+            "lock-step {name}: {rate:.0} steps/s, whole run {:.2} s",
+            f.wall_s
+        );
     }
     Ok(t)
 }

@@ -12,7 +12,10 @@ pub struct Summary {
     pub goals_reached: u32,
     pub steps: u64,
     pub sim_time_s: f64,
+    /// The whole run: processes started, flown and stopped, s.
     pub wall_time_s: f64,
+    /// The flight alone: from the start command to the verdict, s.
+    pub flight_wall_time_s: f64,
     pub collisions: Vec<Collision>,
     /// Smallest centre-to-centre distance between two vehicles (null: one vehicle).
     pub min_separation_m: Option<f64>,

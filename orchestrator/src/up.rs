@@ -44,6 +44,8 @@ struct Run {
     procs: Vec<Proc>,
     /// World-side latency histograms, when profiling.
     latency: Option<Latency>,
+    /// Wall time from the start command to the verdict, s.
+    flight_wall_s: f64,
     term: Termination,
 }
 
@@ -193,6 +195,7 @@ fn launch_all(
         ground,
         procs: vec![world],
         latency: None,
+        flight_wall_s: 0.0,
         term,
     };
     for id in 0..run.scenario.vehicles.len() {
@@ -291,6 +294,7 @@ impl Run {
         )?;
         self.ground.publish_mission(Mission::new(goals))?;
         self.ground.publish_control(RunCommand::Start);
+        let flying = Instant::now();
         let mut progress = Progress::new(self.scenario.dt);
         let mut injector = Injector::new(self.scenario.faults.iter().map(|f| *f.get_ref()));
         let entry = self.entry();
@@ -336,6 +340,7 @@ impl Run {
                 self.publish_entry(&entry, &rec);
             }
         };
+        self.flight_wall_s = flying.elapsed().as_secs_f64();
         progress.finish();
         entry.withdraw();
         rec.flush()?;
@@ -406,6 +411,7 @@ impl Run {
             steps: rec.last_step,
             sim_time_s: rec.last_t,
             wall_time_s: wall,
+            flight_wall_time_s: self.flight_wall_s,
             collisions: rec.collisions.clone(),
             min_separation_m: rec.min_separation.is_finite().then_some(rec.min_separation),
             min_obstacle_clearance_m: rec.min_clearance.is_finite().then_some(rec.min_clearance),

@@ -346,6 +346,11 @@ pub struct Obituaries {
 }
 
 impl Obituaries {
+    /// Whether the last check saw someone gone who is not confirmed yet.
+    pub fn has_suspects(&self) -> bool {
+        !self.suspects.is_empty()
+    }
+
     /// Which of `names` are gone, confirmed by this check and the last one.
     pub fn confirm(&mut self, cfg: &Config, names: &[String]) -> Vec<String> {
         let nodes = node_liveness(cfg);
@@ -354,12 +359,15 @@ impl Obituaries {
             .filter(|n| !is_alive(&nodes, n))
             .cloned()
             .collect();
-        let confirmed = names
+        let confirmed: Vec<String> = names
             .iter()
             .filter(|n| gone.contains(*n) && self.suspects.contains(*n))
             .cloned()
             .collect();
-        self.suspects = gone;
+        self.suspects = gone
+            .into_iter()
+            .filter(|n| !confirmed.contains(n))
+            .collect();
         confirmed
     }
 }

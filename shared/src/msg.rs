@@ -141,8 +141,15 @@ pub struct Beacon {
     pub velocity: [f64; 3],
     /// Distance to this vehicle's formation slot, m (0 for a leader).
     pub tracking_error: f64,
-    /// A reference the method shares (containment: the virtual leader).
+    /// A reference the method shares (containment: the virtual leader; LOS:
+    /// the leader's position as this agent last knew it, relayed to the
+    /// followers that cannot hear the leader).
     pub reference: [f64; 3],
+    /// Velocity of that reference (LOS: the leader's), m/s.
+    pub reference_velocity: [f64; 3],
+    /// Step at which the reference was measured (LOS relay; `u64::MAX`:
+    /// this agent knows no reference).
+    pub reference_step: u64,
     /// Heading of that reference, rad.
     pub reference_heading: f64,
     /// Lateral scale of the formation in force (1 = default).
@@ -212,6 +219,10 @@ impl BeaconFlags {
     /// `stamp` and `id` mean anything; the receiver knows the slot passed
     /// empty (as a slotted radio does) and keeps the last good beacon.
     pub const DROPPED: u32 = 1 << 7;
+    /// The agent is leaving the swarm (its vehicle is down, or it was told
+    /// to stop): its neighbours drop it at once instead of waiting out its
+    /// silence. A vehicle killed outright sends nothing; liveness covers it.
+    pub const SIGNING_OFF: u32 = 1 << 8;
 }
 
 /// Orchestrator -> all: the ordered goals of the mission.
@@ -397,6 +408,7 @@ impl Beacon {
         all_finite(&self.position)
             && all_finite(&self.velocity)
             && all_finite(&self.reference)
+            && all_finite(&self.reference_velocity)
             && self.tracking_error.is_finite()
             && self.reference_heading.is_finite()
             && self.scale.is_finite()

@@ -365,6 +365,11 @@ pub struct VehicleSpec {
     pub role: Role,
     /// Whether it carries the LiDAR (default: LOS all, containment leaders).
     pub lidar: Option<bool>,
+    /// LOS: the attribute this vehicle flies with, fixed before take-off
+    /// (1 = leader). Given for every vehicle or for none; without it the
+    /// agents rank themselves by distance to the goal (listing A.2), which
+    /// needs every agent to hear every other (`comms.graph = "all"`).
+    pub attribute: Option<u32>,
 }
 
 /// A box obstacle: its centre, size and yaw.
@@ -549,6 +554,7 @@ impl Scenario {
                 ));
             }
         }
+        self.validate_fixed_attributes()?;
         let min_gap = 2.0 * self.collision_radius;
         for (i, a) in self.vehicles.iter().enumerate() {
             for (j, b) in self.vehicles.iter().enumerate().skip(i + 1) {
@@ -565,6 +571,65 @@ impl Scenario {
             }
         }
         Ok(())
+    }
+
+    /// Fixed attributes: LOS only, all or none, each of 1..=N exactly once.
+    fn validate_fixed_attributes(&self) -> Result<(), Finding> {
+        let given: Vec<(usize, &Spanned<VehicleSpec>)> = self
+            .vehicles
+            .iter()
+            .enumerate()
+            .filter(|(_, v)| v.get_ref().attribute.is_some())
+            .collect();
+        let Some((first, _)) = given.first() else {
+            return Ok(());
+        };
+        let at = |i: usize| Some(self.vehicles[i].span().start);
+        let field = |i: usize| format!("vehicles[{i}].attribute");
+        if self.method != Method::Los {
+            return Err(finding(
+                field(*first),
+                at(*first),
+                "fixed attributes are for method = \"los\"",
+            ));
+        }
+        if let Some(i) =
+            (0..self.vehicles.len()).find(|i| self.vehicles[*i].get_ref().attribute.is_none())
+        {
+            return Err(finding(
+                field(i),
+                at(i),
+                "is missing: give an attribute to every vehicle or to none",
+            ));
+        }
+        let n = self.vehicles.len() as u32;
+        let mut seen = std::collections::BTreeMap::new();
+        for (i, v) in given {
+            let a = v.get_ref().attribute.unwrap_or(0);
+            if !(1..=n).contains(&a) {
+                return Err(finding(
+                    field(i),
+                    at(i),
+                    format!("{a} is not one of 1..={n}"),
+                ));
+            }
+            if let Some(j) = seen.insert(a, i) {
+                return Err(finding(
+                    field(i),
+                    at(i),
+                    format!("{a} is already vehicles[{j}]'s"),
+                ));
+            }
+        }
+        Ok(())
+    }
+
+    /// The fixed attribute of every vehicle by id, if the file gives them.
+    pub fn fixed_attributes(&self) -> Option<Vec<u32>> {
+        self.vehicles
+            .iter()
+            .map(|v| v.get_ref().attribute)
+            .collect()
     }
 
     fn validate_goals(&self) -> Result<(), Finding> {
@@ -850,6 +915,45 @@ position = [-1.0, 0.0, 2.0]
         assert_eq!(s.vehicles.len(), 2);
         assert_eq!(s.neighbours(0), vec![1]);
         assert!(s.has_lidar(1));
+    }
+
+    #[test]
+    fn fixed_attributes_are_all_or_none_and_each_once() {
+        let with = |a: &str, b: &str| {
+            MINIMAL
+                .replacen(
+                    "position = [0.0, 0.0, 2.0]",
+                    &format!("position = [0.0, 0.0, 2.0]\n{a}"),
+                    1,
+                )
+                .replacen(
+                    "position = [-1.0, 0.0, 2.0]",
+                    &format!("position = [-1.0, 0.0, 2.0]\n{b}"),
+                    1,
+                )
+        };
+        let s = Scenario::parse(&with("attribute = 2", "attribute = 1"), "s.toml").unwrap();
+        assert_eq!(s.fixed_attributes(), Some(vec![2, 1]));
+        assert_eq!(
+            Scenario::parse(MINIMAL, "s.toml")
+                .unwrap()
+                .fixed_attributes(),
+            None
+        );
+        let e = err(&with("attribute = 1", ""));
+        assert!(
+            e.contains("vehicles[1].attribute")
+                && e.contains("line 17")
+                && e.contains("every vehicle or to none"),
+            "{e}"
+        );
+        let e = err(&with("attribute = 1", "attribute = 1"));
+        assert!(
+            e.contains("vehicles[1].attribute") && e.contains("already vehicles[0]"),
+            "{e}"
+        );
+        let e = err(&with("attribute = 1", "attribute = 3"));
+        assert!(e.contains("3 is not one of 1..=2"), "{e}");
     }
 
     #[test]

@@ -209,6 +209,7 @@ impl Stepper {
     }
 
     fn await_commands(&mut self) -> Result<(), Exit> {
+        let mut looked = Instant::now();
         loop {
             self.take_commands();
             if self.all_answered() {
@@ -216,7 +217,11 @@ impl Stepper {
             }
             let woke = self.ports.inbox.wait(SLICE);
             self.check_control()?;
-            if woke == 0 || woke & (1 << wake::PEER_DIED) != 0 {
+            // Listing the nodes reads a file per node: only a signalled
+            // death or a whole slice without every answer is worth it (a
+            // wait can also return early with nothing).
+            if woke & (1 << wake::PEER_DIED) != 0 || looked.elapsed() >= SLICE {
+                looked = Instant::now();
                 self.drop_dead_agents()?;
             }
         }
