@@ -12,6 +12,7 @@ use anyhow::Result;
 use shared::msg::{self, Beacon, BeaconFlags, RecordFlags, VehicleRecord};
 
 use crate::ground::Frame;
+use crate::plot::TRACE_HEADER;
 use crate::summary::{Collision, Event, EventKind};
 
 /// How the mission ended, as the recorder saw it.
@@ -51,33 +52,6 @@ pub struct Recorder {
     pub verdict: Option<(u64, Verdict)>,
 }
 
-/// Attitude is ZYX Euler (roll, pitch, yaw, rad) of the body→world
-/// quaternion; rotor speeds in rad/s. Kinematic vehicles: all zeros.
-const HEADER: [&str; 22] = [
-    "step",
-    "t",
-    "id",
-    "attribute",
-    "formation",
-    "x",
-    "y",
-    "z",
-    "vx",
-    "vy",
-    "vz",
-    "cmd_x",
-    "cmd_y",
-    "cmd_z",
-    "tracking_error",
-    "roll",
-    "pitch",
-    "yaw",
-    "motor_1",
-    "motor_2",
-    "motor_3",
-    "motor_4",
-];
-
 /// What an agent that gave up says about why, from its beacon.
 fn give_up_reason(b: &Beacon) -> String {
     match msg::Failure::from_code(b.failure) {
@@ -99,7 +73,7 @@ impl Recorder {
         goal_count: u32,
     ) -> Result<Self> {
         let mut trace = csv::Writer::from_path(run_dir.join("trace.csv"))?;
-        trace.write_record(HEADER)?;
+        trace.write_record(TRACE_HEADER)?;
         Ok(Self {
             formations,
             max_steps,

@@ -32,7 +32,7 @@ mod velocity;
 
 use std::path::{Path, PathBuf};
 
-pub use trace::read_trace_csv;
+pub use trace::{TRACE_HEADER, read_trace_csv};
 
 /// Axis-aligned box obstacle, metres.
 #[derive(Debug, Clone, PartialEq)]

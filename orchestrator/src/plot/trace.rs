@@ -10,8 +10,10 @@ use crate::plot::{PlotError, Role, Row};
 use serde::{Deserialize, Deserializer};
 use std::path::Path;
 
-/// Columns a trace file must have (any order, extra columns allowed).
-pub const TRACE_COLUMNS: [&str; 15] = [
+/// The header the recorder writes (`crate::recorder`). Attitude is ZYX
+/// Euler (roll, pitch, yaw, rad) of the body→world quaternion; rotor speeds
+/// in rad/s. Kinematic vehicles: all zeros.
+pub const TRACE_HEADER: [&str; 22] = [
     "step",
     "t",
     "id",
@@ -27,7 +29,18 @@ pub const TRACE_COLUMNS: [&str; 15] = [
     "cmd_y",
     "cmd_z",
     "tracking_error",
+    "roll",
+    "pitch",
+    "yaw",
+    "motor_1",
+    "motor_2",
+    "motor_3",
+    "motor_4",
 ];
+
+/// Columns a trace file must have (any order, extra columns allowed): the
+/// header up to `tracking_error`, so traces without attitude still plot.
+pub const TRACE_COLUMNS: &[&str] = TRACE_HEADER.split_at(15).0;
 
 #[derive(Deserialize)]
 struct CsvRow {
