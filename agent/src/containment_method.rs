@@ -1148,20 +1148,8 @@ mod tests {
 
     #[test]
     fn loss_errors_map_to_beacon_failure_codes() {
-        use crate::containment::{Formation, Polygon, Topology, topology::Edge};
         // F2 hears only F1; losing F1 cuts it off from every leader.
-        let e = Edge::new;
-        let edges = vec![
-            e(1, 3, 0.3),
-            e(2, 1, 0.2),
-            e(3, 6, 0.2),
-            e(4, 6, 0.2),
-            e(3, 4, 0.1),
-            e(4, 3, 0.1),
-            e(5, 3, 0.1),
-        ];
-        let t = Topology::new(2, 3, edges).unwrap();
-        let f = Formation::new(t, Polygon::regular(3, 1.5, 0.8).unwrap()).unwrap();
+        let f = crate::containment::loss::fixtures::chain();
         let alive = [false, true, true, true, true];
         let cut = shrink_to_survivors_with(&f, &alive, Reattach::Never, 0.4).unwrap_err();
         assert_eq!(loss_failure(&cut), Failure::FollowerCutOff);

@@ -253,12 +253,10 @@ impl<'f> Plan<'f> {
             .filter(|e| matches!(r.role(e.to), Some(Role::Leader(_))));
         let gone: Vec<Edge> = into_leaders.copied().collect();
         for gone in gone {
-            let distance = |a: &Attribute| (rest[a.index()] - rest[gone.from.index()]).norm();
-            let nearest = r
+            let leaders = r
                 .leader_attributes()
-                .filter(|l| self.kept[l.index()] && *l != gone.to)
-                .min_by(|a, b| distance(a).total_cmp(&distance(b)).then(a.cmp(b)));
-            let Some(from) = nearest else {
+                .filter(|l| self.kept[l.index()] && *l != gone.to);
+            let Some(from) = nearest(&rest, gone.from, leaders) else {
                 continue;
             };
             let edge = Edge { from, ..gone };
@@ -333,15 +331,11 @@ impl<'f> Plan<'f> {
     fn reattach(&mut self, agent: Attribute) {
         let gone = self.lost.swap_remove(self.heaviest_lost(agent));
         let rest = self.formation.rest_positions(&ScaleVector::ONE);
-        let distance = |a: &Attribute| (rest[a.index()] - rest[gone.from.index()]).norm();
-        let nearest = self
-            .sources_for(agent)
-            .into_iter()
-            .min_by(|a, b| distance(a).total_cmp(&distance(b)).then(a.cmp(b)))
-            .expect("at least 3 leaders survive");
+        let from =
+            nearest(&rest, gone.from, self.sources_for(agent)).expect("at least 3 leaders survive");
         let edge = Edge {
             to: agent,
-            from: nearest,
+            from,
             weight: gone.weight,
         };
         self.edges.push(edge);
@@ -531,6 +525,20 @@ impl<'f> Plan<'f> {
     }
 }
 
+/// Of `candidates`, the one whose nominal place (`rest`, indexed by
+/// attribute) is nearest `place`'s; ties go to the lower attribute, so that
+/// every survivor, planning alone, picks the same one.
+fn nearest(
+    rest: &[Vector2<f64>],
+    place: Attribute,
+    candidates: impl IntoIterator<Item = Attribute>,
+) -> Option<Attribute> {
+    let distance = |a: &Attribute| (rest[a.index()] - rest[place.index()]).norm();
+    candidates
+        .into_iter()
+        .min_by(|a, b| distance(a).total_cmp(&distance(b)).then(a.cmp(b)))
+}
+
 /// The point a `fraction` of the way along the polyline `chain`.
 fn along(chain: &[Vector2<f64>], fraction: f64) -> Vector2<f64> {
     let total: f64 = chain.windows(2).map(|w| (w[1] - w[0]).norm()).sum();
@@ -545,8 +553,54 @@ fn along(chain: &[Vector2<f64>], fraction: f64) -> Vector2<f64> {
     chain[chain.len() - 1]
 }
 
+/// Small formations whose losses cut agents off, for the tests here and in
+/// `containment_method`.
+#[cfg(test)]
+pub(crate) mod fixtures {
+    use super::*;
+
+    /// `edges` as `(to, from, weight)` over a regular polygon of `leaders`.
+    fn formation(followers: u16, leaders: u16, edges: &[(u16, u16, f64)]) -> Formation {
+        let edges = edges.iter().map(|&(to, from, w)| Edge::new(to, from, w));
+        let t = Topology::new(followers, leaders, edges.collect()).unwrap();
+        let polygon = Polygon::regular(leaders as usize, 1.5, 0.8).unwrap();
+        Formation::new(t, polygon).unwrap()
+    }
+
+    /// F1 <- L3; F2 <- F1 only; triangle of leaders, L5 hears only L3.
+    pub(crate) fn chain() -> Formation {
+        let edges = [
+            (1, 3, 0.3),
+            (2, 1, 0.2),
+            (3, 6, 0.2),
+            (4, 6, 0.2),
+            (3, 4, 0.1),
+            (4, 3, 0.1),
+            (5, 3, 0.1),
+        ];
+        formation(2, 3, &edges)
+    }
+
+    /// Square L3 (front-right), L4 (front-left), L5 (rear-left), L6
+    /// (rear-right); L6 hears only L5.
+    pub(crate) fn square_chain() -> Formation {
+        let edges = [
+            (1, 3, 0.3),
+            (2, 6, 0.3),
+            (3, 7, 0.2),
+            (4, 7, 0.2),
+            (3, 4, 0.1),
+            (4, 3, 0.1),
+            (5, 4, 0.2),
+            (6, 5, 0.15),
+        ];
+        formation(2, 4, &edges)
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    use super::fixtures::{chain, square_chain};
     use super::*;
 
     fn attr(n: u16) -> Attribute {
@@ -561,10 +615,12 @@ mod tests {
             .collect()
     }
 
-    fn renumbered(s: &Survivors) -> Vec<Option<u16>> {
+    /// The new attribute of each old one, V last; 0 for a lost vehicle
+    /// (attributes start at 1).
+    fn renumbered(s: &Survivors) -> Vec<u16> {
         s.renumbering
             .pairs()
-            .map(|(_, n)| n.map(Attribute::get))
+            .map(|(_, n)| n.map_or(0, Attribute::get))
             .collect()
     }
 
@@ -580,20 +636,7 @@ mod tests {
     fn rear_leader_lost() {
         let f = Formation::thesis();
         let s = shrink_to_survivors(&f, &dead(&f, &[7])).unwrap();
-        assert_eq!(
-            renumbered(&s),
-            vec![
-                Some(1),
-                Some(2),
-                Some(3),
-                Some(4),
-                Some(5),
-                Some(6),
-                None,
-                Some(7),
-                Some(8)
-            ]
-        );
+        assert_eq!(renumbered(&s), [1, 2, 3, 4, 5, 6, 0, 7, 8]);
         assert_eq!(s.formation.polygon().len(), 3);
         assert!(s.reattached.is_empty());
     }
@@ -603,20 +646,7 @@ mod tests {
         let f = Formation::thesis();
         let s = shrink_to_survivors(&f, &dead(&f, &[5])).unwrap();
         // L7 takes L5's role (new 5); L8 becomes 7; V becomes 8.
-        assert_eq!(
-            renumbered(&s),
-            vec![
-                Some(1),
-                Some(2),
-                Some(3),
-                Some(4),
-                None,
-                Some(6),
-                Some(5),
-                Some(7),
-                Some(8)
-            ]
-        );
+        assert_eq!(renumbered(&s), [1, 2, 3, 4, 0, 6, 5, 7, 8]);
         let front = s.formation.polygon().slots()[0];
         assert_eq!(front.at, f.polygon().slots()[0].at);
         let v = s.formation.roster().virtual_leader();
@@ -664,22 +694,6 @@ mod tests {
         );
     }
 
-    /// F1 <- L3; F2 <- F1 only; triangle of leaders, L5 hears only L3.
-    fn chain() -> Formation {
-        let e = Edge::new;
-        let edges = vec![
-            e(1, 3, 0.3),
-            e(2, 1, 0.2),
-            e(3, 6, 0.2),
-            e(4, 6, 0.2),
-            e(3, 4, 0.1),
-            e(4, 3, 0.1),
-            e(5, 3, 0.1),
-        ];
-        let t = Topology::new(2, 3, edges).unwrap();
-        Formation::new(t, Polygon::regular(3, 1.5, 0.8).unwrap()).unwrap()
-    }
-
     #[test]
     fn cut_off_follower_fails_without_reattach() {
         let f = chain();
@@ -711,24 +725,6 @@ mod tests {
         let f = chain();
         let e = shrink_to_survivors(&f, &dead(&f, &[3])).unwrap_err();
         assert_eq!(e, LossError::TooFewLeaders { remaining: 2 });
-    }
-
-    /// Square L3 (front-right), L4 (front-left), L5 (rear-left), L6
-    /// (rear-right); L6 hears only L5.
-    fn square_chain() -> Formation {
-        let e = Edge::new;
-        let edges = vec![
-            e(1, 3, 0.3),
-            e(2, 6, 0.3),
-            e(3, 7, 0.2),
-            e(4, 7, 0.2),
-            e(3, 4, 0.1),
-            e(4, 3, 0.1),
-            e(5, 4, 0.2),
-            e(6, 5, 0.15),
-        ];
-        let t = Topology::new(2, 4, edges).unwrap();
-        Formation::new(t, Polygon::regular(4, 1.5, 0.8).unwrap()).unwrap()
     }
 
     #[test]
