@@ -241,7 +241,7 @@ fn parse_label(s: &str) -> Result<(u16, Option<char>), String> {
 }
 
 fn positive(what: &'static str, value: f64) -> Result<f64, SpecError> {
-    if value.is_finite() && value > 0.0 {
+    if is_positive(value) {
         Ok(value)
     } else {
         Err(SpecError::NotPositive { what, value })
@@ -493,36 +493,21 @@ impl ContainmentSpec {
     }
 
     fn validate_numbers(&self) -> Result<(), Finding> {
-        let positive_fields = [
+        let gains = [
             ("containment.kp", self.kp),
             ("containment.width_step_m", self.width_step_m),
             ("containment.ignore_radius_m", self.ignore_radius_m),
         ];
-        for (field, v) in positive_fields {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(finding(
-                    field,
-                    None,
-                    format!("must be a positive number, got {v}"),
-                ));
-            }
-        }
+        first_breaking(&gains, is_positive, "a positive number")?;
         let c = &self.clearance;
-        for (field, v) in [
+        let margins = [
             (
                 "containment.clearance.separation_margin_m",
                 c.separation_margin_m,
             ),
             ("containment.clearance.wall_margin_m", c.wall_margin_m),
-        ] {
-            if !(v.is_finite() && v >= 0.0) {
-                return Err(finding(
-                    field,
-                    None,
-                    format!("must be finite and >= 0, got {v}"),
-                ));
-            }
-        }
+        ];
+        first_breaking(&margins, |v| v.is_finite() && v >= 0.0, "finite and >= 0")?;
         match self.virtual_start {
             Some(p) if !p.iter().all(|x| x.is_finite()) => Err(finding(
                 "containment.virtual_start",
@@ -531,6 +516,18 @@ impl ContainmentSpec {
             )),
             _ => Ok(()),
         }
+    }
+}
+
+fn is_positive(v: f64) -> bool {
+    v.is_finite() && v > 0.0
+}
+
+/// The first of `fields` whose value is not `ok`, as "must be `rule`".
+fn first_breaking(fields: &[(&str, f64)], ok: fn(f64) -> bool, rule: &str) -> Result<(), Finding> {
+    match fields.iter().find(|(_, v)| !ok(*v)) {
+        Some((field, v)) => Err(finding(*field, None, format!("must be {rule}, got {v}"))),
+        None => Ok(()),
     }
 }
 
@@ -592,6 +589,11 @@ mod tests {
         parse(text).unwrap().validate(&roles()).unwrap_err()
     }
 
+    /// The finding for the thesis table with `from` written as `to`.
+    fn finding_with(from: &str, to: &str) -> Finding {
+        finding_of(&THESIS_TOML.replace(from, to))
+    }
+
     #[test]
     fn thesis_toml_is_the_thesis_set_up() {
         let spec = parse(THESIS_TOML).unwrap();
@@ -620,9 +622,7 @@ mod tests {
 
     #[test]
     fn bad_label_names_the_edge() {
-        let text =
-            THESIS_TOML.replace(r#"{ to = "F1", from = "L7""#, r#"{ to = "F1", from = "F7""#);
-        let f = finding_of(&text);
+        let f = finding_with(r#"{ to = "F1", from = "L7""#, r#"{ to = "F1", from = "F7""#);
         assert_eq!(f.field, "containment.edges[3] (F1 <- F7)");
         assert_eq!(f.message, r#""F7" names L7, not what its letter says"#);
         assert!(f.at.is_some());
@@ -630,11 +630,10 @@ mod tests {
 
     #[test]
     fn out_of_range_attribute_names_the_edge() {
-        let text = THESIS_TOML.replace(
+        let f = finding_with(
             r#"{ to = "F2", from = "L6", weight = 0.3 }"#,
             r#"{ to = "F2", from = "L10", weight = 0.3 }"#,
         );
-        let f = finding_of(&text);
         assert_eq!(f.field, "containment.edges[6] (F2 <- L10)");
         assert_eq!(f.message, "10 is not an attribute of this swarm");
     }
@@ -642,11 +641,10 @@ mod tests {
     #[test]
     fn bad_weight_names_the_edge() {
         for w in ["-1.0", "0.0", "nan", "inf"] {
-            let text = THESIS_TOML.replace(
+            let f = finding_with(
                 r#"{ to = "F1", from = "F2", weight = 0.1 }"#,
                 &format!(r#"{{ to = "F1", from = "F2", weight = {w} }}"#),
             );
-            let f = finding_of(&text);
             assert_eq!(f.field, "containment.edges[0] (F1 <- F2)", "{w}");
             assert!(f.message.starts_with("weight "), "{}", f.message);
         }
@@ -654,29 +652,26 @@ mod tests {
 
     #[test]
     fn role_rules_name_the_edge() {
-        let text = THESIS_TOML.replace(
+        let f = finding_with(
             r#"{ to = "L7", from = "L8", weight = 0.1 }"#,
             r#"{ to = "L7", from = "F3", weight = 0.1 }"#,
         );
-        let f = finding_of(&text);
         assert_eq!(f.field, "containment.edges[23] (L7 <- F3)");
         assert_eq!(f.message, "a leader's neighbours must be V or leaders");
-        let text = THESIS_TOML.replace(
+        let f = finding_with(
             r#"{ to = "F1", from = "F2", weight = 0.1 }"#,
             r#"{ to = "F1", from = "V", weight = 0.1 }"#,
         );
-        let f = finding_of(&text);
         assert_eq!(f.field, "containment.edges[0] (F1 <- V)");
         assert!(f.message.starts_with("a follower's neighbours"), "{f:?}");
     }
 
     #[test]
     fn duplicate_edge_names_both() {
-        let text = THESIS_TOML.replace(
+        let f = finding_with(
             r#"{ to = "F1", from = "F3", weight = 0.1 }"#,
             r#"{ to = "F1", from = "F2", weight = 0.2 }"#,
         );
-        let f = finding_of(&text);
         assert_eq!(f.field, "containment.edges[1] (F1 <- F2)");
         assert_eq!(f.message, "repeats containment.edges[0]");
     }
@@ -709,15 +704,13 @@ mod tests {
 
     #[test]
     fn polygon_must_be_sane_and_match_leaders() {
-        let text = THESIS_TOML.replace("y1 = 3.0", "y1 = -3.0");
-        let f = finding_of(&text);
+        let f = finding_with("y1 = 3.0", "y1 = -3.0");
         assert_eq!(f.field, "containment.polygon");
         assert!(f.message.contains("y1"), "{f:?}");
-        let text = THESIS_TOML.replace(
+        let f = finding_with(
             "shape = \"thesis-rectangle\"\n        x1 = 2.0\n        y1 = 3.0\n        x2 = 0.8",
             "shape = \"regular\"\n        sides = 5\n        circumradius = 1.5\n        lead = 0.8",
         );
-        let f = finding_of(&text);
         assert!(
             f.message.contains("5 vertices but there are 4 leaders"),
             "{f:?}"
@@ -756,20 +749,16 @@ mod tests {
 
     #[test]
     fn gains_and_margins_are_checked() {
-        let text = THESIS_TOML.replace("leaders = 4", "leaders = 4\nkp = 0.0");
-        assert_eq!(finding_of(&text).field, "containment.kp");
-        let text = THESIS_TOML.replace(
-            "leaders = 4",
-            "leaders = 4\nclearance = { wall_margin_m = -0.1 }",
-        );
+        let field =
+            |extra: &str| finding_with("leaders = 4", &format!("leaders = 4\n{extra}")).field;
+        assert_eq!(field("kp = 0.0"), "containment.kp");
         assert_eq!(
-            finding_of(&text).field,
+            field("clearance = { wall_margin_m = -0.1 }"),
             "containment.clearance.wall_margin_m"
         );
-        let text = THESIS_TOML.replace(
-            "leaders = 4",
-            "leaders = 4\nvirtual_start = [nan, 0.0, 2.0]",
+        assert_eq!(
+            field("virtual_start = [nan, 0.0, 2.0]"),
+            "containment.virtual_start"
         );
-        assert_eq!(finding_of(&text).field, "containment.virtual_start");
     }
 }
