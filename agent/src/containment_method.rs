@@ -36,8 +36,8 @@ use crate::containment::reassign::virtual_for_front_pair;
 use crate::containment::{
     Attribute, Constraints, ContainmentSetup, Corridor, Heading, Kinematics, LeaderIndex,
     LossError, Reattach, Role, Scaling, ScalingDecision, ScanSummary, SetupError, Topology,
-    follower_command, formation_status, goal_reached, leader_command, measure_corridor,
-    path_blocked, reassign_at_goal, shrink_to_survivors_with, spacing_vector, virtual_velocity,
+    VirtualMotion, follower_command, formation_status, goal_reached, leader_command,
+    measure_corridor, path_blocked, reassign_at_goal, shrink_to_survivors_with, spacing_vector,
 };
 use crate::method::{Method, Own};
 use crate::neighbours::Neighbours;
@@ -692,7 +692,11 @@ impl Method for Containment {
             return Vector3::zeros();
         }
         let moving = !self.done && self.may_move(n);
-        let v_vel = virtual_velocity(&self.v.position, &goal, self.speed, self.dt, moving, false);
+        let motion = VirtualMotion {
+            speed: self.speed,
+            dt: self.dt,
+        };
+        let v_vel = motion.velocity(&self.v.position, &goal, moving);
         // V enters the laws like any neighbour: ṗ_V is this step's motion.
         let v_attr = self.setup.formation.roster().virtual_leader();
         let position = self.v.position;

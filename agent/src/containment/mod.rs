@@ -54,4 +54,4 @@ pub use scaling::{
 pub use setup::{ContainmentSetup, SetupError};
 pub use shared::containment_spec::ContainmentSpec;
 pub use topology::{Edge, Topology, TopologyError};
-pub use virtual_leader::{GOAL_TOLERANCE_M, advance_virtual, goal_reached, virtual_velocity};
+pub use virtual_leader::{GOAL_TOLERANCE_M, VirtualMotion, goal_reached};

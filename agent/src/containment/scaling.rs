@@ -245,7 +245,7 @@ pub enum ScalingDecision {
 }
 
 impl ScalingDecision {
-    /// `blocked = !virtual_may_move()` for [`advance_virtual`](super::virtual_leader::advance_virtual).
+    /// The `may_move` of [`VirtualMotion`](super::virtual_leader::VirtualMotion), with the formation complete.
     pub fn virtual_may_move(&self) -> bool {
         matches!(self, Self::Proceed | Self::Restored)
     }

@@ -14,7 +14,7 @@ use super::scaling::{
     PATH_HALF_WIDTH_M, Scaling, ScalingDecision, ScanSummary, SpacingGain, measure_corridor,
     path_blocked, spacing_vector,
 };
-use super::virtual_leader::{THESIS_VIRTUAL_SPEED_M_S, goal_reached, virtual_velocity};
+use super::virtual_leader::{THESIS_VIRTUAL_SPEED_M_S, VirtualMotion, goal_reached};
 
 const RADIUS_M: f64 = 0.15;
 const LIDAR_RANGE_M: f64 = 4.0;
@@ -178,14 +178,11 @@ impl Sim {
         }
         let blocked = complete && self.decide();
         let vi = self.v().index();
-        self.kin[vi].velocity = virtual_velocity(
-            &self.v_pos(),
-            &goal,
-            THESIS_VIRTUAL_SPEED_M_S,
-            THESIS_DT_S,
-            complete,
-            blocked,
-        );
+        let motion = VirtualMotion {
+            speed: THESIS_VIRTUAL_SPEED_M_S,
+            dt: THESIS_DT_S,
+        };
+        self.kin[vi].velocity = motion.velocity(&self.v_pos(), &goal, complete && !blocked);
         let commands = self.commands();
         for (k, u) in commands.into_iter().enumerate() {
             self.kin[k].velocity = u;

@@ -15,36 +15,42 @@ pub fn goal_reached(v_pos: &Vector3<f64>, goal: &Vector3<f64>) -> bool {
     (goal - v_pos).norm() < GOAL_TOLERANCE_M
 }
 
-/// V's velocity this step: `speed · unit(goal − p_V)` when the formation is
-/// complete and the path is clear (listing B.1 line 346), zero otherwise or
-/// once the goal is reached; shortened so one step of `dt` lands on the goal
-/// rather than past it.
-pub fn virtual_velocity(
-    v_pos: &Vector3<f64>,
-    goal: &Vector3<f64>,
-    speed: f64,
-    dt: f64,
-    complete: bool,
-    blocked: bool,
-) -> Vector3<f64> {
-    let to_goal = goal - v_pos;
-    let distance = to_goal.norm();
-    if !complete || blocked || goal_reached(v_pos, goal) || !(dt > 0.0 && speed > 0.0) {
-        return Vector3::zeros();
-    }
-    to_goal / distance * speed.min(distance / dt)
+/// How V moves: at `speed` (`v_V`) towards the goal, one control period
+/// `dt` at a time. Every agent holds the same one, from the mission.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct VirtualMotion {
+    pub speed: f64,
+    pub dt: f64,
 }
 
-/// V's position after one step (kinematic, as every agent computes it).
-pub fn advance_virtual(
-    v_pos: &Vector3<f64>,
-    goal: &Vector3<f64>,
-    speed: f64,
-    dt: f64,
-    complete: bool,
-    blocked: bool,
-) -> Vector3<f64> {
-    v_pos + dt * virtual_velocity(v_pos, goal, speed, dt, complete, blocked)
+impl VirtualMotion {
+    /// V's velocity this step: `speed · unit(goal − p_V)` when `may_move`
+    /// (the formation is complete and the path is clear, listing B.1 line
+    /// 346), zero otherwise or once the goal is reached; shortened so one
+    /// step of `dt` lands on the goal rather than past it.
+    pub fn velocity(
+        &self,
+        v_pos: &Vector3<f64>,
+        goal: &Vector3<f64>,
+        may_move: bool,
+    ) -> Vector3<f64> {
+        let to_goal = goal - v_pos;
+        let distance = to_goal.norm();
+        if !may_move || goal_reached(v_pos, goal) || !(self.dt > 0.0 && self.speed > 0.0) {
+            return Vector3::zeros();
+        }
+        to_goal / distance * self.speed.min(distance / self.dt)
+    }
+
+    /// V's position after one step (kinematic, as every agent computes it).
+    pub fn advance(
+        &self,
+        v_pos: &Vector3<f64>,
+        goal: &Vector3<f64>,
+        may_move: bool,
+    ) -> Vector3<f64> {
+        v_pos + self.dt * self.velocity(v_pos, goal, may_move)
+    }
 }
 
 #[cfg(test)]
@@ -53,6 +59,10 @@ mod tests {
 
     const DT: f64 = 0.2;
 
+    fn at(speed: f64) -> VirtualMotion {
+        VirtualMotion { speed, dt: DT }
+    }
+
     fn goal() -> Vector3<f64> {
         Vector3::new(9.5, 0.0, 2.5)
     }
@@ -60,26 +70,26 @@ mod tests {
     #[test]
     fn moves_at_speed_towards_goal_when_free() {
         let p = Vector3::new(-4.1, 0.0, 2.5);
-        let next = advance_virtual(&p, &goal(), 0.5, DT, true, false);
+        let next = at(0.5).advance(&p, &goal(), true);
         assert!((next - Vector3::new(-4.0, 0.0, 2.5)).norm() < 1e-12);
     }
 
     #[test]
-    fn holds_when_incomplete_or_blocked() {
+    fn holds_unless_it_may_move() {
+        // Incomplete or blocked: callers pass `complete && !blocked`.
         let p = Vector3::new(-4.1, 0.0, 2.5);
-        assert_eq!(advance_virtual(&p, &goal(), 0.5, DT, false, false), p);
-        assert_eq!(advance_virtual(&p, &goal(), 0.5, DT, true, true), p);
+        assert_eq!(at(0.5).advance(&p, &goal(), false), p);
     }
 
     #[test]
     fn never_overshoots() {
         // 2 m/s would step 0.4 m; the last step is cut to the 0.25 m left.
         let p = Vector3::new(9.25, 0.0, 2.5);
-        let next = advance_virtual(&p, &goal(), 2.0, DT, true, false);
+        let next = at(2.0).advance(&p, &goal(), true);
         assert!((next - goal()).norm() < 1e-12);
         let mut q = Vector3::new(-4.1, 0.0, 2.5);
         for _ in 0..200 {
-            q = advance_virtual(&q, &goal(), 0.5, DT, true, false);
+            q = at(0.5).advance(&q, &goal(), true);
             assert!(q.x <= 9.5 + 1e-12);
         }
         assert!(goal_reached(&q, &goal()));
@@ -89,9 +99,6 @@ mod tests {
     fn stops_inside_tolerance() {
         let p = Vector3::new(9.35, 0.0, 2.5);
         assert!(goal_reached(&p, &goal()));
-        assert_eq!(
-            virtual_velocity(&p, &goal(), 0.5, DT, true, false),
-            Vector3::zeros()
-        );
+        assert_eq!(at(0.5).velocity(&p, &goal(), true), Vector3::zeros());
     }
 }
