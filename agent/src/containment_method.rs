@@ -723,46 +723,10 @@ mod tests {
     use std::path::Path;
 
     use shared::msg::Stamp;
-    use shared::scenario::ObstacleSpec;
 
     use super::*;
     use crate::containment::ConvexHull;
-
-    /// A box in xy, floor to ceiling.
-    #[derive(Clone, Copy)]
-    struct Block {
-        min: Vector2<f64>,
-        max: Vector2<f64>,
-    }
-
-    impl Block {
-        fn of(o: &ObstacleSpec) -> Self {
-            Self {
-                min: Vector2::new(o.min[0], o.min[1]),
-                max: Vector2::new(o.max[0], o.max[1]),
-            }
-        }
-
-        /// Slab-method hit distance along unit `dir`.
-        fn ray(&self, o: &Vector2<f64>, dir: &Vector2<f64>) -> Option<f64> {
-            let (mut t0, mut t1) = (0.0_f64, f64::INFINITY);
-            for k in 0..2 {
-                let inv = 1.0 / dir[k];
-                let (a, b) = ((self.min[k] - o[k]) * inv, (self.max[k] - o[k]) * inv);
-                t0 = t0.max(a.min(b));
-                t1 = t1.min(a.max(b));
-            }
-            (t0 <= t1).then_some(t0)
-        }
-
-        fn distance(&self, p: &Vector2<f64>) -> f64 {
-            let d = Vector2::new(
-                (self.min.x - p.x).max(p.x - self.max.x).max(0.0),
-                (self.min.y - p.y).max(p.y - self.max.y).max(0.0),
-            );
-            d.norm()
-        }
-    }
+    use crate::containment::sim::Block;
 
     /// Hit distance of a ray on a vehicle's sphere cut by the scan plane.
     fn ray_circle(o: &Vector2<f64>, dir: &Vector2<f64>, c: &Vector2<f64>, r: f64) -> Option<f64> {

@@ -33,7 +33,7 @@ pub mod setup;
 pub mod virtual_leader;
 
 #[cfg(test)]
-mod sim;
+pub(crate) mod sim;
 
 pub use attribute::{Attribute, LeaderIndex, Role, Roster};
 pub use formation::{

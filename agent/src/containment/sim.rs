@@ -3,6 +3,7 @@
 //! law evaluated as its own process would, and a coarse 2-D LiDAR stand-in.
 
 use nalgebra::{Vector2, Vector3};
+use shared::scenario::ObstacleSpec;
 
 use super::attribute::{Attribute, Role};
 use super::formation::{Formation, formation_status};
@@ -28,7 +29,16 @@ pub struct Block {
 }
 
 impl Block {
-    fn distance(&self, p: &Vector2<f64>) -> f64 {
+    /// A scenario's obstacle, seen from above.
+    pub fn of(o: &ObstacleSpec) -> Self {
+        Self {
+            min: Vector2::new(o.min[0], o.min[1]),
+            max: Vector2::new(o.max[0], o.max[1]),
+        }
+    }
+
+    /// Distance from `p` to the box (0 inside).
+    pub fn distance(&self, p: &Vector2<f64>) -> f64 {
         let d = Vector2::new(
             (self.min.x - p.x).max(p.x - self.max.x).max(0.0),
             (self.min.y - p.y).max(p.y - self.max.y).max(0.0),
@@ -37,7 +47,7 @@ impl Block {
     }
 
     /// Slab-method ray hit distance along unit `dir`.
-    fn ray(&self, o: &Vector2<f64>, dir: &Vector2<f64>) -> Option<f64> {
+    pub fn ray(&self, o: &Vector2<f64>, dir: &Vector2<f64>) -> Option<f64> {
         let (mut t0, mut t1) = (0.0_f64, f64::INFINITY);
         for k in 0..2 {
             let inv = 1.0 / dir[k];
