@@ -1,10 +1,10 @@
 //! Building blocks shared by the figures: canvas, header, legends, time-series
 //! panels, event markers and reference lines.
 
-use crate::plot::PlotError;
 use crate::plot::decimate::{finite_runs, m4};
 use crate::plot::layout::{LabelPlacer, PxRect};
 use crate::plot::style::{self, INK, MUTED};
+use crate::plot::{Event, PlotError};
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
@@ -348,6 +348,35 @@ pub(crate) struct Marker {
     pub x: f64,
     pub colour: RGBColor,
     pub label: String,
+}
+
+/// Markers for the events of `kinds`, each in its kind's colour, with the
+/// text `label` gives it.
+pub(crate) fn event_markers(
+    events: &[Event],
+    kinds: &[&str],
+    label: fn(&Event) -> String,
+) -> Vec<Marker> {
+    let marked = events.iter().filter(|e| kinds.contains(&e.kind.as_str()));
+    marked
+        .map(|e| Marker {
+            x: e.step as f64,
+            colour: style::event_colour(&e.kind),
+            label: label(e),
+        })
+        .collect()
+}
+
+/// A dashed swatch, named after its kind, for each of `kinds` that occurs
+/// in `events`, so the legend names only markers that are drawn.
+pub(crate) fn event_legend<'a>(
+    events: &'a [Event],
+    kinds: &'a [&str],
+) -> impl Iterator<Item = LegendItem> + 'a {
+    let occurring = kinds
+        .iter()
+        .filter(|k| events.iter().any(|e| e.kind == **k));
+    occurring.map(|k| LegendItem::new(Glyph::Dashed(style::event_colour(k)), k.replace('_', " ")))
 }
 
 /// Dashed vertical lines across the panel; with `labels`, each gets its text

@@ -3,7 +3,7 @@
 
 use crate::plot::data::Prepared;
 use crate::plot::frame::{self, Glyph, LegendItem, Marker, PanelSpec};
-use crate::plot::style::{RADIUS, RADIUS2, event_colour, pretty_label};
+use crate::plot::style::{RADIUS, RADIUS2, pretty_label};
 use crate::plot::{Obstacle, PlotError, Role, Row, SEPARATION_SIZE};
 use plotters::prelude::*;
 use std::path::Path;
@@ -19,7 +19,7 @@ pub(crate) fn draw(p: &Prepared, path: &Path) -> Result<(), PlotError> {
         let body = frame::header(root, &p.title("separation"), &p.subtitle())?;
         let (legend, panels) = body.split_vertically(44);
         frame::legend_row(&legend, &legend_items(p))?;
-        let marks = marks(p);
+        let marks = frame::event_markers(&p.input.events, &MARKED, |e| pretty_label(&e.label));
         let areas = panels.split_evenly((2, 1));
         let x_desc = p.step_axis_desc();
         let top = Series {
@@ -168,19 +168,6 @@ pub(crate) fn signed_distance(p: &[f64; 3], b: &Obstacle) -> f64 {
     }
 }
 
-fn marks(p: &Prepared) -> Vec<Marker> {
-    p.input
-        .events
-        .iter()
-        .filter(|e| MARKED.contains(&e.kind.as_str()))
-        .map(|e| Marker {
-            x: e.step as f64,
-            colour: event_colour(&e.kind),
-            label: pretty_label(&e.label),
-        })
-        .collect()
-}
-
 fn legend_items(p: &Prepared) -> Vec<LegendItem> {
     let mut items = vec![LegendItem::new(
         Glyph::Line(crate::plot::style::INK, 2),
@@ -196,14 +183,7 @@ fn legend_items(p: &Prepared) -> Vec<LegendItem> {
             format!("2r = {} m", 2.0 * r),
         ));
     }
-    for kind in MARKED {
-        if p.input.events.iter().any(|e| e.kind == kind) {
-            items.push(LegendItem::new(
-                Glyph::Dashed(event_colour(kind)),
-                kind.replace('_', " "),
-            ));
-        }
-    }
+    items.extend(frame::event_legend(&p.input.events, &MARKED));
     items
 }
 

@@ -1,7 +1,7 @@
 //! Colours, font sizes and text styles shared by every figure.
 
-use crate::plot::Role;
 use crate::plot::font::FAMILY;
+use crate::plot::{Event, Role};
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{FontStyle, IntoFont, RGBColor, TextStyle};
 
@@ -112,6 +112,15 @@ pub(crate) fn tick(v: f64, span: f64, labels: usize) -> String {
 /// `"spread -> line"` → `"spread → line"`.
 pub(crate) fn pretty_label(label: &str) -> String {
     label.replace("->", "→")
+}
+
+/// An event's label, or its kind in words when it has none.
+pub(crate) fn event_label(e: &Event) -> String {
+    if e.label.is_empty() {
+        e.kind.replace('_', " ")
+    } else {
+        pretty_label(&e.label)
+    }
 }
 
 #[cfg(test)]

@@ -6,7 +6,7 @@ use crate::plot::decimate::{finite_runs, thin};
 use crate::plot::frame::{self, Area, Chart, Glyph, LegendItem};
 use crate::plot::hull::convex_hull;
 use crate::plot::layout::{self, LabelPlacer, PxRect, Span};
-use crate::plot::style::{self, HULL, INK, event_colour, pretty_label};
+use crate::plot::style::{self, HULL, INK, event_colour};
 use crate::plot::{Event, PlotError, Role, Row, TOP_SIZE};
 use plotters::prelude::*;
 use std::path::Path;
@@ -396,12 +396,7 @@ fn dots(plot: &Area, p: &Prepared, rows: &[&&Row], pts: &[(i32, i32)]) -> Result
 
 /// Short text for an event in the legend list.
 pub(crate) fn event_text(e: &Event) -> String {
-    let label = if e.label.is_empty() {
-        e.kind.replace('_', " ")
-    } else {
-        pretty_label(&e.label)
-    };
-    format!("k={}  {label}", e.step)
+    format!("k={}  {}", e.step, style::event_label(e))
 }
 
 /// Legend swatch for a vehicle path.

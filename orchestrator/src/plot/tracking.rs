@@ -7,7 +7,7 @@
 
 use crate::plot::data::{Agent, Prepared};
 use crate::plot::frame::{self, LegendItem, Marker, PanelSpec};
-use crate::plot::style::{event_colour, pretty_label};
+use crate::plot::style;
 use crate::plot::{FIGURE_WIDTH, PlotError, Role};
 use std::path::Path;
 
@@ -71,7 +71,7 @@ pub(crate) fn draw(p: &Prepared, path: &Path) -> Result<(), PlotError> {
             return Ok(());
         }
         let (cols, rows) = grid(followers.len());
-        let marks = event_marks(p);
+        let marks = frame::event_markers(&p.input.events, &MARKED, style::event_label);
         let areas = panels.split_evenly((rows, cols));
         for (i, (agent, area)) in followers.iter().zip(&areas).enumerate() {
             let place = Place {
@@ -183,23 +183,6 @@ impl Stats {
     }
 }
 
-fn event_marks(p: &Prepared) -> Vec<Marker> {
-    p.input
-        .events
-        .iter()
-        .filter(|e| MARKED.contains(&e.kind.as_str()))
-        .map(|e| Marker {
-            x: e.step as f64,
-            colour: event_colour(&e.kind),
-            label: if e.label.is_empty() {
-                e.kind.replace('_', " ")
-            } else {
-                pretty_label(&e.label)
-            },
-        })
-        .collect()
-}
-
 fn legend_items(p: &Prepared, role: Role) -> Vec<LegendItem> {
     let what = if role == Role::Leader {
         "formation error of each leader (m)   "
@@ -207,13 +190,6 @@ fn legend_items(p: &Prepared, role: Role) -> Vec<LegendItem> {
         "tracking error of each follower (m)   "
     };
     let mut items = vec![LegendItem::new(frame::Glyph::None, what)];
-    for kind in MARKED {
-        if p.input.events.iter().any(|e| e.kind == kind) {
-            items.push(LegendItem::new(
-                frame::Glyph::Dashed(event_colour(kind)),
-                kind.replace('_', " "),
-            ));
-        }
-    }
+    items.extend(frame::event_legend(&p.input.events, &MARKED));
     items
 }

@@ -134,17 +134,10 @@ fn marks(p: &Prepared, track: &[(f64, Option<&Row>)], rule: Rule) -> Vec<Marker>
         }
         last = Some(row.id);
     }
-    out.extend(
-        p.input
-            .events
-            .iter()
-            .filter(|e| e.kind == "formation_change")
-            .map(|e| Marker {
-                x: e.step as f64,
-                colour: event_colour(&e.kind),
-                label: pretty_label(&e.label),
-            }),
-    );
+    let formation = ["formation_change"];
+    out.extend(frame::event_markers(&p.input.events, &formation, |e| {
+        pretty_label(&e.label)
+    }));
     out
 }
 
