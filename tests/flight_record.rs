@@ -13,6 +13,9 @@ const VEHICLES: u32 = 5;
 const DT_NS: u64 = 50_000_000;
 const SCAN_EVERY: u64 = 1;
 
+/// A decoded figure, as `orchestrator/src/plot/tests/render.rs` decodes
+/// it (the orchestrator is a binary crate: its test code is not ours to
+/// call); keep the two alike.
 struct Png {
     width: u32,
     height: u32,

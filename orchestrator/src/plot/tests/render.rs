@@ -7,6 +7,9 @@ use crate::plot::{
 use std::collections::HashMap;
 use std::path::Path;
 
+/// A decoded figure. `tests/flight_record.rs` has its own copy: that crate
+/// cannot see this binary crate's code, and this one should not depend on
+/// the end-to-end test package; keep the two alike.
 struct Png {
     width: u32,
     height: u32,
