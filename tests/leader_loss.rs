@@ -9,8 +9,9 @@ fn kill_fault(agent: u32, step: u64) -> String {
     format!("[[faults]]\nagent = {agent}\nat_step = {step}\nkind = \"kill\"\n")
 }
 
-/// The step of `kind` events for `agent`, and the first attribute change at or after it.
-fn loss_and_takeover(run: &Run, agent: u32) -> (u64, u64, u64) {
+/// The step `agent` was lost, the first attribute change at or after it
+/// and the leader that change names (LOS only: containment has none).
+fn loss_and_takeover(run: &Run, agent: u32) -> (u64, u64, Option<u64>) {
     let lost = run
         .events("agent_lost")
         .iter()
@@ -25,7 +26,7 @@ fn loss_and_takeover(run: &Run, agent: u32) -> (u64, u64, u64) {
     (
         lost,
         change["step"].as_u64().unwrap(),
-        change["leader"].as_u64().unwrap(),
+        change["leader"].as_u64(),
     )
 }
 
@@ -46,6 +47,7 @@ fn los_leader_killed_at_step_60_is_replaced_within_3_steps() {
     let run = up(&file, "los-kill-leader", &[]);
     assert_clean_pass(&run, 2);
     let (lost, change, leader) = loss_and_takeover(&run, 0);
+    let leader = leader.expect("LOS names the new leader");
     assert!(
         change - 60 <= 3,
         "new leader at step {change}, lost at {lost}"
@@ -113,7 +115,7 @@ fn los_leader_killed_with_kill_9_from_ls() {
         .unwrap() as u32;
     let (lost, change, leader) = loss_and_takeover(&run, lost_id);
     assert!(change <= lost + 3, "lost at {lost}, new leader at {change}");
-    assert_ne!(leader, lost_id as u64);
+    assert_ne!(leader.expect("LOS names the new leader"), lost_id as u64);
 }
 
 #[test]
@@ -324,8 +326,9 @@ fn containment_front_leader_killed_before_the_gap_reforms_with_three() {
     );
     let run = up(&file, "cont-kill-leader", &[]);
     assert_clean_pass(&run, 1);
-    let (lost, change, _) = loss_and_takeover(&run, 0);
+    let (lost, change, leader) = loss_and_takeover(&run, 0);
     assert!(change <= lost + 3);
+    assert_eq!(leader, None, "containment has no single leader to name");
     let clearance = run.summary["min_obstacle_clearance_m"].as_f64().unwrap() + 0.15;
     assert!(clearance >= 0.30, "{clearance}");
     // Once the three survivors have re-formed, the followers stay inside them.

@@ -10,10 +10,11 @@ use std::path::Path;
 
 use anyhow::Result;
 use shared::msg::{self, Beacon, BeaconFlags, RecordFlags, VehicleRecord};
+use shared::scenario::Method;
 
 use crate::ground::Frame;
 use crate::plot::TRACE_HEADER;
-use crate::summary::{Collision, Event, EventKind};
+use crate::summary::{Collision, Event, EventKind, Takeover};
 
 /// How the mission ended, as the recorder saw it.
 #[derive(Debug, Clone, PartialEq)]
@@ -33,6 +34,8 @@ struct AgentTrack {
 }
 
 pub struct Recorder {
+    /// Which method the swarm flies: what "the leader" means.
+    method: Method,
     formations: Vec<String>,
     max_steps: u64,
     goal_count: u32,
@@ -67,6 +70,7 @@ fn give_up_reason(b: &Beacon) -> String {
 impl Recorder {
     pub fn new(
         run_dir: &Path,
+        method: Method,
         vehicles: usize,
         formations: Vec<String>,
         max_steps: u64,
@@ -75,6 +79,7 @@ impl Recorder {
         let mut trace = csv::Writer::from_path(run_dir.join("trace.csv"))?;
         trace.write_record(TRACE_HEADER)?;
         Ok(Self {
+            method,
             formations,
             max_steps,
             goal_count,
@@ -242,6 +247,32 @@ impl Recorder {
 
     /// Attribute, formation and goal changes decided at step k.
     fn note_decisions(&mut self, k: u64, previous: &[Option<Beacon>], records: &[VehicleRecord]) {
+        let leader = self.los_leader();
+        self.note_attribute_change(k, previous, leader, records);
+        self.note_disagreement();
+        if let Some(leader) = leader {
+            self.note_formation_change(k, previous, leader);
+        }
+        self.note_goals(k);
+    }
+
+    /// LOS's leader, the vehicle with attribute 1. Containment has none:
+    /// there attribute 1 is a follower and the leaders are the polygon's
+    /// vertices.
+    fn los_leader(&self) -> Option<Beacon> {
+        if self.method != Method::Los {
+            return None;
+        }
+        self.living_beacons().find(|b| b.attribute == 1).copied()
+    }
+
+    fn note_attribute_change(
+        &mut self,
+        k: u64,
+        previous: &[Option<Beacon>],
+        leader: Option<Beacon>,
+        records: &[VehicleRecord],
+    ) {
         let mut changes = BTreeMap::new();
         for (a, prev) in self.agents.iter().zip(previous) {
             if let (Some(now), Some(prev)) = (a.used, prev)
@@ -251,19 +282,23 @@ impl Recorder {
                 changes.insert(now.id, [prev.attribute, now.attribute]);
             }
         }
-        let leader = self.living_beacons().find(|b| b.attribute == 1).copied();
-        if !changes.is_empty() {
-            self.events.push(Event {
-                step: k,
-                kind: EventKind::AttributeChange {
-                    changes,
-                    leader: leader.map_or(u32::MAX, |b| b.id),
-                    leader_command_sent_ns: leader
-                        .and_then(|b| records.iter().find(|r| r.id == b.id))
-                        .map_or(0, |r| r.command_sent_ns),
-                },
-            });
+        if changes.is_empty() {
+            return;
         }
+        let takeover = (self.method == Method::Los).then(|| Takeover {
+            leader: leader.map_or(u32::MAX, |b| b.id),
+            leader_command_sent_ns: leader
+                .and_then(|b| records.iter().find(|r| r.id == b.id))
+                .map_or(0, |r| r.command_sent_ns),
+        });
+        self.events.push(Event {
+            step: k,
+            kind: EventKind::AttributeChange { changes, takeover },
+        });
+    }
+
+    /// Living agents that hold different attribute assignments.
+    fn note_disagreement(&mut self) {
         let hashes: std::collections::BTreeSet<u64> = self
             .living_beacons()
             .filter(|b| b.attribute != 0)
@@ -272,7 +307,10 @@ impl Recorder {
         if hashes.len() > 1 {
             self.disagreements += 1;
         }
-        let Some(leader) = leader else { return };
+    }
+
+    /// The LOS leader flies a new formation (`by`: its id).
+    fn note_formation_change(&mut self, k: u64, previous: &[Option<Beacon>], leader: Beacon) {
         if let Some(prev) = previous[leader.id as usize].filter(|p| p.attribute == 1)
             && prev.formation != leader.formation
         {
@@ -285,6 +323,9 @@ impl Recorder {
                 },
             });
         }
+    }
+
+    fn note_goals(&mut self, k: u64) {
         let reached = self
             .living_beacons()
             .map(|b| b.goal_index)
@@ -362,5 +403,88 @@ impl Recorder {
     pub fn flush(&mut self) -> Result<()> {
         self.trace.flush()?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use shared::msg::{Stamp, TelemetryHeader};
+
+    fn stamp(step: u64) -> Stamp {
+        Stamp { step, sent_ns: 0 }
+    }
+
+    /// Step `step`'s telemetry: every vehicle live, vehicle i's command
+    /// sent at 100 + i ns.
+    fn frame(step: u64, vehicles: u32) -> Frame {
+        let record = |id: u32| VehicleRecord {
+            id,
+            flags: RecordFlags::LIVE,
+            contact: msg::CONTACT_NONE,
+            command_sent_ns: 100 + u64::from(id),
+            ..Default::default()
+        };
+        Frame {
+            header: TelemetryHeader {
+                stamp: stamp(step),
+                ..Default::default()
+            },
+            records: (0..vehicles).map(record).collect(),
+        }
+    }
+
+    /// Vehicles 0 and 1 swap attributes 1 and 2 at step 2: the event.
+    fn swap(method: Method) -> Event {
+        let dir = tempfile::tempdir().unwrap();
+        let mut rec = Recorder::new(dir.path(), method, 2, Vec::new(), 100, 1).unwrap();
+        for (step, attributes) in [(0, [1, 2]), (1, [1, 2]), (2, [2, 1]), (3, [2, 1])] {
+            for (id, attribute) in (0..).zip(attributes) {
+                rec.beacon(Beacon {
+                    stamp: stamp(step),
+                    id,
+                    attribute,
+                    ..Default::default()
+                });
+            }
+            rec.frame(frame(step, 2)).unwrap();
+        }
+        let mut changes = rec
+            .events
+            .into_iter()
+            .filter(|e| matches!(e.kind, EventKind::AttributeChange { .. }));
+        let change = changes.next().expect("an attribute change");
+        assert!(changes.next().is_none());
+        change
+    }
+
+    #[test]
+    fn los_attribute_change_names_the_vehicle_with_attribute_1() {
+        let e = swap(Method::Los);
+        let expected = Takeover {
+            leader: 1,
+            leader_command_sent_ns: 101,
+        };
+        assert!(
+            matches!(&e.kind, EventKind::AttributeChange { takeover: Some(t), .. } if *t == expected),
+            "{e:?}"
+        );
+        let json = serde_json::to_value(&e).unwrap();
+        assert_eq!(json["leader"], 1);
+        assert_eq!(json["leader_command_sent_ns"], 101);
+    }
+
+    #[test]
+    fn containment_attribute_change_claims_no_leader() {
+        // Attribute 1 is a follower there, not the leader.
+        let e = swap(Method::Containment);
+        let EventKind::AttributeChange { changes, takeover } = &e.kind else {
+            panic!("{e:?}");
+        };
+        assert_eq!(changes.get(&0), Some(&[1, 2]));
+        assert_eq!(takeover, &None);
+        let json = serde_json::to_value(&e).unwrap();
+        assert!(json.get("leader").is_none(), "{json}");
+        assert!(json.get("leader_command_sent_ns").is_none(), "{json}");
     }
 }

@@ -64,10 +64,9 @@ pub enum EventKind {
     AttributeChange {
         /// id -> [old, new] for every vehicle whose attribute changed.
         changes: BTreeMap<u32, [u32; 2]>,
-        leader: u32,
-        /// When the leader sent its first command under the new assignment
-        /// (CLOCK_MONOTONIC ns): for take-over latency in real time.
-        leader_command_sent_ns: u64,
+        /// LOS only: containment has no single leader.
+        #[serde(flatten)]
+        takeover: Option<Takeover>,
     },
     FormationChange {
         from: String,
@@ -89,4 +88,14 @@ pub enum EventKind {
         agent: u32,
         fault: String,
     },
+}
+
+/// Who leads after an LOS attribute change (attribute 1).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Takeover {
+    /// The new leader's id; `u32::MAX` if no living vehicle has attribute 1.
+    pub leader: u32,
+    /// When the leader sent its first command under the new assignment
+    /// (CLOCK_MONOTONIC ns): for take-over latency in real time.
+    pub leader_command_sent_ns: u64,
 }

@@ -284,6 +284,7 @@ impl Run {
         let goals = self.scenario.goal_list();
         let mut rec = Recorder::new(
             &self.dir,
+            self.scenario.method,
             self.agents().len(),
             formations,
             self.scenario.max_steps,
