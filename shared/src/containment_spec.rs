@@ -594,6 +594,12 @@ mod tests {
         finding_of(&THESIS_TOML.replace(from, to))
     }
 
+    /// That finding is `message` at `field`.
+    fn assert_refused(from: &str, to: &str, field: &str, message: &str) {
+        let f = finding_with(from, to);
+        assert_eq!((f.field.as_str(), f.message.as_str()), (field, message));
+    }
+
     #[test]
     fn thesis_toml_is_the_thesis_set_up() {
         let spec = parse(THESIS_TOML).unwrap();
@@ -630,12 +636,12 @@ mod tests {
 
     #[test]
     fn out_of_range_attribute_names_the_edge() {
-        let f = finding_with(
+        assert_refused(
             r#"{ to = "F2", from = "L6", weight = 0.3 }"#,
             r#"{ to = "F2", from = "L10", weight = 0.3 }"#,
+            "containment.edges[6] (F2 <- L10)",
+            "10 is not an attribute of this swarm",
         );
-        assert_eq!(f.field, "containment.edges[6] (F2 <- L10)");
-        assert_eq!(f.message, "10 is not an attribute of this swarm");
     }
 
     #[test]
@@ -652,12 +658,12 @@ mod tests {
 
     #[test]
     fn role_rules_name_the_edge() {
-        let f = finding_with(
+        assert_refused(
             r#"{ to = "L7", from = "L8", weight = 0.1 }"#,
             r#"{ to = "L7", from = "F3", weight = 0.1 }"#,
+            "containment.edges[23] (L7 <- F3)",
+            "a leader's neighbours must be V or leaders",
         );
-        assert_eq!(f.field, "containment.edges[23] (L7 <- F3)");
-        assert_eq!(f.message, "a leader's neighbours must be V or leaders");
         let f = finding_with(
             r#"{ to = "F1", from = "F2", weight = 0.1 }"#,
             r#"{ to = "F1", from = "V", weight = 0.1 }"#,
@@ -668,12 +674,12 @@ mod tests {
 
     #[test]
     fn duplicate_edge_names_both() {
-        let f = finding_with(
+        assert_refused(
             r#"{ to = "F1", from = "F3", weight = 0.1 }"#,
             r#"{ to = "F1", from = "F2", weight = 0.2 }"#,
+            "containment.edges[1] (F1 <- F2)",
+            "repeats containment.edges[0]",
         );
-        assert_eq!(f.field, "containment.edges[1] (F1 <- F2)");
-        assert_eq!(f.message, "repeats containment.edges[0]");
     }
 
     #[test]
