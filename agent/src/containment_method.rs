@@ -36,8 +36,8 @@ use crate::containment::reassign::virtual_for_front_pair;
 use crate::containment::{
     Attribute, Constraints, ContainmentSetup, Corridor, Heading, Kinematics, LeaderIndex,
     LossError, Reattach, Role, Scaling, ScalingDecision, ScanSummary, SetupError, Topology,
-    follower_command, formation_status, goal_reached, leader_command, measure_corridor,
-    path_blocked, reassign_at_goal, shrink_to_survivors_with, spacing_vector, virtual_velocity,
+    VirtualMotion, follower_command, formation_status, goal_reached, leader_command,
+    measure_corridor, path_blocked, reassign_at_goal, shrink_to_survivors_with, spacing_vector,
 };
 use crate::method::{Method, Own};
 use crate::neighbours::Neighbours;
@@ -692,7 +692,11 @@ impl Method for Containment {
             return Vector3::zeros();
         }
         let moving = !self.done && self.may_move(n);
-        let v_vel = virtual_velocity(&self.v.position, &goal, self.speed, self.dt, moving, false);
+        let motion = VirtualMotion {
+            speed: self.speed,
+            dt: self.dt,
+        };
+        let v_vel = motion.velocity(&self.v.position, &goal, moving);
         // V enters the laws like any neighbour: ṗ_V is this step's motion.
         let v_attr = self.setup.formation.roster().virtual_leader();
         let position = self.v.position;
@@ -719,46 +723,10 @@ mod tests {
     use std::path::Path;
 
     use shared::msg::Stamp;
-    use shared::scenario::ObstacleSpec;
 
     use super::*;
     use crate::containment::ConvexHull;
-
-    /// A box in xy, floor to ceiling.
-    #[derive(Clone, Copy)]
-    struct Block {
-        min: Vector2<f64>,
-        max: Vector2<f64>,
-    }
-
-    impl Block {
-        fn of(o: &ObstacleSpec) -> Self {
-            Self {
-                min: Vector2::new(o.min[0], o.min[1]),
-                max: Vector2::new(o.max[0], o.max[1]),
-            }
-        }
-
-        /// Slab-method hit distance along unit `dir`.
-        fn ray(&self, o: &Vector2<f64>, dir: &Vector2<f64>) -> Option<f64> {
-            let (mut t0, mut t1) = (0.0_f64, f64::INFINITY);
-            for k in 0..2 {
-                let inv = 1.0 / dir[k];
-                let (a, b) = ((self.min[k] - o[k]) * inv, (self.max[k] - o[k]) * inv);
-                t0 = t0.max(a.min(b));
-                t1 = t1.min(a.max(b));
-            }
-            (t0 <= t1).then_some(t0)
-        }
-
-        fn distance(&self, p: &Vector2<f64>) -> f64 {
-            let d = Vector2::new(
-                (self.min.x - p.x).max(p.x - self.max.x).max(0.0),
-                (self.min.y - p.y).max(p.y - self.max.y).max(0.0),
-            );
-            d.norm()
-        }
-    }
+    use crate::containment::sim::Block;
 
     /// Hit distance of a ray on a vehicle's sphere cut by the scan plane.
     fn ray_circle(o: &Vector2<f64>, dir: &Vector2<f64>, c: &Vector2<f64>, r: f64) -> Option<f64> {
@@ -1148,20 +1116,8 @@ mod tests {
 
     #[test]
     fn loss_errors_map_to_beacon_failure_codes() {
-        use crate::containment::{Formation, Polygon, Topology, topology::Edge};
         // F2 hears only F1; losing F1 cuts it off from every leader.
-        let e = Edge::new;
-        let edges = vec![
-            e(1, 3, 0.3),
-            e(2, 1, 0.2),
-            e(3, 6, 0.2),
-            e(4, 6, 0.2),
-            e(3, 4, 0.1),
-            e(4, 3, 0.1),
-            e(5, 3, 0.1),
-        ];
-        let t = Topology::new(2, 3, edges).unwrap();
-        let f = Formation::new(t, Polygon::regular(3, 1.5, 0.8).unwrap()).unwrap();
+        let f = crate::containment::loss::fixtures::chain();
         let alive = [false, true, true, true, true];
         let cut = shrink_to_survivors_with(&f, &alive, Reattach::Never, 0.4).unwrap_err();
         assert_eq!(loss_failure(&cut), Failure::FollowerCutOff);

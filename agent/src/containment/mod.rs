@@ -33,7 +33,7 @@ pub mod setup;
 pub mod virtual_leader;
 
 #[cfg(test)]
-mod sim;
+pub(crate) mod sim;
 
 pub use attribute::{Attribute, LeaderIndex, Role, Roster};
 pub use formation::{
@@ -54,4 +54,4 @@ pub use scaling::{
 pub use setup::{ContainmentSetup, SetupError};
 pub use shared::containment_spec::ContainmentSpec;
 pub use topology::{Edge, Topology, TopologyError};
-pub use virtual_leader::{GOAL_TOLERANCE_M, advance_virtual, goal_reached, virtual_velocity};
+pub use virtual_leader::{GOAL_TOLERANCE_M, VirtualMotion, goal_reached};
