@@ -195,17 +195,21 @@ fn containment_turn_on_quadrotors_completes_like_kinematic() {
     passes_like_kinematic("scenarios/containment-turn.toml", false);
 }
 
-/// Open (see issue 6's note): on quadrotors the line formation ends in a
-/// collision between followers. The LOS laws assume a vehicle reverses its
-/// velocity within one 0.05 s step — followers catch up at up to 2 m/s
-/// (eq. 3.14 with k_p = 1), the line spaces them 0.8 m apart, exactly the
-/// avoidance radius, and eq. 3.16 backs a vehicle away at the *speed* of the
-/// one it yields to even when that one is moving away — while a 0.5 kg
-/// quadrotor under a 35° tilt limit brakes at under 7 m/s². No autopilot
-/// tuning within the tilt limit avoids it (tried up to 3x stiffer loops and
-/// 45-60° tilt); it needs a change in the agent's laws.
+/// The line formation on rigid bodies. The LOS laws presume a vehicle that
+/// reverses its velocity within one 0.05 s step: followers catch up at up
+/// to 2 m/s (eq. 3.14 with k_p = 1), the line spaces them 0.8 m apart,
+/// exactly the avoidance radius, and eq. 3.16 backs a vehicle away at the
+/// speed of the one it yields to even when that one is moving away — while a
+/// 0.5 kg quadrotor under a 35° tilt limit brakes at under 7 m/s². Flown
+/// as the thesis wrote them, two followers collide at step 138. On
+/// `dynamics = "quadrotor"` the agent uses its braking-aware laws instead
+/// (`[los] brake_accel`, `response_time`, defaults for this vehicle in
+/// `shared::scenario`): the yield triggers at contact plus stopping distance,
+/// matches the closing speed, catch-up is capped to what can stop before the
+/// radius, and the LOS gains are floored at the distance flown in the
+/// response time (`agent::avoidance`, `agent::los::Gains`). The scenario
+/// file is the same; only `dynamics` changes.
 #[test]
-#[ignore = "open: the LOS line formation collides on real dynamics (agent laws, see doc comment)"]
 fn los_chokepoint_on_quadrotors_completes_like_kinematic() {
     passes_like_kinematic("scenarios/los-chokepoint.toml", true);
 }

@@ -7,7 +7,7 @@ use shared::msg::{Beacon, BeaconFlags, Failure, LidarScan};
 use shared::scenario::{LosSpec, Scenario};
 
 use crate::attribute::{Assignment, Attribute, assign_by_distance};
-use crate::avoidance::{Other, yield_velocity};
+use crate::avoidance::{Braking, Other, cap_closing, yield_velocity, yield_velocity_braking};
 use crate::chokepoint::{Mount, corridor_width, unexplained};
 use crate::formation::{FormationId, Formations};
 use crate::los::{Gains, follower_velocity, slot_offset, tracking_vector};
@@ -17,6 +17,9 @@ use crate::neighbours::Neighbours;
 pub struct LeaderFollower {
     spec: LosSpec,
     gains: Gains,
+    /// How this vehicle stops; `None`: the thesis's instant point (exactly
+    /// eq. 3.15-3.16).
+    braking: Option<Braking>,
     speed: f64,
     formations: Formations,
     open: FormationId,
@@ -51,6 +54,11 @@ impl LeaderFollower {
         Self {
             spec: s.los.clone(),
             gains: Gains::from(&s.los),
+            braking: s.los.braking(s.dynamics).map(|(accel, lag)| Braking {
+                accel,
+                lag,
+                contact: 2.0 * s.collision_radius,
+            }),
             speed: s.speed,
             open,
             choke,
@@ -146,12 +154,21 @@ impl LeaderFollower {
         goal: &Vector3<f64>,
     ) -> Vector3<f64> {
         let (p_l, v_l) = leader;
-        // v̂_l: the leader's velocity; at rest, the way to its goal.
-        let heading = v_l
-            .try_normalize(1e-9)
-            .or_else(|| (goal - p_l).try_normalize(1e-9))
-            .or(self.heading)
-            .unwrap_or_else(Vector3::x);
+        let to_goal = (goal - p_l).try_normalize(1e-9);
+        // v̂_l: the leader's velocity; at rest, the way to its goal. A vehicle
+        // with inertia (braking-aware laws) takes its leader's heading from
+        // where that leader flies, its goal: after an attribute change the
+        // new leader's velocity still points the old way for a few tenths of
+        // a second, and slots placed along it would send the line the wrong
+        // way. The thesis's point leader flies its command at once, so there
+        // the two agree.
+        let measured = v_l.try_normalize(1e-9);
+        let heading = match self.braking {
+            None => measured.or(to_goal),
+            Some(_) => to_goal.or(measured),
+        }
+        .or(self.heading)
+        .unwrap_or_else(Vector3::x);
         self.heading = Some(heading);
         let Some(slot) = self.formations.get(self.formation).and_then(|f| f.slot(me)) else {
             tracing::warn!(attribute = me.get(), "no slot for this attribute: holding");
@@ -159,7 +176,13 @@ impl LeaderFollower {
         };
         let l = tracking_vector(&p_l, &own.position, &slot_offset(&slot, &heading));
         self.tracking_error = l.norm();
-        follower_velocity(&l, &v_l, &heading, &self.gains)
+        let gains = match &self.braking {
+            None => self.gains,
+            // Look-ahead ≥ twice, k_s ≥ once the distance flown in the
+            // response time (see `Gains::for_response_time`).
+            Some(b) => self.gains.for_response_time(v_l.norm(), b.lag, 2.0, 1.0),
+        };
+        follower_velocity(&l, &v_l, &heading, &gains)
     }
 
     /// Stops for good: the mission cannot be flown from here.
@@ -183,12 +206,18 @@ impl LeaderFollower {
                 })
             })
             .collect();
-        match yield_velocity(me, &own.position, &others, self.spec.avoid_radius) {
-            Some(y) => {
+        let radius = self.spec.avoid_radius;
+        let yielded = match &self.braking {
+            None => yield_velocity(me, &own.position, &others, radius), // eq. 3.15-3.16
+            Some(b) => yield_velocity_braking(me, &own.position, &own.velocity, &others, radius, b),
+        };
+        match (yielded, &self.braking) {
+            (Some(y), _) => {
                 self.avoiding = true;
                 y
             }
-            None => v,
+            (None, None) => v,
+            (None, Some(b)) => cap_closing(me, &own.position, v, &others, radius, b),
         }
     }
 }

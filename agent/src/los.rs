@@ -18,6 +18,9 @@ pub struct Gains {
     pub k_p: f64,
     pub k_s: f64,
     pub law: SpeedLaw,
+    /// Floor on h of eq. 3.13, m; `-inf`: none (the thesis). See
+    /// [`Gains::for_response_time`].
+    pub h_min: f64,
 }
 
 impl From<&LosSpec> for Gains {
@@ -29,6 +32,32 @@ impl From<&LosSpec> for Gains {
             k_p: s.k_p,
             k_s: s.k_s,
             law: s.speed_law,
+            h_min: f64::NEG_INFINITY,
+        }
+    }
+}
+
+impl Gains {
+    /// The gains for a vehicle that answers a command only after `lag`
+    /// seconds, following a leader flying at `speed` (beyond the thesis).
+    ///
+    /// Eq. 3.13-3.14 with the listing's gains steer at about ν/h ≈ 5 s⁻¹
+    /// across the path and 2 k_p ‖v_l‖ / (π k_s) ≈ 64 s⁻¹ along it: a point
+    /// vehicle (lag 0) flies that, a rigid body with a few tenths of a
+    /// second of lag swings across the path and bangs between 0 and twice
+    /// the leader's speed along it — in the 1.0 m gap of `los-chokepoint`
+    /// that swing is what takes a follower towards the boxes. So the look-
+    /// ahead h (eq. 3.13) is kept at least `cross·speed·lag` and k_s
+    /// (eq. 3.14) at least `along·speed·lag`, which puts both loop gains
+    /// below 1/lag. With `lag = 0` the gains are the thesis's.
+    pub fn for_response_time(self, speed: f64, lag: f64, cross: f64, along: f64) -> Self {
+        if lag <= 0.0 {
+            return self;
+        }
+        Self {
+            h_min: self.h_min.max(cross * speed * lag),
+            k_s: self.k_s.max(along * speed * lag),
+            ..self
         }
     }
 }
@@ -77,7 +106,7 @@ pub fn follower_velocity(
     v_hat: &Vector3<f64>,
     g: &Gains,
 ) -> Vector3<f64> {
-    let h = g.k0 + g.k_l / (1.0 + l.norm() / g.l_u); // eq. 3.13
+    let h = (g.k0 + g.k_l / (1.0 + l.norm() / g.l_u)).max(g.h_min); // eq. 3.13 (floor: see Gains)
     let f = l + h * v_hat; // eq. 3.12
     let Some(nu_hat) = f.try_normalize(1e-12) else {
         return Vector3::zeros();
@@ -192,5 +221,33 @@ mod tests {
             &gains(),
         );
         assert_eq!(cmd, Vector3::zeros());
+    }
+
+    #[test]
+    fn response_time_floors_the_look_ahead_and_k_s_and_lag_zero_changes_nothing() {
+        let g = gains();
+        let same = g.for_response_time(1.0, 0.0, 2.0, 1.0);
+        assert_eq!((same.k_s, same.h_min), (g.k_s, g.h_min));
+        let slow = g.for_response_time(1.0, 0.35, 2.0, 1.0);
+        assert_relative_eq!(slow.h_min, 0.7, epsilon = 1e-12);
+        assert_relative_eq!(slow.k_s, 0.35, epsilon = 1e-12);
+        // 0.1 m to the side of the slot: the thesis gains steer across at
+        // 1.2 m/s·0.1/‖(0, 0.1) + 0.232 x̂‖ ≈ 0.4 m/s, the floored ones at
+        // about 1/7 of the speed.
+        let l = Vector3::new(0.0, 0.1, 0.0);
+        let fast = follower_velocity(&l, &Vector3::x(), &Vector3::x(), &g);
+        let calm = follower_velocity(&l, &Vector3::x(), &Vector3::x(), &slow);
+        assert!(fast.y / fast.norm() > 0.39, "{fast}");
+        assert_relative_eq!(
+            calm.y / calm.norm(),
+            0.1 / (0.1f64.hypot(0.7)),
+            epsilon = 1e-9
+        );
+        // Along the path, 0.1 m behind the slot: 1.94 m/s with k_s = 0.01,
+        // 1 + (2/π) atan(0.1/0.35) = 1.177 with the floor.
+        let behind = Vector3::new(0.1, 0.0, 0.0);
+        let calm = follower_velocity(&behind, &Vector3::x(), &Vector3::x(), &slow);
+        let expect = 1.0 + (2.0 / PI) * (0.1f64 / 0.35).atan();
+        assert_relative_eq!(calm.norm(), expect, epsilon = 1e-9);
     }
 }

@@ -313,6 +313,43 @@ pub struct LosSpec {
     pub chokepoint_formation: Option<String>,
     /// A LiDAR return this close to a known vehicle is that vehicle.
     pub ignore_radius: f64,
+    /// Deceleration the agent counts on when it must stop relative to a
+    /// vehicle it yields to, m/s² (beyond the thesis: `agent::avoidance`
+    /// makes eq. 3.15-3.16 braking-aware with it). Unset: infinite
+    /// (the thesis's instant point) for `dynamics = "kinematic"`,
+    /// [`QUADROTOR_BRAKE_ACCEL`] for `"quadrotor"`. `inf` keeps the thesis
+    /// laws on any dynamics.
+    pub brake_accel: Option<f64>,
+    /// Time from a state sample until the vehicle starts braking on the
+    /// command computed from it, s: one control period plus the autopilot's
+    /// response. Unset: 0 (kinematic) or [`QUADROTOR_RESPONSE_TIME`].
+    pub response_time: Option<f64>,
+}
+
+/// Default `[los] brake_accel` on `dynamics = "quadrotor"`, m/s². Chosen for
+/// the default (Hummingbird) vehicle: its autopilot's 35° tilt limit gives
+/// at most g·tan 35° ≈ 6.9 m/s² horizontally, its velocity loop reaches
+/// that only after a while; 3 m/s² leaves margin for both.
+pub const QUADROTOR_BRAKE_ACCEL: f64 = 3.0;
+/// Default `[los] response_time` on `dynamics = "quadrotor"`, s: one 0.05 s
+/// control period plus the default velocity loop's time constant
+/// (1 / 3.5 s⁻¹ ≈ 0.29 s), rounded up.
+pub const QUADROTOR_RESPONSE_TIME: f64 = 0.35;
+
+impl LosSpec {
+    /// What the agent assumes about stopping on `dynamics`: `(brake_accel,
+    /// response_time)`, or `None` for the thesis's instant vehicle (infinite
+    /// deceleration, no lag), under which the avoidance laws are exactly
+    /// eq. 3.15-3.16.
+    pub fn braking(&self, dynamics: DynamicsKind) -> Option<(f64, f64)> {
+        let (accel, lag) = match dynamics {
+            DynamicsKind::Kinematic => (f64::INFINITY, 0.0),
+            DynamicsKind::Quadrotor => (QUADROTOR_BRAKE_ACCEL, QUADROTOR_RESPONSE_TIME),
+        };
+        let accel = self.brake_accel.unwrap_or(accel);
+        let lag = self.response_time.unwrap_or(lag);
+        (accel.is_finite() || lag > 0.0).then_some((accel, lag))
+    }
 }
 
 impl Default for LosSpec {
@@ -330,6 +367,8 @@ impl Default for LosSpec {
             formation: "spread".into(),
             chokepoint_formation: None,
             ignore_radius: 1.0,
+            brake_accel: None,
+            response_time: None,
         }
     }
 }
@@ -507,6 +546,24 @@ impl Scenario {
         }
         finite("los.k0", l.k0)?;
         finite("los.k_p", l.k_p)?;
+        if let Some(a) = l.brake_accel
+            && (a.is_nan() || a <= 0.0)
+        {
+            return Err(finding(
+                "los.brake_accel",
+                None,
+                format!("must be a positive number (or inf), got {a}"),
+            ));
+        }
+        if let Some(t) = l.response_time
+            && (!t.is_finite() || t < 0.0)
+        {
+            return Err(finding(
+                "los.response_time",
+                None,
+                format!("must be a finite number >= 0, got {t}"),
+            ));
+        }
         if self.max_steps == 0 {
             return Err(finding("max_steps", None, "must be at least 1"));
         }
