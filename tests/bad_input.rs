@@ -62,6 +62,30 @@ fn nan_position() {
 }
 
 #[test]
+fn bad_quadrotor_override_names_the_vehicle_field_and_line() {
+    let e = refused(
+        "bad-vehicle-quadrotor",
+        "position = [-5.0, -0.6, 2.5]",
+        "position = [-5.0, -0.6, 2.5]\nquadrotor = { mass = 0.6, controller = { max_tilt_deg = 95.0 } }",
+    );
+    assert!(
+        e.contains("bad.toml:41")
+            && e.contains("`vehicles[2].quadrotor.controller.max_tilt_deg`")
+            && e.contains("95"),
+        "{e}"
+    );
+    let e = refused(
+        "unknown-vehicle-quadrotor",
+        "position = [-5.0, -0.6, 2.5]",
+        "position = [-5.0, -0.6, 2.5]\nquadrotor = { mas = 0.6 }",
+    );
+    assert!(
+        e.contains("bad.toml:41") && e.contains("`vehicles[2].quadrotor.mas`"),
+        "{e}"
+    );
+}
+
+#[test]
 fn empty_goal_list() {
     let e = refused("no-goals", "goals = [[5.0, -0.15, 2.5]]", "goals = []");
     assert!(

@@ -157,7 +157,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Cmd::Check { scenario } => {
-            let s = shared::scenario::Scenario::load(&scenario)?;
+            let s = shared::scenario::Scenario::load_with(&scenario, world::validate)?;
             println!(
                 "{}: ok ({} vehicles, {} goals)",
                 scenario.display(),

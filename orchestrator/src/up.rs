@@ -49,8 +49,7 @@ struct Run {
 
 /// Runs a scenario to its end; the verdict is in the returned summary.
 pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
-    let scenario = Scenario::load(&args.scenario)?;
-    world::validate(&scenario).map_err(|e| anyhow::anyhow!("{}: {e}", args.scenario.display()))?;
+    let scenario = Scenario::load_with(&args.scenario, world::validate)?;
     let bins = launch::bin_dir(args.bin_dir.as_deref())?;
     launch::check_binaries(&bins)?;
     let dir = args.out.unwrap_or_else(|| default_run_dir(&scenario.name));

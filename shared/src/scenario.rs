@@ -108,10 +108,12 @@ pub struct Scenario {
     /// Formation-containment set-up, required by `method = "containment"`.
     #[serde(default)]
     pub containment: Option<crate::containment_spec::ContainmentSpec>,
-    /// Rigid-body parameters for `dynamics = "quadrotor"` (the world checks
-    /// them; see `world::dynamics::quadrotor_params`).
+    /// Rigid-body parameters for `dynamics = "quadrotor"`, for every vehicle
+    /// (each may override any of them in its own `quadrotor = { ... }`, see
+    /// [`Scenario::quadrotor_table`]). The world checks them before launch
+    /// (`world::validate`).
     #[serde(default)]
-    pub quadrotor: Option<toml::Table>,
+    pub quadrotor: Option<Spanned<toml::Table>>,
     /// Downwash, wind, sensor noise (all off by default).
     #[serde(default)]
     pub environment: EnvironmentSpec,
@@ -404,6 +406,12 @@ pub struct VehicleSpec {
     pub role: Role,
     /// Whether it carries the LiDAR (default: LOS all, containment leaders).
     pub lidar: Option<bool>,
+    /// This vehicle's own rigid-body parameters (`dynamics = "quadrotor"`),
+    /// merged key by key over the scenario's `[quadrotor]`, sub-tables such
+    /// as `controller` too: `quadrotor = { mass = 0.6, controller = {
+    /// max_tilt_deg = 30.0 } }`. Errors name `vehicles[i].quadrotor.<field>`.
+    #[serde(default)]
+    pub quadrotor: Option<toml::Table>,
 }
 
 /// A box obstacle: its centre, size and yaw.
@@ -475,6 +483,48 @@ impl Scenario {
         Self::parse(&text, &file)
     }
 
+    /// [`Scenario::load`] plus the checks of another crate (the world's:
+    /// `world::validate`), whose findings get the file and line too.
+    pub fn load_with(
+        path: &Path,
+        check: impl Fn(&Scenario) -> Result<(), Finding>,
+    ) -> Result<Self, ScenarioError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+            file: file.clone(),
+            source,
+        })?;
+        Self::parse_with(&text, &file, check)
+    }
+
+    /// [`Scenario::parse`] plus `check`.
+    pub fn parse_with(
+        text: &str,
+        file: &str,
+        check: impl Fn(&Scenario) -> Result<(), Finding>,
+    ) -> Result<Self, ScenarioError> {
+        let scenario = Self::parse(text, file)?;
+        check(&scenario).map_err(|f| locate(text, file, f))?;
+        Ok(scenario)
+    }
+
+    /// The rigid-body parameter table of vehicle `i`: the scenario's
+    /// `[quadrotor]` with the vehicle's own `quadrotor` merged over it (a key
+    /// the vehicle gives wins; sub-tables merge key by key). `None`: neither
+    /// gives any, the defaults apply.
+    pub fn quadrotor_table(&self, i: usize) -> Option<toml::Table> {
+        let common = self.quadrotor.as_ref().map(|t| t.get_ref().clone());
+        let own = self.vehicles.get(i)?.get_ref().quadrotor.clone();
+        match (common, own) {
+            (None, None) => None,
+            (Some(t), None) | (None, Some(t)) => Some(t),
+            (Some(mut base), Some(over)) => {
+                merge(&mut base, over);
+                Some(base)
+            }
+        }
+    }
+
     /// Parses and validates scenario `text`; `file` names it in errors.
     pub fn parse(text: &str, file: &str) -> Result<Self, ScenarioError> {
         let scenario: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
@@ -482,14 +532,7 @@ impl Scenario {
             message: e.to_string().trim_end().to_string(),
         })?;
         if let Err(f) = scenario.validate() {
-            let line =
-                f.at.map_or(1, |at| line_of(text, field_offset(text, at, &f.field)));
-            return Err(ScenarioError::Invalid {
-                file: file.into(),
-                line,
-                field: f.field,
-                message: f.message,
-            });
+            return Err(locate(text, file, f));
         }
         Ok(scenario)
     }
@@ -834,6 +877,30 @@ impl Scenario {
     }
 }
 
+/// `f` as an error of `file` (whose text is `text`), with its line.
+fn locate(text: &str, file: &str, f: Finding) -> ScenarioError {
+    let line =
+        f.at.map_or(1, |at| line_of(text, field_offset(text, at, &f.field)));
+    ScenarioError::Invalid {
+        file: file.into(),
+        line,
+        field: f.field,
+        message: f.message,
+    }
+}
+
+/// Merges `over` into `base`: its keys win, tables in both merge recursively.
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (key, value) in over {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
+}
+
 fn positive(field: &str, v: f64) -> Result<(), Finding> {
     if v.is_finite() && v > 0.0 {
         Ok(())
@@ -963,6 +1030,73 @@ position = [-1.0, 0.0, 2.0]
         let text = format!("{MINIMAL}\n[[vehicles]]\nposition = [-2.0, 0.0, 2.0]\n");
         let e = err(&text);
         assert!(e.contains("attribute 3"), "{e}");
+    }
+
+    #[test]
+    fn a_vehicles_quadrotor_table_is_merged_over_the_scenarios() {
+        let text = MINIMAL.replace(
+            "[[vehicles]]\nposition = [-1.0, 0.0, 2.0]",
+            "[[vehicles]]\nposition = [-1.0, 0.0, 2.0]\n\
+             quadrotor = { mass = 0.6, controller = { max_tilt_deg = 30.0 } }",
+        ) + "\n[quadrotor]\nmass = 0.55\narm_length = 0.2\n\
+             [quadrotor.controller]\nmax_tilt_deg = 40.0\nvelocity_p_gain_xy = 3.0\n";
+        let s = Scenario::parse(&text, "s.toml").unwrap();
+        let own = s.quadrotor_table(1).unwrap();
+        assert_eq!(own["mass"].as_float(), Some(0.6));
+        assert_eq!(own["arm_length"].as_float(), Some(0.2));
+        let c = own["controller"].as_table().unwrap();
+        assert_eq!(c["max_tilt_deg"].as_float(), Some(30.0));
+        assert_eq!(c["velocity_p_gain_xy"].as_float(), Some(3.0));
+        // Vehicle 0 has none of its own: the scenario's table.
+        assert_eq!(
+            s.quadrotor_table(0).as_ref(),
+            s.quadrotor.as_ref().map(|t| t.get_ref())
+        );
+        // Neither: the defaults.
+        let plain = Scenario::parse(MINIMAL, "s.toml").unwrap();
+        assert!(plain.quadrotor_table(0).is_none());
+    }
+
+    #[test]
+    fn a_check_from_elsewhere_gets_the_vehicles_line() {
+        let text = MINIMAL.replace(
+            "[[vehicles]]\nposition = [-1.0, 0.0, 2.0]",
+            "[[vehicles]]\nposition = [-1.0, 0.0, 2.0]\nquadrotor = { mass = -0.6 }",
+        );
+        let e = Scenario::parse_with(&text, "s.toml", |s| {
+            let at = s.vehicles[1].span().start;
+            Err(finding(
+                "vehicles[1].quadrotor.mass",
+                Some(at),
+                "must be positive",
+            ))
+        })
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.starts_with("s.toml:17: `vehicles[1].quadrotor.mass`: must be positive"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn braking_defaults_follow_the_dynamics_and_are_checked() {
+        let s = Scenario::parse(MINIMAL, "s.toml").unwrap();
+        assert_eq!(s.los.braking(DynamicsKind::Kinematic), None);
+        assert_eq!(
+            s.los.braking(DynamicsKind::Quadrotor),
+            Some((QUADROTOR_BRAKE_ACCEL, QUADROTOR_RESPONSE_TIME))
+        );
+        let set = format!("{MINIMAL}\n[los]\nbrake_accel = 5.0\n");
+        let s = Scenario::parse(&set, "s.toml").unwrap();
+        assert_eq!(s.los.braking(DynamicsKind::Kinematic), Some((5.0, 0.0)));
+        let off = format!("{MINIMAL}\n[los]\nbrake_accel = inf\nresponse_time = 0.0\n");
+        let s = Scenario::parse(&off, "s.toml").unwrap();
+        assert_eq!(s.los.braking(DynamicsKind::Quadrotor), None);
+        let e = err(&format!("{MINIMAL}\n[los]\nbrake_accel = 0.0\n"));
+        assert!(e.contains("los.brake_accel"), "{e}");
+        let e = err(&format!("{MINIMAL}\n[los]\nresponse_time = -1.0\n"));
+        assert!(e.contains("los.response_time"), "{e}");
     }
 
     #[test]

@@ -112,21 +112,21 @@ impl Environment {
     }
 
     /// The downwash on every vehicle from every other one: `bodies[i]` is
-    /// vehicle i's (position, collective thrust), `None` when it is not in
-    /// the scene (it neither pushes nor is pushed). O(n²).
+    /// vehicle i's (position, collective thrust, parameters), `None` when it
+    /// is not in the scene (it neither pushes nor is pushed). The wake's
+    /// geometry is the upper vehicle's. O(n²).
     pub fn downwash(
         &self,
-        bodies: &[Option<(Vector3<f64>, f64)>],
-        params: &QuadrotorParams,
+        bodies: &[Option<(Vector3<f64>, f64, &QuadrotorParams)>],
     ) -> Vec<Vector3<f64>> {
         let mut out = vec![Vector3::zeros(); bodies.len()];
         let Some(wake) = &self.wake else {
             return out;
         };
         for (i, lower) in bodies.iter().enumerate() {
-            let Some((lower, _)) = lower else { continue };
+            let Some((lower, _, _)) = lower else { continue };
             for (j, upper) in bodies.iter().enumerate() {
-                if let (true, Some((upper, thrust))) = (i != j, upper) {
+                if let (true, Some((upper, thrust, params))) = (i != j, upper) {
                     out[i] += downwash_force(upper, lower, *thrust, params, wake);
                 }
             }
@@ -297,18 +297,18 @@ mod tests {
         let params = QuadrotorParams::default();
         let thrust = params.mass * crate::dynamics::quadrotor::GRAVITY;
         let bodies = [
-            Some((Vector3::new(0.0, 0.0, 2.5), thrust)),
-            Some((Vector3::new(0.05, 0.0, 2.0), thrust)),
-            Some((Vector3::new(3.0, 0.0, 2.0), thrust)),
+            Some((Vector3::new(0.0, 0.0, 2.5), thrust, &params)),
+            Some((Vector3::new(0.05, 0.0, 2.0), thrust, &params)),
+            Some((Vector3::new(3.0, 0.0, 2.0), thrust, &params)),
             None,
         ];
-        let off = Environment::new(&spec()).downwash(&bodies, &params);
+        let off = Environment::new(&spec()).downwash(&bodies);
         assert!(off.iter().all(|f| *f == Vector3::zeros()));
         let on = Environment::new(&EnvironmentSpec {
             downwash: true,
             ..spec()
         })
-        .downwash(&bodies, &params);
+        .downwash(&bodies);
         assert_eq!(on[0], Vector3::zeros());
         assert!(on[1].z < -0.1 && on[1].xy().norm() == 0.0, "{:?}", on[1]);
         assert_eq!(on[2], Vector3::zeros());

@@ -17,7 +17,9 @@ pub mod sim;
 pub mod stepper;
 
 /// What the world checks in a scenario before any process starts (the
-/// orchestrator calls it): the dynamics parameters.
-pub fn validate(s: &shared::scenario::Scenario) -> Result<(), String> {
-    sim::Sim::new(s).map(|_| ())
+/// orchestrator calls it, `Scenario::load_with`): every vehicle's dynamics
+/// parameters, the field and its place named. Checked whatever `dynamics`
+/// says, so a typo in a table the run does not use yet is found too.
+pub fn validate(s: &shared::scenario::Scenario) -> Result<(), shared::scenario::Finding> {
+    dynamics::all_params(s).map(|_| ())
 }

@@ -43,8 +43,9 @@ pub struct Sim {
     pub scene: Scene,
     pub lidar: Lidar,
     pub env: Environment,
-    /// The rigid-body parameters, when the vehicles are quadrotors.
-    pub quadrotor: Option<QuadrotorParams>,
+    /// Each vehicle's rigid-body parameters (by id), when they are
+    /// quadrotors.
+    pub quadrotor: Option<Vec<QuadrotorParams>>,
     pub radius: f64,
     pub dt: f64,
     pub step: u64,
@@ -56,9 +57,10 @@ impl Sim {
     /// The world of scenario `s`; fails on bad `[quadrotor]` parameters.
     pub fn new(s: &Scenario) -> Result<Self, String> {
         let params = match s.dynamics {
-            DynamicsKind::Quadrotor => {
-                Some(crate::dynamics::quadrotor_params(s.quadrotor.as_ref())?)
-            }
+            DynamicsKind::Quadrotor => Some(
+                crate::dynamics::all_params(s)
+                    .map_err(|f| format!("`{}`: {}", f.field, f.message))?,
+            ),
             DynamicsKind::Kinematic => None,
         };
         let obstacles: Vec<_> = s.obstacles.iter().map(|o| o.get_ref().clone()).collect();
@@ -68,7 +70,10 @@ impl Sim {
             .enumerate()
             .map(|(i, v)| Vehicle {
                 id: i as u32,
-                body: body(params.as_ref(), msg::v3(v.get_ref().position)),
+                body: body(
+                    params.as_ref().map(|p| &p[i]),
+                    msg::v3(v.get_ref().position),
+                ),
                 has_lidar: s.has_lidar(i as u32),
                 live: true,
                 crashed: false,
@@ -78,8 +83,13 @@ impl Sim {
             })
             .collect();
         // Whole physics periods per slice, so a slice never falls below one.
-        let slices = params.as_ref().map_or(1, |p| {
-            let slice = INTERACTION_PERIOD.max(1.0 / p.physics_rate_hz);
+        // The slowest physics rate among the vehicles sets the slice.
+        let slices = params.as_ref().map_or(1, |all| {
+            let slowest = all
+                .iter()
+                .map(|p| p.physics_rate_hz)
+                .fold(f64::INFINITY, f64::min);
+            let slice = INTERACTION_PERIOD.max(1.0 / slowest);
             (s.dt / slice).round().max(1.0) as u32
         });
         Ok(Self {
@@ -235,9 +245,10 @@ impl Sim {
                 let bodies: Vec<_> = self
                     .vehicles
                     .iter()
-                    .map(|v| (!v.crashed).then(|| (v.body.position(), v.body.thrust())))
+                    .zip(params)
+                    .map(|(v, p)| (!v.crashed).then(|| (v.body.position(), v.body.thrust(), p)))
                     .collect();
-                self.env.downwash(&bodies, params)
+                self.env.downwash(&bodies)
             }
             _ => vec![Vector3::zeros(); self.vehicles.len()],
         }
