@@ -108,10 +108,12 @@ pub struct Scenario {
     /// Formation-containment set-up, required by `method = "containment"`.
     #[serde(default)]
     pub containment: Option<crate::containment_spec::ContainmentSpec>,
-    /// Rigid-body parameters for `dynamics = "quadrotor"` (the world checks
-    /// them; see `world::dynamics::quadrotor_params`).
+    /// Rigid-body parameters for `dynamics = "quadrotor"`, for every vehicle
+    /// (each may override any of them in its own `quadrotor = { ... }`, see
+    /// [`Scenario::quadrotor_table`]). The world checks them before launch
+    /// (`world::validate`).
     #[serde(default)]
-    pub quadrotor: Option<toml::Table>,
+    pub quadrotor: Option<Spanned<toml::Table>>,
     /// Downwash, wind, sensor noise (all off by default).
     #[serde(default)]
     pub environment: EnvironmentSpec,
@@ -313,6 +315,43 @@ pub struct LosSpec {
     pub chokepoint_formation: Option<String>,
     /// A LiDAR return this close to a known vehicle is that vehicle.
     pub ignore_radius: f64,
+    /// Deceleration the agent counts on when it must stop relative to a
+    /// vehicle it yields to, m/s² (beyond the thesis: `agent::avoidance`
+    /// makes eq. 3.15-3.16 braking-aware with it). Unset: infinite
+    /// (the thesis's instant point) for `dynamics = "kinematic"`,
+    /// [`QUADROTOR_BRAKE_ACCEL`] for `"quadrotor"`. `inf` keeps the thesis
+    /// laws on any dynamics.
+    pub brake_accel: Option<f64>,
+    /// Time from a state sample until the vehicle starts braking on the
+    /// command computed from it, s: one control period plus the autopilot's
+    /// response. Unset: 0 (kinematic) or [`QUADROTOR_RESPONSE_TIME`].
+    pub response_time: Option<f64>,
+}
+
+/// Default `[los] brake_accel` on `dynamics = "quadrotor"`, m/s². Chosen for
+/// the default (Hummingbird) vehicle: its autopilot's 35° tilt limit gives
+/// at most g·tan 35° ≈ 6.9 m/s² horizontally, its velocity loop reaches
+/// that only after a while; 3 m/s² leaves margin for both.
+pub const QUADROTOR_BRAKE_ACCEL: f64 = 3.0;
+/// Default `[los] response_time` on `dynamics = "quadrotor"`, s: one 0.05 s
+/// control period plus the default velocity loop's time constant
+/// (1 / 3.5 s⁻¹ ≈ 0.29 s), rounded up.
+pub const QUADROTOR_RESPONSE_TIME: f64 = 0.35;
+
+impl LosSpec {
+    /// What the agent assumes about stopping on `dynamics`: `(brake_accel,
+    /// response_time)`, or `None` for the thesis's instant vehicle (infinite
+    /// deceleration, no lag), under which the avoidance laws are exactly
+    /// eq. 3.15-3.16.
+    pub fn braking(&self, dynamics: DynamicsKind) -> Option<(f64, f64)> {
+        let (accel, lag) = match dynamics {
+            DynamicsKind::Kinematic => (f64::INFINITY, 0.0),
+            DynamicsKind::Quadrotor => (QUADROTOR_BRAKE_ACCEL, QUADROTOR_RESPONSE_TIME),
+        };
+        let accel = self.brake_accel.unwrap_or(accel);
+        let lag = self.response_time.unwrap_or(lag);
+        (accel.is_finite() || lag > 0.0).then_some((accel, lag))
+    }
 }
 
 impl Default for LosSpec {
@@ -330,6 +369,8 @@ impl Default for LosSpec {
             formation: "spread".into(),
             chokepoint_formation: None,
             ignore_radius: 1.0,
+            brake_accel: None,
+            response_time: None,
         }
     }
 }
@@ -370,6 +411,12 @@ pub struct VehicleSpec {
     /// agents rank themselves by distance to the goal (listing A.2), which
     /// needs every agent to hear every other (`comms.graph = "all"`).
     pub attribute: Option<u32>,
+    /// This vehicle's own rigid-body parameters (`dynamics = "quadrotor"`),
+    /// merged key by key over the scenario's `[quadrotor]`, sub-tables such
+    /// as `controller` too: `quadrotor = { mass = 0.6, controller = {
+    /// max_tilt_deg = 30.0 } }`. Errors name `vehicles[i].quadrotor.<field>`.
+    #[serde(default)]
+    pub quadrotor: Option<toml::Table>,
 }
 
 /// A box obstacle: its centre, size and yaw.
@@ -441,6 +488,48 @@ impl Scenario {
         Self::parse(&text, &file)
     }
 
+    /// [`Scenario::load`] plus the checks of another crate (the world's:
+    /// `world::validate`), whose findings get the file and line too.
+    pub fn load_with(
+        path: &Path,
+        check: impl Fn(&Scenario) -> Result<(), Finding>,
+    ) -> Result<Self, ScenarioError> {
+        let file = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
+            file: file.clone(),
+            source,
+        })?;
+        Self::parse_with(&text, &file, check)
+    }
+
+    /// [`Scenario::parse`] plus `check`.
+    pub fn parse_with(
+        text: &str,
+        file: &str,
+        check: impl Fn(&Scenario) -> Result<(), Finding>,
+    ) -> Result<Self, ScenarioError> {
+        let scenario = Self::parse(text, file)?;
+        check(&scenario).map_err(|f| locate(text, file, f))?;
+        Ok(scenario)
+    }
+
+    /// The rigid-body parameter table of vehicle `i`: the scenario's
+    /// `[quadrotor]` with the vehicle's own `quadrotor` merged over it (a key
+    /// the vehicle gives wins; sub-tables merge key by key). `None`: neither
+    /// gives any, the defaults apply.
+    pub fn quadrotor_table(&self, i: usize) -> Option<toml::Table> {
+        let common = self.quadrotor.as_ref().map(|t| t.get_ref().clone());
+        let own = self.vehicles.get(i)?.get_ref().quadrotor.clone();
+        match (common, own) {
+            (None, None) => None,
+            (Some(t), None) | (None, Some(t)) => Some(t),
+            (Some(mut base), Some(over)) => {
+                merge(&mut base, over);
+                Some(base)
+            }
+        }
+    }
+
     /// Parses and validates scenario `text`; `file` names it in errors.
     pub fn parse(text: &str, file: &str) -> Result<Self, ScenarioError> {
         let scenario: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
@@ -448,14 +537,7 @@ impl Scenario {
             message: e.to_string().trim_end().to_string(),
         })?;
         if let Err(f) = scenario.validate() {
-            let line =
-                f.at.map_or(1, |at| line_of(text, field_offset(text, at, &f.field)));
-            return Err(ScenarioError::Invalid {
-                file: file.into(),
-                line,
-                field: f.field,
-                message: f.message,
-            });
+            return Err(locate(text, file, f));
         }
         Ok(scenario)
     }
@@ -512,6 +594,24 @@ impl Scenario {
         }
         finite("los.k0", l.k0)?;
         finite("los.k_p", l.k_p)?;
+        if let Some(a) = l.brake_accel
+            && (a.is_nan() || a <= 0.0)
+        {
+            return Err(finding(
+                "los.brake_accel",
+                None,
+                format!("must be a positive number (or inf), got {a}"),
+            ));
+        }
+        if let Some(t) = l.response_time
+            && (!t.is_finite() || t < 0.0)
+        {
+            return Err(finding(
+                "los.response_time",
+                None,
+                format!("must be a finite number >= 0, got {t}"),
+            ));
+        }
         if self.max_steps == 0 {
             return Err(finding("max_steps", None, "must be at least 1"));
         }
@@ -842,6 +942,30 @@ impl Scenario {
     }
 }
 
+/// `f` as an error of `file` (whose text is `text`), with its line.
+fn locate(text: &str, file: &str, f: Finding) -> ScenarioError {
+    let line =
+        f.at.map_or(1, |at| line_of(text, field_offset(text, at, &f.field)));
+    ScenarioError::Invalid {
+        file: file.into(),
+        line,
+        field: f.field,
+        message: f.message,
+    }
+}
+
+/// Merges `over` into `base`: its keys win, tables in both merge recursively.
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (key, value) in over {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
+}
+
 fn positive(field: &str, v: f64) -> Result<(), Finding> {
     if v.is_finite() && v > 0.0 {
         Ok(())
@@ -1010,6 +1134,73 @@ position = [-1.0, 0.0, 2.0]
         let text = format!("{MINIMAL}\n[[vehicles]]\nposition = [-2.0, 0.0, 2.0]\n");
         let e = err(&text);
         assert!(e.contains("attribute 3"), "{e}");
+    }
+
+    #[test]
+    fn a_vehicles_quadrotor_table_is_merged_over_the_scenarios() {
+        let text = MINIMAL.replace(
+            "[[vehicles]]\nposition = [-1.0, 0.0, 2.0]",
+            "[[vehicles]]\nposition = [-1.0, 0.0, 2.0]\n\
+             quadrotor = { mass = 0.6, controller = { max_tilt_deg = 30.0 } }",
+        ) + "\n[quadrotor]\nmass = 0.55\narm_length = 0.2\n\
+             [quadrotor.controller]\nmax_tilt_deg = 40.0\nvelocity_p_gain_xy = 3.0\n";
+        let s = Scenario::parse(&text, "s.toml").unwrap();
+        let own = s.quadrotor_table(1).unwrap();
+        assert_eq!(own["mass"].as_float(), Some(0.6));
+        assert_eq!(own["arm_length"].as_float(), Some(0.2));
+        let c = own["controller"].as_table().unwrap();
+        assert_eq!(c["max_tilt_deg"].as_float(), Some(30.0));
+        assert_eq!(c["velocity_p_gain_xy"].as_float(), Some(3.0));
+        // Vehicle 0 has none of its own: the scenario's table.
+        assert_eq!(
+            s.quadrotor_table(0).as_ref(),
+            s.quadrotor.as_ref().map(|t| t.get_ref())
+        );
+        // Neither: the defaults.
+        let plain = Scenario::parse(MINIMAL, "s.toml").unwrap();
+        assert!(plain.quadrotor_table(0).is_none());
+    }
+
+    #[test]
+    fn a_check_from_elsewhere_gets_the_vehicles_line() {
+        let text = MINIMAL.replace(
+            "[[vehicles]]\nposition = [-1.0, 0.0, 2.0]",
+            "[[vehicles]]\nposition = [-1.0, 0.0, 2.0]\nquadrotor = { mass = -0.6 }",
+        );
+        let e = Scenario::parse_with(&text, "s.toml", |s| {
+            let at = s.vehicles[1].span().start;
+            Err(finding(
+                "vehicles[1].quadrotor.mass",
+                Some(at),
+                "must be positive",
+            ))
+        })
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.starts_with("s.toml:17: `vehicles[1].quadrotor.mass`: must be positive"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn braking_defaults_follow_the_dynamics_and_are_checked() {
+        let s = Scenario::parse(MINIMAL, "s.toml").unwrap();
+        assert_eq!(s.los.braking(DynamicsKind::Kinematic), None);
+        assert_eq!(
+            s.los.braking(DynamicsKind::Quadrotor),
+            Some((QUADROTOR_BRAKE_ACCEL, QUADROTOR_RESPONSE_TIME))
+        );
+        let set = format!("{MINIMAL}\n[los]\nbrake_accel = 5.0\n");
+        let s = Scenario::parse(&set, "s.toml").unwrap();
+        assert_eq!(s.los.braking(DynamicsKind::Kinematic), Some((5.0, 0.0)));
+        let off = format!("{MINIMAL}\n[los]\nbrake_accel = inf\nresponse_time = 0.0\n");
+        let s = Scenario::parse(&off, "s.toml").unwrap();
+        assert_eq!(s.los.braking(DynamicsKind::Quadrotor), None);
+        let e = err(&format!("{MINIMAL}\n[los]\nbrake_accel = 0.0\n"));
+        assert!(e.contains("los.brake_accel"), "{e}");
+        let e = err(&format!("{MINIMAL}\n[los]\nresponse_time = -1.0\n"));
+        assert!(e.contains("los.response_time"), "{e}");
     }
 
     #[test]
