@@ -1067,7 +1067,7 @@ position = [-1.0, 0.0, 2.0]
         let e = err(&with("attribute = 1", ""));
         assert!(
             e.contains("vehicles[1].attribute")
-                && e.contains("line 17")
+                && e.contains("s.toml:16:")
                 && e.contains("every vehicle or to none"),
             "{e}"
         );
