@@ -219,10 +219,17 @@ fn rays_per_second(name: &str, planar: bool) -> Result<(f64, f64)> {
         let shift = Vector3::new(10.0 * k as f64 / scans as f64, 0.0, 0.0);
         let p = start[0] + shift;
         let others: Vec<Vector3<f64>> = start[1..].iter().map(|q| q + shift).collect();
+        let view = world::lidar::View {
+            scene: &scene,
+            position: p,
+            yaw: 0.0,
+            others: &others,
+            radius: s.collision_radius,
+        };
         if planar {
-            lidar.scan(&scene, &p, 0.0, &others, s.collision_radius, &mut out);
+            lidar.scan(&view, &mut out);
         } else {
-            lidar.scan_3d(&scene, &p, 0.0, &others, s.collision_radius, &mut out);
+            lidar.scan_3d(&view, &mut out);
         }
     }
     let secs = started.elapsed().as_secs_f64();

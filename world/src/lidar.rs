@@ -18,6 +18,17 @@ use std::f64::consts::{PI, TAU};
 use crate::scene::{Scene, vec};
 use crate::section::disc;
 
+/// What a scan looks at: the scene and the other vehicles (spheres of
+/// `radius` at their centres) from a body at `position` with `yaw`.
+#[derive(Clone, Copy)]
+pub struct View<'a> {
+    pub scene: &'a Scene,
+    pub position: Vector3<f64>,
+    pub yaw: f64,
+    pub others: &'a [Vector3<f64>],
+    pub radius: f64,
+}
+
 /// Scanner geometry.
 #[derive(Debug, Clone)]
 pub struct Lidar {
@@ -89,22 +100,20 @@ impl Lidar {
         })
     }
 
-    /// Scans from a body at `p` with yaw `yaw` into `out` (max range = no hit).
-    /// `others` are the other vehicles' centres, spheres of `radius`.
-    pub fn scan(
-        &self,
-        scene: &Scene,
-        p: &Vector3<f64>,
-        yaw: f64,
-        others: &[Vector3<f64>],
-        radius: f64,
-        out: &mut [[f32; MAX_BEAMS]; SCANNERS],
-    ) {
+    /// Scans `view` into `out` (max range = no hit).
+    pub fn scan(&self, view: &View, out: &mut [[f32; MAX_BEAMS]; SCANNERS]) {
+        let View {
+            scene,
+            position: p,
+            yaw,
+            others,
+            radius,
+        } = *view;
         let max = self.max_range as f64;
         for (s, ranges) in out.iter_mut().enumerate() {
             let ranges = &mut ranges[..self.beams];
             ranges.fill(self.max_range);
-            let (origin, first) = self.mount(s, p, yaw);
+            let (origin, first) = self.mount(s, &p, yaw);
             let o = origin.xy();
             let (s0, c0) = first.sin_cos();
             let shapes = scene
@@ -132,18 +141,17 @@ impl Lidar {
     /// The same scan cast with parry3d against the 3-D shapes: spheres for
     /// the vehicles, the scene's compound (with its BVH) for the boxes. The
     /// reference for [`Lidar::scan`]'s tests and the bench's comparison.
-    pub fn scan_3d(
-        &self,
-        scene: &Scene,
-        p: &Vector3<f64>,
-        yaw: f64,
-        others: &[Vector3<f64>],
-        radius: f64,
-        out: &mut [[f32; MAX_BEAMS]; SCANNERS],
-    ) {
+    pub fn scan_3d(&self, view: &View, out: &mut [[f32; MAX_BEAMS]; SCANNERS]) {
+        let View {
+            scene,
+            position: p,
+            yaw,
+            others,
+            radius,
+        } = *view;
         let ball = Ball::new(radius as f32);
         for (s, ranges) in out.iter_mut().enumerate() {
-            let (origin, first) = self.mount(s, p, yaw);
+            let (origin, first) = self.mount(s, &p, yaw);
             let near: Vec<Pose> = others
                 .iter()
                 .filter(|q| {
@@ -211,14 +219,14 @@ mod tests {
 
     fn scan(scene: &Scene, others: &[Vector3<f64>]) -> Box<[[f32; MAX_BEAMS]; SCANNERS]> {
         let mut out = Box::new([[0.0; MAX_BEAMS]; SCANNERS]);
-        lidar().scan(
+        let view = View {
             scene,
-            &Vector3::new(0.0, 0.0, 2.0),
-            0.0,
+            position: Vector3::new(0.0, 0.0, 2.0),
+            yaw: 0.0,
             others,
-            0.15,
-            &mut out,
-        );
+            radius: 0.15,
+        };
+        lidar().scan(&view, &mut out);
         out
     }
 
@@ -287,8 +295,15 @@ mod tests {
                 2.0,
             );
             let yaw = rng.random_range(-PI..PI);
-            lidar.scan(&scene, &p, yaw, &others, 0.15, &mut fast);
-            lidar.scan_3d(&scene, &p, yaw, &others, 0.15, &mut reference);
+            let view = View {
+                scene: &scene,
+                position: p,
+                yaw,
+                others: &others,
+                radius: 0.15,
+            };
+            lidar.scan(&view, &mut fast);
+            lidar.scan_3d(&view, &mut reference);
             for s in 0..SCANNERS {
                 for k in 0..lidar.beams() {
                     let (a, b) = (fast[s][k], reference[s][k]);

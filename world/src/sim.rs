@@ -151,9 +151,14 @@ impl Sim {
         out.id = v.id;
         out.beams = self.lidar.beams() as u32;
         out.max_range = self.lidar.max_range();
-        let p = v.body.position();
-        self.lidar
-            .scan(&self.scene, &p, yaw, &others, self.radius, &mut out.ranges);
+        let view = crate::lidar::View {
+            scene: &self.scene,
+            position: v.body.position(),
+            yaw,
+            others: &others,
+            radius: self.radius,
+        };
+        self.lidar.scan(&view, &mut out.ranges);
         if let Some((std, mut rng)) = self.env.range_noise(self.step, v.id) {
             let beams = self.lidar.beams();
             for ranges in out.ranges.iter_mut() {
