@@ -80,6 +80,8 @@ fn main() -> Result<()> {
         term,
     );
     pilot.channel = agent::channel::Channel::new(scenario.channel_faults(id), clock);
+    // Late: a whole beacon period missed, beyond the step's own jitter.
+    pilot.late_after = Duration::from_secs_f64(2.0 * scenario.dt).max(pilot.late_after);
     if args.profile.is_some() {
         pilot.profile = Some(agent::profile::Profile::default());
     }

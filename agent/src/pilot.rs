@@ -60,6 +60,15 @@ pub struct Pilot<'a> {
     pub profile: Option<Profile>,
     /// The last beacon sent: repeated with `SIGNING_OFF` on the way out.
     last_beacon: Option<Beacon>,
+    /// Real time: a neighbour not heard for this long is late (it missed a
+    /// beacon), and worth a liveness check.
+    pub late_after: Duration,
+    /// A wait reported a signalled death not yet looked into.
+    peer_died: bool,
+    /// When the agent last listed the nodes, and whether that listing left
+    /// someone unconfirmed.
+    looked: Instant,
+    unsure: bool,
 }
 
 type Flow<T> = Result<T, Outcome>;
@@ -95,7 +104,33 @@ impl<'a> Pilot<'a> {
             channel: Channel::default(),
             profile: None,
             last_beacon: None,
+            late_after: SLICE,
+            peer_died: false,
+            looked: Instant::now(),
+            unsure: false,
         }
+    }
+
+    /// Waits one slice, noting a signalled death for the next check.
+    fn wait(&mut self) -> Wake {
+        let woke = self.link.wait(SLICE);
+        self.peer_died |= woke == Wake::PeerDied;
+        woke
+    }
+
+    /// Which of `suspects` are dead, if a listing is due: after a signalled
+    /// death, to confirm the last one, or once per [`SUSPECT_AFTER`] at
+    /// most (a listing reads a file per node of the run).
+    fn dead_among(&mut self, suspects: &[u32]) -> Vec<u32> {
+        let due = self.peer_died || self.unsure || self.looked.elapsed() >= SUSPECT_AFTER;
+        if suspects.is_empty() || !due {
+            return Vec::new();
+        }
+        self.peer_died = false;
+        self.looked = Instant::now();
+        let health = self.link.health(suspects);
+        self.unsure = health.unsure;
+        health.dead_neighbours
     }
 
     /// Announces readiness, waits for the mission and the start, then flies
@@ -245,7 +280,7 @@ impl<'a> Pilot<'a> {
             }
             // The world's death reaches us as the orchestrator's stop, or
             // as a signalled death; only a long silence makes us look.
-            let woke = self.link.wait(SLICE);
+            let woke = self.wait();
             let long_silence =
                 silent_since.elapsed() >= self.vehicle_timeout && looked.elapsed() >= SUSPECT_AFTER;
             if woke == Wake::PeerDied || long_silence {
@@ -315,22 +350,23 @@ impl<'a> Pilot<'a> {
                 })
                 .collect();
             self.mark_lost(&silent, step, "beacon silent");
-            // A neighbour late by more than a slice may be dead: iceoryx2
-            // knows at once, without waiting for the silence timeout.
+            // A neighbour that missed a beacon may be dead: iceoryx2 knows
+            // at once, without waiting for the silence timeout.
             let late: Vec<u32> = self
                 .neighbours
                 .expected()
                 .filter(|j| !self.neighbours.is_lost(*j))
-                .filter(|j| self.heard_at.get(j).is_some_and(|t| t.elapsed() > SLICE))
+                .filter(|j| {
+                    self.heard_at
+                        .get(j)
+                        .is_some_and(|t| t.elapsed() > self.late_after)
+                })
                 .collect();
-            if !late.is_empty() {
-                let dead = self.link.health(&late).dead_neighbours;
-                self.mark_lost(&dead, step, "node dead");
-            }
+            let dead = self.dead_among(&late);
+            self.mark_lost(&dead, step, "node dead");
             return Ok(());
         }
         let waiting_since = Instant::now();
-        let mut recheck = false;
         loop {
             self.take_beacons();
             let missing = self.neighbours.missing(step);
@@ -338,13 +374,17 @@ impl<'a> Pilot<'a> {
                 return Ok(());
             }
             self.check_control()?;
-            let woke = self.link.wait(SLICE);
-            let stalled = woke == Wake::Timeout && waiting_since.elapsed() >= SUSPECT_AFTER;
-            if woke == Wake::PeerDied || stalled || (recheck && woke == Wake::Timeout) {
-                let health = self.link.health(&missing);
-                self.mark_lost(&health.dead_neighbours, step, "node dead");
-                recheck = health.unsure;
+            // Slow is not dead: only a signalled death, or a neighbour that
+            // keeps us waiting past SUSPECT_AFTER, is looked into.
+            let woke = self.wait();
+            if woke == Wake::Timeout && waiting_since.elapsed() < SUSPECT_AFTER && !self.unsure {
+                continue;
             }
+            if woke == Wake::Message && !self.peer_died {
+                continue;
+            }
+            let dead = self.dead_among(&missing);
+            self.mark_lost(&dead, step, "node dead");
         }
     }
 }

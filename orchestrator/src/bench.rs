@@ -54,10 +54,12 @@ pub fn generated_swarm(n: usize) -> String {
             "[[vehicles]]\nposition = [{x}, {y}, 2.0]\nlidar = false\nattribute = {a}\n"
         );
     }
+    // Eight nearest, or everyone in a swarm too small to have eight others.
+    let k = 8.min(n - 1);
     format!(
         "name = \"grid-{n}\"\nmethod = \"los\"\ndt = 0.05\nspeed = 1.0\nmax_steps = 200\n\
          goals = [[{}, {}, 2.0]]\n\n[los]\nk_s = 0.05\navoidance = false\nformation = \"grid\"\n\n\
-         [comms]\ngraph = {{ k-nearest = 8 }}\n\n[[formations]]\nname = \"grid\"\nslots = [\n{slots}]\n\n{vehicles}",
+         [comms]\ngraph = {{ k-nearest = {k} }}\n\n[[formations]]\nname = \"grid\"\nslots = [\n{slots}]\n\n{vehicles}",
         goal.0, goal.1
     )
 }
