@@ -142,17 +142,12 @@ impl Lidar {
     /// the vehicles, the scene's compound (with its BVH) for the boxes. The
     /// reference for [`Lidar::scan`]'s tests and the bench's comparison.
     pub fn scan_3d(&self, view: &View, out: &mut [[f32; MAX_BEAMS]; SCANNERS]) {
-        let View {
-            scene,
-            position: p,
-            yaw,
-            others,
-            radius,
-        } = *view;
+        let radius = view.radius;
         let ball = Ball::new(radius as f32);
         for (s, ranges) in out.iter_mut().enumerate() {
-            let (origin, first) = self.mount(s, &p, yaw);
-            let near: Vec<Pose> = others
+            let (origin, first) = self.mount(s, &view.position, view.yaw);
+            let near: Vec<Pose> = view
+                .others
                 .iter()
                 .filter(|q| {
                     (q.z - origin.z).abs() < radius
@@ -167,7 +162,7 @@ impl Lidar {
                 *r = near
                     .iter()
                     .filter_map(|pose| ball.cast_ray(pose, &ray, self.max_range, true))
-                    .chain(scene.cast(&ray, self.max_range))
+                    .chain(view.scene.cast(&ray, self.max_range))
                     .fold(self.max_range, f32::min);
             }
         }
