@@ -69,6 +69,29 @@ pub struct Run {
 }
 
 impl Run {
+    /// The run a finished `orchestrator up` left in `dir`.
+    fn load(dir: PathBuf, output: Output) -> Self {
+        let summary_text = std::fs::read_to_string(dir.join("summary.json")).unwrap_or_else(|_| {
+            panic!(
+                "no summary.json in {}\nstdout:\n{}\nstderr:\n{}",
+                dir.display(),
+                String::from_utf8_lossy(&output.stdout),
+                String::from_utf8_lossy(&output.stderr)
+            )
+        });
+        let rows = csv::Reader::from_path(dir.join("trace.csv"))
+            .unwrap()
+            .deserialize()
+            .collect::<Result<Vec<Row>, _>>()
+            .unwrap();
+        Run {
+            summary: serde_json::from_str(&summary_text).unwrap(),
+            dir,
+            output,
+            rows,
+        }
+    }
+
     pub fn outcome(&self) -> &str {
         self.summary["outcome"].as_str().unwrap_or("")
     }
@@ -132,25 +155,7 @@ pub fn up(scenario: &str, name: &str, extra: &[&str]) -> Run {
     let mut args = vec!["up", scenario, "--out", &d];
     args.extend_from_slice(extra);
     let output = orchestrator(&args);
-    let summary_text = std::fs::read_to_string(dir.join("summary.json")).unwrap_or_else(|_| {
-        panic!(
-            "no summary.json in {d}\nstdout:\n{}\nstderr:\n{}",
-            String::from_utf8_lossy(&output.stdout),
-            String::from_utf8_lossy(&output.stderr)
-        )
-    });
-    let summary = serde_json::from_str(&summary_text).unwrap();
-    let rows = csv::Reader::from_path(dir.join("trace.csv"))
-        .unwrap()
-        .deserialize()
-        .collect::<Result<Vec<Row>, _>>()
-        .unwrap();
-    Run {
-        dir,
-        output,
-        summary,
-        rows,
-    }
+    Run::load(dir, output)
 }
 
 /// Whether a process with `pid` still exists (zombies count as gone).
@@ -218,24 +223,7 @@ pub fn spawn_up(scenario: &str, name: &str, extra: &[&str]) -> (std::process::Ch
 /// Waits for a background `up` and reads its run directory.
 pub fn finish(child: std::process::Child, dir: PathBuf) -> Run {
     let output = child.wait_with_output().unwrap();
-    let summary_text = std::fs::read_to_string(dir.join("summary.json")).unwrap_or_else(|_| {
-        panic!(
-            "no summary.json in {}: {}",
-            dir.display(),
-            String::from_utf8_lossy(&output.stderr)
-        )
-    });
-    let rows = csv::Reader::from_path(dir.join("trace.csv"))
-        .unwrap()
-        .deserialize()
-        .collect::<Result<Vec<Row>, _>>()
-        .unwrap();
-    Run {
-        summary: serde_json::from_str(&summary_text).unwrap(),
-        dir,
-        output,
-        rows,
-    }
+    Run::load(dir, output)
 }
 
 /// `orchestrator ls --json`: the runs flying now.

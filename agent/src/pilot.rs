@@ -377,14 +377,12 @@ impl<'a> Pilot<'a> {
             // Slow is not dead: only a signalled death, or a neighbour that
             // keeps us waiting past SUSPECT_AFTER, is looked into.
             let woke = self.wait();
-            if woke == Wake::Timeout && waiting_since.elapsed() < SUSPECT_AFTER && !self.unsure {
-                continue;
+            let stalled =
+                woke == Wake::Timeout && (self.unsure || waiting_since.elapsed() >= SUSPECT_AFTER);
+            if stalled || self.peer_died {
+                let dead = self.dead_among(&missing);
+                self.mark_lost(&dead, step, "node dead");
             }
-            if woke == Wake::Message && !self.peer_died {
-                continue;
-            }
-            let dead = self.dead_among(&missing);
-            self.mark_lost(&dead, step, "node dead");
         }
     }
 }

@@ -121,9 +121,10 @@ impl Lidar {
                 .iter()
                 .filter_map(|f| f.at(origin.z))
                 .chain(others.iter().filter_map(|q| disc(q, radius, origin.z)))
-                .filter(|shape| shape.distance(&o) <= max);
-            for shape in shapes {
-                if shape.distance(&o) == 0.0 {
+                .map(|shape| (shape.distance(&o), shape))
+                .filter(|(d, _)| *d <= max);
+            for (distance, shape) in shapes {
+                if distance == 0.0 {
                     ranges.fill(0.0); // inside a solid: every beam at 0
                     break;
                 }

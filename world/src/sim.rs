@@ -140,11 +140,13 @@ impl Sim {
     /// Vehicle `i`'s LiDAR scan at the current step into `out`.
     pub fn scan(&self, i: usize, out: &mut LidarScan) {
         let v = &self.vehicles[i];
+        // The other vehicles in the scene, in one pass (no per-id list first).
         let others: Vec<Vector3<f64>> = self
-            .present()
-            .into_iter()
+            .vehicles
+            .iter()
             .enumerate()
-            .filter_map(|(j, p)| p.filter(|_| j != i))
+            .filter(|(j, o)| *j != i && !o.crashed)
+            .map(|(_, o)| o.body.position())
             .collect();
         let yaw = v.body.attitude().euler_angles().2;
         out.stamp = msg::Stamp::now(self.step);
