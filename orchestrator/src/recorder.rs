@@ -30,6 +30,8 @@ struct AgentTrack {
     max_error: f64,
     final_error: f64,
     live: bool,
+    /// The vehicle is down (crashed, or its agent lost).
+    down: bool,
     collided: bool,
 }
 
@@ -202,6 +204,10 @@ impl Recorder {
         for r in records {
             let live = r.flags & RecordFlags::LIVE != 0;
             let a = &mut self.agents[r.id as usize];
+            // A vehicle that is down is out of the mission even while its
+            // agent still takes part in the lock-step: the survivors'
+            // verdict never waits on it.
+            a.down = r.flags & RecordFlags::CRASHED != 0;
             if a.live && !live {
                 self.events.push(Event {
                     step: k,
@@ -241,7 +247,7 @@ impl Recorder {
     fn living_beacons(&self) -> impl Iterator<Item = &Beacon> {
         self.agents
             .iter()
-            .filter(|a| a.live)
+            .filter(|a| a.live && !a.down)
             .filter_map(|a| a.used.as_ref())
     }
 
@@ -263,7 +269,12 @@ impl Recorder {
         if self.method != Method::Los {
             return None;
         }
-        self.living_beacons().find(|b| b.attribute == 1).copied()
+        // A vehicle lost this step may still claim 1 in its last beacon:
+        // the freshest claim is the leader's.
+        self.living_beacons()
+            .filter(|b| b.attribute == 1)
+            .max_by_key(|b| b.stamp.step)
+            .copied()
     }
 
     fn note_attribute_change(
@@ -277,6 +288,7 @@ impl Recorder {
         for (a, prev) in self.agents.iter().zip(previous) {
             if let (Some(now), Some(prev)) = (a.used, prev)
                 && now.attribute != prev.attribute
+                && prev.attribute != 0
                 && now.stamp.step > prev.stamp.step
             {
                 changes.insert(now.id, [prev.attribute, now.attribute]);
@@ -362,8 +374,11 @@ impl Recorder {
         }
         let living: Vec<&Beacon> = self.living_beacons().collect();
         let any_live = records.iter().any(|r| r.flags & RecordFlags::LIVE != 0);
+        let any_flying = self.agents.iter().any(|a| a.live && !a.down);
         let verdict = if !any_live {
             Some(Verdict::Failed("every agent was lost".into()))
+        } else if !any_flying {
+            Some(Verdict::Failed("every vehicle is down".into()))
         } else if let Some(b) = living.iter().find(|b| b.flags & BeaconFlags::FAILED != 0) {
             Some(Verdict::Failed(give_up_reason(b)))
         } else if !living.is_empty()
@@ -380,6 +395,49 @@ impl Recorder {
             None
         };
         self.verdict = verdict.map(|v| (k, v));
+    }
+
+    /// The run's outcome as summary.json states it: `completed`, or
+    /// `failed: <reason>`; a run with a collision fails, naming the first
+    /// one (who, with whom, when) and the loss that preceded it.
+    pub fn outcome(&self, verdict: &Verdict) -> String {
+        let collision = self.collision_note();
+        match (verdict, collision) {
+            (Verdict::Completed, None) => "completed".into(),
+            (Verdict::Completed, Some(c)) => format!("failed: {c}"),
+            (Verdict::Failed(why), None) => format!("failed: {why}"),
+            (Verdict::Failed(why), Some(c)) => format!("failed: {why}; {c}"),
+        }
+    }
+
+    /// "vehicles 5 and 6 collided at step 258, after agent 0 was lost at
+    /// step 41 (and 1 more collision)".
+    fn collision_note(&self) -> Option<String> {
+        let first = self.collisions.first()?;
+        let what = match first.with.parse::<u32>() {
+            Ok(j) => format!("vehicles {} and {j} collided", first.vehicle),
+            Err(_) => format!("vehicle {} hit an obstacle", first.vehicle),
+        };
+        let partner = |c: &Collision| {
+            c.with == first.vehicle.to_string() && first.with == c.vehicle.to_string()
+        };
+        let more = self.collisions[1..]
+            .iter()
+            .filter(|c| !(c.step == first.step && partner(c)))
+            .count();
+        let loss = self.events.iter().rev().find_map(|e| match e.kind {
+            EventKind::AgentLost { id } if e.step <= first.step => Some((id, e.step)),
+            _ => None,
+        });
+        let mut note = format!("{what} at step {}", first.step);
+        if let Some((id, step)) = loss {
+            note += &format!(", after agent {id} was lost at step {step}");
+        }
+        if more > 0 {
+            let s = if more == 1 { "" } else { "s" };
+            note += &format!(" (and {more} more collision{s})");
+        }
+        Some(note)
     }
 
     /// Beacons discarded by all agents, from their latest beacons.
@@ -472,6 +530,76 @@ mod tests {
         let json = serde_json::to_value(&e).unwrap();
         assert_eq!(json["leader"], 1);
         assert_eq!(json["leader_command_sent_ns"], 101);
+    }
+
+    /// Vehicle 0 is lost at step 2, vehicles 1 and 2 collide at step 4 and
+    /// vehicle 3 finishes the mission at step 6.
+    #[test]
+    fn a_run_with_a_crash_ends_when_the_survivors_are_done_and_names_it() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut rec = Recorder::new(dir.path(), Method::Los, 4, Vec::new(), 1000, 1).unwrap();
+        for step in 0..12 {
+            let mut f = frame(step, 4);
+            if step >= 2 {
+                f.records[0].flags = RecordFlags::CRASHED;
+            }
+            if step >= 4 {
+                for (i, j) in [(1, 2), (2, 1)] {
+                    f.records[i].flags |= RecordFlags::CRASHED;
+                    f.records[i].contact = if step == 4 { j } else { msg::CONTACT_NONE };
+                }
+            }
+            for id in 0..4 {
+                let done = id == 3 && step >= 6;
+                rec.beacon(Beacon {
+                    stamp: stamp(step),
+                    id,
+                    attribute: id + 1,
+                    goal_index: u32::from(done),
+                    flags: if done { BeaconFlags::DONE } else { 0 },
+                    ..Default::default()
+                });
+            }
+            rec.frame(f).unwrap();
+        }
+        let (at, verdict) = rec.verdict.clone().expect("a verdict before max_steps");
+        assert!(at <= 7, "verdict at step {at}");
+        assert_eq!(
+            rec.outcome(&verdict),
+            "failed: vehicles 1 and 2 collided at step 4, after agent 0 was lost at step 2"
+        );
+        let failed = Verdict::Failed("agent 3 gave up: fewer than 3 leaders are left".into());
+        assert!(rec.outcome(&failed).starts_with("failed: agent 3 gave up: fewer than 3 leaders are left; vehicles 1 and 2 collided at step 4"));
+    }
+
+    #[test]
+    fn a_run_whose_every_vehicle_is_down_fails_at_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut rec = Recorder::new(dir.path(), Method::Los, 2, Vec::new(), 1000, 1).unwrap();
+        for step in 0..6 {
+            let mut f = frame(step, 2);
+            if step >= 2 {
+                f.records[0].flags |= RecordFlags::CRASHED;
+                f.records[1].flags |= RecordFlags::CRASHED;
+                f.records[0].contact = if step == 2 { 1 } else { msg::CONTACT_NONE };
+                f.records[1].contact = if step == 2 { 0 } else { msg::CONTACT_NONE };
+            }
+            for id in 0..2 {
+                rec.beacon(Beacon {
+                    stamp: stamp(step),
+                    id,
+                    attribute: id + 1,
+                    ..Default::default()
+                });
+            }
+            rec.frame(f).unwrap();
+        }
+        let (at, verdict) = rec.verdict.clone().expect("a verdict");
+        assert!(at <= 3, "verdict at step {at}");
+        assert_eq!(
+            rec.outcome(&verdict),
+            "failed: every vehicle is down; vehicles 0 and 1 collided at step 2"
+        );
     }
 
     #[test]

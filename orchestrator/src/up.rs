@@ -397,13 +397,7 @@ impl Run {
                 }
             })
             .collect();
-        let mut outcome = match verdict {
-            Verdict::Completed => "completed".to_string(),
-            Verdict::Failed(why) => format!("failed: {why}"),
-        };
-        if outcome == "completed" && !rec.collisions.is_empty() {
-            outcome = format!("failed: {} collision(s)", rec.collisions.len());
-        }
+        let outcome = rec.outcome(&verdict);
         Summary {
             scenario: self.scenario.name.clone(),
             outcome,
