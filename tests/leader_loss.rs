@@ -37,6 +37,11 @@ fn assert_clean_pass(run: &Run, goals: u64) {
     assert_eq!(run.summary["assignment_disagreements"], 0);
 }
 
+/// Attribute of each vehicle at step `k`, by id.
+fn attributes_at(run: &Run, k: u64) -> Vec<(u32, u32)> {
+    run.at(k).iter().map(|r| (r.id, r.attribute)).collect()
+}
+
 #[test]
 fn los_leader_killed_at_step_60_is_replaced_within_3_steps() {
     let file = scenario_with(
@@ -53,6 +58,21 @@ fn los_leader_killed_at_step_60_is_replaced_within_3_steps() {
         "new leader at step {change}, lost at {lost}"
     );
     assert_ne!(leader, 0);
+    // The heir is the follower that outranked every other (the highest
+    // attribute), and nobody else's attribute changed.
+    let before = attributes_at(&run, 59);
+    let heir = before
+        .iter()
+        .filter(|(id, _)| *id != 0)
+        .max_by_key(|(_, a)| *a);
+    assert_eq!(heir.map(|(id, _)| *id as u64), Some(leader));
+    let after = attributes_at(&run, change + 1);
+    for (id, a) in after
+        .iter()
+        .filter(|(id, _)| *id != 0 && *id as u64 != leader)
+    {
+        assert!(before.contains(&(*id, *a)), "vehicle {id} changed to {a}");
+    }
     // Every survivor agrees from then on (no disagreement was counted) and
     // the new leader flies attribute 1 in the trace.
     let rows = run.at(change + 1);
@@ -71,9 +91,15 @@ fn los_leader_killed_at_step_60_is_replaced_within_3_steps() {
     );
 }
 
+/// As the README shows it: a real-time flight, its leader's pid read from
+/// `orchestrator ls` and killed with a plain `kill -9`.
 #[test]
 fn los_leader_killed_with_kill_9_from_ls() {
-    let (child, dir) = spawn_up("scenarios/los-chokepoint.toml", "los-kill-9", &[]);
+    let (child, dir) = spawn_up(
+        "scenarios/los-chokepoint.toml",
+        "los-kill-9",
+        &["--clock", "realtime"],
+    );
     let run_name = dir.file_name().unwrap().to_str().unwrap().to_string();
     let until = Instant::now() + Duration::from_secs(60);
     let pid = loop {
@@ -118,8 +144,34 @@ fn los_leader_killed_with_kill_9_from_ls() {
     assert_ne!(leader.expect("LOS names the new leader"), lost_id as u64);
 }
 
+/// Killed before the line formation: its heir flies a spread slot, 0.8 m
+/// off the line through the gap. It first takes the lost leader's place,
+/// then passes the gap on that line.
 #[test]
-fn los_follower_killed_slots_close_up() {
+fn los_leader_killed_early_its_heir_rejoins_the_line_and_passes() {
+    let file = scenario_with(
+        "scenarios/los-chokepoint.toml",
+        "los-kill-leader-early",
+        &kill_fault(0, 8),
+    );
+    let run = up(&file, "los-kill-leader-early", &[]);
+    assert_clean_pass(&run, 2);
+    let (_, _, leader) = loss_and_takeover(&run, 0);
+    let heir = leader.expect("LOS names the new leader") as u32;
+    // Between the boxes (x in [2, 4]) the heir flies inside the 1.0 m gap
+    // centred on y = -0.15 with its radius to spare.
+    for r in run.of(heir).iter().filter(|r| (2.0..=4.0).contains(&r.x)) {
+        assert!(
+            (r.y + 0.15).abs() < 0.5 - 0.15,
+            "heir at y = {:.2} at step {}",
+            r.y,
+            r.step
+        );
+    }
+}
+
+#[test]
+fn los_follower_killed_leaves_its_slot_empty_until_the_goal() {
     let file = scenario_with(
         "scenarios/los-chokepoint.toml",
         "los-kill-follower",
@@ -127,8 +179,20 @@ fn los_follower_killed_slots_close_up() {
     );
     let run = up(&file, "los-kill-follower", &[]);
     assert_clean_pass(&run, 2);
-    // Four survivors hold attributes 1..=4 after the loss.
-    let (_, change, _) = loss_and_takeover(&run, 2);
+    // Nobody moves up into the lost slot: the first attribute change after
+    // the loss is the goal's re-ranking, where the four hold 1..=4.
+    let (lost, change, _) = loss_and_takeover(&run, 2);
+    let goal = run.events("goal_reached")[0]["step"].as_u64().unwrap();
+    assert_eq!(change, goal, "lost at {lost}");
+    let kept: Vec<(u32, u32)> = attributes_at(&run, 79)
+        .into_iter()
+        .filter(|(id, _)| *id != 2)
+        .collect();
+    let after: Vec<(u32, u32)> = attributes_at(&run, lost + 1)
+        .into_iter()
+        .filter(|(id, _)| *id != 2)
+        .collect();
+    assert_eq!(after, kept);
     let mut attrs: Vec<u32> = run
         .at(change + 1)
         .iter()
@@ -137,6 +201,79 @@ fn los_follower_killed_slots_close_up() {
         .collect();
     attrs.sort_unstable();
     assert_eq!(attrs, vec![1, 2, 3, 4]);
+}
+
+/// Issue 17: on the wall clock, the leader or a follower killed at several
+/// steps (eight flights at once). Every flight completes with no collision
+/// among the survivors, and they settle on one ranking: after a lost leader
+/// a single heir is named until the next goal, after a lost follower nobody
+/// changes attribute.
+#[test]
+fn los_losses_in_real_time_never_collide() {
+    let cases = [
+        ("los-follow", 0, 30),
+        ("los-follow", 0, 60),
+        ("los-follow", 2, 40),
+        ("los-follow", 4, 80),
+        ("los-chokepoint", 0, 60),
+        ("los-chokepoint", 0, 200),
+        ("los-chokepoint", 3, 150),
+        ("los-chokepoint", 1, 320),
+    ];
+    let flying: Vec<_> = cases
+        .iter()
+        .map(|(sc, agent, step)| {
+            let name = format!("rt-{sc}-kill-{agent}-at-{step}");
+            let file = scenario_with(
+                &format!("scenarios/{sc}.toml"),
+                &name,
+                &kill_fault(*agent, *step),
+            );
+            spawn_up(&file, &name, &["--clock", "realtime"])
+        })
+        .collect();
+    for ((sc, agent, step), (child, dir)) in cases.iter().zip(flying) {
+        let run = finish(child, dir);
+        let what = format!("{sc}, agent {agent} killed at step {step}");
+        assert_eq!(run.outcome(), "completed", "{what}: {}", run.stderr());
+        assert!(
+            run.summary["collisions"].as_array().unwrap().is_empty(),
+            "{what}"
+        );
+        let lost = run
+            .events("agent_lost")
+            .iter()
+            .find(|e| e["id"] == *agent)
+            .map(|e| e["step"].as_u64().unwrap())
+            .unwrap_or_else(|| panic!("{what}: no agent_lost event"));
+        let next_goal = run
+            .events("goal_reached")
+            .iter()
+            .map(|e| e["step"].as_u64().unwrap())
+            .find(|g| *g >= lost)
+            .unwrap_or(u64::MAX);
+        let leaders: std::collections::BTreeSet<u64> = run
+            .events("attribute_change")
+            .iter()
+            .filter(|e| (step..&next_goal).contains(&&e["step"].as_u64().unwrap()))
+            .filter_map(|e| e["leader"].as_u64())
+            .collect();
+        let was_leader = attributes_at(&run, *step - 1).contains(&(*agent, 1));
+        if was_leader {
+            assert_eq!(leaders.len(), 1, "{what}: leaders named {leaders:?}");
+            assert!(!leaders.contains(&(*agent as u64)), "{what}");
+        } else {
+            assert!(
+                leaders.is_empty(),
+                "{what}: attributes changed: {leaders:?}"
+            );
+        }
+        let separation = run.summary["min_separation_m"].as_f64().unwrap();
+        eprintln!(
+            "{what}: {} steps, min separation {separation:.3} m",
+            run.summary["steps"]
+        );
+    }
 }
 
 #[test]

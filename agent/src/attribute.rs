@@ -62,6 +62,38 @@ impl Assignment {
         Self(attributes.into_iter().collect())
     }
 
+    /// The assignment after `lost` left the swarm: a lost follower's slot
+    /// stays empty and nobody moves up; a lost leader is replaced by the
+    /// follower that outranks every other (the highest attribute: the one
+    /// nearest the goal at the last ranking, listing A.2). Every survivor
+    /// keeps its rank relative to every other, so avoidance priorities
+    /// (eq. 3.15) never conflict while survivors notice the loss at
+    /// different times (real time), and the result depends only on the old
+    /// assignment and who was lost: every agent computes the same one.
+    pub fn without(&self, lost: &[u32]) -> Assignment {
+        let mut kept: BTreeMap<u32, Attribute> = self
+            .0
+            .iter()
+            .filter(|(id, _)| !lost.contains(id))
+            .map(|(id, a)| (*id, *a))
+            .collect();
+        let leaderless = !kept.values().any(|a| a.is_leader());
+        let heir = kept.iter().max_by_key(|(_, a)| **a).map(|(id, _)| *id);
+        if let (true, Some(heir)) = (leaderless, heir) {
+            kept.insert(heir, Attribute::LEADER);
+        }
+        Assignment(kept)
+    }
+
+    /// The follower at the tail: the lowest attribute above the leader's
+    /// (attribute 2 until that vehicle is lost, thesis 4.2).
+    pub fn tail(&self) -> Option<u32> {
+        self.iter()
+            .filter(|(_, a)| !a.is_leader())
+            .min_by_key(|(_, a)| *a)
+            .map(|(id, _)| id)
+    }
+
     /// A digest of the whole assignment: agents that agree carry equal ones.
     pub fn digest(&self) -> u64 {
         let mut h = std::hash::DefaultHasher::new();
@@ -139,6 +171,50 @@ mod tests {
             attrs.sort_unstable();
             assert_eq!(attrs, (1..=n).collect::<Vec<_>>(), "n = {n}");
         }
+    }
+
+    fn ranks(a: &Assignment) -> Vec<(u32, u32)> {
+        a.iter().map(|(id, x)| (id, x.get())).collect()
+    }
+
+    #[test]
+    fn a_lost_follower_leaves_its_slot_empty() {
+        let a = Assignment::fixed((0..5).map(|i| (i, Attribute::new(i + 1).unwrap())));
+        assert_eq!(
+            ranks(&a.without(&[2])),
+            vec![(0, 1), (1, 2), (3, 4), (4, 5)]
+        );
+        assert_eq!(
+            a.without(&[1]).tail(),
+            Some(2),
+            "the next follower is the tail"
+        );
+    }
+
+    #[test]
+    fn a_lost_leader_is_replaced_by_the_highest_follower_and_nobody_else_moves() {
+        let a = Assignment::fixed(
+            [(0, 1), (1, 5), (2, 4), (3, 3), (4, 2)].map(|(i, x)| (i, Attribute::new(x).unwrap())),
+        );
+        let b = a.without(&[0]);
+        assert_eq!(ranks(&b), vec![(1, 1), (2, 4), (3, 3), (4, 2)]);
+        // Order of survivors by priority (leader first, then higher numbers)
+        // is the same before and after.
+        let priority = |x: &Assignment| {
+            let mut v: Vec<(u32, u32)> = x
+                .iter()
+                .map(|(id, a)| (if a.is_leader() { u32::MAX } else { a.get() }, id))
+                .collect();
+            v.sort_unstable();
+            v.into_iter()
+                .map(|(_, id)| id)
+                .filter(|id| *id != 0)
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(priority(&a), priority(&b));
+        // Losing the leader and a follower at once: same rule.
+        assert_eq!(ranks(&a.without(&[0, 1])), vec![(2, 1), (3, 3), (4, 2)]);
+        assert!(a.without(&[0, 1, 2, 3, 4]).is_empty());
     }
 
     #[test]

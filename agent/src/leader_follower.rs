@@ -10,10 +10,15 @@ use crate::attribute::{Assignment, Attribute, assign_by_distance};
 use crate::avoidance::{Braking, Other, cap_closing, yield_velocity, yield_velocity_braking};
 use crate::chokepoint::{Mount, corridor_width, unexplained};
 use crate::formation::{FormationId, Formations};
+use crate::ghosts::Ghosts;
 use crate::los::{Gains, follower_velocity, slot_offset, tracking_vector};
 use crate::method::{Method, Own};
 use crate::neighbours::Neighbours;
 use crate::relay::{Sighting, freshest};
+
+/// Scans in a row that must find the corridor too narrow before the leader
+/// stops the swarm: one scan can be fooled (a body leaving the scene, noise).
+pub const NARROW_SCANS: u32 = 3;
 
 pub struct LeaderFollower {
     spec: LosSpec,
@@ -35,6 +40,18 @@ pub struct LeaderFollower {
     sees_obstacle: bool,
     /// Free corridor ahead measured at this step, m.
     gap: Option<f64>,
+    /// The corridor that made the leader stop the swarm, m: what its
+    /// beacons report from then on.
+    gap_at_failure: Option<f64>,
+    /// Consecutive scans whose corridor was too narrow: the swarm is
+    /// stopped only on [`NARROW_SCANS`] of them, never on one.
+    narrow_scans: u32,
+    /// Neighbours just lost, whose bodies may still be in the scans.
+    ghosts: Ghosts,
+    /// An heir leader first flies to where the lost leader was last known,
+    /// taking its place on its line to the goal (where the path through a
+    /// chokepoint lies), then on to the goal.
+    rejoin: Option<Vector3<f64>>,
     /// Narrowest corridor a single vehicle passes: 2 radii + 0.1 m.
     needed: f64,
     lookahead: f64,
@@ -81,6 +98,10 @@ impl LeaderFollower {
             avoiding: false,
             sees_obstacle: false,
             gap: None,
+            gap_at_failure: None,
+            narrow_scans: 0,
+            ghosts: Ghosts::new(s.dt),
+            rejoin: None,
             needed: 2.0 * s.collision_radius + 0.1,
             lookahead: s.lidar.max_range,
             failed: None,
@@ -109,8 +130,11 @@ impl LeaderFollower {
             .collect()
     }
 
-    /// Re-ranks attributes when the set of living vehicles changed (start,
-    /// or a loss: SPEC §7), by distance to the current goal.
+    /// Ranks attributes by distance to the current goal at the start (and
+    /// whenever a vehicle it has not ranked appears); after a loss applies
+    /// [`Assignment::without`], which needs no positions, so survivors that
+    /// notice the loss at different steps still agree (beyond the thesis,
+    /// which proposes attribute change on a lost leader and stops there).
     fn keep_assignment_current(&mut self, own: &Own, n: &Neighbours, goal: &Vector3<f64>) {
         if let Some(fixed) = &self.fixed {
             // A lost vehicle leaves its slot empty; nobody moves up.
@@ -118,13 +142,28 @@ impl LeaderFollower {
             return;
         }
         let positions = Self::positions(own, n);
-        let same_members = positions.len() == self.assignment.len()
-            && positions
-                .iter()
-                .all(|(id, _)| self.assignment.of(*id).is_some());
-        if !same_members {
+        let newcomer = positions
+            .iter()
+            .any(|(id, _)| self.assignment.of(*id).is_none());
+        if newcomer {
             self.assignment = assign_by_distance(&positions, goal);
             tracing::info!(step = own.step, leader = ?self.assignment.leader(), "attributes assigned");
+            return;
+        }
+        let lost: Vec<u32> = self
+            .assignment
+            .iter()
+            .map(|(id, _)| id)
+            .filter(|id| positions.iter().all(|(p, _)| p != id))
+            .collect();
+        if !lost.is_empty() {
+            let old_leader = self.assignment.leader();
+            self.assignment = self.assignment.without(&lost);
+            let heir = self.assignment.leader() == Some(own.id);
+            if heir && old_leader.is_some_and(|l| lost.contains(&l)) {
+                self.rejoin = self.sighting.map(|s| s.position);
+            }
+            tracing::info!(step = own.step, ?lost, leader = ?self.assignment.leader(), "vehicles lost: attributes kept, the leader replaced if lost");
         }
     }
 
@@ -186,8 +225,9 @@ impl LeaderFollower {
         let Some(choke) = self.choke else {
             return self.open;
         };
-        let tail_sees = Attribute::new(2)
-            .and_then(|a| self.assignment.holder(a))
+        let tail_sees = self
+            .assignment
+            .tail()
             .and_then(|id| n.get(id))
             .is_some_and(|b| b.flags & BeaconFlags::OBSTACLE_SEEN != 0);
         match (self.formation == choke, self.sees_obstacle, tail_sees) {
@@ -236,6 +276,20 @@ impl LeaderFollower {
         follower_velocity(&l, &v_l, &heading, &gains)
     }
 
+    /// Where the leader flies: the lost leader's place while rejoining its
+    /// line (until within the goal tolerance of it, or past it), else the
+    /// goal.
+    fn aim(&mut self, own: &Own, goal: &Vector3<f64>) -> Vector3<f64> {
+        if let Some(r) = self.rejoin {
+            let reached = (r - own.position).norm() <= self.spec.goal_tolerance;
+            let passed = (goal - r).dot(&(r - own.position)) < 0.0;
+            if reached || passed {
+                self.rejoin = None;
+            }
+        }
+        self.rejoin.unwrap_or(*goal)
+    }
+
     /// Stops for good: the mission cannot be flown from here.
     fn give_up(&mut self, own: &Own, f: Failure, why: String) {
         tracing::error!(agent = own.id, step = own.step, "{}: {why}", f.describe());
@@ -281,18 +335,25 @@ impl Method for LeaderFollower {
         n: &Neighbours,
         goals: &[Vector3<f64>],
     ) {
+        self.ghosts.update(own.step, n);
         let (Some(mount), Some(scan)) = (&self.mount, scan) else {
             return;
         };
-        let known: Vec<Vector3<f64>> = n.alive().map(|b| shared::msg::v3(b.position)).collect();
+        let known: Vec<Vector3<f64>> = n
+            .alive()
+            .map(|b| shared::msg::v3(b.position))
+            .chain(self.ghosts.positions(own.step))
+            .collect();
         let returns = mount.returns(scan, &own.position, own.yaw);
         // The goal marker is not an obstacle (listing A.3).
         let goal = goals.get(self.goal_index);
         let evidence = unexplained(&returns, &known, goal, self.spec.ignore_radius);
         self.sees_obstacle = !evidence.is_empty();
-        let heading = goal.map(|g| (g - own.position).xy());
+        let heading = goal.map(|g| (self.rejoin.unwrap_or(*g) - own.position).xy());
         self.gap =
             heading.and_then(|h| corridor_width(&evidence, &own.position.xy(), &h, self.lookahead));
+        let narrow = self.gap.is_some_and(|g| g < self.needed);
+        self.narrow_scans = if narrow { self.narrow_scans + 1 } else { 0 };
     }
 
     fn beacon(&self, own: &Own) -> Beacon {
@@ -317,7 +378,7 @@ impl Method for LeaderFollower {
             velocity: shared::msg::a3(&own.velocity),
             tracking_error: self.tracking_error,
             scale: 1.0,
-            gap_m: self.gap.unwrap_or(f64::INFINITY),
+            gap_m: self.gap_at_failure.or(self.gap).unwrap_or(f64::INFINITY),
             reference_step: u64::MAX,
             failure: self.failed.as_ref().map_or(0, |(f, _)| *f as u32),
             ..Default::default()
@@ -349,7 +410,9 @@ impl Method for LeaderFollower {
             return Vector3::zeros();
         }
         if me.is_leader() {
-            if let Some(gap) = self.gap.filter(|g| *g < self.needed) {
+            let confirmed = self.narrow_scans >= NARROW_SCANS;
+            if let Some(gap) = self.gap.filter(|g| *g < self.needed && confirmed) {
+                self.gap_at_failure = Some(gap);
                 self.give_up(
                     own,
                     Failure::GapTooNarrow,
@@ -359,7 +422,7 @@ impl Method for LeaderFollower {
             }
             self.formation = self.leader_formation(n);
             self.tracking_error = 0.0;
-            return self.speed * (goal - own.position).normalize();
+            return self.speed * (self.aim(own, &goal) - own.position).normalize();
         }
         if let Some(b) = n.get(leader_id).or_else(|| self.relay_source(n)) {
             self.formation = FormationId(b.formation);

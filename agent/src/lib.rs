@@ -6,7 +6,8 @@
 //! * [`avoidance`]: priority avoidance, eq. 3.15-3.16;
 //! * [`attribute`]: attribute numbers and their re-assignment;
 //! * [`formation`]: named formations and their slots;
-//! * [`chokepoint`]: LiDAR returns that nothing known explains.
+//! * [`chokepoint`]: LiDAR returns that nothing known explains;
+//! * [`ghosts`]: the bodies of neighbours just lost, which may still be there.
 //!
 //! Methods and glue:
 //! * [`method`]: what a swarm method answers each step;
@@ -26,6 +27,7 @@ pub mod containment;
 /// The containment method's decisions for one agent.
 pub mod containment_method;
 pub mod formation;
+pub mod ghosts;
 pub mod iox;
 pub mod leader_follower;
 pub mod link;
