@@ -2,7 +2,7 @@
 //! bundled containment scenarios flown as real processes, lock-step, and
 //! judged from `summary.json` and `trace.csv` alone.
 
-use harness::{Row, Run, up};
+use harness::{Row, Run, finish, spawn_up, up};
 
 const RADIUS: f64 = 0.15;
 /// A leader is on its constraints within this (listing B.3).
@@ -190,10 +190,17 @@ fn goal_steps(run: &Run) -> Vec<u64> {
 
 /// The outcome, the goals, no contact, and the clearances.
 fn check_mission(run: &Run, case: &Case) {
+    check_flown(run, case);
+    assert_eq!(run.summary["assignment_disagreements"], 0);
+}
+
+/// [`check_mission`] but for the agreement of every step, which real time
+/// gives up for the step or two in which agents apply a re-label at
+/// different steps.
+fn check_flown(run: &Run, case: &Case) {
     assert_eq!(run.outcome(), "completed", "{}", run.stderr());
     assert_eq!(run.summary["goals_reached"], case.goals.len());
     assert!(run.summary["collisions"].as_array().unwrap().is_empty());
-    assert_eq!(run.summary["assignment_disagreements"], 0);
     let separation = run.summary["min_separation_m"].as_f64().unwrap();
     assert!(separation > 2.0 * RADIUS, "closest pair {separation:.3} m");
     // Surfaces, not centres: every body stays 0.30 m clear of the boxes.
@@ -385,4 +392,38 @@ fn containment_hexagon_passes_and_turns() {
     let goal1 = goal_steps(&run)[0];
     check_scaling(&run, case, &GAP_1, (0, goal1), (1.0, 0.0));
     check_turn(&run, case);
+}
+
+/// Issue 17: every bundled containment scenario on the wall clock, all three
+/// at once: the virtual leader's keeper moves V and everyone follows it. The
+/// mission completes, without contact, with the followers contained from the
+/// formation's first completion on, in a step count within 15 % of the
+/// lock-step flight.
+#[test]
+fn containment_flies_in_real_time() {
+    let cases = [
+        (&CONTAINMENT, "containment"),
+        (&TURN, "containment-turn"),
+        (&HEXAGON, "containment-hexagon"),
+    ];
+    let flying: Vec<_> = cases
+        .iter()
+        .map(|(case, name)| {
+            let rt = format!("{name}-realtime");
+            spawn_up(case.file, &rt, &["--clock", "realtime"])
+        })
+        .collect();
+    for ((case, name), (child, dir)) in cases.iter().zip(flying) {
+        let run = finish(child, dir);
+        report(&run, case);
+        check_flown(&run, case);
+        check_contained(&run, case);
+        let lockstep = last_step(&up(case.file, &format!("{name}-lockstep"), &[]));
+        let steps = last_step(&run);
+        eprintln!("{name}: {steps} steps in real time, {lockstep} in lock-step");
+        assert!(
+            (steps as f64) <= 1.15 * lockstep as f64,
+            "{name}: {steps} steps in real time against {lockstep} in lock-step"
+        );
+    }
 }

@@ -42,6 +42,9 @@ use crate::containment::{
 use crate::method::{Method, Own};
 use crate::neighbours::Neighbours;
 
+mod keeper;
+pub use keeper::VirtualRule;
+
 /// Blocked with nothing left to try (Stuck, Misaligned) for this many
 /// scaling steps: the mission cannot be flown.
 const STALL_PATIENCE_STEPS: u32 = 25;
@@ -88,9 +91,25 @@ pub struct Containment {
     /// Vehicle id -> attribute (followers 1..M, leaders M+1..N).
     assignment: BTreeMap<u32, Attribute>,
     v: Virtual,
+    /// V's motion at the last decision (its velocity, for the laws and the
+    /// beacon).
+    v_velocity: Vector3<f64>,
+    /// Who advances V: every agent alike (lock-step) or its keeper.
+    rule: VirtualRule,
+    /// Real time: the step whose beacons the pending re-label at the
+    /// current goal is computed from.
+    relabel: Option<u64>,
+    /// Real time: this vehicle's own recent positions, by step.
+    own_track: keeper::Track,
     goal_index: usize,
     /// Ids ever heard alive: one missing later is lost.
     heard: BTreeSet<u32>,
+    /// The formation and assignment every loss since the last re-label is
+    /// taken from, with everyone lost since: shrinking from here with the
+    /// whole lost set gives the same formation however the losses were
+    /// noticed (one at a time or together, as survivors in real time may).
+    base: (crate::containment::Formation, BTreeMap<u32, Attribute>),
+    lost: BTreeSet<u32>,
     look: Look,
     /// Scaler: its state machine holds V this step.
     hold_v: bool,
@@ -119,13 +138,19 @@ impl Containment {
         let goal = goal.ok_or(BuildError::NoGoal)?;
         let v = initial_virtual(s, &setup, &assignment, &goal)?;
         Ok(Self {
+            base: (setup.formation.clone(), assignment.clone()),
             id,
             mount: s.has_lidar(id).then(|| Mount::new(&s.lidar)),
             speed: s.speed,
             dt: s.dt,
             setup,
             assignment,
+            lost: BTreeSet::new(),
             v,
+            v_velocity: Vector3::zeros(),
+            rule: VirtualRule::Replicated,
+            relabel: None,
+            own_track: keeper::Track::default(),
             goal_index: 0,
             heard: BTreeSet::new(),
             look: Look::default(),
@@ -139,6 +164,12 @@ impl Containment {
             tracking_error: 0.0,
             disagreements: 0,
         })
+    }
+
+    /// Who advances V ([`VirtualRule::Keeper`] for the wall clock).
+    pub fn with_rule(mut self, rule: VirtualRule) -> Self {
+        self.rule = rule;
+        self
     }
 
     /// This agent's attribute, if it still has one.
@@ -381,16 +412,23 @@ fn changes_course(before: f64, d: &ScalingDecision) -> bool {
 // ---- decide: losses, the goal, V, the control law ----
 
 impl Containment {
-    /// Every body this agent knows, by attribute (own state + beacons).
+    /// Every body this agent knows, by attribute (own state + beacons),
+    /// each brought forward to our step at its velocity: in real time a
+    /// beacon may be a step older than our state (in lock-step all are of
+    /// our step, and nothing moves).
     fn kinematics(&self, own: &Own, n: &Neighbours) -> BTreeMap<Attribute, Kinematics> {
         let bodies = n
             .alive()
             .map(|b| {
-                (
-                    b.id,
-                    shared::msg::v3(b.position),
-                    shared::msg::v3(b.velocity),
-                )
+                let velocity = shared::msg::v3(b.velocity);
+                let age = own.step as f64 - b.stamp.step as f64;
+                let position = shared::msg::v3(b.position);
+                let position = if age == 0.0 {
+                    position
+                } else {
+                    position + age * self.dt * velocity
+                };
+                (b.id, position, velocity)
             })
             .chain([(own.id, own.position, own.velocity)]);
         bodies
@@ -420,21 +458,18 @@ impl Containment {
         }
     }
 
-    fn shrink(&mut self, step: u64, lost: &[u32]) {
-        let roster = self.setup.formation.roster();
+    fn shrink(&mut self, step: u64, newly_lost: &[u32]) {
+        self.lost.extend(newly_lost);
+        let lost: Vec<u32> = self.lost.iter().copied().collect();
+        let (base, base_assignment) = &self.base;
         let survives = |a: Attribute| {
-            let holder = self.assignment.iter().find(|(_, x)| **x == a);
+            let holder = base_assignment.iter().find(|(_, x)| **x == a);
             holder.is_some_and(|(id, _)| !lost.contains(id))
         };
-        let alive: Vec<bool> = roster.vehicle_attributes().map(survives).collect();
+        let alive: Vec<bool> = base.roster().vehicle_attributes().map(survives).collect();
         let c = &self.setup.clearance;
         let spacing = 2.0 * c.radius_m + c.separation_margin_m;
-        let shrunk = shrink_to_survivors_with(
-            &self.setup.formation,
-            &alive,
-            Reattach::NearestLeader,
-            spacing,
-        );
+        let shrunk = shrink_to_survivors_with(base, &alive, Reattach::NearestLeader, spacing);
         let survivors = match shrunk {
             Ok(s) => s,
             Err(e) => {
@@ -442,8 +477,7 @@ impl Containment {
                 return self.fail(step, code, format!("lost vehicle(s) {lost:?}: {e}"));
             }
         };
-        self.assignment = self
-            .assignment
+        self.assignment = base_assignment
             .iter()
             .filter_map(|(id, a)| Some((*id, survivors.renumbering.apply(*a)?)))
             .collect();
@@ -487,11 +521,14 @@ impl Containment {
 
     /// V moves iff every step-k beacon and this agent say complete and
     /// none says blocked (listing B.1 l. 346: V waits for the formation).
+    /// Under a keeper only its own verdict counts: in lock-step all verdicts
+    /// are the same (same table), and in real time the others' are taken on
+    /// staler views of the same positions.
     fn may_move(&self, n: &Neighbours) -> bool {
         let own_blocked = self.look.blocked || self.hold_v;
-        let complete = n
-            .alive()
-            .all(|b| b.flags & BeaconFlags::FORMATION_COMPLETE != 0);
+        let complete = self.rule == VirtualRule::Keeper
+            || n.alive()
+                .all(|b| b.flags & BeaconFlags::FORMATION_COMPLETE != 0);
         let blocked = n.alive().any(|b| b.flags & BeaconFlags::PATH_BLOCKED != 0);
         self.complete && complete && !own_blocked && !blocked
     }
@@ -501,8 +538,11 @@ impl Containment {
     fn check_agreement(&mut self, own: &Own, n: &Neighbours) {
         let v = self.v.position;
         let digest = self.digest();
+        // Under a keeper, V is adopted from it a beacon late by design.
+        let compare_v = self.rule == VirtualRule::Replicated;
         let differs = |b: &&Beacon| {
-            (shared::msg::v3(b.reference) - v).norm() > 1e-9 || b.assignment_hash != digest
+            (compare_v && (shared::msg::v3(b.reference) - v).norm() > 1e-9)
+                || b.assignment_hash != digest
         };
         if let Some(b) = n.alive().find(differs) {
             self.disagreements += 1;
@@ -547,15 +587,24 @@ impl Containment {
             );
             return;
         };
+        self.relabel_from(step, &positions, goals);
+    }
+
+    /// The attribute change at the current goal (SPEC §5, any direction)
+    /// from `positions` (indexed by attribute), towards the next goal.
+    fn relabel_from(&mut self, step: u64, positions: &[Vector3<f64>], goals: &[Vector3<f64>]) {
         match reassign_at_goal(
             &self.setup.formation,
-            &positions,
+            positions,
             &goals[self.goal_index + 1],
         ) {
             Ok(re) => {
+                self.v_velocity = Vector3::zeros();
                 for a in self.assignment.values_mut() {
                     *a = re.permutation.apply(*a);
                 }
+                self.base = (self.setup.formation.clone(), self.assignment.clone());
+                self.lost.clear();
                 self.v = Virtual {
                     position: re.virtual_position,
                     heading: re.heading,
@@ -654,6 +703,7 @@ impl Method for Containment {
             (self.done, BeaconFlags::DONE),
             (self.holding, BeaconFlags::HOLDING),
             (self.failure.is_some(), BeaconFlags::FAILED),
+            (self.relabel.is_some(), BeaconFlags::RELABEL),
         ]
         .iter()
         .filter(|(on, _)| *on)
@@ -668,7 +718,9 @@ impl Method for Containment {
             velocity: shared::msg::a3(&own.velocity),
             tracking_error: self.tracking_error,
             reference: shared::msg::a3(&self.v.position),
+            reference_velocity: shared::msg::a3(&self.v_velocity),
             reference_heading: self.v.heading.angle(),
+            relabel_step: self.relabel.unwrap_or(0),
             scale: self.setup.scaling.lateral(),
             gap_m: self
                 .gap_m
@@ -685,18 +737,29 @@ impl Method for Containment {
             return Vector3::zeros();
         }
         self.follow_scale(own, n);
+        if self.rule == VirtualRule::Keeper && self.keep_up(own, n, goals) {
+            return Vector3::zeros();
+        }
         let mut table = self.kinematics(own, n);
         let goal = goals[self.goal_index.min(goals.len() - 1)];
         if !self.done && goal_reached(&self.v.position, &goal) {
-            self.on_goal(own.step, goals, &table);
+            match self.rule {
+                VirtualRule::Replicated => self.on_goal(own.step, goals, &table),
+                VirtualRule::Keeper => self.announce_goal(own.step, goals),
+            }
             return Vector3::zeros();
         }
-        let moving = !self.done && self.may_move(n);
-        let motion = VirtualMotion {
-            speed: self.speed,
-            dt: self.dt,
+        let v_vel = if self.advances_v(own.id) {
+            let moving = !self.done && self.may_move(n);
+            let motion = VirtualMotion {
+                speed: self.speed,
+                dt: self.dt,
+            };
+            motion.velocity(&self.v.position, &goal, moving)
+        } else {
+            self.v_velocity
         };
-        let v_vel = motion.velocity(&self.v.position, &goal, moving);
+        self.v_velocity = v_vel;
         // V enters the laws like any neighbour: ṗ_V is this step's motion.
         let v_attr = self.setup.formation.roster().virtual_leader();
         let position = self.v.position;
@@ -1179,6 +1242,27 @@ mod tests {
             assert_ne!(b.flags & BeaconFlags::FAILED, 0, "agent {i}");
             assert_eq!(Failure::from_code(b.failure), Some(Failure::TooFewLeaders));
         }
+    }
+
+    /// Survivors in real time may notice two losses at one step or at two:
+    /// either way they must end with the same formation.
+    #[test]
+    fn losses_noticed_apart_or_together_shrink_alike() {
+        let mut apart = Swarm::new(scenario("containment-hexagon"));
+        fly(&mut apart, 30);
+        let mut together = Swarm::new(scenario("containment-hexagon"));
+        fly(&mut together, 30);
+        apart.kill(1);
+        apart.step();
+        apart.kill(7);
+        apart.step();
+        together.kill(1);
+        together.kill(7);
+        together.step();
+        let (a, b) = (&apart.agents[0], &together.agents[0]);
+        assert!(a.failure().is_none() && b.failure().is_none());
+        assert_eq!(a.setup.formation, b.setup.formation);
+        assert_eq!(a.assignment, b.assignment);
     }
 
     #[test]

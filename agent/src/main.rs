@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use agent::containment_method::Containment;
+use agent::containment_method::{Containment, VirtualRule};
 use agent::iox::IoxLink;
 use agent::leader_follower::LeaderFollower;
 use agent::method::Method;
@@ -57,17 +57,21 @@ fn main() -> Result<()> {
     let cfg = shared::ipc::load_config(&args.iox_config)?;
     let neighbours = scenario.neighbours(id);
     let lidar = scenario.has_lidar(id);
+    let clock = args.clock.unwrap_or(scenario.clock);
     let mut link = IoxLink::open(cfg, id, n, &neighbours, lidar)
         .with_context(|| format!("agent {id}: opening topics"))?;
     let mut method: Box<dyn Method> = match scenario.method {
         MethodKind::Los => Box::new(LeaderFollower::new(&scenario, id)),
         MethodKind::Containment => Box::new(
             Containment::new(&scenario, id)
-                .with_context(|| format!("agent {id}: building the containment method"))?,
+                .with_context(|| format!("agent {id}: building the containment method"))?
+                .with_rule(match clock {
+                    ClockMode::Lockstep => VirtualRule::Replicated,
+                    ClockMode::Realtime => VirtualRule::Keeper,
+                }),
         ),
     };
     let table = Neighbours::new(neighbours, n as u32);
-    let clock = args.clock.unwrap_or(scenario.clock);
     let mut pilot = Pilot::new(
         id,
         clock,
@@ -82,6 +86,7 @@ fn main() -> Result<()> {
     pilot.channel = agent::channel::Channel::new(scenario.channel_faults(id), clock);
     // Late: a whole beacon period missed, beyond the step's own jitter.
     pilot.late_after = Duration::from_secs_f64(2.0 * scenario.dt).max(pilot.late_after);
+    pilot.beacon_round = Duration::from_secs_f64(scenario.dt / 4.0).min(Duration::from_millis(20));
     if args.profile.is_some() {
         pilot.profile = Some(agent::profile::Profile::default());
     }

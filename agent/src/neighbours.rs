@@ -1,7 +1,11 @@
 //! What an agent knows of its neighbours: their latest sane beacon, and
 //! which of them are lost.
 
-use std::collections::{BTreeMap, BTreeSet};
+use std::collections::{BTreeMap, BTreeSet, VecDeque};
+
+/// Steps of beacons kept per neighbour for decisions that every agent must
+/// take from the same step's beacons ([`Neighbours::at`]).
+pub const HISTORY_STEPS: usize = 32;
 
 use shared::msg::{Beacon, BeaconFlags};
 
@@ -10,6 +14,9 @@ pub struct Neighbours {
     /// Who this agent hears, by the communication graph.
     expected: BTreeSet<u32>,
     latest: BTreeMap<u32, Beacon>,
+    /// The last [`HISTORY_STEPS`] sane beacons of each neighbour, oldest
+    /// first.
+    recent: BTreeMap<u32, VecDeque<Beacon>>,
     /// Newest step each neighbour's channel has delivered something for
     /// (a beacon, a discarded one, or a lock-step "dropped" slot).
     slots: BTreeMap<u32, u64>,
@@ -67,6 +74,26 @@ impl Neighbours {
             return;
         }
         self.latest.insert(from, b);
+        let recent = self.recent.entry(from).or_default();
+        if recent.len() == HISTORY_STEPS {
+            recent.pop_front();
+        }
+        recent.push_back(b);
+    }
+
+    /// Living neighbour `id`'s earliest beacon of `step` or later, if held:
+    /// the same message for every receiver (a neighbour that skipped `step`
+    /// is represented by its next one).
+    pub fn at(&self, id: u32, step: u64) -> Option<&Beacon> {
+        if self.lost.contains(&id) {
+            return None;
+        }
+        let recent = self.recent.get(&id)?;
+        // Evicted: the earliest one held need not be the earliest sent.
+        if recent.len() == HISTORY_STEPS && recent.front()?.stamp.step > step {
+            return None;
+        }
+        recent.iter().find(|b| b.stamp.step >= step)
     }
 
     /// Marks `id` lost; returns whether it was news.
@@ -87,6 +114,16 @@ impl Neighbours {
             .filter(|id| self.slots.get(id).is_none_or(|s| *s < step))
             .copied()
             .collect()
+    }
+
+    /// Whether every expected neighbour has been heard at least once or is
+    /// known to be lost: before that, a method deciding for the swarm would
+    /// rank itself among too few vehicles, and take the unheard ones for
+    /// obstacles.
+    pub fn all_heard(&self) -> bool {
+        self.expected
+            .iter()
+            .all(|id| self.lost.contains(id) || self.latest.contains_key(id))
     }
 
     /// The latest beacon of every living neighbour.
@@ -155,6 +192,32 @@ mod tests {
         forged.flags = BeaconFlags::SIGNING_OFF;
         n.accept(2, forged, 3);
         assert!(!n.is_lost(2));
+    }
+
+    #[test]
+    fn beacons_of_a_past_step_are_held_for_a_while() {
+        let mut n = Neighbours::new([1], 4);
+        for step in 0..40 {
+            n.accept(1, beacon(1, step), step);
+        }
+        assert_eq!(n.at(1, 39).unwrap().stamp.step, 39);
+        assert_eq!(n.at(1, 40 - HISTORY_STEPS as u64).unwrap().stamp.step, 8);
+        assert!(n.at(1, 7).is_none(), "older than the history");
+        assert!(n.at(1, 40).is_none(), "not heard yet");
+        n.accept(1, beacon(1, 42), 42);
+        assert_eq!(n.at(1, 40).unwrap().stamp.step, 42, "step 40 was skipped");
+        n.mark_lost(1);
+        assert!(n.at(1, 39).is_none());
+    }
+
+    #[test]
+    fn all_heard_once_each_is_heard_or_lost() {
+        let mut n = Neighbours::new([1, 2], 4);
+        assert!(!n.all_heard());
+        n.accept(1, beacon(1, 0), 0);
+        assert!(!n.all_heard());
+        n.mark_lost(2);
+        assert!(n.all_heard());
     }
 
     #[test]

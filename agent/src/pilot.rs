@@ -63,6 +63,9 @@ pub struct Pilot<'a> {
     /// Real time: a neighbour not heard for this long is late (it missed a
     /// beacon), and worth a liveness check.
     pub late_after: Duration,
+    /// Real time: how long after its own beacon an agent waits for its
+    /// neighbours' beacons of the step before deciding on what it has.
+    pub beacon_round: Duration,
     /// A wait reported a signalled death not yet looked into.
     peer_died: bool,
     /// When the agent last listed the nodes, and whether that listing left
@@ -105,6 +108,7 @@ impl<'a> Pilot<'a> {
             profile: None,
             last_beacon: None,
             late_after: SLICE,
+            beacon_round: Duration::ZERO,
             peer_died: false,
             looked: Instant::now(),
             unsure: false,
@@ -218,7 +222,13 @@ impl<'a> Pilot<'a> {
         self.now = own.step;
         let scanning = self.has_lidar && own.step.is_multiple_of(self.scan_every);
         let scan_ok = !scanning || self.await_scan(own.step)?;
-        self.take_beacons();
+        // Lock-step: observe(k) sees exactly the neighbours' step k−1
+        // beacons (all in since the last step's wait); taking in the step-k
+        // ones that happen to be out already would make the observation
+        // depend on which neighbour ran first. Real time: the freshest.
+        if self.clock == ClockMode::Realtime {
+            self.take_beacons();
+        }
         let scan = if scan_ok && scanning {
             self.link.last_scan()
         } else {
@@ -238,7 +248,13 @@ impl<'a> Pilot<'a> {
         self.last_beacon = Some(beacon);
         self.await_neighbours(own.step)?;
         let decide_from = shared::clock::monotonic_ns();
-        let v = self.method.decide(&own, &self.neighbours, &self.goals);
+        // Real time: hold until every neighbour has been heard once (or is
+        // lost). Lock-step has waited for every one's slot already.
+        let v = if self.clock == ClockMode::Lockstep || self.neighbours.all_heard() {
+            self.method.decide(&own, &self.neighbours, &self.goals)
+        } else {
+            Vector3::zeros()
+        };
         let velocity = if shared::msg::all_finite(v.as_slice()) {
             shared::msg::a3(&v)
         } else {
@@ -339,7 +355,16 @@ impl<'a> Pilot<'a> {
     /// has arrived; neighbours silent for `lost_after` are lost.
     fn await_neighbours(&mut self, step: u64) -> Flow<()> {
         if self.clock == ClockMode::Realtime {
-            self.take_beacons();
+            let until = Instant::now() + self.beacon_round;
+            loop {
+                self.take_beacons();
+                let missing = self.neighbours.missing(step);
+                let left = until.saturating_duration_since(Instant::now());
+                if missing.is_empty() || left.is_zero() {
+                    break;
+                }
+                self.link.wait(left);
+            }
             let silent: Vec<u32> = self
                 .neighbours
                 .expected()

@@ -150,6 +150,9 @@ pub struct Beacon {
     /// Step at which the reference was measured (LOS relay; `u64::MAX`:
     /// this agent knows no reference).
     pub reference_step: u64,
+    /// Containment in real time, with [`BeaconFlags::RELABEL`]: the step
+    /// whose beacons every agent re-labels from at the current goal.
+    pub relabel_step: u64,
     /// Heading of that reference, rad.
     pub reference_heading: f64,
     /// Lateral scale of the formation in force (1 = default).
@@ -223,6 +226,10 @@ impl BeaconFlags {
     /// to stop): its neighbours drop it at once instead of waiting out its
     /// silence. A vehicle killed outright sends nothing; liveness covers it.
     pub const SIGNING_OFF: u32 = 1 << 8;
+    /// Containment in real time: the keeper of V (the front-right leader)
+    /// says V reached the current goal; everyone re-labels from the
+    /// beacons of [`Beacon::relabel_step`], so all compute the same.
+    pub const RELABEL: u32 = 1 << 9;
 }
 
 /// Orchestrator -> all: the ordered goals of the mission.
