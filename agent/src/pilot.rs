@@ -218,7 +218,13 @@ impl<'a> Pilot<'a> {
         self.now = own.step;
         let scanning = self.has_lidar && own.step.is_multiple_of(self.scan_every);
         let scan_ok = !scanning || self.await_scan(own.step)?;
-        self.take_beacons();
+        // Lock-step: observe(k) sees exactly the neighbours' step k−1
+        // beacons (all in since the last step's wait); taking in the step-k
+        // ones that happen to be out already would make the observation
+        // depend on which neighbour ran first. Real time: the freshest.
+        if self.clock == ClockMode::Realtime {
+            self.take_beacons();
+        }
         let scan = if scan_ok && scanning {
             self.link.last_scan()
         } else {
