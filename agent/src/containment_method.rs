@@ -748,6 +748,14 @@ mod tests {
         goals: Vec<Vector3<f64>>,
         blocks: Vec<Block>,
         step: u64,
+        /// Killed but not yet found out: survivors mark them lost after
+        /// their next `observe`, as the pilot does when the world's wait
+        /// for the dead agent's command expires.
+        pending: Vec<usize>,
+        /// Print every agent's state from this step on (debugging aid:
+        /// `SWARM_TRACE_FROM=<step> cargo test -p swarmpass-agent <test>
+        /// -- --nocapture`).
+        verbose_from: Option<u64>,
     }
 
     fn scenario(name: &str) -> Scenario {
@@ -778,6 +786,10 @@ mod tests {
                 pos,
                 blocks,
                 step: 0,
+                pending: Vec::new(),
+                verbose_from: std::env::var("SWARM_TRACE_FROM")
+                    .ok()
+                    .and_then(|k| k.parse().ok()),
             }
         }
 
@@ -836,6 +848,11 @@ mod tests {
                 let (agent, n) = (&mut self.agents[i], &self.nbrs[i]);
                 agent.observe(&own, scan.as_deref(), n, &self.goals);
             }
+            for i in std::mem::take(&mut self.pending) {
+                for n in &mut self.nbrs {
+                    n.mark_lost(i as u32);
+                }
+            }
             let beacons: Vec<Beacon> = living.iter().map(|&i| self.beacon(i)).collect();
             for &j in &living {
                 for b in beacons.iter().filter(|b| b.id as usize != j) {
@@ -866,11 +883,11 @@ mod tests {
             b
         }
 
+        /// Kills vehicle `i` after the current step: survivors find out at
+        /// the next one, between observe and decide.
         fn kill(&mut self, i: usize) {
             self.alive[i] = false;
-            for n in &mut self.nbrs {
-                n.mark_lost(i as u32);
-            }
+            self.pending.push(i);
         }
 
         fn all_done(&self) -> bool {
@@ -929,14 +946,49 @@ mod tests {
         }
 
         fn separation(&self) -> f64 {
+            self.closest_pair().map_or(f64::INFINITY, |(_, _, d)| d)
+        }
+
+        /// The two living vehicles nearest each other, centre to centre.
+        fn closest_pair(&self) -> Option<(usize, usize, f64)> {
             let living = self.living();
-            let mut best = f64::INFINITY;
+            let mut best = None;
             for (k, &i) in living.iter().enumerate() {
                 for &j in &living[k + 1..] {
-                    best = best.min((self.pos[i] - self.pos[j]).norm());
+                    let d = (self.pos[i] - self.pos[j]).norm();
+                    if best.is_none_or(|(_, _, b)| d < b) {
+                        best = Some((i, j, d));
+                    }
                 }
             }
             best
+        }
+
+        /// A contact as `world::scene` counts one: centres closer than
+        /// two collision radii.
+        fn contact(&self) -> Option<(usize, usize, f64)> {
+            let r = self.s.collision_radius;
+            self.closest_pair().filter(|(_, _, d)| *d < 2.0 * r)
+        }
+
+        /// One line per living agent: id, attribute, position, velocity.
+        fn print_step(&self) {
+            for i in self.living() {
+                let (p, v) = (self.pos[i], self.vel[i]);
+                let a = self.agents[i].attribute().map_or(0, |a| a.get());
+                println!(
+                    "k={} id={i} a={a} p=({:.3},{:.3}) v=({:.3},{:.3}) V=({:.3},{:.3}) s={:.3} c={}",
+                    self.step,
+                    p.x,
+                    p.y,
+                    v.x,
+                    v.y,
+                    self.agents[i].v.position.x,
+                    self.agents[i].v.position.y,
+                    self.agents[i].lateral_scale(),
+                    self.agents[i].complete,
+                );
+            }
         }
     }
 
@@ -948,9 +1000,12 @@ mod tests {
         min_wall: f64,
         min_separation: f64,
         min_scale: f64,
+        /// The first contact: step, the pair, centre distance.
+        contact: Option<(u64, usize, usize, f64)>,
     }
 
-    /// Flies until every agent is done, someone fails, or `max` steps.
+    /// Flies until every agent is done, someone fails, two vehicles touch,
+    /// or `max` steps.
     fn fly(swarm: &mut Swarm, max: u64) -> Flight {
         let mut f = Flight {
             min_margin: f64::INFINITY,
@@ -971,6 +1026,13 @@ mod tests {
             f.min_wall = f.min_wall.min(swarm.wall_clearance());
             f.min_separation = f.min_separation.min(swarm.separation());
             f.min_scale = f.min_scale.min(any.lateral_scale());
+            if swarm.verbose_from.is_some_and(|k| swarm.step >= k) {
+                swarm.print_step();
+            }
+            if let Some((i, j, d)) = swarm.contact() {
+                f.contact = Some((swarm.step, i, j, d));
+                break;
+            }
         }
         f.steps = swarm.step;
         println!("{f:?} failed: {:?}", swarm.failed());
