@@ -31,6 +31,7 @@ use shared::scenario::{Role as VehicleRole, Scenario};
 use thiserror::Error;
 
 use crate::chokepoint::{Mount, unexplained};
+use crate::containment::crossing;
 use crate::containment::law::LawError;
 use crate::containment::reassign::virtual_for_front_pair;
 use crate::containment::{
@@ -105,6 +106,8 @@ pub struct Containment {
     stalled: u32,
     tracking_error: f64,
     disagreements: u64,
+    /// Leaders (vehicle ids) on their way to a vertex a loss handed them.
+    crossing: BTreeSet<u32>,
 }
 
 impl Containment {
@@ -138,6 +141,7 @@ impl Containment {
             stalled: 0,
             tracking_error: 0.0,
             disagreements: 0,
+            crossing: BTreeSet::new(),
         })
     }
 
@@ -447,6 +451,12 @@ impl Containment {
             .iter()
             .filter_map(|(id, a)| Some((*id, survivors.renumbering.apply(*a)?)))
             .collect();
+        let moved = self
+            .assignment
+            .iter()
+            .filter(|(_, a)| survivors.moved.contains(a));
+        self.crossing.retain(|id| self.assignment.contains_key(id));
+        self.crossing.extend(moved.map(|(id, _)| *id));
         let lateral = self.setup.scaling.lateral();
         self.setup.formation = survivors.formation;
         self.setup.scaling = Scaling::new(
@@ -528,6 +538,8 @@ impl Containment {
     ) {
         self.complete = false;
         self.holding = true;
+        // A re-labelling lays everyone out afresh: nobody is crossing now.
+        self.crossing.clear();
         if self.goal_index + 1 >= goals.len() {
             self.goal_index = goals.len();
             self.done = true;
@@ -570,6 +582,29 @@ impl Containment {
                 format!("attribute change at goal {}: {e}", self.goal_index),
             ),
         }
+    }
+
+    /// The attributes of the leaders still crossing.
+    fn crossing_attributes(&self) -> Vec<Attribute> {
+        let a = self
+            .crossing
+            .iter()
+            .filter_map(|id| self.assignment.get(id));
+        a.copied().collect()
+    }
+
+    /// Drops the leaders that have reached their new vertex.
+    fn note_arrivals(&mut self, table: &BTreeMap<Attribute, Kinematics>) {
+        let c = self
+            .setup
+            .formation
+            .constraints(self.v.heading, self.setup.scaling.scale());
+        let assignment = &self.assignment;
+        self.crossing.retain(|id| {
+            assignment
+                .get(id)
+                .is_some_and(|a| !crossing::arrived(&c, table, *a))
+        });
     }
 
     /// Largest `‖p_i − p_j − δ_ij‖` over leader i's in-edges (listing B.3).
@@ -615,13 +650,22 @@ impl Containment {
         let c = formation.constraints(self.v.heading, self.setup.scaling.scale());
         let status = formation_status(formation.topology(), &c, table);
         let complete = status.is_ok_and(|s| s.is_complete());
+        let error = self.constraint_error(&c, me, table);
+        // Leaders crossing to a new vertex are taken at their places, and
+        // wait for the followers to settle before they cross.
+        let moving = self.crossing_attributes();
+        let room = self.setup.clearance.spacing_m();
+        if let Some(v) = crossing::held(formation, &c, table, &moving, me, room) {
+            return (complete, error, Ok(v));
+        }
+        let table = &*crossing::view(table, &moving, me, &c);
         if formation.roster().role(me) == Some(Role::Follower) {
             let u = follower_command(formation.topology(), me, table, gains);
             return (complete, 0.0, u);
         }
         let s = spacing_vector(self.setup.spacing_gain, &c, table); // eq. 5.7, listing B.7
         let u = leader_command(formation.topology(), &c, &s, me, table, gains);
-        (complete, self.constraint_error(&c, me, table), u)
+        (complete, error, u)
     }
 }
 
@@ -707,6 +751,7 @@ impl Method for Containment {
                 velocity: v_vel,
             },
         );
+        self.note_arrivals(&table);
         let u = self.control(own, &table);
         self.v.position += self.dt * v_vel;
         self.v.heading = Heading::towards(&self.v.position, &goal).unwrap_or(self.v.heading);

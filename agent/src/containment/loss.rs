@@ -133,6 +133,9 @@ pub struct Survivors {
     pub reattached: Vec<Edge>,
     /// Lost edges into leaders, redirected (new numbering, the lost weight).
     pub redirected: Vec<Edge>,
+    /// Leaders (new numbering) handed a vertex other than their own: they
+    /// have to cross to it ([`super::crossing`]).
+    pub moved: Vec<Attribute>,
 }
 
 /// [`shrink_to_survivors_with`], [`Reattach::NearestLeader`] and
@@ -171,6 +174,7 @@ pub fn shrink_to_survivors_with(
             },
             reattached: Vec::new(),
             redirected: Vec::new(),
+            moved: Vec::new(),
         });
     }
     let holders = role_holders(formation, alive);
@@ -409,11 +413,23 @@ impl<'f> Plan<'f> {
             .added
             .iter()
             .filter(|e| r.role(e.to) != Some(Role::Follower));
+        let formation = Formation::new(topology, polygon)?;
+        let new_r = formation.roster();
+        let moved = r
+            .leader_attributes()
+            .filter_map(|old| {
+                let new = new_of_old[old.index()]?;
+                let before = self.formation.polygon().local(r, old)?;
+                let after = formation.polygon().local(new_r, new)?;
+                ((after - before).norm() > 1e-9).then_some(new)
+            })
+            .collect();
         Ok(Survivors {
-            formation: Formation::new(topology, polygon)?,
+            formation,
             renumbering: Renumbering { new_of_old },
             reattached: reattached.map(renumber).collect(),
             redirected: self.redirected.iter().map(renumber).collect(),
+            moved,
         })
     }
 
@@ -647,6 +663,8 @@ mod tests {
         let s = shrink_to_survivors(&f, &dead(&f, &[5])).unwrap();
         // L7 takes L5's role (new 5); L8 becomes 7; V becomes 8.
         assert_eq!(renumbered(&s), [1, 2, 3, 4, 0, 6, 5, 7, 8]);
+        // Both cross: L7 to the front-right vertex, L8 to the rear middle.
+        assert_eq!(s.moved, vec![attr(5), attr(7)]);
         let front = s.formation.polygon().slots()[0];
         assert_eq!(front.at, f.polygon().slots()[0].at);
         let v = s.formation.roster().virtual_leader();
@@ -672,6 +690,7 @@ mod tests {
         let f = Formation::thesis();
         let s = shrink_to_survivors(&f, &dead(&f, &[2])).unwrap();
         assert_eq!(s.formation.roster(), Roster::new(3, 4).unwrap());
+        assert!(s.moved.is_empty(), "every leader keeps its vertex");
         assert_eq!(s.renumbering.apply(attr(5)), Some(attr(4)));
         assert_eq!(s.renumbering.apply(attr(9)), Some(attr(8)));
     }

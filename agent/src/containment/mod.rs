@@ -12,7 +12,8 @@
 //!   measurement, the B.7 gain table.
 //! * [`reassign`]: attribute change at a goal, any direction (B.6, B.8).
 //! * [`loss`]: shrinking the formation to the survivors of a loss;
-//!   [`anchor`]: where the surviving followers come to rest.
+//!   [`anchor`]: where the surviving followers come to rest; [`crossing`]:
+//!   leaders on their way to a new vertex, taken at their places.
 //! * [`setup`]: everything an agent builds from the scenario's `[containment]`.
 //!
 //! The attribute numbering, the topology and the polygon's shape are
@@ -22,6 +23,7 @@
 pub use shared::containment_spec::{attribute, topology};
 
 pub mod anchor;
+pub mod crossing;
 pub mod formation;
 pub mod hull;
 pub mod law;

@@ -118,6 +118,11 @@ impl Clearance {
         }
     }
 
+    /// How far apart two vehicle centres stay: two radii + the margin.
+    pub fn spacing_m(&self) -> f64 {
+        2.0 * self.radius_m + self.separation_margin_m
+    }
+
     /// How close a vehicle's centre may come to a wall: radius + margin.
     pub fn wall_distance_m(&self) -> f64 {
         self.radius_m + self.wall_margin_m
