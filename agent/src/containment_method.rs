@@ -34,6 +34,7 @@ use crate::chokepoint::{Mount, unexplained};
 use crate::containment::crossing;
 use crate::containment::law::LawError;
 use crate::containment::reassign::virtual_for_front_pair;
+use crate::containment::separation::{self, Separation};
 use crate::containment::{
     Attribute, Constraints, ContainmentSetup, Corridor, Heading, Kinematics, LeaderIndex,
     LossError, Reattach, Role, Scaling, ScalingDecision, ScanSummary, SetupError, Topology,
@@ -106,6 +107,11 @@ pub struct Containment {
     stalled: u32,
     tracking_error: f64,
     disagreements: u64,
+    /// Keeping clear of the bodies that outrank this one; `None`: the
+    /// thesis's laws alone.
+    separation: Option<Separation>,
+    /// Steps at which keeping clear changed the law's command.
+    yielded: u64,
     /// Leaders (vehicle ids) on their way to a vertex a loss handed them.
     crossing: BTreeSet<u32>,
 }
@@ -121,6 +127,7 @@ impl Containment {
         let goal = s.goal_list().first().map(|g| shared::msg::v3(*g));
         let goal = goal.ok_or(BuildError::NoGoal)?;
         let v = initial_virtual(s, &setup, &assignment, &goal)?;
+        let separation = Some(Separation::for_clearance(&setup.clearance, s.dt));
         Ok(Self {
             id,
             mount: s.has_lidar(id).then(|| Mount::new(&s.lidar)),
@@ -141,6 +148,8 @@ impl Containment {
             stalled: 0,
             tracking_error: 0.0,
             disagreements: 0,
+            separation,
+            yielded: 0,
             crossing: BTreeSet::new(),
         })
     }
@@ -635,10 +644,38 @@ impl Containment {
         let (complete, error, u) = self.law(me, table);
         self.complete = complete;
         self.tracking_error = error;
-        u.unwrap_or_else(|e| {
+        let u = u.unwrap_or_else(|e| {
             tracing::warn!(agent = self.id, step = own.step, "{e}: holding");
             Vector3::zeros()
-        })
+        });
+        self.keep_clear(me, u, table)
+    }
+
+    /// `u` after yielding to every body that outranks this one, each on
+    /// its own law's command (beyond the thesis, `containment::separation`).
+    fn keep_clear(
+        &mut self,
+        me: Attribute,
+        u: Vector3<f64>,
+        table: &BTreeMap<Attribute, Kinematics>,
+    ) -> Vector3<f64> {
+        let Some(sep) = self.separation else {
+            return u;
+        };
+        let (formation, gains) = (&self.setup.formation, &self.setup.gains);
+        let c = formation.constraints(self.v.heading, self.setup.scaling.scale());
+        let crossing = self.crossing_attributes();
+        let gain = self.setup.spacing_gain;
+        let room = self.setup.clearance.spacing_m();
+        let mut laws = separation::commands(formation, &c, gain, table, &crossing, gains, room);
+        laws.insert(me, u);
+        let out = separation::yield_command(formation.roster(), &c, table, &laws, me, sep);
+        let out = out.unwrap_or(u);
+        if out != u {
+            self.yielded += 1;
+            tracing::debug!(agent = self.id, law = ?u, flown = ?out, "keeping clear");
+        }
+        out
     }
 
     fn law(

@@ -14,6 +14,7 @@
 //! * [`loss`]: shrinking the formation to the survivors of a loss;
 //!   [`anchor`]: where the surviving followers come to rest; [`crossing`]:
 //!   leaders on their way to a new vertex, taken at their places.
+//! * [`separation`]: keeping bodies apart while they move between places.
 //! * [`setup`]: everything an agent builds from the scenario's `[containment]`.
 //!
 //! The attribute numbering, the topology and the polygon's shape are
@@ -31,6 +32,7 @@ pub mod loss;
 pub mod polygon;
 pub mod reassign;
 pub mod scaling;
+pub mod separation;
 pub mod setup;
 pub mod virtual_leader;
 

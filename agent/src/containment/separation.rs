@@ -1,0 +1,521 @@
+//! Keeping vehicles apart in containment (beyond the thesis, whose laws
+//! eq. 5.1-5.10 keep no distance between vehicles at all and which leaves
+//! avoidance among many followers open).
+//!
+//! A settled formation keeps its bodies apart by geometry alone (the
+//! polygon and the followers' rest points). Between two settled states,
+//! after a loss or a re-labelling at a goal, the laws move every body at
+//! once towards new places, and nothing in eq. 5.1-5.10 stops two of them
+//! meeting on the way. This layer does, as a last step after the law:
+//!
+//! * **One-step prediction.** Every agent holds the same step-k table
+//!   (positions, velocities, V, the scale in force), so each can evaluate
+//!   every other agent's law ([`commands`]) and knows exactly what the
+//!   others will fly during the step, as it knows V (kinematic model,
+//!   lock-step: `p(k+1) = p(k) + dt·u(k)`).
+//! * **Priority.** Leaders at their places outrank followers (they hold
+//!   the hull and its wall clearance), followers outrank leaders on their
+//!   way to a new place ([`priority`]); a body yields to every body that
+//!   outranks it. The agents settle their commands in that order
+//!   ([`separate`]), each against the final commands of those above it,
+//!   so the prediction of a higher body is its true command, not its
+//!   law's.
+//! * **Velocity obstacle.** Body a flying `u` keeps clear of body b flying
+//!   `u_b` over the step if `min_{τ∈[0,dt]} ‖r + τ(u − u_b)‖ ≥ d`
+//!   (`r = p_a − p_b`, [`min_distance`]). The velocities that break it form
+//!   a convex truncated cone (the union of the balls `B(−r/τ, d/τ)`); a
+//!   command inside it is replaced by the closest one outside the
+//!   supporting half-spaces at the nearest boundary points, found exactly
+//!   (at most three active half-spaces in 3-D). Two bodies already closer
+//!   than `d` may not close further.
+//!
+//! A command that keeps clear is returned bit for bit, so a flight in
+//! which no two bodies come within `d` of each other is the thesis's.
+
+use std::collections::BTreeMap;
+
+use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
+
+use super::attribute::{Attribute, Role, Roster};
+use super::crossing::{held, view};
+use super::formation::{CONSTRAINT_TOLERANCE_M, Formation};
+use super::law::{Gains, Kinematics, follower_command, leader_command};
+use super::polygon::Constraints;
+use super::scaling::{Clearance, SpacingGain, spacing_vector};
+
+/// How far apart two vehicle centres are kept, over how long a step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Separation {
+    /// Centre distance kept, m: above two collision radii.
+    pub distance_m: f64,
+    /// How long a command is flown: the control period, s (> 0).
+    pub horizon_s: f64,
+}
+
+impl Separation {
+    /// Two collision radii plus half the separation margin the formation's
+    /// own geometry keeps (`2r + margin` between rest points): the layer
+    /// steps in only once two bodies come closer than any settled
+    /// formation holds them, and still leaves half the margin to contact.
+    pub fn for_clearance(c: &Clearance, dt: f64) -> Self {
+        Self {
+            distance_m: 2.0 * c.radius_m + c.separation_margin_m / 2.0,
+            horizon_s: dt,
+        }
+    }
+}
+
+/// A body as the step's table places it, and the command it will fly.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Body {
+    pub position: Vector3<f64>,
+    pub command: Vector3<f64>,
+}
+
+/// Who yields to whom, highest first: leaders at their places (within the
+/// listing B.3 tolerance of `V + δ_iV`), then followers, then leaders on
+/// their way to a place, each group by attribute. A settled leader holds
+/// the hull's edge and its wall clearance, so the followers inside make
+/// way for it; a leader crossing to a new vertex (after a loss, or at a
+/// re-labelling) sweeps along the hull's edge, past followers a shrunk
+/// formation holds closer to that edge than two bodies may come, so it
+/// is the one that waits.
+pub fn priority(
+    roster: Roster,
+    constraints: &Constraints<'_>,
+    table: &BTreeMap<Attribute, Kinematics>,
+) -> Vec<Attribute> {
+    let v = table.get(&roster.virtual_leader()).map(|k| k.position);
+    let settled = |a: &Attribute| {
+        let target = v.and_then(|v| constraints.target(*a, &v));
+        let at = table.get(a).map(|k| k.position);
+        matches!((target, at), (Some(t), Some(p)) if (p - t).norm() <= CONSTRAINT_TOLERANCE_M)
+    };
+    let (placed, moving): (Vec<Attribute>, Vec<Attribute>) =
+        roster.leader_attributes().partition(settled);
+    placed
+        .into_iter()
+        .chain(roster.follower_attributes())
+        .chain(moving)
+        .collect()
+}
+
+/// Every body's command under its law (eq. 5.5 for leaders with the
+/// eq. 5.7 spacing gain, 5.8 for followers) from the shared table, each on
+/// the view its own agent has of it (leaders in `crossing` at their
+/// places, holding while the followers settle, [`super::crossing`], with
+/// `room_m` its [`super::crossing::held`]); zero for one whose law lacks a
+/// neighbour (its agent then holds).
+pub fn commands(
+    formation: &Formation,
+    constraints: &Constraints<'_>,
+    spacing_gain: SpacingGain,
+    table: &BTreeMap<Attribute, Kinematics>,
+    crossing: &[Attribute],
+    gains: &Gains,
+    room_m: f64,
+) -> BTreeMap<Attribute, Vector3<f64>> {
+    let t = formation.topology();
+    let r = formation.roster();
+    r.vehicle_attributes()
+        .filter(|a| table.contains_key(a))
+        .map(|a| {
+            if let Some(v) = held(formation, constraints, table, crossing, a, room_m) {
+                return (a, v);
+            }
+            let seen = view(table, crossing, a, constraints);
+            let u = match r.role(a) {
+                Some(Role::Follower) => follower_command(t, a, &*seen, gains),
+                _ => {
+                    let s = spacing_vector(spacing_gain, constraints, &*seen);
+                    leader_command(t, constraints, &s, a, &*seen, gains)
+                }
+            };
+            (a, u.unwrap_or_else(|_| Vector3::zeros()))
+        })
+        .collect()
+}
+
+/// The commands of `bodies` (in priority order, highest first) after each
+/// has yielded to all before it; `upto` bodies are settled (the rest are
+/// not needed by whoever asks).
+pub fn separate(bodies: &[Body], sep: Separation, upto: usize) -> Vec<Vector3<f64>> {
+    let mut settled: Vec<Body> = Vec::with_capacity(upto.min(bodies.len()));
+    for b in bodies.iter().take(upto) {
+        let command = clear_of(&b.position, b.command, &settled, sep);
+        settled.push(Body {
+            position: b.position,
+            command,
+        });
+    }
+    settled.into_iter().map(|b| b.command).collect()
+}
+
+/// Agent `me`'s command after yielding to every body that outranks it:
+/// `laws` holds every body's law command ([`commands`], `me`'s own
+/// included), settled down the cascade ([`separate`]) to `me`.
+pub fn yield_command(
+    roster: Roster,
+    constraints: &Constraints<'_>,
+    table: &BTreeMap<Attribute, Kinematics>,
+    laws: &BTreeMap<Attribute, Vector3<f64>>,
+    me: Attribute,
+    sep: Separation,
+) -> Option<Vector3<f64>> {
+    let order: Vec<Attribute> = priority(roster, constraints, table)
+        .into_iter()
+        .filter(|a| laws.contains_key(a) && table.contains_key(a))
+        .collect();
+    let rank = order.iter().position(|a| *a == me)?;
+    let bodies: Vec<Body> = order[..=rank]
+        .iter()
+        .map(|a| Body {
+            position: table[a].position,
+            command: laws[a],
+        })
+        .collect();
+    separate(&bodies, sep, rank + 1).pop()
+}
+
+/// Smallest `‖r + τ w‖` over `τ ∈ [0, t]`.
+pub fn min_distance(r: &Vector3<f64>, w: &Vector3<f64>, t: f64) -> f64 {
+    let ww = w.norm_squared();
+    let tau = if ww > 0.0 {
+        (-r.dot(w) / ww).clamp(0.0, t)
+    } else {
+        0.0
+    };
+    (r + tau * w).norm()
+}
+
+/// Violations smaller than this are rounding, m.
+const TOLERANCE_M: f64 = 1e-9;
+
+/// Whether flying `w` relative to a body at offset `r` breaks `sep`.
+fn breaks(r: &Vector3<f64>, w: &Vector3<f64>, sep: Separation) -> bool {
+    let d = sep.distance_m;
+    if r.norm() <= d {
+        r.dot(w) < 0.0 // already inside: closing at all
+    } else {
+        min_distance(r, w, sep.horizon_s) < d - TOLERANCE_M
+    }
+}
+
+/// The command `u` of a body at `p` may keep when `n · u ≥ h`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct HalfSpace {
+    n: Vector3<f64>,
+    h: f64,
+}
+
+impl HalfSpace {
+    fn excess(&self, u: &Vector3<f64>) -> f64 {
+        self.h - self.n.dot(u)
+    }
+}
+
+/// The half-space of commands that keeps a body at `p` clear of `other`,
+/// supporting the velocity obstacle at the point nearest `u` (see the
+/// module docs); `None` if `u` keeps clear already.
+fn half_space(
+    p: &Vector3<f64>,
+    u: &Vector3<f64>,
+    other: &Body,
+    sep: Separation,
+) -> Option<HalfSpace> {
+    let r = p - other.position;
+    let w = u - other.command;
+    if !breaks(&r, &w, sep) {
+        return None;
+    }
+    let d = sep.distance_m;
+    let dist = r.norm();
+    // Inside already (or touching): the relative velocity may not close,
+    // which keeps ‖r + τw‖² = ‖r‖² + 2τ r·w + τ²‖w‖² ≥ ‖r‖².
+    let Some(r_hat) = r.try_normalize(1e-12).filter(|_| dist > d) else {
+        let n = r.try_normalize(1e-12).unwrap_or_else(Vector3::x);
+        return Some(HalfSpace {
+            n,
+            h: n.dot(&other.command) + TOLERANCE_M,
+        });
+    };
+    // The cap: the ball B(−r/T, d/T) of the relative velocities that touch
+    // exactly at the end of the step, where it faces the apex.
+    let s0 = 1.0 / sep.horizon_s;
+    let from_cap = w + s0 * r;
+    let along = from_cap.dot(&r);
+    let (n, q) = if along > 0.0 && along * along > d * d * from_cap.norm_squared() {
+        let n = from_cap / from_cap.norm();
+        (n, -s0 * r + s0 * d * n)
+    } else {
+        // A leg: the cone about −r with half-angle asin(d/‖r‖), through 0.
+        let e = -r_hat;
+        let a = w.dot(&e);
+        let radial = w - a * e;
+        let m = radial
+            .try_normalize(1e-12)
+            .unwrap_or_else(|| perpendicular(&e));
+        let sin = d / dist;
+        let cos = (1.0 - sin * sin).max(0.0).sqrt();
+        (-sin * e + cos * m, Vector3::zeros())
+    };
+    Some(HalfSpace {
+        n,
+        h: n.dot(&(other.command + q)) + TOLERANCE_M,
+    })
+}
+
+/// A unit vector perpendicular to unit `e`, the same for the same `e`.
+fn perpendicular(e: &Vector3<f64>) -> Vector3<f64> {
+    let helper = if e.z.abs() < 0.9 {
+        Vector3::z()
+    } else {
+        Vector3::x()
+    };
+    e.cross(&helper).normalize()
+}
+
+/// The command nearest `nominal` with which a body at `p` keeps clear of
+/// every body in `above` (flying their commands); `nominal` itself if it
+/// does.
+pub fn clear_of(
+    p: &Vector3<f64>,
+    nominal: Vector3<f64>,
+    above: &[Body],
+    sep: Separation,
+) -> Vector3<f64> {
+    let mut planes: Vec<HalfSpace> = Vec::new();
+    let mut with_plane = vec![false; above.len()];
+    let mut u = nominal;
+    // Each round adds a half-space for every body still broken that has
+    // none yet; a body's half-space keeps it clear, so at most one round
+    // per body.
+    for _ in 0..=above.len() {
+        let mut added = false;
+        for (k, b) in above.iter().enumerate() {
+            if with_plane[k] {
+                continue;
+            }
+            if let Some(h) = half_space(p, &u, b, sep) {
+                planes.push(h);
+                with_plane[k] = true;
+                added = true;
+            }
+        }
+        if !added {
+            break;
+        }
+        u = nearest_in(&nominal, &planes);
+    }
+    u
+}
+
+/// The point nearest `x` in the intersection of `planes`: the best of the
+/// projections onto every set of at most three of them (the optimum has at
+/// most three independent active constraints in 3-D); if the intersection
+/// is empty, the candidate that breaks the worst one least.
+fn nearest_in(x: &Vector3<f64>, planes: &[HalfSpace]) -> Vector3<f64> {
+    let worst = |u: &Vector3<f64>| planes.iter().map(|p| p.excess(u)).fold(0.0, f64::max);
+    let mut best: Option<(Vector3<f64>, f64)> = None;
+    let mut fallback = (*x, worst(x));
+    let mut consider = |u: Vector3<f64>| {
+        let excess = worst(&u);
+        if excess <= 1e-12 {
+            let d = (u - x).norm_squared();
+            if best.is_none_or(|(_, b)| d < b) {
+                best = Some((u, d));
+            }
+        } else if excess < fallback.1 {
+            fallback = (u, excess);
+        }
+    };
+    consider(*x);
+    let n = planes.len();
+    for i in 0..n {
+        consider(onto(x, &[planes[i]]));
+        for j in i + 1..n {
+            if let Some(u) = onto2(x, planes[i], planes[j]) {
+                consider(u);
+            }
+            for k in j + 1..n {
+                if let Some(u) = onto3(planes[i], planes[j], planes[k]) {
+                    consider(u);
+                }
+            }
+        }
+    }
+    best.map_or(fallback.0, |(u, _)| u)
+}
+
+/// Projection of `x` onto the plane `n · u = h` if it lies below it.
+fn onto(x: &Vector3<f64>, p: &[HalfSpace; 1]) -> Vector3<f64> {
+    let p = p[0];
+    x + p.excess(x).max(0.0) * p.n
+}
+
+/// Projection of `x` onto the line where both planes hold with equality.
+fn onto2(x: &Vector3<f64>, a: HalfSpace, b: HalfSpace) -> Option<Vector3<f64>> {
+    let g = Matrix2::new(1.0, a.n.dot(&b.n), a.n.dot(&b.n), 1.0);
+    let lambda = g.try_inverse()? * Vector2::new(a.excess(x), b.excess(x));
+    (g.determinant().abs() > 1e-9).then(|| x + lambda.x * a.n + lambda.y * b.n)
+}
+
+/// The point where all three planes hold with equality.
+fn onto3(a: HalfSpace, b: HalfSpace, c: HalfSpace) -> Option<Vector3<f64>> {
+    let m = Matrix3::from_rows(&[a.n.transpose(), b.n.transpose(), c.n.transpose()]);
+    if m.determinant().abs() <= 1e-9 {
+        return None;
+    }
+    Some(m.try_inverse()? * Vector3::new(a.h, b.h, c.h))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const SEP: Separation = Separation {
+        distance_m: 0.35,
+        horizon_s: 0.2,
+    };
+
+    fn v(x: f64, y: f64, z: f64) -> Vector3<f64> {
+        Vector3::new(x, y, z)
+    }
+
+    fn body(p: Vector3<f64>, u: Vector3<f64>) -> Body {
+        Body {
+            position: p,
+            command: u,
+        }
+    }
+
+    /// The smallest distance over the step between `a` and `b` flying
+    /// `ua` and `ub`.
+    fn gap(a: &Body, ua: Vector3<f64>, b: &Body, ub: Vector3<f64>) -> f64 {
+        min_distance(&(a.position - b.position), &(ua - ub), SEP.horizon_s)
+    }
+
+    #[test]
+    fn a_command_that_keeps_clear_is_kept_bit_for_bit() {
+        let above = [body(v(0.0, 0.0, 2.5), v(0.5, 0.0, 0.0))];
+        let u = v(0.4999, 0.0123, -0.001);
+        let out = clear_of(&v(0.0, 0.5, 2.5), u, &above, SEP);
+        assert_eq!(out, u);
+    }
+
+    #[test]
+    fn minimum_distance_over_the_step() {
+        // Passing through the other's centre halfway through the step.
+        let d = min_distance(&v(-0.1, 0.0, 0.0), &v(1.0, 0.0, 0.0), 0.2);
+        assert!(d.abs() < 1e-12);
+        // Moving away: the start is the closest.
+        assert_eq!(min_distance(&v(0.4, 0.0, 0.0), &v(1.0, 0.0, 0.0), 0.2), 0.4);
+        // Not reaching it within the step: the end is the closest.
+        let d = min_distance(&v(-1.0, 0.0, 0.0), &v(1.0, 0.0, 0.0), 0.2);
+        assert!((d - 0.8).abs() < 1e-12);
+    }
+
+    #[test]
+    fn head_on_the_lower_body_stops_short() {
+        // b flies at a, which flies at b: only a yields.
+        let b = body(v(0.0, 0.0, 2.5), v(1.0, 0.0, 0.0));
+        let a = body(v(0.6, 0.0, 2.5), v(-1.0, 0.0, 0.0));
+        let u = clear_of(&a.position, a.command, &[b], SEP);
+        assert!(gap(&a, u, &b, b.command) >= SEP.distance_m - 1e-9, "{u}");
+        // It slows along the line of centres, just enough (b ends the step
+        // at x = 0.2, so a may end it at 0.55): no sideways swerve.
+        assert!(u.y.abs() < 1e-12 && u.z.abs() < 1e-12, "{u}");
+        assert!((u.x + 0.25).abs() < 1e-6, "{u}");
+    }
+
+    #[test]
+    fn a_sweeping_body_is_let_past() {
+        // A leader sweeping along +x 0.1 m beside a follower at rest.
+        let leader = body(v(-0.5, -0.1, 2.5), v(1.5, 0.0, 0.0));
+        let follower = body(v(0.0, 0.0, 2.5), Vector3::zeros());
+        let u = clear_of(&follower.position, follower.command, &[leader], SEP);
+        assert!(gap(&follower, u, &leader, leader.command) >= SEP.distance_m - 1e-9);
+        assert!(u.y > 0.0, "steps aside, away from the leader's line: {u}");
+    }
+
+    #[test]
+    fn already_too_close_the_two_do_not_close_further() {
+        let b = body(v(0.0, 0.0, 2.5), Vector3::zeros());
+        let a = body(v(0.32, 0.0, 2.5), v(-0.3, 0.2, 0.0));
+        let u = clear_of(&a.position, a.command, &[b], SEP);
+        assert!(u.x >= 0.0, "{u}");
+        assert!((u.y - 0.2).abs() < 1e-9, "only the closing part goes: {u}");
+        // Opening is left alone.
+        let away = v(0.3, 0.0, 0.0);
+        assert_eq!(clear_of(&a.position, away, &[b], SEP), away);
+    }
+
+    #[test]
+    fn squeezed_between_two_the_lowest_keeps_clear_of_both() {
+        let left = body(v(-0.6, 0.0, 2.5), v(1.0, 0.0, 0.0));
+        let right = body(v(0.6, 0.0, 2.5), v(-1.0, 0.0, 0.0));
+        let me = body(v(0.0, 0.0, 2.5), Vector3::zeros());
+        let u = clear_of(&me.position, me.command, &[left, right], SEP);
+        assert!(
+            gap(&me, u, &left, left.command) >= SEP.distance_m - 1e-9,
+            "{u}"
+        );
+        assert!(
+            gap(&me, u, &right, right.command) >= SEP.distance_m - 1e-9,
+            "{u}"
+        );
+    }
+
+    /// Deterministic pseudo-random numbers in [-1, 1).
+    struct Lcg(u64);
+
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (self.0 >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+        }
+
+        fn vec(&mut self, scale: f64) -> Vector3<f64> {
+            v(self.next(), self.next(), 0.3 * self.next()) * scale
+        }
+    }
+
+    #[test]
+    fn the_cascade_keeps_every_pair_apart_over_the_step() {
+        let mut rng = Lcg(17);
+        let mut adjusted = 0;
+        let mut broken = 0;
+        for _ in 0..2000 {
+            // Six bodies at least d apart, commands up to 1.5 m/s.
+            let mut bodies: Vec<Body> = Vec::new();
+            while bodies.len() < 6 {
+                let p = rng.vec(1.0) + v(0.0, 0.0, 2.5);
+                if bodies
+                    .iter()
+                    .all(|b| (b.position - p).norm() > SEP.distance_m)
+                {
+                    bodies.push(body(p, rng.vec(1.5)));
+                }
+            }
+            let out = separate(&bodies, SEP, bodies.len());
+            adjusted += out
+                .iter()
+                .zip(&bodies)
+                .filter(|(u, b)| **u != b.command)
+                .count();
+            for i in 0..bodies.len() {
+                for j in 0..i {
+                    let g = gap(&bodies[i], out[i], &bodies[j], out[j]);
+                    if g < SEP.distance_m - 1e-6 {
+                        broken += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(broken, 0);
+        assert!(adjusted > 100, "the test exercises the layer: {adjusted}");
+    }
+}
