@@ -39,7 +39,8 @@ use crate::containment::{
     Attribute, Constraints, ContainmentSetup, Corridor, Heading, Kinematics, LeaderIndex,
     LossError, Reattach, Role, Scaling, ScalingDecision, ScanSummary, SetupError, Topology,
     VirtualMotion, follower_command, formation_status, goal_reached, leader_command,
-    measure_corridor, path_blocked, reassign_at_goal, shrink_to_survivors_with, spacing_vector,
+    measure_corridor, path_blocked, reassign_at_goal_apart, shrink_to_survivors_with,
+    spacing_vector,
 };
 use crate::method::{Method, Own};
 use crate::neighbours::Neighbours;
@@ -568,11 +569,11 @@ impl Containment {
             );
             return;
         };
-        match reassign_at_goal(
-            &self.setup.formation,
-            &positions,
-            &goals[self.goal_index + 1],
-        ) {
+        // Straight ways at least the separation distance apart, if a
+        // match allows (beyond the thesis, `containment::reassign`).
+        let apart = Separation::for_clearance(&self.setup.clearance, self.dt).distance_m;
+        let next = &goals[self.goal_index + 1];
+        match reassign_at_goal_apart(&self.setup.formation, &positions, next, Some(apart)) {
             Ok(re) => {
                 for a in self.assignment.values_mut() {
                     *a = re.permutation.apply(*a);

@@ -50,7 +50,7 @@ pub use loss::{
     shrink_to_survivors_with,
 };
 pub use polygon::{Constraints, Heading, Polygon, ScaleVector, Slot};
-pub use reassign::{Permutation, Reassignment, reassign_at_goal};
+pub use reassign::{Permutation, Reassignment, reassign_at_goal, reassign_at_goal_apart};
 pub use scaling::{
     Clearance, Corridor, PATH_HALF_WIDTH_M, Scaling, ScalingDecision, ScanSummary, SpacingGain,
     measure_corridor, path_blocked, spacing_vector,

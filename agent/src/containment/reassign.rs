@@ -102,10 +102,24 @@ pub enum ReassignError {
 
 /// Attribute change at a goal; `positions` are the vehicles' current
 /// positions indexed by attribute (1..=M+L; V's entry, if any, is ignored).
+/// Followers are matched by least total distance alone.
 pub fn reassign_at_goal(
     formation: &Formation,
     positions: &[Vector3<f64>],
     next_goal: &Vector3<f64>,
+) -> Result<Reassignment, ReassignError> {
+    reassign_at_goal_apart(formation, positions, next_goal, None)
+}
+
+/// [`reassign_at_goal`], but if the least-distance match sends two
+/// bodies along straight ways to their new places that pass closer than
+/// `apart_m`, the followers take the match whose ways stay farthest apart
+/// (see [`assign_followers`]).
+pub fn reassign_at_goal_apart(
+    formation: &Formation,
+    positions: &[Vector3<f64>],
+    next_goal: &Vector3<f64>,
+    apart_m: Option<f64>,
 ) -> Result<Reassignment, ReassignError> {
     let r = formation.roster();
     if positions.len() < r.vehicles() {
@@ -145,6 +159,7 @@ pub fn reassign_at_goal(
         &virtual_position,
         heading,
         &mut new_of_old,
+        apart_m,
     );
     Ok(Reassignment {
         permutation: Permutation { new_of_old },
@@ -223,30 +238,140 @@ pub fn virtual_for_front_pair(
 
 /// Matches old followers to new follower attributes by least total
 /// distance to each attribute's rest point in the new frame.
+///
+/// Least total distance keeps straight ways from crossing, not from
+/// passing close: after a loss the followers may sit in one column at the
+/// least spacing, and a column turned with the heading by θ is crossed on
+/// straight, evenly paced ways that pass `spacing · cos(θ/2)` apart
+/// (0.26 m for 0.4 m and 100°), closer than two bodies may come. With
+/// `apart_m`, if any two bodies' ways (followers', and the leaders' to
+/// their new vertices) pass closer than that, the match is the one whose
+/// ways keep the largest least distance, then the least total distance
+/// (searched over every match for up to [`EXHAUSTIVE_MATCH`] followers).
 fn assign_followers(
     formation: &Formation,
     positions: &[Vector3<f64>],
     v_pos: &Vector3<f64>,
     heading: Heading,
     new_of_old: &mut [Attribute],
+    apart_m: Option<f64>,
 ) {
-    let m = formation.roster().followers();
+    let r = formation.roster();
+    let m = r.followers();
     if m == 0 {
         return;
     }
     let rest = formation.rest_positions(&super::polygon::ScaleVector::ONE);
-    let world: Vec<Vector2<f64>> = rest[..m]
-        .iter()
-        .map(|c| v_pos.xy() + heading.to_world(c))
-        .collect();
+    let world = |c: &Vector2<f64>| v_pos.xy() + heading.to_world(c);
+    let targets: Vec<Vector2<f64>> = rest[..m].iter().map(world).collect();
     let micrometres = |d: f64| (d * 1e6).round() as i64;
     let cost = Matrix::from_fn(m, m, |(old, new)| {
-        micrometres((positions[old].xy() - world[new]).norm())
+        micrometres((positions[old].xy() - targets[new]).norm())
     });
-    let (_, columns) = kuhn_munkres_min(&cost);
+    let (_, mut columns) = kuhn_munkres_min(&cost);
+    if let Some(apart) = apart_m {
+        // Leaders' ways: from where they are to their new vertices.
+        let leaders: Vec<(Vector2<f64>, Vector2<f64>)> = r
+            .leader_attributes()
+            .map(|old| {
+                let new = new_of_old[old.index()];
+                (positions[old.index()].xy(), world(&rest[new.index()]))
+            })
+            .collect();
+        let ways = Ways {
+            from: positions[..m].iter().map(|p| p.xy()).collect(),
+            to: targets,
+            leaders,
+        };
+        if ways.clearance(&columns) < apart && m <= EXHAUSTIVE_MATCH {
+            columns = ways.widest(&columns);
+        }
+    }
     for (old, new) in columns.into_iter().enumerate() {
         new_of_old[old] = Attribute::from_index(new);
     }
+}
+
+/// Up to this many followers, a match keeping the ways apart is searched
+/// over all of them (7! = 5040).
+pub const EXHAUSTIVE_MATCH: usize = 7;
+
+/// Straight ways at a re-labelling: followers' from their positions to
+/// the rest points of their new attributes, leaders' to their vertices.
+struct Ways {
+    from: Vec<Vector2<f64>>,
+    to: Vec<Vector2<f64>>,
+    leaders: Vec<(Vector2<f64>, Vector2<f64>)>,
+}
+
+impl Ways {
+    /// Least distance between any two bodies flying straight, evenly paced
+    /// ways when follower k goes to rest point `columns[k]`.
+    fn clearance(&self, columns: &[usize]) -> f64 {
+        let way = |k: usize| (self.from[k], self.to[columns[k]]);
+        let mut least = f64::INFINITY;
+        for i in 0..columns.len() {
+            for j in 0..i {
+                least = least.min(closest_approach(way(i), way(j)));
+            }
+            for l in &self.leaders {
+                least = least.min(closest_approach(way(i), *l));
+            }
+        }
+        least
+    }
+
+    /// The match with the largest clearance, then the least total length;
+    /// ties keep the earlier in lexicographic order (the same on every
+    /// agent). `start` is the least-distance match.
+    fn widest(&self, start: &[usize]) -> Vec<usize> {
+        let length = |c: &[usize]| -> f64 {
+            c.iter()
+                .enumerate()
+                .map(|(k, &n)| (self.from[k] - self.to[n]).norm())
+                .sum()
+        };
+        let mut best = (start.to_vec(), self.clearance(start), length(start));
+        let mut perm: Vec<usize> = (0..start.len()).collect();
+        loop {
+            let c = self.clearance(&perm);
+            let better = c > best.1 + 1e-9 || (c > best.1 - 1e-9 && length(&perm) < best.2 - 1e-9);
+            if better {
+                best = (perm.clone(), c, length(&perm));
+            }
+            if !next_permutation(&mut perm) {
+                return best.0;
+            }
+        }
+    }
+}
+
+/// Least distance between two bodies moving evenly from `a.0` to `a.1`
+/// and from `b.0` to `b.1` over the same time.
+fn closest_approach(a: (Vector2<f64>, Vector2<f64>), b: (Vector2<f64>, Vector2<f64>)) -> f64 {
+    let start = a.0 - b.0;
+    let change = (a.1 - b.1) - start;
+    let cc = change.norm_squared();
+    let t = if cc > 0.0 {
+        (-start.dot(&change) / cc).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    (start + t * change).norm()
+}
+
+/// The next permutation in lexicographic order; false after the last.
+fn next_permutation(p: &mut [usize]) -> bool {
+    let Some(i) = (1..p.len()).rev().find(|&i| p[i - 1] < p[i]) else {
+        return false;
+    };
+    let j = (i..p.len())
+        .rev()
+        .find(|&j| p[j] > p[i - 1])
+        .expect("p[i] > p[i-1]");
+    p.swap(i - 1, j);
+    p[i..].reverse();
+    true
 }
 
 #[cfg(test)]
@@ -469,5 +594,89 @@ mod tests {
             reassign_at_goal(&f, &p[..3], &centroid),
             Err(ReassignError::PositionCount { .. })
         ));
+    }
+
+    /// The ways of a re-labelling: followers from `p` to their new rest
+    /// points, leaders to their new vertices.
+    fn ways_of(f: &Formation, p: &[Vector3<f64>], re: &Reassignment) -> f64 {
+        let r = f.roster();
+        let rest = f.rest_positions(&ScaleVector::ONE);
+        let world = |c: &Vector2<f64>| re.virtual_position.xy() + re.heading.to_world(c);
+        let m = r.followers();
+        let columns: Vec<usize> = (0..m)
+            .map(|k| re.permutation.apply(Attribute::from_index(k)).index())
+            .collect();
+        let leaders = r
+            .leader_attributes()
+            .map(|old| {
+                let new = re.permutation.apply(old);
+                (p[old.index()].xy(), world(&rest[new.index()]))
+            })
+            .collect();
+        let ways = Ways {
+            from: p[..m].iter().map(|q| q.xy()).collect(),
+            to: rest[..m].iter().map(world).collect(),
+            leaders,
+        };
+        ways.clearance(&columns)
+    }
+
+    #[test]
+    fn clear_ways_keep_the_least_distance_match() {
+        let f = Formation::thesis();
+        for step in 0..8 {
+            let (p, _, goal) = settled(&f, step as f64 * PI / 4.0);
+            let plain = reassign_at_goal(&f, &p, &goal).unwrap();
+            let apart = reassign_at_goal_apart(&f, &p, &goal, Some(0.35)).unwrap();
+            assert_eq!(plain, apart, "angle {step}·45°");
+        }
+    }
+
+    /// Issue 17: the thesis formation without its front-right leader rests
+    /// its four followers in one column 0.4 m apart; turned by ~100° at
+    /// the goal, the least-distance match sends two of them along ways that
+    /// pass 0.29 m apart, closer than two bodies touch (0.3 m).
+    #[test]
+    fn a_column_turned_at_a_goal_keeps_its_ways_apart() {
+        let thesis = Formation::thesis();
+        let alive = [true, true, true, true, false, true, true, true];
+        let f = crate::containment::shrink_to_survivors(&thesis, &alive)
+            .unwrap()
+            .formation;
+        let (p, _, goal) = settled(&f, 100f64.to_radians());
+        let plain = reassign_at_goal(&f, &p, &goal).unwrap();
+        let apart = reassign_at_goal_apart(&f, &p, &goal, Some(0.35)).unwrap();
+        let (near, far) = (ways_of(&f, &p, &plain), ways_of(&f, &p, &apart));
+        assert!(near < 0.3, "{near}");
+        assert!(far > 0.33, "{far}");
+        // The leaders re-label alike; only the followers' match differs.
+        assert_eq!(
+            (plain.virtual_position, plain.heading),
+            (apart.virtual_position, apart.heading)
+        );
+        let r = f.roster();
+        for l in r.leader_attributes() {
+            assert_eq!(plain.permutation.apply(l), apart.permutation.apply(l));
+        }
+    }
+
+    #[test]
+    fn permutations_in_lexicographic_order() {
+        let mut p = vec![0, 1, 2];
+        let mut seen = vec![p.clone()];
+        while next_permutation(&mut p) {
+            seen.push(p.clone());
+        }
+        assert_eq!(
+            seen,
+            vec![
+                vec![0, 1, 2],
+                vec![0, 2, 1],
+                vec![1, 0, 2],
+                vec![1, 2, 0],
+                vec![2, 0, 1],
+                vec![2, 1, 0]
+            ]
+        );
     }
 }
