@@ -1336,4 +1336,98 @@ mod tests {
             "{f:?}"
         );
     }
+
+    /// The laws' command is flown bit for bit whenever no two bodies come
+    /// within the separation distance, and without a loss nobody crosses
+    /// and every re-labelling keeps its least-distance match: the bundled
+    /// flights are the thesis's.
+    #[test]
+    fn without_a_loss_nobody_yields() {
+        for name in ["containment", "containment-turn", "containment-hexagon"] {
+            let mut swarm = Swarm::new(scenario(name));
+            let f = fly(&mut swarm, 3000);
+            assert!(swarm.all_done(), "{name}: {f:?}");
+            for a in &swarm.agents {
+                assert_eq!(a.yielded, 0, "{name}: agent {}", a.id);
+                assert!(a.crossing.is_empty(), "{name}: agent {}", a.id);
+            }
+        }
+    }
+
+    /// Every vehicle of `name` lost, one per flight, after each of `steps`:
+    /// the survivors fly the mission to its last goal with no contact and
+    /// no wall touched. Vehicles are never closer than the separation
+    /// distance (containment::separation) once the loss is known.
+    fn every_single_loss(name: &str, steps: &[u64]) {
+        let s = scenario(name);
+        let sep = Separation::for_clearance(
+            &ContainmentSetup::new(s.containment.as_ref().unwrap(), s.collision_radius)
+                .unwrap()
+                .clearance,
+            s.dt,
+        );
+        for who in 0..s.vehicles.len() {
+            for &at in steps {
+                let mut swarm = Swarm::new(s.clone());
+                fly(&mut swarm, at + 1);
+                swarm.kill(who);
+                let f = fly(&mut swarm, 3000);
+                let what = format!("{name}, vehicle {who} lost at step {at}: {f:?}");
+                assert_eq!(f.contact, None, "{what}");
+                assert_eq!(swarm.failed(), None, "{what}");
+                assert!(swarm.all_done(), "{what}");
+                assert_eq!(
+                    swarm.agents[swarm.living()[0]].goal_index,
+                    s.goal_list().len()
+                );
+                assert!(f.min_separation >= sep.distance_m - 1e-9, "{what}");
+                assert!(f.min_wall > 0.25, "{what}");
+            }
+        }
+    }
+
+    /// Issue 17: before the gap, in it, leaving it (a rear leader dragged
+    /// back by a leader crossing to its new vertex used to clip the wall).
+    #[test]
+    fn containment_any_single_loss_flies_on() {
+        every_single_loss("containment", &[5, 40, 170, 210]);
+    }
+
+    /// Issue 17: before the first gap, in it, before and after the
+    /// re-labelling at the first goal (step 229), in the second gap.
+    #[test]
+    fn containment_turn_any_single_loss_flies_on() {
+        every_single_loss("containment-turn", &[40, 170, 220, 235, 280]);
+    }
+
+    /// Before the gap, in it, before and after the re-labelling (step 271).
+    #[test]
+    fn containment_hexagon_any_single_loss_flies_on() {
+        every_single_loss("containment-hexagon", &[40, 165, 260, 285]);
+    }
+
+    /// A second leader lost after the re-labelling leaves two: every
+    /// survivor gives up at that step, before anyone touches.
+    #[test]
+    fn a_second_leader_lost_after_the_turn_fails_at_once() {
+        let mut swarm = Swarm::new(scenario("containment-turn"));
+        fly(&mut swarm, 41);
+        swarm.kill(0);
+        while swarm.agents[1].goal_index == 0 && swarm.step < 1000 {
+            swarm.step();
+            assert_eq!(swarm.contact(), None, "step {}", swarm.step);
+        }
+        let turned = swarm.step;
+        let f = fly(&mut swarm, turned + 5);
+        assert_eq!((f.contact, swarm.failed()), (None, None), "{f:?}");
+        assert_eq!(swarm.agents[1].goal_index, 1, "past the first goal");
+        swarm.kill(1);
+        swarm.step();
+        assert_eq!(swarm.contact(), None);
+        for i in swarm.living() {
+            let b = swarm.beacon(i);
+            assert_ne!(b.flags & BeaconFlags::FAILED, 0, "agent {i}");
+            assert_eq!(Failure::from_code(b.failure), Some(Failure::TooFewLeaders));
+        }
+    }
 }
