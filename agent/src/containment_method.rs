@@ -31,13 +31,16 @@ use shared::scenario::{Role as VehicleRole, Scenario};
 use thiserror::Error;
 
 use crate::chokepoint::{Mount, unexplained};
+use crate::containment::crossing;
 use crate::containment::law::LawError;
 use crate::containment::reassign::virtual_for_front_pair;
+use crate::containment::separation::{self, Separation};
 use crate::containment::{
     Attribute, Constraints, ContainmentSetup, Corridor, Heading, Kinematics, LeaderIndex,
     LossError, Reattach, Role, Scaling, ScalingDecision, ScanSummary, SetupError, Topology,
     VirtualMotion, follower_command, formation_status, goal_reached, leader_command,
-    measure_corridor, path_blocked, reassign_at_goal, shrink_to_survivors_with, spacing_vector,
+    measure_corridor, path_blocked, reassign_at_goal_apart, shrink_to_survivors_with,
+    spacing_vector,
 };
 use crate::method::{Method, Own};
 use crate::neighbours::Neighbours;
@@ -124,6 +127,13 @@ pub struct Containment {
     stalled: u32,
     tracking_error: f64,
     disagreements: u64,
+    /// Keeping clear of the bodies that outrank this one; `None`: the
+    /// thesis's laws alone.
+    separation: Option<Separation>,
+    /// Steps at which keeping clear changed the law's command.
+    yielded: u64,
+    /// Leaders (vehicle ids) on their way to a vertex a loss handed them.
+    crossing: BTreeSet<u32>,
 }
 
 impl Containment {
@@ -137,6 +147,7 @@ impl Containment {
         let goal = s.goal_list().first().map(|g| shared::msg::v3(*g));
         let goal = goal.ok_or(BuildError::NoGoal)?;
         let v = initial_virtual(s, &setup, &assignment, &goal)?;
+        let separation = Some(Separation::for_clearance(&setup.clearance, s.dt));
         Ok(Self {
             base: (setup.formation.clone(), assignment.clone()),
             id,
@@ -163,6 +174,9 @@ impl Containment {
             stalled: 0,
             tracking_error: 0.0,
             disagreements: 0,
+            separation,
+            yielded: 0,
+            crossing: BTreeSet::new(),
         })
     }
 
@@ -481,6 +495,12 @@ impl Containment {
             .iter()
             .filter_map(|(id, a)| Some((*id, survivors.renumbering.apply(*a)?)))
             .collect();
+        let moved = self
+            .assignment
+            .iter()
+            .filter(|(_, a)| survivors.moved.contains(a));
+        self.crossing.retain(|id| self.assignment.contains_key(id));
+        self.crossing.extend(moved.map(|(id, _)| *id));
         let lateral = self.setup.scaling.lateral();
         self.setup.formation = survivors.formation;
         self.setup.scaling = Scaling::new(
@@ -568,6 +588,8 @@ impl Containment {
     ) {
         self.complete = false;
         self.holding = true;
+        // A re-labelling lays everyone out afresh: nobody is crossing now.
+        self.crossing.clear();
         if self.goal_index + 1 >= goals.len() {
             self.goal_index = goals.len();
             self.done = true;
@@ -593,11 +615,11 @@ impl Containment {
     /// The attribute change at the current goal (SPEC §5, any direction)
     /// from `positions` (indexed by attribute), towards the next goal.
     fn relabel_from(&mut self, step: u64, positions: &[Vector3<f64>], goals: &[Vector3<f64>]) {
-        match reassign_at_goal(
-            &self.setup.formation,
-            positions,
-            &goals[self.goal_index + 1],
-        ) {
+        // Straight ways at least the separation distance apart, if a
+        // match allows (beyond the thesis, `containment::reassign`).
+        let apart = Separation::for_clearance(&self.setup.clearance, self.dt).distance_m;
+        let next = &goals[self.goal_index + 1];
+        match reassign_at_goal_apart(&self.setup.formation, positions, next, Some(apart)) {
             Ok(re) => {
                 self.v_velocity = Vector3::zeros();
                 for a in self.assignment.values_mut() {
@@ -619,6 +641,29 @@ impl Containment {
                 format!("attribute change at goal {}: {e}", self.goal_index),
             ),
         }
+    }
+
+    /// The attributes of the leaders still crossing.
+    fn crossing_attributes(&self) -> Vec<Attribute> {
+        let a = self
+            .crossing
+            .iter()
+            .filter_map(|id| self.assignment.get(id));
+        a.copied().collect()
+    }
+
+    /// Drops the leaders that have reached their new vertex.
+    fn note_arrivals(&mut self, table: &BTreeMap<Attribute, Kinematics>) {
+        let c = self
+            .setup
+            .formation
+            .constraints(self.v.heading, self.setup.scaling.scale());
+        let assignment = &self.assignment;
+        self.crossing.retain(|id| {
+            assignment
+                .get(id)
+                .is_some_and(|a| !crossing::arrived(&c, table, *a))
+        });
     }
 
     /// Largest `‖p_i − p_j − δ_ij‖` over leader i's in-edges (listing B.3).
@@ -649,10 +694,38 @@ impl Containment {
         let (complete, error, u) = self.law(me, table);
         self.complete = complete;
         self.tracking_error = error;
-        u.unwrap_or_else(|e| {
+        let u = u.unwrap_or_else(|e| {
             tracing::warn!(agent = self.id, step = own.step, "{e}: holding");
             Vector3::zeros()
-        })
+        });
+        self.keep_clear(me, u, table)
+    }
+
+    /// `u` after yielding to every body that outranks this one, each on
+    /// its own law's command (beyond the thesis, `containment::separation`).
+    fn keep_clear(
+        &mut self,
+        me: Attribute,
+        u: Vector3<f64>,
+        table: &BTreeMap<Attribute, Kinematics>,
+    ) -> Vector3<f64> {
+        let Some(sep) = self.separation else {
+            return u;
+        };
+        let (formation, gains) = (&self.setup.formation, &self.setup.gains);
+        let c = formation.constraints(self.v.heading, self.setup.scaling.scale());
+        let crossing = self.crossing_attributes();
+        let gain = self.setup.spacing_gain;
+        let room = self.setup.clearance.spacing_m();
+        let mut laws = separation::commands(formation, &c, gain, table, &crossing, gains, room);
+        laws.insert(me, u);
+        let out = separation::yield_command(formation.roster(), &c, table, &laws, me, sep);
+        let out = out.unwrap_or(u);
+        if out != u {
+            self.yielded += 1;
+            tracing::debug!(agent = self.id, law = ?u, flown = ?out, "keeping clear");
+        }
+        out
     }
 
     fn law(
@@ -664,13 +737,22 @@ impl Containment {
         let c = formation.constraints(self.v.heading, self.setup.scaling.scale());
         let status = formation_status(formation.topology(), &c, table);
         let complete = status.is_ok_and(|s| s.is_complete());
+        let error = self.constraint_error(&c, me, table);
+        // Leaders crossing to a new vertex are taken at their places, and
+        // wait for the followers to settle before they cross.
+        let moving = self.crossing_attributes();
+        let room = self.setup.clearance.spacing_m();
+        if let Some(v) = crossing::held(formation, &c, table, &moving, me, room) {
+            return (complete, error, Ok(v));
+        }
+        let table = &*crossing::view(table, &moving, me, &c);
         if formation.roster().role(me) == Some(Role::Follower) {
             let u = follower_command(formation.topology(), me, table, gains);
             return (complete, 0.0, u);
         }
         let s = spacing_vector(self.setup.spacing_gain, &c, table); // eq. 5.7, listing B.7
         let u = leader_command(formation.topology(), &c, &s, me, table, gains);
-        (complete, self.constraint_error(&c, me, table), u)
+        (complete, error, u)
     }
 }
 
@@ -770,6 +852,7 @@ impl Method for Containment {
                 velocity: v_vel,
             },
         );
+        self.note_arrivals(&table);
         let u = self.control(own, &table);
         self.v.position += self.dt * v_vel;
         self.v.heading = Heading::towards(&self.v.position, &goal).unwrap_or(self.v.heading);
@@ -811,6 +894,14 @@ mod tests {
         goals: Vec<Vector3<f64>>,
         blocks: Vec<Block>,
         step: u64,
+        /// Killed but not yet found out: survivors mark them lost after
+        /// their next `observe`, as the pilot does when the world's wait
+        /// for the dead agent's command expires.
+        pending: Vec<usize>,
+        /// Print every agent's state from this step on (debugging aid:
+        /// `SWARM_TRACE_FROM=<step> cargo test -p swarmpass-agent <test>
+        /// -- --nocapture`).
+        verbose_from: Option<u64>,
     }
 
     fn scenario(name: &str) -> Scenario {
@@ -841,6 +932,10 @@ mod tests {
                 pos,
                 blocks,
                 step: 0,
+                pending: Vec::new(),
+                verbose_from: std::env::var("SWARM_TRACE_FROM")
+                    .ok()
+                    .and_then(|k| k.parse().ok()),
             }
         }
 
@@ -899,6 +994,11 @@ mod tests {
                 let (agent, n) = (&mut self.agents[i], &self.nbrs[i]);
                 agent.observe(&own, scan.as_deref(), n, &self.goals);
             }
+            for i in std::mem::take(&mut self.pending) {
+                for n in &mut self.nbrs {
+                    n.mark_lost(i as u32);
+                }
+            }
             let beacons: Vec<Beacon> = living.iter().map(|&i| self.beacon(i)).collect();
             for &j in &living {
                 for b in beacons.iter().filter(|b| b.id as usize != j) {
@@ -929,11 +1029,11 @@ mod tests {
             b
         }
 
+        /// Kills vehicle `i` after the current step: survivors find out at
+        /// the next one, between observe and decide.
         fn kill(&mut self, i: usize) {
             self.alive[i] = false;
-            for n in &mut self.nbrs {
-                n.mark_lost(i as u32);
-            }
+            self.pending.push(i);
         }
 
         fn all_done(&self) -> bool {
@@ -992,14 +1092,49 @@ mod tests {
         }
 
         fn separation(&self) -> f64 {
+            self.closest_pair().map_or(f64::INFINITY, |(_, _, d)| d)
+        }
+
+        /// The two living vehicles nearest each other, centre to centre.
+        fn closest_pair(&self) -> Option<(usize, usize, f64)> {
             let living = self.living();
-            let mut best = f64::INFINITY;
+            let mut best = None;
             for (k, &i) in living.iter().enumerate() {
                 for &j in &living[k + 1..] {
-                    best = best.min((self.pos[i] - self.pos[j]).norm());
+                    let d = (self.pos[i] - self.pos[j]).norm();
+                    if best.is_none_or(|(_, _, b)| d < b) {
+                        best = Some((i, j, d));
+                    }
                 }
             }
             best
+        }
+
+        /// A contact as `world::scene` counts one: centres closer than
+        /// two collision radii.
+        fn contact(&self) -> Option<(usize, usize, f64)> {
+            let r = self.s.collision_radius;
+            self.closest_pair().filter(|(_, _, d)| *d < 2.0 * r)
+        }
+
+        /// One line per living agent: id, attribute, position, velocity.
+        fn print_step(&self) {
+            for i in self.living() {
+                let (p, v) = (self.pos[i], self.vel[i]);
+                let a = self.agents[i].attribute().map_or(0, |a| a.get());
+                println!(
+                    "k={} id={i} a={a} p=({:.3},{:.3}) v=({:.3},{:.3}) V=({:.3},{:.3}) s={:.3} c={}",
+                    self.step,
+                    p.x,
+                    p.y,
+                    v.x,
+                    v.y,
+                    self.agents[i].v.position.x,
+                    self.agents[i].v.position.y,
+                    self.agents[i].lateral_scale(),
+                    self.agents[i].complete,
+                );
+            }
         }
     }
 
@@ -1011,9 +1146,12 @@ mod tests {
         min_wall: f64,
         min_separation: f64,
         min_scale: f64,
+        /// The first contact: step, the pair, centre distance.
+        contact: Option<(u64, usize, usize, f64)>,
     }
 
-    /// Flies until every agent is done, someone fails, or `max` steps.
+    /// Flies until every agent is done, someone fails, two vehicles touch,
+    /// or `max` steps.
     fn fly(swarm: &mut Swarm, max: u64) -> Flight {
         let mut f = Flight {
             min_margin: f64::INFINITY,
@@ -1034,6 +1172,13 @@ mod tests {
             f.min_wall = f.min_wall.min(swarm.wall_clearance());
             f.min_separation = f.min_separation.min(swarm.separation());
             f.min_scale = f.min_scale.min(any.lateral_scale());
+            if swarm.verbose_from.is_some_and(|k| swarm.step >= k) {
+                swarm.print_step();
+            }
+            if let Some((i, j, d)) = swarm.contact() {
+                f.contact = Some((swarm.step, i, j, d));
+                break;
+            }
         }
         f.steps = swarm.step;
         println!("{f:?} failed: {:?}", swarm.failed());
@@ -1274,5 +1419,99 @@ mod tests {
             f.min_wall > 0.3 && f.min_margin > 0.0 && f.min_separation > 0.3,
             "{f:?}"
         );
+    }
+
+    /// The laws' command is flown bit for bit whenever no two bodies come
+    /// within the separation distance, and without a loss nobody crosses
+    /// and every re-labelling keeps its least-distance match: the bundled
+    /// flights are the thesis's.
+    #[test]
+    fn without_a_loss_nobody_yields() {
+        for name in ["containment", "containment-turn", "containment-hexagon"] {
+            let mut swarm = Swarm::new(scenario(name));
+            let f = fly(&mut swarm, 3000);
+            assert!(swarm.all_done(), "{name}: {f:?}");
+            for a in &swarm.agents {
+                assert_eq!(a.yielded, 0, "{name}: agent {}", a.id);
+                assert!(a.crossing.is_empty(), "{name}: agent {}", a.id);
+            }
+        }
+    }
+
+    /// Every vehicle of `name` lost, one per flight, after each of `steps`:
+    /// the survivors fly the mission to its last goal with no contact and
+    /// no wall touched. Vehicles are never closer than the separation
+    /// distance (containment::separation) once the loss is known.
+    fn every_single_loss(name: &str, steps: &[u64]) {
+        let s = scenario(name);
+        let sep = Separation::for_clearance(
+            &ContainmentSetup::new(s.containment.as_ref().unwrap(), s.collision_radius)
+                .unwrap()
+                .clearance,
+            s.dt,
+        );
+        for who in 0..s.vehicles.len() {
+            for &at in steps {
+                let mut swarm = Swarm::new(s.clone());
+                fly(&mut swarm, at + 1);
+                swarm.kill(who);
+                let f = fly(&mut swarm, 3000);
+                let what = format!("{name}, vehicle {who} lost at step {at}: {f:?}");
+                assert_eq!(f.contact, None, "{what}");
+                assert_eq!(swarm.failed(), None, "{what}");
+                assert!(swarm.all_done(), "{what}");
+                assert_eq!(
+                    swarm.agents[swarm.living()[0]].goal_index,
+                    s.goal_list().len()
+                );
+                assert!(f.min_separation >= sep.distance_m - 1e-9, "{what}");
+                assert!(f.min_wall > 0.25, "{what}");
+            }
+        }
+    }
+
+    /// Issue 17: before the gap, in it, leaving it (a rear leader dragged
+    /// back by a leader crossing to its new vertex used to clip the wall).
+    #[test]
+    fn containment_any_single_loss_flies_on() {
+        every_single_loss("containment", &[5, 40, 170, 210]);
+    }
+
+    /// Issue 17: before the first gap, in it, before and after the
+    /// re-labelling at the first goal (step 229), in the second gap.
+    #[test]
+    fn containment_turn_any_single_loss_flies_on() {
+        every_single_loss("containment-turn", &[40, 170, 220, 235, 280]);
+    }
+
+    /// Before the gap, in it, before and after the re-labelling (step 271).
+    #[test]
+    fn containment_hexagon_any_single_loss_flies_on() {
+        every_single_loss("containment-hexagon", &[40, 165, 260, 285]);
+    }
+
+    /// A second leader lost after the re-labelling leaves two: every
+    /// survivor gives up at that step, before anyone touches.
+    #[test]
+    fn a_second_leader_lost_after_the_turn_fails_at_once() {
+        let mut swarm = Swarm::new(scenario("containment-turn"));
+        fly(&mut swarm, 41);
+        swarm.kill(0);
+        while swarm.agents[1].goal_index == 0 && swarm.step < 1000 {
+            swarm.step();
+            assert_eq!(swarm.contact(), None, "step {}", swarm.step);
+        }
+        let turned = swarm.step;
+        let f = fly(&mut swarm, turned + 5);
+        assert_eq!((f.contact, swarm.failed()), (None, None), "{f:?}");
+        assert_eq!(swarm.agents[1].goal_index, 1, "past the first goal");
+        swarm.kill(1);
+        swarm.step();
+        assert_eq!(swarm.contact(), None);
+        for i in swarm.living() {
+            let b = swarm.beacon(i);
+            assert_ne!(b.flags & BeaconFlags::FAILED, 0, "agent {i}");
+            assert_eq!(Failure::from_code(b.failure), Some(Failure::TooFewLeaders));
+        }
     }
 }

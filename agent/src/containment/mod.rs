@@ -12,7 +12,9 @@
 //!   measurement, the B.7 gain table.
 //! * [`reassign`]: attribute change at a goal, any direction (B.6, B.8).
 //! * [`loss`]: shrinking the formation to the survivors of a loss;
-//!   [`anchor`]: where the surviving followers come to rest.
+//!   [`anchor`]: where the surviving followers come to rest; [`crossing`]:
+//!   leaders on their way to a new vertex, taken at their places.
+//! * [`separation`]: keeping bodies apart while they move between places.
 //! * [`setup`]: everything an agent builds from the scenario's `[containment]`.
 //!
 //! The attribute numbering, the topology and the polygon's shape are
@@ -22,6 +24,7 @@
 pub use shared::containment_spec::{attribute, topology};
 
 pub mod anchor;
+pub mod crossing;
 pub mod formation;
 pub mod hull;
 pub mod law;
@@ -29,6 +32,7 @@ pub mod loss;
 pub mod polygon;
 pub mod reassign;
 pub mod scaling;
+pub mod separation;
 pub mod setup;
 pub mod virtual_leader;
 
@@ -46,7 +50,7 @@ pub use loss::{
     shrink_to_survivors_with,
 };
 pub use polygon::{Constraints, Heading, Polygon, ScaleVector, Slot};
-pub use reassign::{Permutation, Reassignment, reassign_at_goal};
+pub use reassign::{Permutation, Reassignment, reassign_at_goal, reassign_at_goal_apart};
 pub use scaling::{
     Clearance, Corridor, PATH_HALF_WIDTH_M, Scaling, ScalingDecision, ScanSummary, SpacingGain,
     measure_corridor, path_blocked, spacing_vector,
