@@ -42,7 +42,7 @@ pub fn stale_runs() -> usize {
     for prefix in &prefixes {
         // iceoryx2's own cleanup first: it knows every resource of a node.
         if let Ok(cfg) = shared::ipc::run_config(prefix) {
-            let _ = shared::ipc::node_liveness(&cfg);
+            let _ = shared::ipc::node_liveness(&cfg, shared::ipc::Cleanup::Remove);
         }
         for d in &dirs {
             for name in entries(d)

@@ -306,9 +306,23 @@ pub enum Liveness {
     Dead,
 }
 
+/// Who removes a dead node's resources when a listing finds it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Cleanup {
+    /// Leave them: listing stays a quick read. An agent only needs to know;
+    /// a clean-up writes and syncs files and, run by several survivors of
+    /// the same death at once on a loaded machine, has kept an agent silent
+    /// long enough for its own neighbours to give it up.
+    #[default]
+    Leave,
+    /// Remove them, which also rings `PEER_DIED` in every inbox the dead
+    /// node could ring (the world and the orchestrator do this).
+    Remove,
+}
+
 /// The nodes of this run by name. A node that is gone (cleaned up) is absent;
-/// a dead one is cleaned up here, which also wakes its peers' inboxes.
-pub fn node_liveness(cfg: &Config) -> HashMap<String, Liveness> {
+/// a dead one is cleaned up here if `cleanup` says so.
+pub fn node_liveness(cfg: &Config, cleanup: Cleanup) -> HashMap<String, Liveness> {
     let mut out = HashMap::new();
     let _ = Node::<Svc>::list(cfg, |state| {
         match state {
@@ -321,7 +335,9 @@ pub fn node_liveness(cfg: &Config) -> HashMap<String, Liveness> {
                 if let Some(d) = view.details() {
                     out.insert(d.name().to_string(), Liveness::Dead);
                 }
-                let _ = view.try_remove_stale_resources();
+                if cleanup == Cleanup::Remove {
+                    let _ = view.try_remove_stale_resources();
+                }
             }
             _ => {}
         }
@@ -343,9 +359,19 @@ pub fn is_alive(liveness: &HashMap<String, Liveness>, name: &str) -> bool {
 #[derive(Debug, Default)]
 pub struct Obituaries {
     suspects: std::collections::HashSet<String>,
+    /// What a listing does with the dead it finds.
+    pub cleanup: Cleanup,
 }
 
 impl Obituaries {
+    /// Obituaries whose listings remove what the dead left.
+    pub fn removing_the_dead() -> Self {
+        Self {
+            cleanup: Cleanup::Remove,
+            ..Default::default()
+        }
+    }
+
     /// Whether the last check saw someone gone who is not confirmed yet.
     pub fn has_suspects(&self) -> bool {
         !self.suspects.is_empty()
@@ -353,7 +379,7 @@ impl Obituaries {
 
     /// Which of `names` are gone, confirmed by this check and the last one.
     pub fn confirm(&mut self, cfg: &Config, names: &[String]) -> Vec<String> {
-        let nodes = node_liveness(cfg);
+        let nodes = node_liveness(cfg, self.cleanup);
         let gone: std::collections::HashSet<String> = names
             .iter()
             .filter(|n| !is_alive(&nodes, n))

@@ -63,7 +63,7 @@ impl Stepper {
             sync_steps,
             recorded: None,
             window: RECORDER_WINDOW,
-            obituaries: ipc::Obituaries::default(),
+            obituaries: ipc::Obituaries::removing_the_dead(),
         }
     }
 
