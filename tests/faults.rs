@@ -31,7 +31,7 @@ fn killing_the_orchestrator_takes_the_swarm_with_it() {
         std::thread::sleep(Duration::from_millis(50));
     }
     let children = processes_mentioning(&needle);
-    let prefix = format!("swarmpass_{}_", orch.id());
+    let prefix = shared::run::prefix(orch.id());
     orch.kill().unwrap();
     orch.wait().unwrap();
     let killed = Instant::now();

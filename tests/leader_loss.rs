@@ -240,24 +240,7 @@ fn los_losses_in_real_time_never_collide() {
             run.summary["collisions"].as_array().unwrap().is_empty(),
             "{what}"
         );
-        let lost = run
-            .events("agent_lost")
-            .iter()
-            .find(|e| e["id"] == *agent)
-            .map(|e| e["step"].as_u64().unwrap())
-            .unwrap_or_else(|| panic!("{what}: no agent_lost event"));
-        let next_goal = run
-            .events("goal_reached")
-            .iter()
-            .map(|e| e["step"].as_u64().unwrap())
-            .find(|g| *g >= lost)
-            .unwrap_or(u64::MAX);
-        let leaders: std::collections::BTreeSet<u64> = run
-            .events("attribute_change")
-            .iter()
-            .filter(|e| (step..&next_goal).contains(&&e["step"].as_u64().unwrap()))
-            .filter_map(|e| e["leader"].as_u64())
-            .collect();
+        let leaders = leaders_named_after_loss(&run, *agent, *step, &what);
         let was_leader = attributes_at(&run, *step - 1).contains(&(*agent, 1));
         if was_leader {
             assert_eq!(leaders.len(), 1, "{what}: leaders named {leaders:?}");
@@ -274,6 +257,33 @@ fn los_losses_in_real_time_never_collide() {
             run.summary["steps"]
         );
     }
+}
+
+/// The leaders named by attribute changes from `step` (the kill) until the
+/// first goal reached after `agent` was declared lost.
+fn leaders_named_after_loss(
+    run: &Run,
+    agent: u32,
+    step: u64,
+    what: &str,
+) -> std::collections::BTreeSet<u64> {
+    let lost = run
+        .events("agent_lost")
+        .iter()
+        .find(|e| e["id"] == agent)
+        .map(|e| e["step"].as_u64().unwrap())
+        .unwrap_or_else(|| panic!("{what}: no agent_lost event"));
+    let next_goal = run
+        .events("goal_reached")
+        .iter()
+        .map(|e| e["step"].as_u64().unwrap())
+        .find(|g| *g >= lost)
+        .unwrap_or(u64::MAX);
+    run.events("attribute_change")
+        .iter()
+        .filter(|e| (&step..&next_goal).contains(&&e["step"].as_u64().unwrap()))
+        .filter_map(|e| e["leader"].as_u64())
+        .collect()
 }
 
 #[test]

@@ -717,7 +717,7 @@ impl Containment {
         let crossing = self.crossing_attributes();
         let gain = self.setup.spacing_gain;
         let room = self.setup.clearance.spacing_m();
-        let mut laws = separation::commands(formation, &c, gain, table, &crossing, gains, room);
+        let mut laws = separation::commands(formation, &c, (gain, gains), table, &crossing, room);
         laws.insert(me, u);
         let out = separation::yield_command(formation.roster(), &c, table, &laws, me, sep);
         let out = out.unwrap_or(u);

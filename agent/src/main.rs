@@ -60,17 +60,7 @@ fn main() -> Result<()> {
     let clock = args.clock.unwrap_or(scenario.clock);
     let mut link = IoxLink::open(cfg, id, n, &neighbours, lidar)
         .with_context(|| format!("agent {id}: opening topics"))?;
-    let mut method: Box<dyn Method> = match scenario.method {
-        MethodKind::Los => Box::new(LeaderFollower::new(&scenario, id)),
-        MethodKind::Containment => Box::new(
-            Containment::new(&scenario, id)
-                .with_context(|| format!("agent {id}: building the containment method"))?
-                .with_rule(match clock {
-                    ClockMode::Lockstep => VirtualRule::Replicated,
-                    ClockMode::Realtime => VirtualRule::Keeper,
-                }),
-        ),
-    };
+    let mut method = build_method(&scenario, id, clock)?;
     let table = Neighbours::new(neighbours, n as u32);
     let mut pilot = Pilot::new(
         id,
@@ -83,13 +73,7 @@ fn main() -> Result<()> {
         table,
         term,
     );
-    pilot.channel = agent::channel::Channel::new(scenario.channel_faults(id), clock);
-    // Late: a whole beacon period missed, beyond the step's own jitter.
-    pilot.late_after = Duration::from_secs_f64(2.0 * scenario.dt).max(pilot.late_after);
-    pilot.beacon_round = Duration::from_secs_f64(scenario.dt / 4.0).min(Duration::from_millis(20));
-    if args.profile.is_some() {
-        pilot.profile = Some(agent::profile::Profile::default());
-    }
+    tune(&mut pilot, &scenario, id, clock, args.profile.is_some());
     let outcome = pilot.fly();
     if let (Some(path), Some(p)) = (&args.profile, &pilot.profile) {
         p.write(path)
@@ -112,5 +96,31 @@ fn main() -> Result<()> {
         Outcome::Terminated => std::process::exit(130),
         Outcome::VehicleLost => std::process::exit(4),
         Outcome::Crashed => std::process::exit(3),
+    }
+}
+
+/// The scenario's swarm method for vehicle `id`, flown on `clock`.
+fn build_method(scenario: &Scenario, id: u32, clock: ClockMode) -> Result<Box<dyn Method>> {
+    Ok(match scenario.method {
+        MethodKind::Los => Box::new(LeaderFollower::new(scenario, id)),
+        MethodKind::Containment => Box::new(
+            Containment::new(scenario, id)
+                .with_context(|| format!("agent {id}: building the containment method"))?
+                .with_rule(match clock {
+                    ClockMode::Lockstep => VirtualRule::Replicated,
+                    ClockMode::Realtime => VirtualRule::Keeper,
+                }),
+        ),
+    })
+}
+
+/// The pilot's settings that follow from the scenario.
+fn tune(pilot: &mut Pilot<'_>, scenario: &Scenario, id: u32, clock: ClockMode, profile: bool) {
+    pilot.channel = agent::channel::Channel::new(scenario.channel_faults(id), clock);
+    // Late: a whole beacon period missed, beyond the step's own jitter.
+    pilot.late_after = Duration::from_secs_f64(2.0 * scenario.dt).max(pilot.late_after);
+    pilot.beacon_round = Duration::from_secs_f64(scenario.dt / 4.0).min(Duration::from_millis(20));
+    if profile {
+        pilot.profile = Some(agent::profile::Profile::default());
     }
 }

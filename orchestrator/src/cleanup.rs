@@ -4,13 +4,12 @@
 
 use std::path::Path;
 
-/// Run prefixes are `swarmpass_<orchestrator pid>_`.
+/// The prefix of the run `name` belongs to, if its orchestrator is dead.
 fn dead_prefix(name: &str) -> Option<String> {
-    let rest = name.strip_prefix("swarmpass_")?;
-    let pid: i32 = rest.split('_').next()?.parse().ok()?;
+    let pid = shared::run::orchestrator_of(name)?;
     // SAFETY: signal 0 only checks whether the pid exists.
-    let alive = pid == std::process::id() as i32 || unsafe { libc::kill(pid, 0) } == 0;
-    (!alive).then(|| format!("swarmpass_{pid}_"))
+    let alive = pid == std::process::id() || unsafe { libc::kill(pid as i32, 0) } == 0;
+    (!alive).then(|| shared::run::prefix(pid))
 }
 
 fn entries(dir: &Path) -> Vec<String> {

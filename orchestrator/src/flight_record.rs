@@ -152,73 +152,9 @@ impl Inner {
             .profile("")
             .library(concat!("swarmpass ", env!("CARGO_PKG_VERSION")));
         let mut w = options.create(out)?;
-        let json = "json";
-        let none = BTreeMap::new();
-        let schema = |w: &mut mcap::Writer<_>, name: &str, body: Value| {
-            w.add_schema(name, "jsonschema", body.to_string().as_bytes())
-        };
-        let scene = schema(&mut w, "foxglove.SceneUpdate", schemas::scene_update())?;
-        let tf = schema(
-            &mut w,
-            "foxglove.FrameTransforms",
-            schemas::frame_transforms(),
-        )?;
-        let scan = schema(&mut w, "foxglove.LaserScan", schemas::laser_scan())?;
-        let log = schema(&mut w, "foxglove.Log", schemas::log())?;
-        let beacon = schema(&mut w, "swarmpass.Beacon", schemas::beacon())?;
-        let command = schema(&mut w, "swarmpass.Command", schemas::command())?;
+        let ch = Channels::add(&mut w, s)?;
+        write_metadata(&mut w, s)?;
         let n = s.vehicles.len() as u32;
-        let per = |w: &mut mcap::Writer<_>, schema_id, topic: &dyn Fn(u32) -> String| {
-            (0..n)
-                .map(|i| w.add_channel(schema_id, &topic(i), json, &none))
-                .collect::<mcap::McapResult<Vec<u16>>>()
-        };
-        let beacons = per(&mut w, beacon, &|i| format!("/agent/{i}/beacon"))?;
-        let commands = per(&mut w, command, &|i| format!("/agent/{i}/command"))?;
-        let lidar_meta = BTreeMap::from([
-            ("max_range_m".to_string(), s.lidar.max_range.to_string()),
-            ("beams".to_string(), s.lidar.beams.to_string()),
-            ("no_return".to_string(), "0".to_string()),
-        ]);
-        let scans = (0..n)
-            .map(|i| {
-                if !s.has_lidar(i) {
-                    return Ok(None);
-                }
-                let front = format!("/vehicle/{i}/lidar/front");
-                let rear = format!("/vehicle/{i}/lidar/rear");
-                Ok(Some([
-                    w.add_channel(scan, &front, json, &lidar_meta)?,
-                    w.add_channel(scan, &rear, json, &lidar_meta)?,
-                ]))
-            })
-            .collect::<mcap::McapResult<Vec<_>>>()?;
-        let ch = Channels {
-            scene_static: w.add_channel(scene, "/scene/static", json, &none)?,
-            scene_vehicles: w.add_channel(scene, "/scene/vehicles", json, &none)?,
-            tf: w.add_channel(tf, "/tf", json, &none)?,
-            events: w.add_channel(log, "/events", json, &none)?,
-            beacons,
-            commands,
-            scans,
-        };
-        w.write_metadata(&Metadata {
-            name: "swarmpass".into(),
-            metadata: BTreeMap::from([
-                ("scenario".to_string(), s.name.clone()),
-                (
-                    "method".to_string(),
-                    format!("{:?}", s.method).to_lowercase(),
-                ),
-                ("dt_s".to_string(), s.dt.to_string()),
-                ("vehicles".to_string(), n.to_string()),
-                ("scan_every".to_string(), s.lidar.scan_every.to_string()),
-                (
-                    "collision_radius_m".to_string(),
-                    s.collision_radius.to_string(),
-                ),
-            ]),
-        })?;
         let mut inner = Self {
             path,
             writer: w,
@@ -712,6 +648,86 @@ mod schemas {
             }),
         )
     }
+}
+
+impl Channels {
+    /// One schema per message kind, one channel per topic and vehicle.
+    fn add<W: std::io::Write + std::io::Seek>(
+        w: &mut mcap::Writer<W>,
+        s: &Scenario,
+    ) -> mcap::McapResult<Self> {
+        let json = "json";
+        let none = BTreeMap::new();
+        let schema = |w: &mut mcap::Writer<_>, name: &str, body: Value| {
+            w.add_schema(name, "jsonschema", body.to_string().as_bytes())
+        };
+        let scene = schema(w, "foxglove.SceneUpdate", schemas::scene_update())?;
+        let tf = schema(w, "foxglove.FrameTransforms", schemas::frame_transforms())?;
+        let scan = schema(w, "foxglove.LaserScan", schemas::laser_scan())?;
+        let log = schema(w, "foxglove.Log", schemas::log())?;
+        let beacon = schema(w, "swarmpass.Beacon", schemas::beacon())?;
+        let command = schema(w, "swarmpass.Command", schemas::command())?;
+        let n = s.vehicles.len() as u32;
+        let per = |w: &mut mcap::Writer<_>, schema_id, topic: &dyn Fn(u32) -> String| {
+            (0..n)
+                .map(|i| w.add_channel(schema_id, &topic(i), json, &none))
+                .collect::<mcap::McapResult<Vec<u16>>>()
+        };
+        let beacons = per(w, beacon, &|i| format!("/agent/{i}/beacon"))?;
+        let commands = per(w, command, &|i| format!("/agent/{i}/command"))?;
+        let lidar_meta = BTreeMap::from([
+            ("max_range_m".to_string(), s.lidar.max_range.to_string()),
+            ("beams".to_string(), s.lidar.beams.to_string()),
+            ("no_return".to_string(), "0".to_string()),
+        ]);
+        let scans = (0..n)
+            .map(|i| {
+                if !s.has_lidar(i) {
+                    return Ok(None);
+                }
+                let front = format!("/vehicle/{i}/lidar/front");
+                let rear = format!("/vehicle/{i}/lidar/rear");
+                Ok(Some([
+                    w.add_channel(scan, &front, json, &lidar_meta)?,
+                    w.add_channel(scan, &rear, json, &lidar_meta)?,
+                ]))
+            })
+            .collect::<mcap::McapResult<Vec<_>>>()?;
+        Ok(Channels {
+            scene_static: w.add_channel(scene, "/scene/static", json, &none)?,
+            scene_vehicles: w.add_channel(scene, "/scene/vehicles", json, &none)?,
+            tf: w.add_channel(tf, "/tf", json, &none)?,
+            events: w.add_channel(log, "/events", json, &none)?,
+            beacons,
+            commands,
+            scans,
+        })
+    }
+}
+
+/// The run's facts a player shows before any message: scenario, method, step.
+fn write_metadata<W: std::io::Write + std::io::Seek>(
+    w: &mut mcap::Writer<W>,
+    s: &Scenario,
+) -> mcap::McapResult<()> {
+    let n = s.vehicles.len();
+    w.write_metadata(&Metadata {
+        name: "swarmpass".into(),
+        metadata: BTreeMap::from([
+            ("scenario".to_string(), s.name.clone()),
+            (
+                "method".to_string(),
+                format!("{:?}", s.method).to_lowercase(),
+            ),
+            ("dt_s".to_string(), s.dt.to_string()),
+            ("vehicles".to_string(), n.to_string()),
+            ("scan_every".to_string(), s.lidar.scan_every.to_string()),
+            (
+                "collision_radius_m".to_string(),
+                s.collision_radius.to_string(),
+            ),
+        ]),
+    })
 }
 
 #[cfg(test)]

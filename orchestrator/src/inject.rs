@@ -45,6 +45,7 @@ impl Injector {
                     unsafe { libc::kill(pid, libc::SIGSTOP) };
                     std::thread::spawn(move || {
                         std::thread::sleep(Duration::from_millis(ms));
+                        // SAFETY: a signal to the same child's pid.
                         unsafe { libc::kill(pid, libc::SIGCONT) };
                     });
                     format!("stall {ms} ms")

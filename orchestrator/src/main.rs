@@ -120,27 +120,15 @@ fn run(cli: Cli) -> Result<ExitCode> {
             plot,
             record,
             profile,
-        } => {
-            let term = Termination::install()?;
-            let s = up::up(
-                up::UpArgs {
-                    scenario,
-                    out,
-                    clock,
-                    bin_dir,
-                    plot,
-                    record,
-                    profile,
-                },
-                term,
-            )?;
-            print_summary(&s);
-            Ok(if s.outcome == "completed" {
-                ExitCode::SUCCESS
-            } else {
-                ExitCode::FAILURE
-            })
-        }
+        } => fly(up::UpArgs {
+            scenario,
+            out,
+            clock,
+            bin_dir,
+            plot,
+            record,
+            profile,
+        }),
         Cmd::Plot { run_dir } => {
             for png in plot::run_dir::plot_run(&run_dir)? {
                 println!("{}", png.display());
@@ -170,17 +158,32 @@ fn run(cli: Cli) -> Result<ExitCode> {
             registry::kill(&run, agent)?;
             Ok(ExitCode::SUCCESS)
         }
-        Cmd::Check { scenario } => {
-            let s = shared::scenario::Scenario::load_with(&scenario, world::validate)?;
-            println!(
-                "{}: ok ({} vehicles, {} goals)",
-                scenario.display(),
-                s.vehicles.len(),
-                s.goal_list().len()
-            );
-            Ok(ExitCode::SUCCESS)
-        }
+        Cmd::Check { scenario } => check(&scenario),
     }
+}
+
+/// `orchestrator up`: flies the scenario and prints the summary.
+fn fly(args: up::UpArgs) -> Result<ExitCode> {
+    let term = Termination::install()?;
+    let s = up::up(args, term)?;
+    print_summary(&s);
+    Ok(if s.outcome == "completed" {
+        ExitCode::SUCCESS
+    } else {
+        ExitCode::FAILURE
+    })
+}
+
+/// `orchestrator check`: validates a scenario without flying it.
+fn check(scenario: &std::path::Path) -> Result<ExitCode> {
+    let s = shared::scenario::Scenario::load_with(scenario, world::validate)?;
+    println!(
+        "{}: ok ({} vehicles, {} goals)",
+        scenario.display(),
+        s.vehicles.len(),
+        s.goal_list().len()
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 fn print_summary(s: &summary::Summary) {

@@ -54,23 +54,19 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
     let scenario = Scenario::load_with(&args.scenario, world::validate)?;
     let bins = launch::bin_dir(args.bin_dir.as_deref())?;
     launch::check_binaries(&bins)?;
-    let dir = args.out.unwrap_or_else(|| default_run_dir(&scenario.name));
-    std::fs::create_dir_all(dir.join("logs"))
-        .with_context(|| format!("creating {}", dir.display()))?;
-    let scenario_copy = dir.join("scenario.toml");
-    std::fs::copy(&args.scenario, &scenario_copy)
-        .context("copying the scenario into the run directory")?;
+    let dir = args
+        .out
+        .clone()
+        .unwrap_or_else(|| default_run_dir(&scenario.name));
+    let scenario_copy = prepare_run_dir(&dir, &args.scenario)?;
     crate::cleanup::stale_runs();
-    let prefix = format!("swarmpass_{}_", std::process::id());
-    // The machine's own floor, measured minutes (seconds) before the swarm.
-    let baseline = if args.profile {
-        Some(crate::profile::baseline(&format!(
-            "swarmpass_{}_baseline_",
-            std::process::id()
-        ))?)
-    } else {
-        None
-    };
+    let pid = std::process::id();
+    let prefix = shared::run::prefix(pid);
+    // The machine's own floor, measured seconds before the swarm.
+    let baseline = args
+        .profile
+        .then(|| crate::profile::baseline(&shared::run::baseline_prefix(pid)))
+        .transpose()?;
     let cfg = shared::ipc::run_config(&prefix)?;
     let cfg_path = shared::ipc::write_config(&cfg, &dir)?;
     let mut ground = Ground::open(cfg, scenario.vehicles.len())?;
@@ -80,38 +76,21 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
     }
     let mut flight = FlightRecord::open(&dir, &scenario, args.record)?;
     let started = Instant::now();
-    let clock = args.clock.unwrap_or(scenario.clock);
-    let mut run = launch_all(
-        scenario,
-        &bins,
-        &dir,
-        &scenario_copy,
-        &cfg_path,
-        clock,
-        ground,
-        prefix,
-        term,
-        args.profile,
-    )?;
-    if args.profile {
-        std::fs::create_dir_all(dir.join("profile"))?;
-        run.latency = Some(Latency::default());
-    }
+    let plan = Launch {
+        bins: &bins,
+        dir: &dir,
+        scenario: &scenario_copy,
+        iox_config: &cfg_path,
+        clock: args.clock.unwrap_or(scenario.clock),
+        profile: args.profile,
+    };
+    let mut run = plan.spawn(scenario, ground, prefix, term)?;
     let result = run.fly(started, &mut flight);
     run.ground.publish_control(RunCommand::Stop);
     launch::reap_all(&mut run.procs, Duration::from_secs(3));
     let (recorder, verdict) = result?;
-    if let Some(latency) = &run.latency {
-        let files: Vec<PathBuf> = (0..run.agents().len())
-            .map(|i| dir.join(format!("profile/agent-{i}.hdr")))
-            .filter(|f| f.exists())
-            .collect();
-        let report = latency.write(
-            baseline.as_ref().expect("measured when profiling"),
-            &files,
-            &dir.join("latency.json"),
-        )?;
-        print!("{}", report.table());
+    if let Some(baseline) = &baseline {
+        run.report_latency(baseline)?;
     }
     let summary = run.summarise(&recorder, verdict, started.elapsed().as_secs_f64());
     std::fs::write(
@@ -128,96 +107,126 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
     Ok(summary)
 }
 
+/// Creates the run directory with its `logs/` and a copy of the scenario
+/// as flown; returns that copy's path.
+fn prepare_run_dir(dir: &Path, scenario: &Path) -> Result<PathBuf> {
+    std::fs::create_dir_all(dir.join("logs"))
+        .with_context(|| format!("creating {}", dir.display()))?;
+    let copy = dir.join("scenario.toml");
+    std::fs::copy(scenario, &copy).context("copying the scenario into the run directory")?;
+    Ok(copy)
+}
+
 fn default_run_dir(name: &str) -> PathBuf {
     let stamp = chrono::Local::now().format("%Y%m%d-%H%M%S%.3f");
     Path::new("runs").join(format!("{name}-{stamp}"))
 }
 
-fn agent_args(id: usize, dir: &Path, profile: bool) -> Vec<String> {
-    let mut a = vec!["--id".into(), id.to_string()];
-    if profile {
-        a.push("--profile".into());
-        a.push(
-            dir.join(format!("profile/agent-{id}.hdr"))
-                .display()
-                .to_string(),
-        );
-    }
-    a
+/// What every child of a run is started with.
+struct Launch<'a> {
+    bins: &'a Path,
+    dir: &'a Path,
+    /// The scenario as flown (the run directory's copy).
+    scenario: &'a Path,
+    iox_config: &'a Path,
+    clock: ClockMode,
+    profile: bool,
 }
 
-#[allow(clippy::too_many_arguments)]
-fn launch_all(
-    scenario: Scenario,
-    bins: &Path,
-    dir: &Path,
-    scenario_path: &Path,
-    cfg_path: &Path,
-    clock: ClockMode,
-    ground: Ground,
-    prefix: String,
-    term: Termination,
-    profile: bool,
-) -> Result<Run> {
-    let common = |extra: &[String]| -> Vec<String> {
-        let mut a = vec![
+impl Launch<'_> {
+    /// The arguments every child takes, then `extra`.
+    fn args(&self, extra: &[String]) -> Vec<String> {
+        let clock = match self.clock {
+            ClockMode::Lockstep => "lockstep",
+            ClockMode::Realtime => "realtime",
+        };
+        let mut a: Vec<String> = vec![
             "--scenario".into(),
-            scenario_path.display().to_string(),
+            self.scenario.display().to_string(),
             "--iox-config".into(),
-            cfg_path.display().to_string(),
+            self.iox_config.display().to_string(),
             "--clock".into(),
-            match clock {
-                ClockMode::Lockstep => "lockstep".into(),
-                ClockMode::Realtime => "realtime".into(),
-            },
+            clock.into(),
         ];
         a.extend_from_slice(extra);
         a
-    };
-    // Profiling stops the world exactly one step past the end (no
-    // look-ahead), so every message exchanged is accounted for.
-    let world_extra: Vec<String> = if profile {
-        vec!["--recorder-window".into(), "0".into()]
-    } else {
-        vec![]
-    };
-    let world = launch::spawn(
-        "world",
-        &bins.join("world"),
-        &common(&world_extra),
-        &dir.join("logs/world.log"),
-    )?;
-    let mut run = Run {
-        scenario,
-        dir: dir.to_path_buf(),
-        prefix,
-        ground,
-        procs: vec![world],
-        latency: None,
-        flight_wall_s: 0.0,
-        term,
-    };
-    for id in 0..run.scenario.vehicles.len() {
-        let name = format!("agent-{id}");
-        let log = dir.join(format!("logs/{name}.log"));
-        match launch::spawn(
-            &name,
-            &bins.join("agent"),
-            &common(&agent_args(id, dir, profile)),
+    }
+
+    fn agent_args(&self, id: usize) -> Vec<String> {
+        let mut a = vec!["--id".into(), id.to_string()];
+        if self.profile {
+            let hdr = self.dir.join(format!("profile/agent-{id}.hdr"));
+            a.extend(["--profile".into(), hdr.display().to_string()]);
+        }
+        self.args(&a)
+    }
+
+    /// Starts the world, then every agent; on a failure stops and reaps
+    /// what was started.
+    fn spawn(
+        &self,
+        scenario: Scenario,
+        ground: Ground,
+        prefix: String,
+        term: Termination,
+    ) -> Result<Run> {
+        // Profiling stops the world exactly one step past the end (no
+        // look-ahead), so every message exchanged is accounted for.
+        let world_extra: Vec<String> = if self.profile {
+            std::fs::create_dir_all(self.dir.join("profile"))?;
+            vec!["--recorder-window".into(), "0".into()]
+        } else {
+            vec![]
+        };
+        let log = self.dir.join("logs/world.log");
+        let world = launch::spawn(
+            "world",
+            &self.bins.join("world"),
+            &self.args(&world_extra),
             &log,
-        ) {
-            Ok(p) => run.procs.push(p),
-            Err(e) => {
-                run.ground.publish_control(RunCommand::Stop);
-                launch::reap_all(&mut run.procs, Duration::from_secs(3));
-                return Err(e);
+        )?;
+        let mut run = Run {
+            scenario,
+            dir: self.dir.to_path_buf(),
+            prefix,
+            ground,
+            procs: vec![world],
+            latency: self.profile.then(Latency::default),
+            flight_wall_s: 0.0,
+            term,
+        };
+        for id in 0..run.scenario.vehicles.len() {
+            let name = format!("agent-{id}");
+            let log = self.dir.join(format!("logs/{name}.log"));
+            match launch::spawn(&name, &self.bins.join("agent"), &self.agent_args(id), &log) {
+                Ok(p) => run.procs.push(p),
+                Err(e) => {
+                    run.ground.publish_control(RunCommand::Stop);
+                    launch::reap_all(&mut run.procs, Duration::from_secs(3));
+                    return Err(e);
+                }
             }
         }
+        Ok(run)
     }
-    Ok(run)
 }
 
 impl Run {
+    /// Writes latency.json from the world's and the agents' histograms
+    /// beside the `baseline` ping-pong, and prints its table.
+    fn report_latency(&self, baseline: &hdrhistogram::Histogram<u64>) -> Result<()> {
+        let Some(latency) = &self.latency else {
+            return Ok(());
+        };
+        let files: Vec<PathBuf> = (0..self.agents().len())
+            .map(|i| self.dir.join(format!("profile/agent-{i}.hdr")))
+            .filter(|f| f.exists())
+            .collect();
+        let report = latency.write(baseline, &files, &self.dir.join("latency.json"))?;
+        print!("{}", report.table());
+        Ok(())
+    }
+
     fn world(&mut self) -> &mut Proc {
         &mut self.procs[0]
     }
@@ -277,21 +286,8 @@ impl Run {
 
     fn fly(&mut self, started: Instant, flight: &mut FlightRecord) -> Result<(Recorder, Verdict)> {
         self.await_ready()?;
-        let formations = self
-            .scenario
-            .formations
-            .iter()
-            .map(|f| f.get_ref().name.clone())
-            .collect();
         let goals = self.scenario.goal_list();
-        let mut rec = Recorder::new(
-            &self.dir,
-            self.scenario.method,
-            self.agents().len(),
-            formations,
-            self.scenario.max_steps,
-            goals.len() as u32,
-        )?;
+        let mut rec = self.recorder(goals.len() as u32)?;
         self.ground.publish_mission(Mission::new(goals))?;
         self.ground.publish_control(RunCommand::Start);
         let flying = Instant::now();
@@ -313,26 +309,9 @@ impl Run {
             self.ground.wait(SLICE);
             self.ground.beacons(|b| {
                 flight.beacon(&b);
-                rec.beacon(b)
+                rec.beacon(b);
             });
-            while let Some(frame) = self.ground.telemetry() {
-                self.ground.scans(|s| flight.scan(s));
-                flight.frame(&frame);
-                self.ground.beacons(|b| {
-                    flight.beacon(&b);
-                    rec.beacon(b)
-                });
-                let step = frame.header.stamp.step;
-                if let Some(l) = &mut self.latency {
-                    l.frame(&frame.records);
-                }
-                rec.frame(frame)?;
-                injector.at(step, &mut self.procs[1..], &mut rec.events);
-                // Once the verdict is in, the world is held where it is.
-                if rec.verdict.is_none() {
-                    self.ground.publish_progress(step);
-                }
-            }
+            self.drain_telemetry(&mut rec, flight, &mut injector)?;
             flight.events(&rec.events);
             progress.show(rec.last_step, started);
             if registry_tick.elapsed() > Duration::from_millis(250) {
@@ -345,6 +324,52 @@ impl Run {
         entry.withdraw();
         rec.flush()?;
         Ok((rec, verdict))
+    }
+
+    fn recorder(&self, goals: u32) -> Result<Recorder> {
+        let formations = self
+            .scenario
+            .formations
+            .iter()
+            .map(|f| f.get_ref().name.clone())
+            .collect();
+        Recorder::new(
+            &self.dir,
+            self.scenario.method,
+            self.agents().len(),
+            formations,
+            self.scenario.max_steps,
+            goals,
+        )
+    }
+
+    /// Records every frame the world has published since the last look, fires
+    /// the faults due at its step and lets the world go on.
+    fn drain_telemetry(
+        &mut self,
+        rec: &mut Recorder,
+        flight: &mut FlightRecord,
+        injector: &mut Injector,
+    ) -> Result<()> {
+        while let Some(frame) = self.ground.telemetry() {
+            self.ground.scans(|s| flight.scan(s));
+            flight.frame(&frame);
+            self.ground.beacons(|b| {
+                flight.beacon(&b);
+                rec.beacon(b);
+            });
+            let step = frame.header.stamp.step;
+            if let Some(l) = &mut self.latency {
+                l.frame(&frame.records);
+            }
+            rec.frame(frame)?;
+            injector.at(step, &mut self.procs[1..], &mut rec.events);
+            // Once the verdict is in, the world is held where it is.
+            if rec.verdict.is_none() {
+                self.ground.publish_progress(step);
+            }
+        }
+        Ok(())
     }
 
     /// This run as `orchestrator ls` shows it.

@@ -13,13 +13,15 @@ use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
 
+use thiserror::Error;
+
 use crate::topic::{Limits, Topic};
 
 /// The iceoryx2 service flavour of every swarmpass process.
-pub type Svc = iceoryx2::service::ipc::Service;
+pub type Svc = ipc::Service;
 
 /// Errors of the IPC layer, naming the service or node concerned.
-#[derive(Debug, thiserror::Error)]
+#[derive(Debug, Error)]
 pub enum IpcError {
     #[error("iceoryx2 config {path}: {reason}")]
     Config { path: String, reason: String },

@@ -1,6 +1,7 @@
 //! What every swarmpass process shares: message types ([`msg`]), the scenario
 //! file ([`scenario`]), topic names ([`topic`]), iceoryx2 plumbing ([`ipc`]),
-//! the clock ([`clock`]) and signal handling ([`signal`]).
+//! the clock ([`clock`]), signal handling ([`signal`]) and a run's prefix
+//! ([`run`]).
 
 pub mod clock;
 /// The `[containment]` table and its checks (thesis ch. 5-6).
@@ -9,6 +10,7 @@ pub mod containment_spec;
 pub mod fault;
 pub mod ipc;
 pub mod msg;
+pub mod run;
 pub mod scenario;
 pub mod signal;
 pub mod topic;

@@ -469,6 +469,48 @@ pub struct Finding {
     pub message: String,
 }
 
+/// Every follower attribute 2..=n has exactly one slot, and every slot is a
+/// follower's with a positive, finite offset.
+fn validate_slots(
+    spec: &FormationSpec,
+    i: usize,
+    at: Option<usize>,
+    n: u32,
+) -> Result<(), Finding> {
+    for attr in 2..=n {
+        let count = spec.slots.iter().filter(|s| s.attribute == attr).count();
+        if count != 1 {
+            return Err(finding(
+                format!("formations[{i}].slots"),
+                at,
+                format!(
+                    "formation {:?} needs exactly one slot for attribute {attr} (found {count}); \
+                     followers have attributes 2..={n}",
+                    spec.name
+                ),
+            ));
+        }
+    }
+    for (k, s) in spec.slots.iter().enumerate() {
+        let field = format!("formations[{i}].slots[{k}]");
+        if !(2..=n).contains(&s.attribute) {
+            return Err(finding(
+                field,
+                at,
+                format!("attribute {} is not a follower (2..={n})", s.attribute),
+            ));
+        }
+        if ![s.distance, s.yaw_deg, s.pitch_deg]
+            .iter()
+            .all(|x| x.is_finite())
+            || s.distance <= 0.0
+        {
+            return Err(finding(field, at, "distance must be > 0 and all finite"));
+        }
+    }
+    Ok(())
+}
+
 fn finding(field: impl Into<String>, at: Option<usize>, message: impl Into<String>) -> Finding {
     Finding {
         field: field.into(),
@@ -794,38 +836,13 @@ impl Scenario {
                     format!("formation {:?} is defined twice", spec.name),
                 ));
             }
-            for attr in 2..=n {
-                let count = spec.slots.iter().filter(|s| s.attribute == attr).count();
-                if count != 1 {
-                    return Err(finding(
-                        format!("formations[{i}].slots"),
-                        at,
-                        format!(
-                            "formation {:?} needs exactly one slot for attribute {attr} (found {count}); \
-                             followers have attributes 2..={n}",
-                            spec.name
-                        ),
-                    ));
-                }
-            }
-            for (k, s) in spec.slots.iter().enumerate() {
-                let field = format!("formations[{i}].slots[{k}]");
-                if !(2..=n).contains(&s.attribute) {
-                    return Err(finding(
-                        field,
-                        at,
-                        format!("attribute {} is not a follower (2..={n})", s.attribute),
-                    ));
-                }
-                if ![s.distance, s.yaw_deg, s.pitch_deg]
-                    .iter()
-                    .all(|x| x.is_finite())
-                    || s.distance <= 0.0
-                {
-                    return Err(finding(field, at, "distance must be > 0 and all finite"));
-                }
-            }
+            validate_slots(spec, i, at, n)?;
         }
+        self.validate_formation_names(n)
+    }
+
+    /// The formations `[los]` names must exist (a lone vehicle needs none).
+    fn validate_formation_names(&self, n: u32) -> Result<(), Finding> {
         let names = [
             Some(&self.los.formation),
             self.los.chokepoint_formation.as_ref(),

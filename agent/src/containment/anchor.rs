@@ -154,76 +154,107 @@ pub fn rest_points(
 /// narrowest width: a triangle's apex is a worse neighbour than its wide
 /// front edge.
 fn rows(shape: &Shape, followers: &[Follower], layout: Layout) -> Vec<Vector2<f64>> {
-    let m = followers.len();
-    if m == 0 {
+    if followers.is_empty() {
         return Vec::new();
     }
-    let (rear, front) = shape.forward_range();
-    let depth = front - rear;
-    // Rows strictly inside, `depth / (rows + 1)` apart and from the ends.
-    let fit = (depth / layout.spacing_m + 1e-9).floor() as usize;
-    let rows = fit.saturating_sub(1).clamp(1, m);
-    let pitch = depth / (rows + 1) as f64;
-    let mut order: Vec<usize> = (0..m).collect();
-    let key = |k: &usize| followers[*k].old_rest;
-    order.sort_by(|a, b| {
-        let (pa, pb) = (key(a), key(b));
-        (pb.x.total_cmp(&pa.x))
-            .then(pa.y.total_cmp(&pb.y))
-            .then(a.cmp(b))
+    let plan = Rows::new(shape, followers, layout);
+    // Shifts 0, +h, −h, +2h, … : ties keep the smaller shift.
+    const STEPS: i32 = 20;
+    let h = plan.pitch / 2.0 / STEPS as f64;
+    let candidates = (0..=2 * STEPS).map(|k| {
+        let j = (k + 1) / 2;
+        if k % 2 == 1 { j } else { -j }
     });
-    let place = |shift: f64| {
-        let xs: Vec<f64> = (0..rows)
-            .map(|row| front - (row + 1) as f64 * pitch + shift)
+    let mut best = (plan.place(0.0), f64::NEG_INFINITY);
+    for k in candidates {
+        let points = plan.place(k as f64 * h);
+        let score = plan.nearest_leader(&points, layout.narrowest.clamp(0.0, 1.0));
+        if score > best.1 + 1e-12 {
+            best = (points, score);
+        }
+    }
+    best.0
+}
+
+/// The rows [`rows`] lays followers out in, before the block shift.
+struct Rows<'a> {
+    shape: &'a Shape,
+    followers: &'a [Follower],
+    /// Followers front to rear by their old rest points.
+    order: Vec<usize>,
+    rows: usize,
+    pitch: f64,
+    front: f64,
+}
+
+impl<'a> Rows<'a> {
+    fn new(shape: &'a Shape, followers: &'a [Follower], layout: Layout) -> Self {
+        let m = followers.len();
+        let (rear, front) = shape.forward_range();
+        let depth = front - rear;
+        // Rows strictly inside, `depth / (rows + 1)` apart and from the ends.
+        let fit = (depth / layout.spacing_m + 1e-9).floor() as usize;
+        let rows = fit.saturating_sub(1).clamp(1, m);
+        let pitch = depth / (rows + 1) as f64;
+        let mut order: Vec<usize> = (0..m).collect();
+        let key = |k: &usize| followers[*k].old_rest;
+        order.sort_by(|a, b| {
+            let (pa, pb) = (key(a), key(b));
+            (pb.x.total_cmp(&pa.x))
+                .then(pa.y.total_cmp(&pb.y))
+                .then(a.cmp(b))
+        });
+        Self {
+            shape,
+            followers,
+            order,
+            rows,
+            pitch,
+            front,
+        }
+    }
+
+    /// Every follower's point with the rows shifted by `shift` along the
+    /// heading: each in the middle of its equal share of its row.
+    fn place(&self, shift: f64) -> Vec<Vector2<f64>> {
+        let m = self.followers.len();
+        let key = |k: &usize| self.followers[*k].old_rest;
+        let xs: Vec<f64> = (0..self.rows)
+            .map(|row| self.front - (row + 1) as f64 * self.pitch + shift)
             .collect();
         let sections: Vec<(f64, f64)> = xs
             .iter()
             .map(|x| {
-                shape.section(*x).unwrap_or_else(|| {
-                    let c = shape.centroid();
+                self.shape.section(*x).unwrap_or_else(|| {
+                    let c = self.shape.centroid();
                     (c.y, c.y)
                 })
             })
             .collect();
         let counts = row_counts(&sections, m);
         let mut out = vec![Vector2::zeros(); m];
-        let mut next = order.iter().copied();
+        let mut next = self.order.iter().copied();
         for ((x, (lo, hi)), count) in xs.iter().zip(&sections).zip(counts) {
             let mut members: Vec<usize> = next.by_ref().take(count).collect();
             members.sort_by(|a, b| key(a).y.total_cmp(&key(b).y).then(a.cmp(b)));
-            // Each member in the middle of its equal share of the row.
             for (j, k) in members.into_iter().enumerate() {
                 let y = lo + (j as f64 + 0.5) * (hi - lo) / count as f64;
                 out[k] = Vector2::new(*x, y);
             }
         }
         out
-    };
-    let s = layout.narrowest.clamp(0.0, 1.0);
-    let nearest_leader = |points: &[Vector2<f64>]| {
+    }
+
+    /// The distance from `points` to the nearest vertex with lateral
+    /// distances scaled by `s` (the narrowest width).
+    fn nearest_leader(&self, points: &[Vector2<f64>], s: f64) -> f64 {
         let pairs = points
             .iter()
-            .flat_map(|p| shape.vertices.iter().map(move |v| p - v));
+            .flat_map(|p| self.shape.vertices.iter().map(move |v| p - v));
         pairs
             .map(|d| Vector2::new(d.x, s * d.y).norm())
             .fold(f64::INFINITY, f64::min)
-    };
-    // Shifts 0, +h, −h, +2h, … : ties keep the smaller shift.
-    const STEPS: i32 = 20;
-    let h = pitch / 2.0 / STEPS as f64;
-    let candidates = (0..=2 * STEPS).map(|k| {
-        let j = (k + 1) / 2;
-        if k % 2 == 1 { j } else { -j }
-    });
-    let mut best = (place(0.0), f64::NEG_INFINITY);
-    for k in candidates {
-        let points = place(k as f64 * h);
-        let score = nearest_leader(&points);
-        if score > best.1 + 1e-12 {
-            best = (points, score);
-        }
     }
-    best.0
 }
 
 /// How many followers each row takes: one each while they last, then

@@ -444,24 +444,11 @@ impl<'f> Plan<'f> {
         spacing_m: f64,
     ) -> Vec<Edge> {
         let r = self.roster();
-        let old = self.formation.topology();
-        let old_rest = self.formation.rest_positions(&ScaleVector::ONE);
         let followers: Vec<Attribute> = r
             .follower_attributes()
             .filter(|f| self.kept[f.index()])
             .collect();
-        let unchanged = r.leader_attributes().all(|a| self.kept[a.index()]);
-        let seeds: Vec<Follower> = followers
-            .iter()
-            .map(|f| Follower {
-                old_rest: old_rest[f.index()],
-            })
-            .collect();
-        let layout = Layout {
-            spacing_m,
-            narrowest: narrowest_lateral(self.formation, spacing_m),
-        };
-        let rest: Vec<Vector2<f64>> = rest_points(polygon, &seeds, layout, unchanged);
+        let rest = self.new_rest_points(polygon, &followers, spacing_m);
         let leader_of_slot: Vec<Attribute> = polygon
             .slots()
             .iter()
@@ -484,18 +471,7 @@ impl<'f> Plan<'f> {
                 .iter()
                 .map(|e| (e.weight, rest[e.from.index()]))
                 .collect();
-            let leader_weight = old
-                .neighbours(*f)
-                .iter()
-                .filter(|(j, _)| matches!(r.role(*j), Some(Role::Leader(_))))
-                .map(|(_, w)| w)
-                .sum::<f64>();
-            let leader_weight = if leader_weight > 0.0 {
-                leader_weight
-            } else {
-                old.gamma(*f).max(f64::MIN_POSITIVE)
-            };
-            let weights = anchor_edges(polygon, &rest[k], &pulls, leader_weight);
+            let weights = anchor_edges(polygon, &rest[k], &pulls, self.leader_weight(*f));
             out.extend(from_followers);
             for (from, weight) in leader_of_slot.iter().zip(weights) {
                 if weight.is_finite() && weight > 0.0 {
@@ -508,6 +484,48 @@ impl<'f> Plan<'f> {
             }
         }
         out
+    }
+
+    /// Where the surviving `followers` (old numbering) come to rest in the
+    /// new `polygon` ([`rest_points`]), in the same order.
+    fn new_rest_points(
+        &self,
+        polygon: &Polygon,
+        followers: &[Attribute],
+        spacing_m: f64,
+    ) -> Vec<Vector2<f64>> {
+        let r = self.roster();
+        let old_rest = self.formation.rest_positions(&ScaleVector::ONE);
+        let unchanged = r.leader_attributes().all(|a| self.kept[a.index()]);
+        let seeds: Vec<Follower> = followers
+            .iter()
+            .map(|f| Follower {
+                old_rest: old_rest[f.index()],
+            })
+            .collect();
+        let layout = Layout {
+            spacing_m,
+            narrowest: narrowest_lateral(self.formation, spacing_m),
+        };
+        rest_points(polygon, &seeds, layout, unchanged)
+    }
+
+    /// The total weight follower `f` gives to leaders: its old leader
+    /// edges' (or, with none, its whole γ, eq. 5.9) goes to the new ones.
+    fn leader_weight(&self, f: Attribute) -> f64 {
+        let r = self.roster();
+        let old = self.formation.topology();
+        let leader_weight = old
+            .neighbours(f)
+            .iter()
+            .filter(|(j, _)| matches!(r.role(*j), Some(Role::Leader(_))))
+            .map(|(_, w)| w)
+            .sum::<f64>();
+        if leader_weight > 0.0 {
+            leader_weight
+        } else {
+            old.gamma(f).max(f64::MIN_POSITIVE)
+        }
     }
 
     /// The survivors' polygon: the front pair keeps its vertices; if a

@@ -109,10 +109,9 @@ pub fn priority(
 pub fn commands(
     formation: &Formation,
     constraints: &Constraints<'_>,
-    spacing_gain: SpacingGain,
+    (spacing_gain, gains): (SpacingGain, &Gains),
     table: &BTreeMap<Attribute, Kinematics>,
     crossing: &[Attribute],
-    gains: &Gains,
     room_m: f64,
 ) -> BTreeMap<Attribute, Vector3<f64>> {
     let t = formation.topology();

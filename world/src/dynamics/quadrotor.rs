@@ -905,8 +905,8 @@ pub fn downwash_force(
     if dz <= 0.0 || dz >= dw.max_range || lateral > wake_radius || upper_thrust_n <= 0.0 {
         return Vector3::zeros();
     }
-    let disc_area = 4.0 * std::f64::consts::PI * params.rotor_radius.powi(2);
-    let wake_area = std::f64::consts::PI * wake_radius.powi(2);
+    let disc_area = 4.0 * PI * params.rotor_radius.powi(2);
+    let wake_area = PI * wake_radius.powi(2);
     let intercepted = (disc_area / wake_area).min(1.0);
     let taper = 1.0 - dz / dw.max_range;
     Vector3::new(
