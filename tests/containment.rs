@@ -3,6 +3,7 @@
 //! judged from `summary.json` and `trace.csv` alone.
 
 use harness::{Row, Run, finish, spawn_up, up};
+use shared::outcome::Outcome;
 
 const RADIUS: f64 = 0.15;
 /// A leader is on its constraints within this (listing B.3).
@@ -198,7 +199,7 @@ fn check_mission(run: &Run, case: &Case) {
 /// gives up for the step or two in which agents apply a re-label at
 /// different steps.
 fn check_flown(run: &Run, case: &Case) {
-    assert_eq!(run.outcome(), "completed", "{}", run.stderr());
+    assert_eq!(run.outcome(), Outcome::Completed, "{}", run.stderr());
     assert_eq!(run.summary["goals_reached"], case.goals.len());
     assert!(run.summary["collisions"].as_array().unwrap().is_empty());
     let separation = run.summary["min_separation_m"].as_f64().unwrap();

@@ -5,6 +5,7 @@
 //! to the last goal, with no collision. Real processes, lock-step.
 
 use harness::{Run, scenario_with, up};
+use shared::outcome::Outcome;
 
 fn kill_fault(agent: u32, step: u64) -> String {
     format!("[[faults]]\nagent = {agent}\nat_step = {step}\nkind = \"kill\"\n")
@@ -24,7 +25,12 @@ fn every_leader_lost(scenario: &str, leaders: u32, step: u64) {
 }
 
 fn assert_flies_on(run: &Run, lost: u32, name: &str) {
-    assert_eq!(run.outcome(), "completed", "{name}: {}", run.stderr());
+    assert_eq!(
+        run.outcome(),
+        Outcome::Completed,
+        "{name}: {}",
+        run.stderr()
+    );
     assert_eq!(run.summary["goals_reached"], 2, "{name}");
     let collisions = run.summary["collisions"].as_array().unwrap();
     assert!(collisions.is_empty(), "{name}: {collisions:?}");

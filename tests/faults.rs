@@ -1,6 +1,7 @@
 //! Process faults the foundation must survive (issue 2): a killed
 //! orchestrator takes its swarm with it, and the next run starts cleanly.
 
+use shared::outcome::Outcome;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
@@ -44,7 +45,7 @@ fn killing_the_orchestrator_takes_the_swarm_with_it() {
     }
     // The next run cleans up after the dead one and completes.
     let next = up("scenarios/los-follow.toml", "after-kill", &[]);
-    assert_eq!(next.outcome(), "completed", "{}", next.stderr());
+    assert_eq!(next.outcome(), Outcome::Completed, "{}", next.stderr());
     for d in ["/tmp/iceoryx2/nodes", "/tmp/iceoryx2/services", "/dev/shm"] {
         let left: Vec<String> = std::fs::read_dir(d)
             .map(|r| {

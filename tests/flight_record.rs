@@ -2,6 +2,7 @@
 //! readable figures and a `flight.mcap` that the mcap crate reads back with
 //! the expected channels and message counts.
 
+use shared::outcome::Outcome;
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::Path;
 
@@ -119,7 +120,7 @@ fn once_per_step(topic: &str, steps: &[u64], last: u64, every: u64) {
 #[test]
 fn plot_and_record_los_chokepoint() {
     let run = up(SCENARIO, "flight-record", &["--plot", "--record"]);
-    assert_eq!(run.outcome(), "completed", "{}", run.stderr());
+    assert_eq!(run.outcome(), Outcome::Completed, "{}", run.stderr());
     check_figures(&run.dir);
 
     let last = run.summary["steps"].as_u64().unwrap();

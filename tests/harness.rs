@@ -1,6 +1,7 @@
 //! Helpers for the end-to-end tests: build the binaries, fly a scenario as
 //! real processes, read back its run directory.
 
+use shared::outcome::Outcome;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
@@ -92,8 +93,9 @@ impl Run {
         }
     }
 
-    pub fn outcome(&self) -> &str {
-        self.summary["outcome"].as_str().unwrap_or("")
+    /// summary.json's outcome; panics if it is not one.
+    pub fn outcome(&self) -> Outcome {
+        serde_json::from_value(self.summary["outcome"].clone()).expect("summary.json: outcome")
     }
 
     /// Rows of vehicle `id`, in step order.

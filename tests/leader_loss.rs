@@ -1,6 +1,7 @@
 //! Issue 5 acceptance: lost agents, lost world, concurrent runs, bad
 //! messages — real processes, lock-step.
 
+use shared::outcome::Outcome;
 use std::time::{Duration, Instant};
 
 use harness::{Run, alive, finish, ls, processes_mentioning, scenario_with, spawn_up, up};
@@ -31,7 +32,7 @@ fn loss_and_takeover(run: &Run, agent: u32) -> (u64, u64, Option<u64>) {
 }
 
 fn assert_clean_pass(run: &Run, goals: u64) {
-    assert_eq!(run.outcome(), "completed", "{}", run.stderr());
+    assert_eq!(run.outcome(), Outcome::Completed, "{}", run.stderr());
     assert_eq!(run.summary["goals_reached"], goals);
     assert!(run.summary["collisions"].as_array().unwrap().is_empty());
     assert_eq!(run.summary["assignment_disagreements"], 0);
@@ -235,7 +236,12 @@ fn los_losses_in_real_time_never_collide() {
     for ((sc, agent, step), (child, dir)) in cases.iter().zip(flying) {
         let run = finish(child, dir);
         let what = format!("{sc}, agent {agent} killed at step {step}");
-        assert_eq!(run.outcome(), "completed", "{what}: {}", run.stderr());
+        assert_eq!(
+            run.outcome(),
+            Outcome::Completed,
+            "{what}: {}",
+            run.stderr()
+        );
         assert!(
             run.summary["collisions"].as_array().unwrap().is_empty(),
             "{what}"
@@ -323,7 +329,7 @@ fn world_killed_mid_run_every_agent_exits_and_the_run_fails() {
     }
     let run = finish(child, dir);
     assert!(
-        run.outcome().starts_with("failed: world lost"),
+        run.outcome().to_string().starts_with("failed: world lost"),
         "{}",
         run.outcome()
     );
@@ -338,7 +344,7 @@ fn two_concurrent_runs_match_solo_runs() {
     let (a, b) = (finish(a, da), finish(b, db));
     let trace = |r: &Run| std::fs::read_to_string(r.dir.join("trace.csv")).unwrap();
     for r in [&a, &b] {
-        assert_eq!(r.outcome(), "completed");
+        assert_eq!(r.outcome(), Outcome::Completed);
         assert!(
             trace(r) == trace(&solo),
             "{} differs from the solo run",

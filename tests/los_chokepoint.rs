@@ -1,6 +1,7 @@
 //! Issue 3 acceptance: `los-chokepoint` as real processes, lock-step.
 
 use harness::{Row, Run, root, run_dir, up};
+use shared::outcome::Outcome;
 
 const BOX_X: (f64, f64) = (2.0, 4.0);
 
@@ -32,7 +33,7 @@ fn segments_cross(a0: &Row, a1: &Row, b0: &Row, b1: &Row) -> bool {
 #[test]
 fn los_chokepoint_passes_both_ways_with_a_new_leader() {
     let run = up("scenarios/los-chokepoint.toml", "los-chokepoint", &[]);
-    assert_eq!(run.outcome(), "completed", "{}", run.stderr());
+    assert_eq!(run.outcome(), Outcome::Completed, "{}", run.stderr());
     assert_eq!(run.summary["goals_reached"], 2);
     let last = run.summary["steps"].as_u64().unwrap();
 
@@ -116,7 +117,7 @@ fn a_gap_too_narrow_for_the_line_stops_the_swarm_short_of_the_boxes() {
     let file = dir.join("narrow.toml");
     std::fs::write(&file, text).unwrap();
     let run = up(file.to_str().unwrap(), "narrow", &[]);
-    let outcome = run.outcome();
+    let outcome = run.outcome().to_string();
     assert!(
         outcome.starts_with("failed") && outcome.contains("gap"),
         "{outcome}"

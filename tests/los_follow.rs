@@ -1,11 +1,12 @@
 //! Issue 2 acceptance: `los-follow` flown as real processes, lock-step.
 
 use harness::{processes_mentioning, up};
+use shared::outcome::Outcome;
 
 #[test]
 fn los_follow_flies_in_formation_to_the_goal() {
     let run = up("scenarios/los-follow.toml", "los-follow", &[]);
-    assert_eq!(run.outcome(), "completed", "{}", run.stderr());
+    assert_eq!(run.outcome(), Outcome::Completed, "{}", run.stderr());
     assert!(run.output.status.success());
 
     // Six distinct processes: five agents and the world.

@@ -1,12 +1,18 @@
 //! Issue 7: the profiler drops nothing and changes nothing.
 
 use harness::up;
+use shared::outcome::Outcome;
 
 #[test]
 fn latency_json_counts_every_message_and_profiling_leaves_the_trajectory_alone() {
     let plain = up("scenarios/los-follow.toml", "unprofiled", &[]);
     let profiled = up("scenarios/los-follow.toml", "profiled", &["--profile"]);
-    assert_eq!(profiled.outcome(), "completed", "{}", profiled.stderr());
+    assert_eq!(
+        profiled.outcome(),
+        Outcome::Completed,
+        "{}",
+        profiled.stderr()
+    );
     let trace = |r: &harness::Run| std::fs::read_to_string(r.dir.join("trace.csv")).unwrap();
     assert!(
         trace(&plain) == trace(&profiled),

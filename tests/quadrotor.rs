@@ -12,6 +12,7 @@
 //! radius) must stay at or above 0.20 m, i.e. centres at least 0.35 m from
 //! every box.
 
+use shared::outcome::Outcome;
 use std::path::PathBuf;
 
 use harness::{Run, root, run_dir, up};
@@ -75,7 +76,7 @@ fn trace(run: &Run) -> Vec<Row> {
 /// What the note reports of one run.
 #[derive(Debug)]
 struct Figures {
-    outcome: String,
+    outcome: Outcome,
     goals: u64,
     /// Largest tracking error of a follower (LOS) or constraint error of a
     /// leader (containment) over the whole run, m.
@@ -99,7 +100,7 @@ fn figures(run: &Run, los: bool, settled: u64) -> Figures {
             .fold(0.0, f64::max)
     };
     Figures {
-        outcome: run.outcome().to_string(),
+        outcome: run.outcome(),
         goals: run.summary["goals_reached"].as_u64().unwrap_or(0),
         max_error: max_from(0),
         max_error_settled: max_from(settled),
@@ -136,7 +137,7 @@ fn passes_like_kinematic(file: &str, los: bool) -> (Figures, Figures) {
             f.outcome, f.max_error, f.max_error_settled, f.min_separation, f.min_clearance
         );
     }
-    assert_eq!(k.outcome, "completed", "{}", kin.stderr());
+    assert_eq!(k.outcome, Outcome::Completed, "{}", kin.stderr());
     assert_eq!(q.outcome, k.outcome, "{}", quad.stderr());
     assert_eq!(q.goals, k.goals);
     assert_eq!(q.collisions, 0, "{:?}", quad.summary["collisions"]);
@@ -182,7 +183,7 @@ fn los_follow_on_quadrotors_completes_like_kinematic() {
         .iter()
         .all(|v| *v == 0.0)
     }));
-    assert_eq!(kin.outcome, "completed");
+    assert_eq!(kin.outcome, Outcome::Completed);
 }
 
 #[test]
@@ -284,7 +285,12 @@ fn downwash_sinks_a_follower_under_the_leader_unless_avoidance_moves_it_away() {
     let fly_case = |avoidance: bool, downwash: bool| {
         let name = format!("stacked-avoid-{avoidance}-downwash-{downwash}");
         let run = fly(&name, &stacked_follow(avoidance, downwash));
-        assert_eq!(run.outcome(), "completed", "{name}: {}", run.stderr());
+        assert_eq!(
+            run.outcome(),
+            Outcome::Completed,
+            "{name}: {}",
+            run.stderr()
+        );
         assert!(run.summary["collisions"].as_array().unwrap().is_empty());
         follower_track(&run)
     };

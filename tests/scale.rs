@@ -4,6 +4,7 @@
 //! Most followers never hear the leader; they must still hold their slots.
 
 use harness::{orchestrator, run_dir, up};
+use shared::outcome::Outcome;
 
 const N: usize = 25;
 
@@ -20,7 +21,7 @@ fn a_grid_swarm_on_eight_neighbours_each_flies_in_formation() {
     let file = dir.join("grid.toml");
     std::fs::write(&file, &out.stdout).unwrap();
     let run = up(file.to_str().unwrap(), "grid", &[]);
-    assert_eq!(run.outcome(), "completed", "{}", run.stderr());
+    assert_eq!(run.outcome(), Outcome::Completed, "{}", run.stderr());
     assert_eq!(run.summary["collisions"].as_array().unwrap().len(), 0);
     // Four rows deep: the back rows are two hops or more from the leader.
     let leader = run.of(0);

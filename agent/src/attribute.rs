@@ -1,7 +1,6 @@
 //! Attribute numbers and their (re-)assignment (thesis 4.1, listing A.2).
 
 use std::collections::BTreeMap;
-use std::hash::{Hash, Hasher};
 use std::num::NonZeroU32;
 
 use nalgebra::Vector3;
@@ -94,11 +93,10 @@ impl Assignment {
             .map(|(id, _)| id)
     }
 
-    /// A digest of the whole assignment: agents that agree carry equal ones.
+    /// A digest of the whole assignment: agents that agree carry equal
+    /// ones ([`shared::digest`]).
     pub fn digest(&self) -> u64 {
-        let mut h = std::hash::DefaultHasher::new();
-        self.0.hash(&mut h);
-        h.finish()
+        shared::digest::assignment(self.iter().map(|(id, a)| (id, a.get())))
     }
 }
 

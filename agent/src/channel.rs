@@ -83,7 +83,7 @@ mod tests {
             vec![fault(KindName::DropBeacons, 100.0, 10)],
             ClockMode::Lockstep,
         );
-        assert_eq!(c.transmit(beacon(9)).unwrap().flags, 0);
+        assert!(c.transmit(beacon(9)).unwrap().flags.is_empty());
         let marked = c.transmit(beacon(10)).unwrap();
         assert_eq!(marked.flags, BeaconFlags::DROPPED);
         let rt = Channel::new(

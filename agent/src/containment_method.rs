@@ -233,15 +233,14 @@ impl Containment {
         }
     }
 
-    /// Agents that agree on who is who carry equal digests (FNV-1a).
+    /// Agents that agree on who is who carry equal digests
+    /// ([`shared::digest`]).
     fn digest(&self) -> u64 {
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for (id, a) in &self.assignment {
-            for byte in id.to_le_bytes().into_iter().chain(a.get().to_le_bytes()) {
-                h = (h ^ u64::from(byte)).wrapping_mul(0x0100_0000_01b3);
-            }
-        }
-        h
+        shared::digest::assignment(
+            self.assignment
+                .iter()
+                .map(|(&id, a)| (id, u32::from(a.get()))),
+        )
     }
 }
 
@@ -364,7 +363,7 @@ impl Containment {
         let partner = self
             .holder(LeaderIndex::FRONT_LEFT)
             .and_then(|id| n.get(id));
-        let flag = |b: &Beacon, bit| b.flags & bit != 0;
+        let flag = |b: &Beacon, bit| b.flags.contains(bit);
         let summary = ScanSummary {
             front_blocked: self.look.blocked
                 || partner.is_some_and(|b| flag(b, BeaconFlags::PATH_BLOCKED)),
@@ -548,8 +547,10 @@ impl Containment {
         let own_blocked = self.look.blocked || self.hold_v;
         let complete = self.rule == VirtualRule::Keeper
             || n.alive()
-                .all(|b| b.flags & BeaconFlags::FORMATION_COMPLETE != 0);
-        let blocked = n.alive().any(|b| b.flags & BeaconFlags::PATH_BLOCKED != 0);
+                .all(|b| b.flags.contains(BeaconFlags::FORMATION_COMPLETE));
+        let blocked = n
+            .alive()
+            .any(|b| b.flags.contains(BeaconFlags::PATH_BLOCKED));
         self.complete && complete && !own_blocked && !blocked
     }
 
@@ -789,12 +790,12 @@ impl Method for Containment {
         ]
         .iter()
         .filter(|(on, _)| *on)
-        .fold(0, |acc, (_, bit)| acc | bit);
+        .fold(BeaconFlags::empty(), |acc, (_, bit)| acc | *bit);
         Beacon {
             attribute: self.attribute().map_or(0, |a| u32::from(a.get())),
             goal_index: self.goal_index as u32,
             flags,
-            leader_id: self.holder(LeaderIndex::FRONT_RIGHT).unwrap_or(u32::MAX),
+            leader_id: self.holder(LeaderIndex::FRONT_RIGHT).into(),
             assignment_hash: self.digest(),
             position: shared::msg::a3(&own.position),
             velocity: shared::msg::a3(&own.velocity),
@@ -1203,13 +1204,12 @@ mod tests {
         };
         let b = c.beacon(&own);
         assert_eq!(
-            (b.attribute, b.leader_id, b.goal_index, b.scale),
-            (5, 0, 0, 1.0)
+            (b.attribute, b.leader_id.get(), b.goal_index, b.scale),
+            (5, Some(0), 0, 1.0)
         );
         assert_eq!(b.reference, [-4.1, 0.0, 2.5]);
-        assert_eq!(
-            b.flags & BeaconFlags::FORMATION_COMPLETE,
-            0,
+        assert!(
+            !b.flags.contains(BeaconFlags::FORMATION_COMPLETE),
             "nothing decided yet"
         );
     }
@@ -1271,7 +1271,7 @@ mod tests {
             .iter()
             .position(|a| a.failure().is_some())
             .unwrap();
-        assert_ne!(swarm.beacon(scaler).flags & BeaconFlags::FAILED, 0);
+        assert!(swarm.beacon(scaler).flags.contains(BeaconFlags::FAILED));
         assert!(f.min_wall > 0.3, "{f:?}");
     }
 
@@ -1318,7 +1318,7 @@ mod tests {
         let why = swarm.agents[4].failure().unwrap();
         assert!(why.contains("only 2 leaders survive"), "{why}");
         let b = swarm.beacon(4);
-        assert_ne!(b.flags & BeaconFlags::FAILED, 0);
+        assert!(b.flags.contains(BeaconFlags::FAILED));
         assert_eq!(Failure::from_code(b.failure), Some(Failure::TooFewLeaders));
     }
 
@@ -1384,7 +1384,7 @@ mod tests {
         swarm.step();
         for i in swarm.living() {
             let b = swarm.beacon(i);
-            assert_ne!(b.flags & BeaconFlags::FAILED, 0, "agent {i}");
+            assert!(b.flags.contains(BeaconFlags::FAILED), "agent {i}");
             assert_eq!(Failure::from_code(b.failure), Some(Failure::TooFewLeaders));
         }
     }
@@ -1510,7 +1510,7 @@ mod tests {
         assert_eq!(swarm.contact(), None);
         for i in swarm.living() {
             let b = swarm.beacon(i);
-            assert_ne!(b.flags & BeaconFlags::FAILED, 0, "agent {i}");
+            assert!(b.flags.contains(BeaconFlags::FAILED), "agent {i}");
             assert_eq!(Failure::from_code(b.failure), Some(Failure::TooFewLeaders));
         }
     }

@@ -207,7 +207,7 @@ impl LeaderFollower {
                 velocity,
                 step: own.step,
             }),
-            None => freshest(n.alive().filter(|b| b.leader_id == leader_id)),
+            None => freshest(n.alive().filter(|b| b.leader_id.get() == Some(leader_id))),
         };
         self.sighting.map(|s| s.at(own.step, self.dt))
     }
@@ -229,7 +229,7 @@ impl LeaderFollower {
             .assignment
             .tail()
             .and_then(|id| n.get(id))
-            .is_some_and(|b| b.flags & BeaconFlags::OBSTACLE_SEEN != 0);
+            .is_some_and(|b| b.flags.contains(BeaconFlags::OBSTACLE_SEEN));
         match (self.formation == choke, self.sees_obstacle, tail_sees) {
             (_, true, _) => choke,
             (true, false, true) => choke,
@@ -366,13 +366,13 @@ impl Method for LeaderFollower {
         ]
         .iter()
         .filter(|(on, _)| *on)
-        .fold(0, |acc, (_, bit)| acc | bit);
+        .fold(BeaconFlags::empty(), |acc, (_, bit)| acc | *bit);
         let mut beacon = Beacon {
             attribute: self.assignment.of(own.id).map_or(0, Attribute::get),
             formation: self.formation.0,
             goal_index: self.goal_index as u32,
             flags,
-            leader_id: self.assignment.leader().unwrap_or(u32::MAX),
+            leader_id: self.assignment.leader().into(),
             assignment_hash: self.assignment.digest(),
             position: shared::msg::a3(&own.position),
             velocity: shared::msg::a3(&own.velocity),

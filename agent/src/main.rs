@@ -12,6 +12,7 @@ use agent::neighbours::Neighbours;
 use agent::pilot::{Outcome, Pilot};
 use anyhow::{Context, Result, bail};
 use clap::Parser;
+use shared::exit::ExitCode;
 use shared::scenario::{ClockMode, Method as MethodKind, Scenario};
 use shared::signal::{self, Termination};
 
@@ -93,9 +94,9 @@ fn main() -> Result<()> {
     drop(link);
     match outcome {
         Outcome::Stopped => Ok(()),
-        Outcome::Terminated => std::process::exit(130),
-        Outcome::VehicleLost => std::process::exit(4),
-        Outcome::Crashed => std::process::exit(3),
+        Outcome::Terminated => ExitCode::Terminated.exit(),
+        Outcome::VehicleLost => ExitCode::VehicleLost.exit(),
+        Outcome::Crashed => ExitCode::Crashed.exit(),
     }
 }
 

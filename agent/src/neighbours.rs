@@ -45,7 +45,7 @@ impl Neighbours {
             return;
         }
         // Whatever step it carries: the sender will say nothing more.
-        if b.flags & BeaconFlags::SIGNING_OFF != 0 && b.id == from {
+        if b.flags.contains(BeaconFlags::SIGNING_OFF) && b.id == from {
             if self.mark_lost(from) {
                 tracing::warn!(
                     neighbour = from,
@@ -60,7 +60,7 @@ impl Neighbours {
             let slot = self.slots.entry(from).or_insert(step);
             *slot = (*slot).max(step);
         }
-        if b.flags & BeaconFlags::DROPPED != 0 {
+        if b.flags.contains(BeaconFlags::DROPPED) {
             self.dropped += 1;
             return;
         }

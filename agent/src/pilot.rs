@@ -14,8 +14,7 @@ use crate::method::{Method, Own};
 use crate::neighbours::Neighbours;
 use crate::profile::{self, Profile};
 
-/// How long one wait blocks before the agent re-checks signals.
-const SLICE: Duration = Duration::from_millis(50);
+use shared::ipc::WAIT_SLICE as SLICE;
 
 /// Lock-step: how long a neighbour may keep us waiting before we ask
 /// whether its process still lives, unless a death was signalled. Listing
@@ -207,7 +206,7 @@ impl<'a> Pilot<'a> {
         loop {
             let state = self.await_state(last_step)?;
             last_step = Some(state.stamp.step);
-            if state.flags & VehicleFlags::CRASHED != 0 {
+            if state.flags.contains(VehicleFlags::CRASHED) {
                 self.now = state.stamp.step;
                 tracing::error!(agent = self.id, step = state.stamp.step, "vehicle crashed");
                 return Err(Outcome::Crashed);

@@ -26,6 +26,7 @@ use anyhow::{Context, Result, anyhow};
 use mcap::records::{MessageHeader, Metadata};
 use serde_json::{Value, json};
 use shared::msg::{Beacon, LidarScan, RecordFlags, VehicleRecord};
+use shared::outcome::Outcome;
 use shared::scenario::{self, Method, Scenario};
 
 use crate::ground::Frame;
@@ -127,16 +128,16 @@ impl FlightRecord {
     }
 
     /// Logs the outcome and closes the file; `Some(path)` if one was written.
-    pub fn finish(self, outcome: &str) -> Result<Option<PathBuf>> {
+    pub fn finish(self, outcome: &Outcome) -> Result<Option<PathBuf>> {
         let Some(mut inner) = self.inner else {
             return Ok(None);
         };
         if let Some(e) = inner.error.take() {
             return Err(anyhow!("{}: recording stopped: {e}", inner.path.display()));
         }
-        let level = if outcome == "completed" { 2 } else { 4 };
+        let level = if outcome.is_completed() { 2 } else { 4 };
         let step = inner.last_step;
-        inner.log(step, level, "outcome", outcome)?;
+        inner.log(step, level, "outcome", &outcome.to_string())?;
         inner
             .writer
             .finish()
@@ -263,8 +264,8 @@ impl Inner {
             "attribute": b.attribute,
             "formation": b.formation,
             "goal_index": b.goal_index,
-            "flags": b.flags,
-            "leader_id": b.leader_id,
+            "flags": b.flags.bits(),
+            "leader_id": b.leader_id.get(),
             "assignment_hash": format!("{:016x}", b.assignment_hash),
             "position": vec3(b.position),
             "velocity": vec3(b.velocity),
@@ -300,7 +301,7 @@ impl Inner {
         for r in f
             .records
             .iter()
-            .filter(|r| r.flags & RecordFlags::LIVE != 0)
+            .filter(|r| r.flags.contains(RecordFlags::LIVE))
         {
             let Some(&channel) = self.ch.commands.get(r.id as usize) else {
                 continue;
@@ -310,7 +311,7 @@ impl Inner {
                 "step": k,
                 "id": r.id,
                 "velocity": vec3(r.command),
-                "answered": r.flags & RecordFlags::ANSWERED != 0,
+                "answered": r.flags.contains(RecordFlags::ANSWERED),
             });
             self.write(channel, k, &msg)?;
         }
@@ -318,7 +319,7 @@ impl Inner {
     }
 
     fn vehicle_entity(&self, t: &Value, r: &VehicleRecord) -> Value {
-        let down = r.flags & RecordFlags::CRASHED != 0 || r.flags & RecordFlags::LIVE == 0;
+        let down = r.flags.contains(RecordFlags::CRASHED) || !r.flags.contains(RecordFlags::LIVE);
         let leader = self.is_leader(r.id);
         let c = match (down, leader) {
             (true, _) => DOWN,

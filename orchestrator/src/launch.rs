@@ -33,9 +33,8 @@ impl Proc {
             None => "running".into(),
             Some(s) if s.success() => "ok".into(),
             Some(s) => match (s.code(), std::os::unix::process::ExitStatusExt::signal(&s)) {
-                (Some(3), _) => "crashed".into(),
-                (Some(4), _) => "vehicle lost".into(),
-                (Some(c), _) => format!("exit code {c}"),
+                (Some(c), _) => shared::exit::ExitCode::from_code(c)
+                    .map_or_else(|| format!("exit code {c}"), |e| e.to_string()),
                 (None, Some(sig)) => format!("killed by signal {sig}"),
                 _ => "unknown".into(),
             },

@@ -167,7 +167,7 @@ fn fly(args: up::UpArgs) -> Result<ExitCode> {
     let term = Termination::install()?;
     let s = up::up(args, term)?;
     print_summary(&s);
-    Ok(if s.outcome == "completed" {
+    Ok(if s.outcome.is_completed() {
         ExitCode::SUCCESS
     } else {
         ExitCode::FAILURE

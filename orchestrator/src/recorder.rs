@@ -9,19 +9,14 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use anyhow::Result;
-use shared::msg::{self, Beacon, BeaconFlags, RecordFlags, VehicleRecord};
+use shared::msg::{self, Beacon, BeaconFlags, Contact, RecordFlags, VehicleRecord};
 use shared::scenario::Method;
+
+use shared::outcome::Outcome;
 
 use crate::ground::Frame;
 use crate::plot::TRACE_HEADER;
 use crate::summary::{Collision, Event, EventKind, Takeover};
-
-/// How the mission ended, as the recorder saw it.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Verdict {
-    Completed,
-    Failed(String),
-}
 
 #[derive(Default, Clone)]
 struct AgentTrack {
@@ -54,7 +49,7 @@ pub struct Recorder {
     pub goals_reached: u32,
     pub last_step: u64,
     pub last_t: f64,
-    pub verdict: Option<(u64, Verdict)>,
+    pub verdict: Option<(u64, Outcome)>,
 }
 
 /// What an agent that gave up says about why, from its beacon.
@@ -165,7 +160,7 @@ impl Recorder {
     fn row(&mut self, k: u64, t: f64, r: &VehicleRecord) -> Result<()> {
         let a = &mut self.agents[r.id as usize];
         let b = a.used.unwrap_or_default();
-        if r.flags & RecordFlags::LIVE != 0 {
+        if r.flags.contains(RecordFlags::LIVE) {
             a.max_error = a.max_error.max(b.tracking_error);
             a.final_error = b.tracking_error;
         }
@@ -202,12 +197,12 @@ impl Recorder {
 
     fn note_losses(&mut self, k: u64, records: &[VehicleRecord]) {
         for r in records {
-            let live = r.flags & RecordFlags::LIVE != 0;
+            let live = r.flags.contains(RecordFlags::LIVE);
             let a = &mut self.agents[r.id as usize];
             // A vehicle that is down is out of the mission even while its
             // agent still takes part in the lock-step: the survivors'
             // verdict never waits on it.
-            a.down = r.flags & RecordFlags::CRASHED != 0;
+            a.down = r.flags.contains(RecordFlags::CRASHED);
             if a.live && !live {
                 self.events.push(Event {
                     step: k,
@@ -219,15 +214,15 @@ impl Recorder {
     }
 
     fn note_collisions(&mut self, k: u64, records: &[VehicleRecord]) {
-        for r in records.iter().filter(|r| r.contact != msg::CONTACT_NONE) {
+        for (r, contact) in records.iter().filter_map(|r| Some((r, r.contact.get()?))) {
             let a = &mut self.agents[r.id as usize];
             if a.collided {
                 continue;
             }
             a.collided = true;
-            let with = match r.contact {
-                msg::CONTACT_OBSTACLE => "obstacle".to_string(),
-                j => j.to_string(),
+            let with = match contact {
+                Contact::Obstacle => "obstacle".to_string(),
+                Contact::Vehicle(j) => j.to_string(),
             };
             self.collisions.push(Collision {
                 step: k,
@@ -298,10 +293,11 @@ impl Recorder {
             return;
         }
         let takeover = (self.method == Method::Los).then(|| Takeover {
-            leader: leader.map_or(u32::MAX, |b| b.id),
+            leader: leader.map(|b| b.id),
             leader_command_sent_ns: leader
                 .and_then(|b| records.iter().find(|r| r.id == b.id))
-                .map_or(0, |r| r.command_sent_ns),
+                .map(|r| r.command_sent_ns)
+                .filter(|&ns| ns != 0),
         });
         self.events.push(Event {
             step: k,
@@ -357,7 +353,7 @@ impl Recorder {
     fn note_geometry(&mut self, records: &[VehicleRecord]) {
         let present: Vec<&VehicleRecord> = records
             .iter()
-            .filter(|r| r.flags & RecordFlags::CRASHED == 0)
+            .filter(|r| !r.flags.contains(RecordFlags::CRASHED))
             .collect();
         for (i, a) in present.iter().enumerate() {
             self.min_clearance = self.min_clearance.min(a.obstacle_clearance);
@@ -373,21 +369,24 @@ impl Recorder {
             return;
         }
         let living: Vec<&Beacon> = self.living_beacons().collect();
-        let any_live = records.iter().any(|r| r.flags & RecordFlags::LIVE != 0);
+        let any_live = records.iter().any(|r| r.flags.contains(RecordFlags::LIVE));
         let any_flying = self.agents.iter().any(|a| a.live && !a.down);
         let verdict = if !any_live {
-            Some(Verdict::Failed("every agent was lost".into()))
+            Some(Outcome::Failed("every agent was lost".into()))
         } else if !any_flying {
-            Some(Verdict::Failed("every vehicle is down".into()))
-        } else if let Some(b) = living.iter().find(|b| b.flags & BeaconFlags::FAILED != 0) {
-            Some(Verdict::Failed(give_up_reason(b)))
+            Some(Outcome::Failed("every vehicle is down".into()))
+        } else if let Some(b) = living
+            .iter()
+            .find(|b| b.flags.contains(BeaconFlags::FAILED))
+        {
+            Some(Outcome::Failed(give_up_reason(b)))
         } else if !living.is_empty()
-            && living.iter().all(|b| b.flags & BeaconFlags::DONE != 0)
+            && living.iter().all(|b| b.flags.contains(BeaconFlags::DONE))
             && self.goals_reached >= self.goal_count
         {
-            Some(Verdict::Completed)
+            Some(Outcome::Completed)
         } else if k + 1 >= self.max_steps {
-            Some(Verdict::Failed(format!(
+            Some(Outcome::Failed(format!(
                 "timeout: {} of {} goals reached after {} steps",
                 self.goals_reached, self.goal_count, self.max_steps
             )))
@@ -400,13 +399,11 @@ impl Recorder {
     /// The run's outcome as summary.json states it: `completed`, or
     /// `failed: <reason>`; a run with a collision fails, naming the first
     /// one (who, with whom, when) and the loss that preceded it.
-    pub fn outcome(&self, verdict: &Verdict) -> String {
-        let collision = self.collision_note();
-        match (verdict, collision) {
-            (Verdict::Completed, None) => "completed".into(),
-            (Verdict::Completed, Some(c)) => format!("failed: {c}"),
-            (Verdict::Failed(why), None) => format!("failed: {why}"),
-            (Verdict::Failed(why), Some(c)) => format!("failed: {why}; {c}"),
+    pub fn outcome(&self, verdict: &Outcome) -> Outcome {
+        match (verdict, self.collision_note()) {
+            (v, None) => v.clone(),
+            (Outcome::Completed, Some(c)) => Outcome::Failed(c),
+            (Outcome::Failed(why), Some(c)) => Outcome::Failed(format!("{why}; {c}")),
         }
     }
 
@@ -479,7 +476,7 @@ mod tests {
         let record = |id: u32| VehicleRecord {
             id,
             flags: RecordFlags::LIVE,
-            contact: msg::CONTACT_NONE,
+            contact: msg::ContactCode::default(),
             command_sent_ns: 100 + u64::from(id),
             ..Default::default()
         };
@@ -494,9 +491,14 @@ mod tests {
 
     /// Vehicles 0 and 1 swap attributes 1 and 2 at step 2: the event.
     fn swap(method: Method) -> Event {
+        change_to(method, [2, 1])
+    }
+
+    /// Vehicles 0 and 1 hold attributes 1 and 2, then `after` from step 2.
+    fn change_to(method: Method, after: [u32; 2]) -> Event {
         let dir = tempfile::tempdir().unwrap();
         let mut rec = Recorder::new(dir.path(), method, 2, Vec::new(), 100, 1).unwrap();
-        for (step, attributes) in [(0, [1, 2]), (1, [1, 2]), (2, [2, 1]), (3, [2, 1])] {
+        for (step, attributes) in [(0, [1, 2]), (1, [1, 2]), (2, after), (3, after)] {
             for (id, attribute) in (0..).zip(attributes) {
                 rec.beacon(Beacon {
                     stamp: stamp(step),
@@ -520,8 +522,8 @@ mod tests {
     fn los_attribute_change_names_the_vehicle_with_attribute_1() {
         let e = swap(Method::Los);
         let expected = Takeover {
-            leader: 1,
-            leader_command_sent_ns: 101,
+            leader: Some(1),
+            leader_command_sent_ns: Some(101),
         };
         assert!(
             matches!(&e.kind, EventKind::AttributeChange { takeover: Some(t), .. } if *t == expected),
@@ -530,6 +532,14 @@ mod tests {
         let json = serde_json::to_value(&e).unwrap();
         assert_eq!(json["leader"], 1);
         assert_eq!(json["leader_command_sent_ns"], 101);
+    }
+
+    #[test]
+    fn los_attribute_change_without_attribute_1_writes_a_null_leader() {
+        let e = change_to(Method::Los, [2, 3]);
+        let json = serde_json::to_value(&e).unwrap();
+        assert!(json["leader"].is_null(), "{json}");
+        assert!(json["leader_command_sent_ns"].is_null(), "{json}");
     }
 
     /// Vehicle 0 is lost at step 2, vehicles 1 and 2 collide at step 4 and
@@ -546,7 +556,7 @@ mod tests {
             if step >= 4 {
                 for (i, j) in [(1, 2), (2, 1)] {
                     f.records[i].flags |= RecordFlags::CRASHED;
-                    f.records[i].contact = if step == 4 { j } else { msg::CONTACT_NONE };
+                    f.records[i].contact = (step == 4).then_some(Contact::Vehicle(j)).into();
                 }
             }
             for id in 0..4 {
@@ -556,7 +566,11 @@ mod tests {
                     id,
                     attribute: id + 1,
                     goal_index: u32::from(done),
-                    flags: if done { BeaconFlags::DONE } else { 0 },
+                    flags: if done {
+                        BeaconFlags::DONE
+                    } else {
+                        BeaconFlags::empty()
+                    },
                     ..Default::default()
                 });
             }
@@ -565,11 +579,11 @@ mod tests {
         let (at, verdict) = rec.verdict.clone().expect("a verdict before max_steps");
         assert!(at <= 7, "verdict at step {at}");
         assert_eq!(
-            rec.outcome(&verdict),
+            rec.outcome(&verdict).to_string(),
             "failed: vehicles 1 and 2 collided at step 4, after agent 0 was lost at step 2"
         );
-        let failed = Verdict::Failed("agent 3 gave up: fewer than 3 leaders are left".into());
-        assert!(rec.outcome(&failed).starts_with("failed: agent 3 gave up: fewer than 3 leaders are left; vehicles 1 and 2 collided at step 4"));
+        let failed = Outcome::Failed("agent 3 gave up: fewer than 3 leaders are left".into());
+        assert!(rec.outcome(&failed).to_string().starts_with("failed: agent 3 gave up: fewer than 3 leaders are left; vehicles 1 and 2 collided at step 4"));
     }
 
     #[test]
@@ -581,8 +595,8 @@ mod tests {
             if step >= 2 {
                 f.records[0].flags |= RecordFlags::CRASHED;
                 f.records[1].flags |= RecordFlags::CRASHED;
-                f.records[0].contact = if step == 2 { 1 } else { msg::CONTACT_NONE };
-                f.records[1].contact = if step == 2 { 0 } else { msg::CONTACT_NONE };
+                f.records[0].contact = (step == 2).then_some(Contact::Vehicle(1)).into();
+                f.records[1].contact = (step == 2).then_some(Contact::Vehicle(0)).into();
             }
             for id in 0..2 {
                 rec.beacon(Beacon {
@@ -597,7 +611,7 @@ mod tests {
         let (at, verdict) = rec.verdict.clone().expect("a verdict");
         assert!(at <= 3, "verdict at step {at}");
         assert_eq!(
-            rec.outcome(&verdict),
+            rec.outcome(&verdict).to_string(),
             "failed: every vehicle is down; vehicles 0 and 1 collided at step 2"
         );
     }

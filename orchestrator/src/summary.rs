@@ -3,12 +3,13 @@
 use std::collections::BTreeMap;
 
 use serde::Serialize;
+use shared::outcome::Outcome;
 
 #[derive(Debug, Clone, Serialize)]
 pub struct Summary {
     pub scenario: String,
-    /// "completed" or "failed: <reason>".
-    pub outcome: String,
+    /// `completed` or `failed: <reason>`.
+    pub outcome: Outcome,
     pub goals_reached: u32,
     pub steps: u64,
     pub sim_time_s: f64,
@@ -96,9 +97,10 @@ pub enum EventKind {
 /// Who leads after an LOS attribute change (attribute 1).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Takeover {
-    /// The new leader's id; `u32::MAX` if no living vehicle has attribute 1.
-    pub leader: u32,
+    /// The new leader's id; `null` if no living vehicle has attribute 1.
+    pub leader: Option<u32>,
     /// When the leader sent its first command under the new assignment
-    /// (CLOCK_MONOTONIC ns): for take-over latency in real time.
-    pub leader_command_sent_ns: u64,
+    /// (CLOCK_MONOTONIC ns): for take-over latency in real time; `null`
+    /// without a leader or before it has sent one.
+    pub leader_command_sent_ns: Option<u64>,
 }

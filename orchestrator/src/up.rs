@@ -14,11 +14,12 @@ use crate::ground::Ground;
 use crate::inject::Injector;
 use crate::launch::{self, Proc};
 use crate::profile::Latency;
-use crate::recorder::{Recorder, Verdict};
+use crate::recorder::Recorder;
 use crate::registry::{AgentEntry, RunEntry};
 use crate::summary::{AgentSummary, Summary};
+use shared::outcome::Outcome;
 
-const SLICE: Duration = Duration::from_millis(50);
+use shared::ipc::WAIT_SLICE as SLICE;
 /// How long processes may take to create their ports.
 const READY_TIMEOUT: Duration = Duration::from_secs(30);
 
@@ -284,7 +285,7 @@ impl Run {
         Ok(())
     }
 
-    fn fly(&mut self, started: Instant, flight: &mut FlightRecord) -> Result<(Recorder, Verdict)> {
+    fn fly(&mut self, started: Instant, flight: &mut FlightRecord) -> Result<(Recorder, Outcome)> {
         self.await_ready()?;
         let goals = self.scenario.goal_list();
         let mut rec = self.recorder(goals.len() as u32)?;
@@ -301,10 +302,10 @@ impl Run {
                 break v.clone();
             }
             if self.term.requested() {
-                break Verdict::Failed("interrupted".into());
+                break Outcome::Failed("interrupted".into());
             }
             if self.world().poll().is_some() {
-                break Verdict::Failed(format!("world lost ({})", self.world().describe_exit()));
+                break Outcome::Failed(format!("world lost ({})", self.world().describe_exit()));
             }
             self.ground.wait(SLICE);
             self.ground.beacons(|b| {
@@ -405,7 +406,7 @@ impl Run {
         }
     }
 
-    fn summarise(&mut self, rec: &Recorder, verdict: Verdict, wall: f64) -> Summary {
+    fn summarise(&mut self, rec: &Recorder, verdict: Outcome, wall: f64) -> Summary {
         let agents = self
             .agents()
             .iter()

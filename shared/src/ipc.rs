@@ -1,8 +1,8 @@
 //! iceoryx2 plumbing every process shares: the per-run configuration, nodes,
 //! typed ports with the right limits, inbox events and node liveness.
 //!
-//! A run is isolated by its own `global.prefix` (../shared/NOTES.md: a mere
-//! service-name prefix would still share node lists and cleanup).
+//! A run is isolated by its own `global.prefix` (a mere service-name
+//! prefix would still share node lists and cleanup between runs).
 
 use std::collections::HashMap;
 use std::path::Path;
@@ -16,6 +16,11 @@ use iceoryx2::prelude::*;
 use thiserror::Error;
 
 use crate::topic::{Limits, Topic};
+
+/// How long one wait blocks at most before a process re-checks signals
+/// and liveness: bounds how long a dead peer can hold anyone up, and how
+/// late Ctrl-C is noticed.
+pub const WAIT_SLICE: Duration = Duration::from_millis(50);
 
 /// The iceoryx2 service flavour of every swarmpass process.
 pub type Svc = ipc::Service;

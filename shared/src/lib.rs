@@ -6,10 +6,13 @@
 pub mod clock;
 /// The `[containment]` table and its checks (thesis ch. 5-6).
 pub mod containment_spec;
+pub mod digest;
+pub mod exit;
 /// Scheduled faults: kill, stall, beacon loss.
 pub mod fault;
 pub mod ipc;
 pub mod msg;
+pub mod outcome;
 pub mod run;
 pub mod scenario;
 pub mod signal;

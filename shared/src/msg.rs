@@ -44,8 +44,7 @@ impl Stamp {
 pub struct VehicleState {
     pub stamp: Stamp,
     pub id: u32,
-    /// [`VehicleFlags`] bits.
-    pub flags: u32,
+    pub flags: VehicleFlags,
     /// Simulated time, s.
     pub t: f64,
     pub position: [f64; 3],
@@ -56,12 +55,19 @@ pub struct VehicleState {
     pub body_rates: [f64; 3],
 }
 
-/// Bits of [`VehicleState::flags`].
-pub struct VehicleFlags;
-impl VehicleFlags {
-    /// The vehicle touched an obstacle or another vehicle: it is down.
-    pub const CRASHED: u32 = 1;
+bitflags::bitflags! {
+    /// Bits of [`VehicleState::flags`].
+    #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+    #[repr(transparent)]
+    pub struct VehicleFlags: u32 {
+        /// The vehicle touched an obstacle or another vehicle: it is down.
+        const CRASHED = 1;
 }
+}
+
+// SAFETY: a `#[repr(transparent)]` wrapper of a `u32`, with no pointers:
+// every bit pattern is valid in another process's address space.
+unsafe impl ZeroCopySend for VehicleFlags {}
 
 /// World -> agent i: both planar scans of its LiDAR (SPEC §1).
 ///
@@ -130,10 +136,10 @@ pub struct Beacon {
     pub formation: u32,
     /// Index of the goal this vehicle is flying to.
     pub goal_index: u32,
-    /// [`BeaconFlags`] bits.
-    pub flags: u32,
-    /// Id of the vehicle this agent believes is the leader.
-    pub leader_id: u32,
+    pub flags: BeaconFlags,
+    /// Id of the vehicle this agent believes is the leader (containment:
+    /// the front-right leader, the keeper of V), if it knows one.
+    pub leader_id: MaybeId,
     /// Hash of this agent's whole attribute assignment: agents that agree
     /// on who is who carry the same value.
     pub assignment_hash: u64,
@@ -201,36 +207,43 @@ impl Failure {
     }
 }
 
-/// Bits of [`Beacon::flags`].
-pub struct BeaconFlags;
-impl BeaconFlags {
-    /// The agent's own LiDAR sees an obstacle that no neighbour explains.
-    pub const OBSTACLE_SEEN: u32 = 1;
-    /// The agent has reached the mission's last goal and holds position.
-    pub const DONE: u32 = 1 << 1;
-    /// The agent holds still this step (attribute change).
-    pub const HOLDING: u32 = 1 << 2;
-    /// The agent gave up: the mission cannot be flown (reason in its log).
-    pub const FAILED: u32 = 1 << 3;
-    /// Containment: the formation is complete as this agent sees it.
-    pub const FORMATION_COMPLETE: u32 = 1 << 4;
-    /// Containment: the path ahead of this front leader is blocked.
-    pub const PATH_BLOCKED: u32 = 1 << 5;
-    /// The agent is yielding to a higher-priority vehicle (SPEC §2.3).
-    pub const AVOIDING: u32 = 1 << 6;
-    /// Lock-step channel fault: this step's beacon was lost on the way. Only
-    /// `stamp` and `id` mean anything; the receiver knows the slot passed
-    /// empty (as a slotted radio does) and keeps the last good beacon.
-    pub const DROPPED: u32 = 1 << 7;
-    /// The agent is leaving the swarm (its vehicle is down, or it was told
-    /// to stop): its neighbours drop it at once instead of waiting out its
-    /// silence. A vehicle killed outright sends nothing; liveness covers it.
-    pub const SIGNING_OFF: u32 = 1 << 8;
-    /// Containment in real time: the keeper of V (the front-right leader)
-    /// says V reached the current goal; everyone re-labels from the
-    /// beacons of [`Beacon::relabel_step`], so all compute the same.
-    pub const RELABEL: u32 = 1 << 9;
+bitflags::bitflags! {
+    /// Bits of [`Beacon::flags`].
+    #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+    #[repr(transparent)]
+    pub struct BeaconFlags: u32 {
+        /// The agent's own LiDAR sees an obstacle that no neighbour explains.
+        const OBSTACLE_SEEN = 1;
+        /// The agent has reached the mission's last goal and holds position.
+        const DONE = 1 << 1;
+        /// The agent holds still this step (attribute change).
+        const HOLDING = 1 << 2;
+        /// The agent gave up: the mission cannot be flown (reason in its log).
+        const FAILED = 1 << 3;
+        /// Containment: the formation is complete as this agent sees it.
+        const FORMATION_COMPLETE = 1 << 4;
+        /// Containment: the path ahead of this front leader is blocked.
+        const PATH_BLOCKED = 1 << 5;
+        /// The agent is yielding to a higher-priority vehicle (SPEC §2.3).
+        const AVOIDING = 1 << 6;
+        /// Lock-step channel fault: this step's beacon was lost on the way. Only
+        /// `stamp` and `id` mean anything; the receiver knows the slot passed
+        /// empty (as a slotted radio does) and keeps the last good beacon.
+        const DROPPED = 1 << 7;
+        /// The agent is leaving the swarm (its vehicle is down, or it was told
+        /// to stop): its neighbours drop it at once instead of waiting out its
+        /// silence. A vehicle killed outright sends nothing; liveness covers it.
+        const SIGNING_OFF = 1 << 8;
+        /// Containment in real time: the keeper of V (the front-right leader)
+        /// says V reached the current goal; everyone re-labels from the
+        /// beacons of [`Beacon::relabel_step`], so all compute the same.
+        const RELABEL = 1 << 9;
 }
+}
+
+// SAFETY: a `#[repr(transparent)]` wrapper of a `u32`, with no pointers:
+// every bit pattern is valid in another process's address space.
+unsafe impl ZeroCopySend for BeaconFlags {}
 
 /// Orchestrator -> all: the ordered goals of the mission.
 #[derive(Debug, Clone, Copy, ZeroCopySend)]
@@ -329,11 +342,9 @@ pub struct TelemetryHeader {
 #[repr(C)]
 pub struct VehicleRecord {
     pub id: u32,
-    /// [`RecordFlags`] bits.
-    pub flags: u32,
-    /// Id of the vehicle it touched, [`CONTACT_OBSTACLE`] for an obstacle,
-    /// [`CONTACT_NONE`] for none.
-    pub contact: u32,
+    pub flags: RecordFlags,
+    /// What the vehicle touched this step, if anything.
+    pub contact: ContactCode,
     pub _pad: u32,
     pub position: [f64; 3],
     pub velocity: [f64; 3],
@@ -353,21 +364,91 @@ pub struct VehicleRecord {
     pub state_sent_ns: u64,
 }
 
-/// Bits of [`VehicleRecord::flags`].
-pub struct RecordFlags;
-impl RecordFlags {
-    /// The vehicle takes part in the lock-step (its agent is alive).
-    pub const LIVE: u32 = 1;
-    /// The vehicle is down (crashed).
-    pub const CRASHED: u32 = 1 << 1;
-    /// The agent answered this step (its command is fresh).
-    pub const ANSWERED: u32 = 1 << 2;
+bitflags::bitflags! {
+    /// Bits of [`VehicleRecord::flags`].
+    #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+    #[repr(transparent)]
+    pub struct RecordFlags: u32 {
+        /// The vehicle takes part in the lock-step (its agent is alive).
+        const LIVE = 1;
+        /// The vehicle is down (crashed).
+        const CRASHED = 1 << 1;
+        /// The agent answered this step (its command is fresh).
+        const ANSWERED = 1 << 2;
+}
 }
 
-/// No contact in [`VehicleRecord::contact`].
-pub const CONTACT_NONE: u32 = u32::MAX;
-/// A contact with an obstacle in [`VehicleRecord::contact`].
-pub const CONTACT_OBSTACLE: u32 = u32::MAX - 1;
+// SAFETY: a `#[repr(transparent)]` wrapper of a `u32`, with no pointers:
+// every bit pattern is valid in another process's address space.
+unsafe impl ZeroCopySend for RecordFlags {}
+
+/// What a vehicle touched.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Contact {
+    Obstacle,
+    Vehicle(u32),
+}
+
+/// [`Option<Contact>`] as it travels in shared memory: one `u32`, the id
+/// of the vehicle touched, with the two ids no vehicle has (see
+/// [`WORLD_ID`]) for "an obstacle" and "nothing".
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+pub struct ContactCode(u32);
+
+impl ContactCode {
+    const NONE: u32 = u32::MAX;
+    const OBSTACLE: u32 = u32::MAX - 1;
+
+    pub fn get(self) -> Option<Contact> {
+        match self.0 {
+            Self::NONE => None,
+            Self::OBSTACLE => Some(Contact::Obstacle),
+            id => Some(Contact::Vehicle(id)),
+        }
+    }
+}
+
+impl Default for ContactCode {
+    fn default() -> Self {
+        Self(Self::NONE)
+    }
+}
+
+impl From<Option<Contact>> for ContactCode {
+    fn from(c: Option<Contact>) -> Self {
+        Self(match c {
+            None => Self::NONE,
+            Some(Contact::Obstacle) => Self::OBSTACLE,
+            Some(Contact::Vehicle(id)) => id,
+        })
+    }
+}
+
+/// A vehicle id or none ([`Option<u32>`]) as it travels in shared memory.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[repr(C)]
+pub struct MaybeId(u32);
+
+impl MaybeId {
+    pub const NONE: Self = Self(u32::MAX);
+
+    pub fn get(self) -> Option<u32> {
+        (self != Self::NONE).then_some(self.0)
+    }
+}
+
+impl Default for MaybeId {
+    fn default() -> Self {
+        Self::NONE
+    }
+}
+
+impl From<Option<u32>> for MaybeId {
+    fn from(id: Option<u32>) -> Self {
+        id.map_or(Self::NONE, Self)
+    }
+}
 
 /// Recorder -> world: the last step the recorder has stored, so the world
 /// never runs further ahead than the recorder's buffers hold.

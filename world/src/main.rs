@@ -62,7 +62,7 @@ fn main() -> Result<()> {
         "world done"
     );
     if exit == Exit::Terminated {
-        std::process::exit(130);
+        shared::exit::ExitCode::Terminated.exit();
     }
     Ok(())
 }

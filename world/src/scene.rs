@@ -15,12 +15,7 @@ pub struct Scene {
     footprints: Vec<Footprint>,
 }
 
-/// What a vehicle touches, if anything.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Contact {
-    Obstacle,
-    Vehicle(u32),
-}
+pub use shared::msg::Contact;
 
 pub(crate) fn vec(v: &Vector3<f64>) -> Vector {
     Vector::new(v.x as f32, v.y as f32, v.z as f32)

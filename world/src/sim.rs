@@ -128,7 +128,11 @@ impl Sim {
         VehicleState {
             stamp: msg::Stamp::now(self.step),
             id: v.id,
-            flags: if v.crashed { VehicleFlags::CRASHED } else { 0 },
+            flags: if v.crashed {
+                VehicleFlags::CRASHED
+            } else {
+                VehicleFlags::empty()
+            },
             t: self.t(),
             position: msg::a3(&position),
             velocity: msg::a3(&velocity),
@@ -203,15 +207,11 @@ impl Sim {
         ]
         .iter()
         .filter(|(on, _)| *on)
-        .fold(0, |acc, (_, bit)| acc | bit);
+        .fold(RecordFlags::empty(), |acc, (_, bit)| acc | *bit);
         VehicleRecord {
             id: v.id,
             flags,
-            contact: match v.contact {
-                None => msg::CONTACT_NONE,
-                Some(Contact::Obstacle) => msg::CONTACT_OBSTACLE,
-                Some(Contact::Vehicle(j)) => j,
-            },
+            contact: v.contact.into(),
             _pad: 0,
             position: msg::a3(&p),
             velocity: msg::a3(&v.body.velocity()),

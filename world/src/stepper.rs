@@ -12,9 +12,7 @@ use shared::topic::{RECORDER_WINDOW, node_name};
 use crate::ports::{Arrival, Ports};
 use crate::sim::Sim;
 
-/// How long one wait may block before the world re-checks liveness and
-/// signals: bounds how long a dead agent can hold the lock-step.
-const SLICE: Duration = Duration::from_millis(50);
+use shared::ipc::WAIT_SLICE as SLICE;
 
 /// Why the world stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

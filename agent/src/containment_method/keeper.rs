@@ -130,7 +130,7 @@ impl Containment {
             heading: Heading::from_angle(b.reference_heading),
         };
         self.v_velocity = velocity;
-        if b.flags & BeaconFlags::RELABEL != 0 && self.relabel.is_none() {
+        if b.flags.contains(BeaconFlags::RELABEL) && self.relabel.is_none() {
             self.relabel = Some(b.relabel_step);
         }
         false

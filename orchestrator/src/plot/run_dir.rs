@@ -119,7 +119,7 @@ pub fn events(summary: &Value, los: bool) -> Vec<Event> {
 
 fn label(kind: &str, e: &Value, los: bool) -> String {
     let id = |v: &Value| match v {
-        Value::Number(n) if n.as_u64() == Some(u64::from(u32::MAX)) => "none".to_string(),
+        Value::Null => "none".to_string(),
         Value::String(s) => s.clone(),
         other => other.to_string(),
     };
@@ -132,7 +132,7 @@ fn label(kind: &str, e: &Value, los: bool) -> String {
         "attribute_change" => {
             let n = e["changes"].as_object().map_or(0, |c| c.len());
             match e.get("leader") {
-                Some(l) if l.as_u64() != Some(u64::from(u32::MAX)) && los => {
+                Some(l) if !l.is_null() && los => {
                     format!("leader → vehicle {}, {n} re-numbered", id(l))
                 }
                 _ => format!("{n} attributes changed"),
