@@ -6,13 +6,13 @@ use std::time::Duration;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use shared::ipc::{self, Doorbell, Inbox, IpcError, Svc, wake};
+use shared::ipc::{self, Doorbell, Inbox, IpcError, Svc, Wake};
 use shared::msg::{
     Beacon, Command, LidarScan, Mission, Ready, RunCommand, RunControl, Stamp, VehicleState,
 };
 use shared::topic::{Topics, node_name};
 
-use crate::link::{Health, Link, Wake};
+use crate::link::{Event, Health, Link};
 
 pub struct IoxLink {
     cfg: Config,
@@ -114,7 +114,7 @@ impl Link for IoxLink {
         if let Err(e) = self.command.send_copy(*c) {
             tracing::warn!(agent = self.id, "command not sent: {e:?}");
         }
-        self.world.ring(wake::COMMAND);
+        self.world.ring(Wake::Command);
     }
 
     fn broadcast(&mut self, b: &Beacon) {
@@ -122,7 +122,7 @@ impl Link for IoxLink {
             tracing::warn!(agent = self.id, "beacon not sent: {e:?}");
         }
         for bell in &self.neighbours {
-            bell.ring(wake::BEACON);
+            bell.ring(Wake::Beacon);
         }
     }
 
@@ -155,7 +155,7 @@ impl Link for IoxLink {
         if let Err(e) = self.ready.send_copy(r) {
             tracing::warn!(agent = self.id, "ready not sent: {e:?}");
         }
-        self.orchestrator.ring(wake::READY);
+        self.orchestrator.ring(Wake::Ready);
     }
 
     fn health(&mut self, neighbours: &[u32]) -> Health {
@@ -173,11 +173,11 @@ impl Link for IoxLink {
         }
     }
 
-    fn wait(&mut self, timeout: Duration) -> Wake {
+    fn wait(&mut self, timeout: Duration) -> Event {
         match self.inbox.wait(timeout) {
-            0 => Wake::Timeout,
-            bits if bits & (1 << wake::PEER_DIED) != 0 => Wake::PeerDied,
-            _ => Wake::Message,
+            w if w.is_empty() => Event::Timeout,
+            w if w.contains(Wake::PeerDied) => Event::PeerDied,
+            _ => Event::Message,
         }
     }
 }

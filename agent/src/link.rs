@@ -21,7 +21,7 @@ pub struct Health {
 
 /// What ended a [`Link::wait`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Wake {
+pub enum Event {
     /// Nothing arrived in time.
     Timeout,
     /// Something arrived.
@@ -53,5 +53,5 @@ pub trait Link {
     /// Which of `neighbours` are gone, and whether our vehicle is.
     fn health(&mut self, neighbours: &[u32]) -> Health;
     /// Blocks until something arrives or `timeout` passes.
-    fn wait(&mut self, timeout: Duration) -> Wake;
+    fn wait(&mut self, timeout: Duration) -> Event;
 }

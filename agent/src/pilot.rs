@@ -9,7 +9,7 @@ use shared::scenario::ClockMode;
 use shared::signal::Termination;
 
 use crate::channel::Channel;
-use crate::link::{Link, Wake};
+use crate::link::{Event, Link};
 use crate::method::{Method, Own};
 use crate::neighbours::Neighbours;
 use crate::profile::{self, Profile};
@@ -115,9 +115,9 @@ impl<'a> Pilot<'a> {
     }
 
     /// Waits one slice, noting a signalled death for the next check.
-    fn wait(&mut self) -> Wake {
+    fn wait(&mut self) -> Event {
         let woke = self.link.wait(SLICE);
-        self.peer_died |= woke == Wake::PeerDied;
+        self.peer_died |= woke == Event::PeerDied;
         woke
     }
 
@@ -298,7 +298,7 @@ impl<'a> Pilot<'a> {
             let woke = self.wait();
             let long_silence =
                 silent_since.elapsed() >= self.vehicle_timeout && looked.elapsed() >= SUSPECT_AFTER;
-            if woke == Wake::PeerDied || long_silence {
+            if woke == Event::PeerDied || long_silence {
                 looked = Instant::now();
                 if self.link.health(&[]).vehicle_lost
                     || silent_since.elapsed() > self.vehicle_timeout * 5
@@ -402,7 +402,7 @@ impl<'a> Pilot<'a> {
             // keeps us waiting past SUSPECT_AFTER, is looked into.
             let woke = self.wait();
             let stalled =
-                woke == Wake::Timeout && (self.unsure || waiting_since.elapsed() >= SUSPECT_AFTER);
+                woke == Event::Timeout && (self.unsure || waiting_since.elapsed() >= SUSPECT_AFTER);
             if stalled || self.peer_died {
                 let dead = self.dead_among(&missing);
                 self.mark_lost(&dead, step, "node dead");

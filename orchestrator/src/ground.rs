@@ -7,7 +7,7 @@ use anyhow::Result;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use shared::ipc::{self, Doorbell, Inbox, Svc, wake};
+use shared::ipc::{self, Doorbell, Inbox, Svc, Wake};
 use shared::msg::{
     Beacon, LidarScan, Mission, Progress, Ready, RunCommand, RunControl, Stamp, TelemetryHeader,
     VehicleRecord,
@@ -61,9 +61,9 @@ impl Ground {
     }
 
     fn ring_all(&self) {
-        self.world.ring(wake::CONTROL);
+        self.world.ring(Wake::Control);
         for b in &self.bells {
-            b.ring(wake::CONTROL);
+            b.ring(Wake::Control);
         }
     }
 
@@ -86,7 +86,7 @@ impl Ground {
         let _ = self.progress.send_copy(Progress {
             stamp: Stamp::now(step),
         });
-        self.world.ring(wake::PROGRESS);
+        self.world.ring(Wake::Progress);
     }
 
     /// Ids of the processes that said they are ready since the last call.
@@ -134,7 +134,7 @@ impl Ground {
         }
     }
 
-    pub fn wait(&self, d: Duration) -> u32 {
+    pub fn wait(&self, d: Duration) -> ipc::Wakes {
         self.inbox.wait(d)
     }
 }

@@ -17,7 +17,7 @@ use anyhow::{Context, Result, bail};
 use hdrhistogram::Histogram;
 use hdrhistogram::serialization::Deserializer;
 use serde::Serialize;
-use shared::ipc::{self, Doorbell, Inbox};
+use shared::ipc::{self, Doorbell, Inbox, Wake};
 use shared::msg::{RecordFlags, Stamp, VehicleRecord};
 use shared::topic::{Limits, Topic};
 
@@ -232,12 +232,12 @@ pub fn baseline(prefix: &str) -> Result<Histogram<u64>> {
     for k in 0..ROUND_TRIPS as u64 {
         tx.send_copy(Stamp::now(k))
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        peer_bell.ring(ipc::wake::BEACON);
+        peer_bell.ring(Wake::Beacon);
         let reply = loop {
             if let Ok(Some(s)) = rx.receive() {
                 break *s;
             }
-            if inbox.wait(Duration::from_secs(2)) == 0 && peer.try_wait()?.is_some() {
+            if inbox.wait(Duration::from_secs(2)).is_empty() && peer.try_wait()?.is_some() {
                 bail!("the baseline peer died");
             }
         };
@@ -270,7 +270,7 @@ pub fn ping_peer(prefix: &str) -> Result<()> {
         };
         tx.send_copy(Stamp::now(ping.step))
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        bell.ring(ipc::wake::BEACON);
+        bell.ring(Wake::Beacon);
     }
     Ok(())
 }

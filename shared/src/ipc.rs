@@ -209,26 +209,54 @@ where
         .map_err(|e| service_err(topic, e))
 }
 
-/// Event ids on an inbox: what woke the owner up.
-pub mod wake {
+/// What rings an inbox: the event id a notifier sends, saying what
+/// arrived for the inbox's owner.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(usize)]
+pub enum Wake {
     /// New state or scan from the world.
-    pub const SENSOR: usize = 1;
+    Sensor = 1,
     /// A neighbour's beacon.
-    pub const BEACON: usize = 2;
+    Beacon = 2,
     /// A command from an agent (world inbox).
-    pub const COMMAND: usize = 3;
+    Command = 3,
     /// Mission or run control from the orchestrator.
-    pub const CONTROL: usize = 4;
+    Control = 4,
     /// Telemetry from the world (orchestrator inbox).
-    pub const TELEMETRY: usize = 5;
+    Telemetry = 5,
     /// A process is ready to fly (orchestrator inbox).
-    pub const READY: usize = 6;
+    Ready = 6,
     /// The recorder's progress (world inbox).
-    pub const PROGRESS: usize = 7;
+    Progress = 7,
     /// A process that notified this inbox died (iceoryx2 dead-node cleanup).
-    pub const PEER_DIED: usize = 8;
-    /// Largest id in use.
-    pub const MAX: usize = 15;
+    PeerDied = 8,
+}
+
+impl Wake {
+    /// Largest event id an inbox accepts.
+    const MAX_ID: usize = 15;
+
+    fn id(self) -> EventId {
+        EventId::new(self as usize)
+    }
+}
+
+/// The set of [`Wake`]s one wait received (empty: it timed out).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Wakes(u32);
+
+impl Wakes {
+    pub fn contains(self, w: Wake) -> bool {
+        self.0 & (1 << w as u32) != 0
+    }
+
+    pub fn is_empty(self) -> bool {
+        self.0 == 0
+    }
+
+    fn insert(&mut self, id: EventId) {
+        self.0 |= 1 << id.as_value().min(31);
+    }
 }
 
 fn inbox_service(
@@ -242,8 +270,8 @@ fn inbox_service(
         .max_listeners(l.subscribers)
         .max_notifiers(l.publishers)
         .max_nodes(l.nodes)
-        .event_id_max_value(wake::MAX)
-        .notifier_dead_event(EventId::new(wake::PEER_DIED))
+        .event_id_max_value(Wake::MAX_ID)
+        .notifier_dead_event(Wake::PeerDied.id())
         .open_or_create()
         .map_err(|e| service_err(topic, e))
 }
@@ -263,25 +291,21 @@ impl Inbox {
         Ok(Self { listener })
     }
 
-    /// Blocks until something arrives or `timeout` passes; returns the bit set
-    /// of the [`wake`] ids received (0 on timeout).
-    pub fn wait(&self, timeout: Duration) -> u32 {
-        let mut bits = 0u32;
+    /// Blocks until something arrives or `timeout` passes; returns what
+    /// rang (nothing on timeout).
+    pub fn wait(&self, timeout: Duration) -> Wakes {
+        let mut woke = Wakes::default();
         // An interrupted wait (a signal) is a spurious wake-up: the caller
         // re-checks everything anyway.
-        let _ = self
-            .listener
-            .timed_wait(|a| bits |= 1 << a.id.as_value().min(31), timeout);
-        bits
+        let _ = self.listener.timed_wait(|a| woke.insert(a.id), timeout);
+        woke
     }
 
     /// Drains pending notifications without blocking.
-    pub fn drain(&self) -> u32 {
-        let mut bits = 0u32;
-        let _ = self
-            .listener
-            .try_wait(|a| bits |= 1 << a.id.as_value().min(31));
-        bits
+    pub fn drain(&self) -> Wakes {
+        let mut woke = Wakes::default();
+        let _ = self.listener.try_wait(|a| woke.insert(a.id));
+        woke
     }
 }
 
@@ -299,10 +323,10 @@ impl Doorbell {
         Ok(Self { notifier })
     }
 
-    /// Wakes the inbox's owner with `id` (one of [`wake`]). A missing
-    /// listener is not an error: its owner may have exited.
-    pub fn ring(&self, id: usize) {
-        let _ = self.notifier.notify_with_custom_event_id(EventId::new(id));
+    /// Wakes the inbox's owner with what arrived. A missing listener is
+    /// not an error: its owner may have exited.
+    pub fn ring(&self, what: Wake) {
+        let _ = self.notifier.notify_with_custom_event_id(what.id());
     }
 }
 

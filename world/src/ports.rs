@@ -4,7 +4,7 @@
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use shared::ipc::{self, Doorbell, Inbox, IpcError, Svc, wake};
+use shared::ipc::{self, Doorbell, Inbox, IpcError, Svc, Wake};
 use shared::msg::{
     Command, LidarScan, Progress, Ready, RunCommand, RunControl, Stamp, TelemetryHeader,
     VehicleRecord, VehicleState, WORLD_ID,
@@ -85,7 +85,7 @@ impl Ports {
             service: "swarmpass/orchestrator/ready".into(),
             reason: format!("{e:?}"),
         })?;
-        self.orchestrator.ring(wake::READY);
+        self.orchestrator.ring(Wake::Ready);
         Ok(())
     }
 
@@ -115,7 +115,7 @@ impl Ports {
         let _ = self.states[i].send_copy(state);
         // Wake the agent for the state at once: it may start while the
         // world still casts this vehicle's rays.
-        self.agents[i].ring(wake::SENSOR);
+        self.agents[i].ring(Wake::Sensor);
         if with_scan && let Some(p) = &self.scans[i] {
             // The rays are cast straight into the loaned shared-memory
             // sample: no copy of the 8 KiB scan on its way to the agent.
@@ -126,7 +126,7 @@ impl Ports {
                 }
                 Err(e) => tracing::warn!(vehicle = i, step = sim.step, "scan not loaned: {e:?}"),
             }
-            self.agents[i].ring(wake::SENSOR);
+            self.agents[i].ring(Wake::Sensor);
         }
     }
 
@@ -163,6 +163,6 @@ impl Ports {
             _pad: 0,
         };
         let _ = sample.send();
-        self.orchestrator.ring(wake::TELEMETRY);
+        self.orchestrator.ring(Wake::Telemetry);
     }
 }

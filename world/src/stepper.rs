@@ -3,7 +3,7 @@
 
 use std::time::{Duration, Instant};
 
-use shared::ipc::{self, wake};
+use shared::ipc::{self, Wake};
 use shared::msg::RunCommand;
 use shared::scenario::ClockMode;
 use shared::signal::Termination;
@@ -218,7 +218,7 @@ impl Stepper {
             // Listing the nodes reads a file per node: only a signalled
             // death or a whole slice without every answer is worth it (a
             // wait can also return early with nothing).
-            if woke & (1 << wake::PEER_DIED) != 0 || looked.elapsed() >= SLICE {
+            if woke.contains(Wake::PeerDied) || looked.elapsed() >= SLICE {
                 looked = Instant::now();
                 self.drop_dead_agents()?;
             }
@@ -255,7 +255,7 @@ impl Stepper {
                 let woke = self.ports.inbox.wait(left);
                 self.take_commands();
                 self.check_control()?;
-                if woke & (1 << wake::PEER_DIED) != 0 {
+                if woke.contains(Wake::PeerDied) {
                     self.drop_dead_agents()?;
                 }
             }
