@@ -3,6 +3,8 @@
 //! judged from `summary.json` and `trace.csv` alone.
 
 use harness::{Row, Run, finish, spawn_up, up};
+use nalgebra::Vector2;
+use shared::hull::ConvexHull;
 use shared::outcome::Outcome;
 
 const RADIUS: f64 = 0.15;
@@ -63,45 +65,6 @@ const GAP_2: Gap = Gap {
 
 type P = (f64, f64);
 
-fn xy(r: &Row) -> P {
-    (r.x, r.y)
-}
-
-fn cross(o: P, a: P, b: P) -> f64 {
-    (a.0 - o.0) * (b.1 - o.1) - (a.1 - o.1) * (b.0 - o.0)
-}
-
-/// One chain of the monotone-chain hull: keeps only left turns.
-fn half_hull(points: impl Iterator<Item = P>) -> Vec<P> {
-    let mut c: Vec<P> = Vec::new();
-    for p in points {
-        while c.len() >= 2 && cross(c[c.len() - 2], c[c.len() - 1], p) <= 0.0 {
-            c.pop();
-        }
-        c.push(p);
-    }
-    c.pop();
-    c
-}
-
-/// Convex hull, counter-clockwise.
-fn hull(mut pts: Vec<P>) -> Vec<P> {
-    pts.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
-    let mut h = half_hull(pts.iter().copied());
-    h.extend(half_hull(pts.iter().rev().copied()));
-    h
-}
-
-/// Distance of `p` inside the hull (negative outside).
-fn margin(h: &[P], p: P) -> f64 {
-    (0..h.len())
-        .map(|k| {
-            let (a, b) = (h[k], h[(k + 1) % h.len()]);
-            cross(a, b, p) / ((b.0 - a.0).hypot(b.1 - a.1))
-        })
-        .fold(f64::INFINITY, f64::min)
-}
-
 fn unit(from: P, to: P) -> P {
     let (dx, dy) = (to.0 - from.0, to.1 - from.1);
     let n = dx.hypot(dy);
@@ -133,10 +96,15 @@ impl<'a> Step<'a> {
 
     /// The smallest distance of a follower inside the leaders' hull.
     fn containment(&self) -> f64 {
-        let h = hull(self.leaders.iter().map(|r| xy(r)).collect());
+        let leaders: Vec<Vector2<f64>> = self
+            .leaders
+            .iter()
+            .map(|r| Vector2::new(r.x, r.y))
+            .collect();
+        let h = ConvexHull::new(&leaders).expect("the leaders span an area");
         self.followers
             .iter()
-            .map(|r| margin(&h, xy(r)))
+            .map(|r| h.signed_clearance(&Vector2::new(r.x, r.y)))
             .fold(f64::INFINITY, f64::min)
     }
 

@@ -10,6 +10,7 @@ pub mod digest;
 pub mod exit;
 /// Scheduled faults: kill, stall, beacon loss.
 pub mod fault;
+pub mod hull;
 pub mod ipc;
 pub mod msg;
 pub mod outcome;

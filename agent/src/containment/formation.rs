@@ -5,10 +5,10 @@ use nalgebra::{Vector2, Vector3};
 use thiserror::Error;
 
 use super::attribute::{Attribute, LeaderIndex, Roster};
-use super::hull::ConvexHull;
 use super::law::{LawError, Neighbours};
 use super::polygon::{Constraints, Heading, Polygon, ScaleVector};
 use super::topology::Topology;
+use shared::hull::ConvexHull;
 
 /// A leader is "on" its constraints within this (listing B.3: 0.2 m).
 pub const CONSTRAINT_TOLERANCE_M: f64 = 0.2;

@@ -26,7 +26,6 @@ pub use shared::containment_spec::{attribute, topology};
 pub mod anchor;
 pub mod crossing;
 pub mod formation;
-pub mod hull;
 pub mod law;
 pub mod loss;
 pub mod polygon;
@@ -43,7 +42,6 @@ pub use attribute::{Attribute, LeaderIndex, Role, Roster};
 pub use formation::{
     CONSTRAINT_TOLERANCE_M, Formation, FormationStatus, formation_complete, formation_status,
 };
-pub use hull::ConvexHull;
 pub use law::{Gains, Kinematics, Neighbours, THESIS_DT_S, follower_command, leader_command};
 pub use loss::{
     DEFAULT_SPACING_M, LossError, Reattach, Survivors, shrink_to_survivors,
@@ -57,5 +55,6 @@ pub use scaling::{
 };
 pub use setup::{ContainmentSetup, SetupError};
 pub use shared::containment_spec::ContainmentSpec;
+pub use shared::hull::ConvexHull;
 pub use topology::{Edge, Topology, TopologyError};
 pub use virtual_leader::{GOAL_TOLERANCE_M, VirtualMotion, goal_reached};

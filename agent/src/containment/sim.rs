@@ -7,7 +7,6 @@ use shared::scenario::ObstacleSpec;
 
 use super::attribute::{Attribute, Role};
 use super::formation::{Formation, formation_status};
-use super::hull::ConvexHull;
 use super::law::{Gains, Kinematics, THESIS_DT_S, follower_command, leader_command};
 use super::polygon::Heading;
 use super::reassign::reassign_at_goal;
@@ -16,6 +15,7 @@ use super::scaling::{
     path_blocked, spacing_vector,
 };
 use super::virtual_leader::{THESIS_VIRTUAL_SPEED_M_S, VirtualMotion, goal_reached};
+use shared::hull::ConvexHull;
 
 const RADIUS_M: f64 = 0.15;
 const LIDAR_RANGE_M: f64 = 4.0;

@@ -18,7 +18,6 @@ mod decimate;
 mod demo;
 mod font;
 mod frame;
-mod hull;
 mod layout;
 pub mod run_dir;
 mod separation;

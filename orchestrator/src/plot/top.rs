@@ -4,11 +4,12 @@
 use crate::plot::data::{Agent, Prepared};
 use crate::plot::decimate::{finite_runs, thin};
 use crate::plot::frame::{self, Area, Chart, Glyph, LegendItem};
-use crate::plot::hull::convex_hull;
 use crate::plot::layout::{self, LabelPlacer, PxRect, Span};
 use crate::plot::style::{self, HULL, INK, event_colour};
 use crate::plot::{Event, PlotError, Role, Row, TOP_SIZE};
+use nalgebra::Vector2;
 use plotters::prelude::*;
+use shared::hull::ConvexHull;
 use std::path::Path;
 
 mod legend;
@@ -367,14 +368,20 @@ fn outline(
     colour: RGBColor,
     event: bool,
 ) -> Result<(), PlotError> {
-    let as_f: Vec<(f64, f64)> = pts
+    let as_f: Vec<Vector2<f64>> = pts
         .iter()
-        .map(|&(x, y)| (f64::from(x), f64::from(y)))
+        .map(|&(x, y)| Vector2::new(f64::from(x), f64::from(y)))
         .collect();
-    let mut hull: Vec<(i32, i32)> = convex_hull(&as_f)
-        .iter()
-        .map(|&(x, y)| (x as i32, y as i32))
-        .collect();
+    // Fewer than three points off one line: the outline is the points.
+    let mut hull: Vec<(i32, i32)> = ConvexHull::new(&as_f).map_or_else(
+        |_| pts.to_vec(),
+        |h| {
+            h.vertices()
+                .iter()
+                .map(|v| (v.x as i32, v.y as i32))
+                .collect()
+        },
+    );
     if let Some(&first) = hull.first() {
         hull.push(first);
     }

@@ -1,5 +1,7 @@
-//! 2-D convex hull and a strict point-in-hull test (listing B.3 uses
-//! MATLAB's `alphaShape`/`inShape`; containment is about the convex hull).
+//! The one 2-D convex hull of the workspace, with a strict point-in-hull
+//! test: containment's completeness check (listing B.3 uses MATLAB's
+//! `alphaShape`/`inShape`; containment is about the convex hull), the
+//! top-view plot's outlines and the tests' containment margins.
 
 use nalgebra::Vector2;
 use thiserror::Error;
