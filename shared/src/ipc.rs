@@ -44,8 +44,8 @@ fn service_err(topic: &Topic, e: impl std::fmt::Debug) -> IpcError {
 }
 
 /// The iceoryx2 configuration of one run: its own prefix, small
-/// expired-connection buffers (../shared/NOTES.md: 128 costs ~485 KiB a
-/// subscriber), cleanup of dead nodes left to us.
+/// expired-connection buffers (iceoryx2's default of 128 costs ~485 KiB a
+/// subscriber, measured), cleanup of dead nodes left to us.
 pub fn run_config(prefix: &str) -> Result<Config, IpcError> {
     let mut cfg = Config::default();
     cfg.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| IpcError::Config {

@@ -14,7 +14,8 @@ use nalgebra::Vector3;
 pub const MAX_GOALS: usize = 32;
 /// Most beams one planar scanner can carry in a [`LidarScan`].
 pub const MAX_BEAMS: usize = 1024;
-/// Scanners on one vehicle (SPEC §1: two planar scanners).
+/// Scanners on one vehicle: two planar scanners, front and rear (thesis
+/// ch. 2's LiDAR model; docs/algorithms.md).
 pub const SCANNERS: usize = 2;
 
 /// Step number and send time of a message.
@@ -69,7 +70,7 @@ bitflags::bitflags! {
 // every bit pattern is valid in another process's address space.
 unsafe impl ZeroCopySend for VehicleFlags {}
 
-/// World -> agent i: both planar scans of its LiDAR (SPEC §1).
+/// World -> agent i: both planar scans of its LiDAR.
 ///
 /// `ranges[s][k]` is beam k of scanner s; a value equal to `max_range` means
 /// "no return". Only the first `beams` entries of each scanner are valid.
@@ -224,7 +225,7 @@ bitflags::bitflags! {
         const FORMATION_COMPLETE = 1 << 4;
         /// Containment: the path ahead of this front leader is blocked.
         const PATH_BLOCKED = 1 << 5;
-        /// The agent is yielding to a higher-priority vehicle (SPEC §2.3).
+        /// The agent is yielding to a higher-priority vehicle (eq. 3.15-3.16).
         const AVOIDING = 1 << 6;
         /// Lock-step channel fault: this step's beacon was lost on the way. Only
         /// `stamp` and `id` mean anything; the receiver knows the slot passed

@@ -1,6 +1,6 @@
 //! SIGINT/SIGTERM as a flag the main loops poll between waits.
 //!
-//! iceoryx2 only handles signals inside its own waits (../shared/NOTES.md);
+//! iceoryx2 only handles signals inside its own waits (its `WaitSet`s);
 //! a process killed elsewhere would leave its resources like a crash, so every
 //! swarmpass process installs this and leaves its loop to run `Drop`.
 
