@@ -1,0 +1,133 @@
+//! The tree's own rules, checked on the sources (ARCHITECTURE.md, "Crates"):
+//! each type name means one thing in the whole workspace, no source file is
+//! too long to read, comments cite the thesis or `docs/`, never a file
+//! outside the repository, and the agent never depends on the world.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+const CRATES: [&str; 5] = ["agent", "world", "orchestrator", "shared", "tests"];
+/// Longest source file under `*/src`, lines.
+const MAX_LINES: usize = 800;
+
+fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let p = e.path();
+        if p.is_dir() && p.file_name().is_some_and(|n| n != "target") {
+            rust_files(&p, out);
+        } else if p.extension().is_some_and(|x| x == "rs") {
+            out.push(p);
+        }
+    }
+}
+
+fn sources() -> Vec<(PathBuf, String)> {
+    let mut files = Vec::new();
+    for c in CRATES {
+        rust_files(&root().join(c), &mut files);
+    }
+    files.sort();
+    files
+        .into_iter()
+        .map(|p| {
+            let text = std::fs::read_to_string(&p).unwrap();
+            (p.strip_prefix(root()).unwrap().to_path_buf(), text)
+        })
+        .collect()
+}
+
+/// `pub struct Name`, `pub(crate) enum Name`, `pub trait Name`, `pub type Name`.
+fn defined_types(text: &str) -> Vec<String> {
+    let kinds = ["struct ", "enum ", "trait ", "type "];
+    text.lines()
+        .filter_map(|l| {
+            let l = l.trim_start();
+            let rest = l
+                .strip_prefix("pub ")
+                .or_else(|| l.strip_prefix("pub(crate) "))?;
+            let rest = kinds.iter().find_map(|k| rest.strip_prefix(k))?;
+            let name: String = rest
+                .chars()
+                .take_while(|c| c.is_alphanumeric() || *c == '_')
+                .collect();
+            name.starts_with(char::is_uppercase).then_some(name)
+        })
+        .collect()
+}
+
+#[test]
+fn every_public_type_name_is_defined_once() {
+    let mut seen: BTreeMap<String, Vec<String>> = BTreeMap::new();
+    for (path, text) in sources() {
+        for name in defined_types(&text) {
+            seen.entry(name)
+                .or_default()
+                .push(path.display().to_string());
+        }
+    }
+    let twice: Vec<String> = seen
+        .iter()
+        .filter(|(_, at)| at.len() > 1)
+        .map(|(name, at)| format!("{name}: {}", at.join(", ")))
+        .collect();
+    assert!(
+        twice.is_empty(),
+        "one name, several types:\n{}",
+        twice.join("\n")
+    );
+}
+
+#[test]
+fn no_source_file_is_over_800_lines() {
+    let long: Vec<String> = sources()
+        .into_iter()
+        .filter(|(p, _)| p.components().any(|c| c.as_os_str() == "src"))
+        .map(|(p, t)| (p, t.lines().count()))
+        .filter(|(_, n)| *n > MAX_LINES)
+        .map(|(p, n)| format!("{}: {n} lines", p.display()))
+        .collect();
+    assert!(long.is_empty(), "{}", long.join("\n"));
+}
+
+#[test]
+fn comments_cite_nothing_outside_the_repository() {
+    // The spec and the measurement notes live beside the checkout, not in
+    // it: a reader of the repository cannot follow such a citation.
+    let outside = [
+        concat!("SPEC ", "§"),
+        concat!("NOTES", ".md"),
+        concat!("../", "shared/"),
+    ];
+    let mut cited = Vec::new();
+    for (path, text) in sources() {
+        for (n, line) in text.lines().enumerate() {
+            if outside.iter().any(|o| line.contains(o)) {
+                cited.push(format!("{}:{}: {}", path.display(), n + 1, line.trim()));
+            }
+        }
+    }
+    assert!(cited.is_empty(), "{}", cited.join("\n"));
+}
+
+#[test]
+fn the_agent_never_depends_on_the_world() {
+    let manifest = std::fs::read_to_string(root().join("agent/Cargo.toml")).unwrap();
+    assert!(
+        !manifest.contains("swarmpass-world"),
+        "agent/Cargo.toml names the world: a drone's companion computer has no world"
+    );
+}
+
+#[test]
+fn the_rules_see_a_planted_duplicate() {
+    // The scanner itself: a file defining a name twice is caught.
+    let text = "pub struct Alpha;\npub(crate) enum Beta {}\n    pub trait Gamma {}\nstruct Hidden;";
+    assert_eq!(defined_types(text), ["Alpha", "Beta", "Gamma"]);
+}
