@@ -43,7 +43,7 @@ use crate::containment::{
     spacing_vector,
 };
 use crate::method::{Method, Own};
-use crate::neighbours::Neighbours;
+use crate::radio::neighbours::Neighbours;
 
 mod keeper;
 pub use keeper::VirtualRule;

@@ -15,7 +15,7 @@ use std::collections::BTreeMap;
 use nalgebra::Vector3;
 use shared::msg::v3;
 
-use crate::neighbours::Neighbours;
+use crate::radio::neighbours::Neighbours;
 
 /// How long a lost neighbour's body is expected to linger, s.
 pub const LINGER_S: f64 = 1.0;

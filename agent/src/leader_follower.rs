@@ -13,7 +13,7 @@ use crate::formation::{FormationId, Formations};
 use crate::ghosts::Ghosts;
 use crate::los::{Gains, follower_velocity, slot_offset, tracking_vector};
 use crate::method::{Method, Own};
-use crate::neighbours::Neighbours;
+use crate::radio::neighbours::Neighbours;
 use crate::relay::{Sighting, freshest};
 
 /// Scans in a row that must find the corridor too narrow before the leader

@@ -19,8 +19,6 @@
 
 pub mod attribute;
 pub mod avoidance;
-/// The radio's scheduled channel faults.
-pub mod channel;
 pub mod chokepoint;
 /// Formation-containment control laws, pure (thesis ch. 5-6).
 pub mod containment;
@@ -28,13 +26,12 @@ pub mod containment;
 pub mod containment_method;
 pub mod formation;
 pub mod ghosts;
-pub mod iox;
 pub mod leader_follower;
 pub mod link;
 pub mod los;
 pub mod method;
-pub mod neighbours;
-pub mod pilot;
 /// Latency histograms of the agent's hops (`up --profile`).
 pub mod profile;
+pub mod protocol;
+pub mod radio;
 pub mod relay;

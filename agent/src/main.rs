@@ -5,11 +5,11 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 use agent::containment_method::{Containment, VirtualRule};
-use agent::iox::IoxLink;
 use agent::leader_follower::LeaderFollower;
+use agent::link::iox::IoxLink;
 use agent::method::Method;
-use agent::neighbours::Neighbours;
-use agent::pilot::{Outcome, Pilot};
+use agent::protocol::{Outcome, Pilot};
+use agent::radio::neighbours::Neighbours;
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use shared::exit::ExitCode;
@@ -117,7 +117,7 @@ fn build_method(scenario: &Scenario, id: u32, clock: ClockMode) -> Result<Box<dy
 
 /// The pilot's settings that follow from the scenario.
 fn tune(pilot: &mut Pilot<'_>, scenario: &Scenario, id: u32, clock: ClockMode, profile: bool) {
-    pilot.channel = agent::channel::Channel::new(scenario.channel_faults(id), clock);
+    pilot.channel = agent::radio::channel::Channel::new(scenario.channel_faults(id), clock);
     // Late: a whole beacon period missed, beyond the step's own jitter.
     pilot.late_after = Duration::from_secs_f64(2.0 * scenario.dt).max(pilot.late_after);
     pilot.beacon_round = Duration::from_secs_f64(scenario.dt / 4.0).min(Duration::from_millis(20));

@@ -3,7 +3,7 @@
 use nalgebra::Vector3;
 use shared::msg::{Beacon, LidarScan, VehicleState};
 
-use crate::neighbours::Neighbours;
+use crate::radio::neighbours::Neighbours;
 
 /// The agent's own vehicle at this step, from its state topic.
 #[derive(Debug, Clone, Copy)]

@@ -31,7 +31,7 @@ use shared::msg::{BeaconFlags, v3};
 use super::{Containment, Virtual};
 use crate::containment::{Heading, LeaderIndex};
 use crate::method::Own;
-use crate::neighbours::{HISTORY_STEPS, Neighbours};
+use crate::radio::neighbours::{HISTORY_STEPS, Neighbours};
 
 /// Who advances the virtual leader.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

@@ -4,6 +4,8 @@
 //! can travel over another transport (e.g. Zenoh between hosts) by adding an
 //! implementation, without touching the control laws.
 
+pub mod iox;
+
 use std::time::Duration;
 
 use shared::msg::{Beacon, Command, LidarScan, Mission, RunCommand, VehicleState};

@@ -12,7 +12,7 @@ use shared::msg::{
 };
 use shared::topic::{Topics, node_name};
 
-use crate::link::{Event, Health, Link};
+use super::{Event, Health, Link};
 
 pub struct IoxLink {
     cfg: Config,

@@ -8,11 +8,11 @@ use shared::msg::{Beacon, BeaconFlags, Command, RunCommand, Stamp, VehicleFlags,
 use shared::scenario::ClockMode;
 use shared::signal::Termination;
 
-use crate::channel::Channel;
 use crate::link::{Event, Link};
 use crate::method::{Method, Own};
-use crate::neighbours::Neighbours;
 use crate::profile::{self, Profile};
+use crate::radio::channel::Channel;
+use crate::radio::neighbours::Neighbours;
 
 use shared::ipc::WAIT_SLICE as SLICE;
 
