@@ -12,14 +12,24 @@
 //! Methods and glue:
 //! * [`method`]: what a swarm method answers each step;
 //! * [`leader_follower`]: the LOS method's decisions;
-//! * [`neighbours`]: the latest beacon of each neighbour, and who is lost;
-//! * [`relay`]: the leader's state passed on hop by hop;
-//! * [`pilot`]: the step protocol (lock-step or real time);
-//! * [`link`]: the one messaging seam; [`iox`]: it over iceoryx2.
+//! * [`relay`]: the leader's state passed on hop by hop.
+//!
+//! The step protocol and what it stands on:
+//! * [`protocol`]: the [`protocol::Pilot`] flying a method step by step, in
+//!   lock-step or real time;
+//! * [`link`]: the one messaging seam, trait [`link::Link`] whose waits
+//!   return a [`link::Event`]; [`link::iox`] over iceoryx2, [`link::fake`]
+//!   in memory for tests;
+//! * [`clock`]: the time the protocol reads, passed in (wall or fake);
+//! * [`radio`]: the latest beacon of each neighbour and who is lost
+//!   ([`radio::neighbours`]), the scheduled channel faults
+//!   ([`radio::channel`]);
+//! * [`profile`]: latency histograms.
 
 pub mod attribute;
 pub mod avoidance;
 pub mod chokepoint;
+pub mod clock;
 /// Formation-containment control laws, pure (thesis ch. 5-6).
 pub mod containment;
 /// The containment method's decisions for one agent.

@@ -2,14 +2,13 @@
 //! Started by `orchestrator up`; see ARCHITECTURE.md.
 
 use std::path::PathBuf;
-use std::time::Duration;
 
+use agent::clock::WallClock;
 use agent::containment_method::{Containment, VirtualRule};
 use agent::leader_follower::LeaderFollower;
 use agent::link::iox::IoxLink;
 use agent::method::Method;
-use agent::protocol::{Outcome, Pilot};
-use agent::radio::neighbours::Neighbours;
+use agent::protocol::{Ending, Pilot, PilotConfig};
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use shared::exit::ExitCode;
@@ -56,33 +55,23 @@ fn main() -> Result<()> {
         bail!("--id {id}: the scenario has vehicles 0..{n}");
     }
     let cfg = shared::ipc::load_config(&args.iox_config)?;
-    let neighbours = scenario.neighbours(id);
-    let lidar = scenario.has_lidar(id);
     let clock = args.clock.unwrap_or(scenario.clock);
-    let mut link = IoxLink::open(cfg, id, n, &neighbours, lidar)
+    let pilot_cfg = PilotConfig {
+        profile: args.profile.is_some(),
+        ..PilotConfig::new(&scenario, id, clock)
+    };
+    let mut link = IoxLink::open(cfg, id, n, &pilot_cfg.neighbours, pilot_cfg.has_lidar)
         .with_context(|| format!("agent {id}: opening topics"))?;
     let mut method = build_method(&scenario, id, clock)?;
-    let table = Neighbours::new(neighbours, n as u32);
-    let mut pilot = Pilot::new(
-        id,
-        clock,
-        scenario.lidar.scan_every,
-        lidar,
-        Duration::from_millis(scenario.comms.lost_after_ms),
-        &mut link,
-        method.as_mut(),
-        table,
-        term,
-    );
-    tune(&mut pilot, &scenario, id, clock, args.profile.is_some());
-    let outcome = pilot.fly();
+    let mut pilot = Pilot::new(pilot_cfg, &mut link, method.as_mut(), &WallClock, term);
+    let ending = pilot.fly();
     if let (Some(path), Some(p)) = (&args.profile, &pilot.profile) {
         p.write(path)
             .with_context(|| format!("writing {}", path.display()))?;
     }
     tracing::info!(
         agent = id,
-        ?outcome,
+        ?ending,
         discarded_beacons = pilot.neighbours.discarded,
         "agent done"
     );
@@ -92,11 +81,11 @@ fn main() -> Result<()> {
     drop(pilot);
     drop(method);
     drop(link);
-    match outcome {
-        Outcome::Stopped => Ok(()),
-        Outcome::Terminated => ExitCode::Terminated.exit(),
-        Outcome::VehicleLost => ExitCode::VehicleLost.exit(),
-        Outcome::Crashed => ExitCode::Crashed.exit(),
+    match ending {
+        Ending::Stopped => Ok(()),
+        Ending::Terminated => ExitCode::Terminated.exit(),
+        Ending::VehicleLost => ExitCode::VehicleLost.exit(),
+        Ending::Crashed => ExitCode::Crashed.exit(),
     }
 }
 
@@ -113,15 +102,4 @@ fn build_method(scenario: &Scenario, id: u32, clock: ClockMode) -> Result<Box<dy
                 }),
         ),
     })
-}
-
-/// The pilot's settings that follow from the scenario.
-fn tune(pilot: &mut Pilot<'_>, scenario: &Scenario, id: u32, clock: ClockMode, profile: bool) {
-    pilot.channel = agent::radio::channel::Channel::new(scenario.channel_faults(id), clock);
-    // Late: a whole beacon period missed, beyond the step's own jitter.
-    pilot.late_after = Duration::from_secs_f64(2.0 * scenario.dt).max(pilot.late_after);
-    pilot.beacon_round = Duration::from_secs_f64(scenario.dt / 4.0).min(Duration::from_millis(20));
-    if profile {
-        pilot.profile = Some(agent::profile::Profile::default());
-    }
 }

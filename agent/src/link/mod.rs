@@ -4,6 +4,7 @@
 //! can travel over another transport (e.g. Zenoh between hosts) by adding an
 //! implementation, without touching the control laws.
 
+pub mod fake;
 pub mod iox;
 
 use std::time::Duration;
@@ -21,13 +22,21 @@ pub struct Health {
     pub unsure: bool,
 }
 
-/// What ended a [`Link::wait`].
+/// What a [`Link::wait`] saw arrive: the step protocol's input, matched on
+/// in its loops. One wait can be rung for several things at once; it names
+/// the one the protocol must not overlook, in this order: a death, run
+/// control, sensor data, a beacon. The protocol reads every topic it waits
+/// on after any event, so the others are not lost, only not named.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Event {
     /// Nothing arrived in time.
     Timeout,
-    /// Something arrived.
-    Message,
+    /// The vehicle's state or scan.
+    Sensor,
+    /// A neighbour's beacon.
+    Beacon,
+    /// The mission or a run-control command.
+    Control,
     /// A peer that could wake us has died: worth a [`Link::health`] check.
     PeerDied,
 }
@@ -54,6 +63,6 @@ pub trait Link {
     fn announce_ready(&mut self);
     /// Which of `neighbours` are gone, and whether our vehicle is.
     fn health(&mut self, neighbours: &[u32]) -> Health;
-    /// Blocks until something arrives or `timeout` passes.
+    /// Blocks until something arrives or `timeout` passes; says what came.
     fn wait(&mut self, timeout: Duration) -> Event;
 }

@@ -1,0 +1,83 @@
+//! The time the step protocol reads, passed in rather than taken from the
+//! system: the agent flies on the [`WallClock`], its unit tests on a
+//! [`FakeClock`] they advance (through the fake link's waits), so the same
+//! protocol code runs live and under test.
+
+use std::cell::Cell;
+use std::rc::Rc;
+use std::time::{Duration, Instant};
+
+/// What the step protocol needs of time: the present instant. Waiting is
+/// the link's job ([`crate::link::Link::wait`]), which lets a fake link
+/// advance a fake clock.
+pub trait Clock {
+    fn now(&self) -> Instant;
+
+    /// Time passed since `then` (zero if `then` is ahead).
+    fn since(&self, then: Instant) -> Duration {
+        self.now().saturating_duration_since(then)
+    }
+}
+
+/// The system's monotonic clock.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct WallClock;
+
+impl Clock for WallClock {
+    fn now(&self) -> Instant {
+        Instant::now()
+    }
+}
+
+/// A clock that moves only when told to. Clones share the same time, so a
+/// test and a fake link can hold one each.
+#[derive(Debug, Clone)]
+pub struct FakeClock {
+    now: Rc<Cell<Instant>>,
+}
+
+impl Default for FakeClock {
+    fn default() -> Self {
+        Self {
+            now: Rc::new(Cell::new(Instant::now())),
+        }
+    }
+}
+
+impl FakeClock {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Moves time forward by `d`.
+    pub fn advance(&self, d: Duration) {
+        self.now.set(self.now.get() + d);
+    }
+
+    /// Moves time forward to `t`, if it lies ahead.
+    pub fn advance_to(&self, t: Instant) {
+        self.now.set(self.now.get().max(t));
+    }
+}
+
+impl Clock for FakeClock {
+    fn now(&self) -> Instant {
+        self.now.get()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_fake_clock_moves_only_when_advanced_and_clones_share_it() {
+        let c = FakeClock::new();
+        let t0 = c.now();
+        let other = c.clone();
+        other.advance(Duration::from_millis(30));
+        assert_eq!(c.since(t0), Duration::from_millis(30));
+        c.advance_to(t0);
+        assert_eq!(c.since(t0), Duration::from_millis(30), "never backwards");
+    }
+}

@@ -1,0 +1,241 @@
+//! An in-memory [`Link`] on a [`FakeClock`]: a test scripts what arrives
+//! when (the vehicle's states, the neighbours' beacons, run control, deaths),
+//! flies the step protocol against it in one thread, and reads back what the
+//! agent sent. Time passes only in [`Link::wait`]: a wait that nothing
+//! scripted ends moves the clock by its whole timeout, so real-time rules
+//! (beacon round, lateness, silence) run exactly, without sleeping.
+
+use std::collections::{BTreeSet, VecDeque};
+use std::time::{Duration, Instant};
+
+use shared::msg::{Beacon, Command, LidarScan, Mission, RunCommand, VehicleState};
+
+use super::{Event, Health, Link};
+use crate::clock::{Clock, FakeClock};
+
+/// One thing that reaches the agent (or happens to a peer).
+#[derive(Debug, Clone)]
+pub enum Arrival {
+    /// The vehicle's state.
+    State(VehicleState),
+    /// The vehicle's LiDAR scan.
+    Scan(Box<LidarScan>),
+    /// A beacon on neighbour `.0`'s channel.
+    Beacon(u32, Beacon),
+    /// The mission.
+    Mission(Box<Mission>),
+    /// A run-control command.
+    Control(RunCommand),
+    /// Neighbour `.0`'s process dies and its death is signalled (a wait
+    /// reports [`Event::PeerDied`]); [`Link::health`] lists it dead.
+    Dies(u32),
+    /// Neighbour `.0`'s process dies unsignalled: only [`Link::health`]
+    /// finds it.
+    Vanishes(u32),
+    /// The vehicle (the world's node) is gone, and its death signalled.
+    VehicleGone,
+}
+
+impl Arrival {
+    /// What a wait reports for this arrival, if it rings at all.
+    fn event(&self) -> Option<Event> {
+        match self {
+            Self::State(_) | Self::Scan(_) => Some(Event::Sensor),
+            Self::Beacon(..) => Some(Event::Beacon),
+            Self::Mission(_) | Self::Control(_) => Some(Event::Control),
+            Self::Dies(_) | Self::VehicleGone => Some(Event::PeerDied),
+            Self::Vanishes(_) => None,
+        }
+    }
+}
+
+/// The [`Event`] a batch of arrivals makes, named as [`Event`] orders them.
+fn event_of(arrivals: &[Arrival]) -> Option<Event> {
+    let rank = |e: &Event| match e {
+        Event::PeerDied => 0,
+        Event::Control => 1,
+        Event::Sensor => 2,
+        Event::Beacon => 3,
+        Event::Timeout => 4,
+    };
+    arrivals.iter().filter_map(Arrival::event).min_by_key(rank)
+}
+
+/// Arrivals that land together, `at` after the link was made.
+#[derive(Debug)]
+struct Batch {
+    at: Duration,
+    arrivals: Vec<Arrival>,
+}
+
+/// The fake link. Outbound traffic is kept, stamped with the fake time
+/// since the link was made.
+#[derive(Debug)]
+pub struct FakeLink {
+    clock: FakeClock,
+    start: Instant,
+    script: VecDeque<Batch>,
+    state: Option<VehicleState>,
+    scan: Option<Box<LidarScan>>,
+    beacons: Vec<(u32, Beacon)>,
+    mission: Option<Mission>,
+    control: Option<RunCommand>,
+    dead: BTreeSet<u32>,
+    vehicle_lost: bool,
+    /// A wait past this much fake time means the agent hangs: it panics.
+    pub give_up_after: Duration,
+    /// Commands sent to the vehicle.
+    pub commands: Vec<(Duration, Command)>,
+    /// Beacons broadcast.
+    pub broadcasts: Vec<(Duration, Beacon)>,
+    /// Whether the agent said it is ready.
+    pub ready: bool,
+    /// Each [`Link::health`] question: the neighbours asked about.
+    pub health_checks: Vec<Vec<u32>>,
+    /// Each wait's event, in order.
+    pub events: Vec<Event>,
+}
+
+impl FakeLink {
+    pub fn new(clock: FakeClock) -> Self {
+        Self {
+            start: clock.now(),
+            clock,
+            script: VecDeque::new(),
+            state: None,
+            scan: None,
+            beacons: Vec::new(),
+            mission: None,
+            control: None,
+            dead: BTreeSet::new(),
+            vehicle_lost: false,
+            give_up_after: Duration::from_secs(60),
+            commands: Vec::new(),
+            broadcasts: Vec::new(),
+            ready: false,
+            health_checks: Vec::new(),
+            events: Vec::new(),
+        }
+    }
+
+    /// Makes `arrivals` land `at` after the link was made (after the ones
+    /// already scheduled for the same time). Each batch ends one wait, so
+    /// batches at the same time are read by successive waits, in order.
+    pub fn schedule(&mut self, at: Duration, arrivals: Vec<Arrival>) -> &mut Self {
+        let i = self.script.partition_point(|b| b.at <= at);
+        self.script.insert(i, Batch { at, arrivals });
+        self
+    }
+
+    /// Makes `arrivals` land right away, before any wait.
+    pub fn deliver(&mut self, arrivals: Vec<Arrival>) -> &mut Self {
+        for a in arrivals {
+            self.land(a);
+        }
+        self
+    }
+
+    /// Fake time since the link was made.
+    pub fn elapsed(&self) -> Duration {
+        self.clock.since(self.start)
+    }
+
+    /// Whether scripted arrivals are still to land.
+    pub fn pending(&self) -> usize {
+        self.script.len()
+    }
+
+    fn land(&mut self, a: Arrival) {
+        match a {
+            Arrival::State(s) => self.state = Some(s),
+            Arrival::Scan(s) => self.scan = Some(s),
+            Arrival::Beacon(from, b) => self.beacons.push((from, b)),
+            Arrival::Mission(m) => self.mission = Some(*m),
+            Arrival::Control(c) => self.control = Some(c),
+            Arrival::Dies(j) | Arrival::Vanishes(j) => {
+                self.dead.insert(j);
+            }
+            Arrival::VehicleGone => self.vehicle_lost = true,
+        }
+    }
+}
+
+impl Link for FakeLink {
+    fn state(&mut self) -> Option<VehicleState> {
+        self.state.take()
+    }
+
+    fn poll_scan(&mut self) -> Option<u64> {
+        self.scan.as_ref().map(|s| s.stamp.step)
+    }
+
+    fn last_scan(&self) -> Option<&LidarScan> {
+        self.scan.as_deref()
+    }
+
+    fn command(&mut self, c: &Command) {
+        self.commands.push((self.elapsed(), *c));
+    }
+
+    fn broadcast(&mut self, b: &Beacon) {
+        self.broadcasts.push((self.elapsed(), *b));
+    }
+
+    fn beacons(&mut self, out: &mut Vec<(u32, Beacon)>) {
+        out.append(&mut self.beacons);
+    }
+
+    fn mission(&mut self) -> Option<Mission> {
+        self.mission.take()
+    }
+
+    fn control(&mut self) -> Option<RunCommand> {
+        self.control.take()
+    }
+
+    fn announce_ready(&mut self) {
+        self.ready = true;
+    }
+
+    fn health(&mut self, neighbours: &[u32]) -> Health {
+        self.health_checks.push(neighbours.to_vec());
+        Health {
+            dead_neighbours: neighbours
+                .iter()
+                .filter(|j| self.dead.contains(j))
+                .copied()
+                .collect(),
+            vehicle_lost: self.vehicle_lost,
+            unsure: false,
+        }
+    }
+
+    fn wait(&mut self, timeout: Duration) -> Event {
+        let deadline = self.clock.now() + timeout;
+        let event = loop {
+            let due = self
+                .script
+                .front()
+                .is_some_and(|b| self.start + b.at <= deadline);
+            let Some(batch) = due.then(|| self.script.pop_front()).flatten() else {
+                self.clock.advance_to(deadline);
+                break Event::Timeout;
+            };
+            self.clock.advance_to(self.start + batch.at);
+            let event = event_of(&batch.arrivals);
+            for a in batch.arrivals {
+                self.land(a);
+            }
+            if let Some(e) = event {
+                break e;
+            }
+        };
+        assert!(
+            self.elapsed() <= self.give_up_after,
+            "the agent is still waiting after {:?} of fake time: it hangs",
+            self.give_up_after
+        );
+        self.events.push(event);
+        event
+    }
+}

@@ -1,0 +1,330 @@
+//! The step protocol flown on the fake link and the fake clock, with a
+//! method that only records what it was shown.
+
+use std::time::Duration;
+
+use nalgebra::Vector3;
+use shared::msg::{
+    Beacon, BeaconFlags, LidarScan, Mission, RunCommand, Stamp, VehicleFlags, VehicleState,
+};
+use shared::scenario::ClockMode;
+use shared::signal::Termination;
+
+use super::{Ending, Pilot, PilotConfig};
+use crate::clock::FakeClock;
+use crate::link::fake::{Arrival, FakeLink};
+use crate::method::{Method, Own};
+use crate::radio::channel::Channel;
+use crate::radio::neighbours::Neighbours;
+
+/// What a method was shown at one step: (step, [(neighbour, its beacon's step)]).
+type Seen = (u64, Vec<(u32, u64)>);
+
+/// A method that records the neighbours' beacons it sees and flies +x.
+#[derive(Default)]
+struct Recorder {
+    observed: Vec<Seen>,
+    decided: Vec<Seen>,
+}
+
+fn seen(step: u64, n: &Neighbours) -> Seen {
+    (step, n.alive().map(|b| (b.id, b.stamp.step)).collect())
+}
+
+impl Method for Recorder {
+    fn observe(
+        &mut self,
+        own: &Own,
+        _scan: Option<&LidarScan>,
+        neighbours: &Neighbours,
+        _goals: &[Vector3<f64>],
+    ) {
+        self.observed.push(seen(own.step, neighbours));
+    }
+
+    fn beacon(&self, own: &Own) -> Beacon {
+        Beacon {
+            attribute: 1,
+            position: shared::msg::a3(&own.position),
+            ..Default::default()
+        }
+    }
+
+    fn decide(
+        &mut self,
+        own: &Own,
+        neighbours: &Neighbours,
+        _goals: &[Vector3<f64>],
+    ) -> Vector3<f64> {
+        self.decided.push(seen(own.step, neighbours));
+        Vector3::x()
+    }
+
+    fn failure(&self) -> Option<&str> {
+        None
+    }
+}
+
+const DT: Duration = Duration::from_millis(50);
+
+fn ms(n: u64) -> Duration {
+    Duration::from_millis(n)
+}
+
+/// Agent 0 hearing `neighbours`, with the timing rules of a 50 ms step.
+fn config(mode: ClockMode, neighbours: &[u32]) -> PilotConfig {
+    PilotConfig {
+        id: 0,
+        mode,
+        scan_every: 1,
+        has_lidar: false,
+        neighbours: neighbours.to_vec(),
+        max_attribute: 3,
+        lost_after: ms(500),
+        vehicle_timeout: Duration::from_secs(2),
+        late_after: 2 * DT,
+        beacon_round: DT / 4,
+        channel: Channel::default(),
+        profile: false,
+    }
+}
+
+fn state(step: u64) -> Arrival {
+    Arrival::State(VehicleState {
+        stamp: Stamp { step, sent_ns: 0 },
+        attitude: [1.0, 0.0, 0.0, 0.0],
+        ..Default::default()
+    })
+}
+
+fn beacon(id: u32, step: u64) -> Arrival {
+    Arrival::Beacon(
+        id,
+        Beacon {
+            id,
+            stamp: Stamp { step, sent_ns: 0 },
+            attribute: 1,
+            ..Default::default()
+        },
+    )
+}
+
+/// A link on which the mission and the start are in, and step 0's state.
+fn started_link(clock: &FakeClock) -> FakeLink {
+    let mut link = FakeLink::new(clock.clone());
+    link.deliver(vec![
+        Arrival::Mission(Box::new(Mission::new(&[[10.0, 0.0, 0.0]]))),
+        Arrival::Control(RunCommand::Start),
+        state(0),
+    ]);
+    link
+}
+
+/// How a flight went.
+struct Flight {
+    ending: Ending,
+    method: Recorder,
+    lost: Vec<u32>,
+}
+
+fn fly(cfg: PilotConfig, link: &mut FakeLink, clock: &FakeClock) -> Flight {
+    let mut method = Recorder::default();
+    let term = Termination::install().expect("signal handlers");
+    let mut pilot = Pilot::new(cfg, link, &mut method, clock, term);
+    let ending = pilot.fly();
+    let n = &pilot.neighbours;
+    let lost = n.expected().filter(|j| n.is_lost(*j)).collect();
+    drop(pilot);
+    Flight {
+        ending,
+        method,
+        lost,
+    }
+}
+
+/// The steps the agent's commands answered, and when they were sent.
+fn commands(link: &FakeLink) -> Vec<(Duration, u64)> {
+    link.commands
+        .iter()
+        .map(|(t, c)| (*t, c.answers.step))
+        .collect()
+}
+
+#[test]
+fn lockstep_observes_step_k_minus_1_and_decides_on_every_step_k_beacon() {
+    let clock = FakeClock::new();
+    let mut link = started_link(&clock);
+    // Everything lands at once, one batch per wait, in this order.
+    for batch in [
+        vec![beacon(1, 0)],
+        vec![beacon(2, 0)],
+        // Neighbour 1 ran first: its step-1 beacon is out with our state.
+        vec![state(1), beacon(1, 1)],
+        vec![beacon(2, 1)],
+        vec![Arrival::Control(RunCommand::Stop)],
+    ] {
+        link.schedule(Duration::ZERO, batch);
+    }
+    let f = fly(config(ClockMode::Lockstep, &[1, 2]), &mut link, &clock);
+    assert_eq!(f.ending, Ending::Stopped);
+    assert_eq!(
+        f.method.observed,
+        vec![(0, vec![]), (1, vec![(1, 0), (2, 0)])],
+        "observe(k) sees exactly the step k-1 beacons"
+    );
+    assert_eq!(
+        f.method.decided,
+        vec![(0, vec![(1, 0), (2, 0)]), (1, vec![(1, 1), (2, 1)])],
+        "decide(k) waits for every neighbour's step-k beacon"
+    );
+    assert_eq!(commands(&link).len(), 2);
+    assert!(link.health_checks.is_empty(), "slow is not dead");
+    assert!(f.lost.is_empty());
+}
+
+#[test]
+fn lockstep_a_neighbour_whose_death_is_signalled_is_lost_at_once() {
+    let clock = FakeClock::new();
+    let mut link = started_link(&clock);
+    for batch in [
+        vec![beacon(1, 0)],
+        vec![Arrival::Dies(2)],
+        vec![state(1)],
+        vec![beacon(1, 1)],
+        vec![Arrival::Control(RunCommand::Stop)],
+    ] {
+        link.schedule(ms(10), batch);
+    }
+    let f = fly(config(ClockMode::Lockstep, &[1, 2]), &mut link, &clock);
+    assert_eq!(f.ending, Ending::Stopped);
+    assert_eq!(f.lost, vec![2]);
+    assert_eq!(link.health_checks, vec![vec![2]]);
+    assert_eq!(
+        f.method.decided,
+        vec![(0, vec![(1, 0)]), (1, vec![(1, 1)])],
+        "it goes on without the dead one"
+    );
+    assert_eq!(commands(&link), vec![(ms(10), 0), (ms(10), 1)]);
+}
+
+#[test]
+fn lockstep_a_neighbour_that_dies_unsignalled_is_looked_into_after_a_second() {
+    let clock = FakeClock::new();
+    let mut link = started_link(&clock);
+    link.deliver(vec![beacon(1, 0), Arrival::Vanishes(2)]);
+    let later = Duration::from_secs(3);
+    link.schedule(later, vec![state(1), beacon(1, 1)]);
+    link.schedule(later, vec![Arrival::Control(RunCommand::Stop)]);
+    let f = fly(config(ClockMode::Lockstep, &[1, 2]), &mut link, &clock);
+    assert_eq!(f.ending, Ending::Stopped);
+    assert_eq!(f.lost, vec![2]);
+    let sent = commands(&link);
+    assert_eq!(sent.len(), 2);
+    assert_eq!(sent[0].0, super::SUSPECT_AFTER, "it waited, then looked");
+    assert_eq!(sent[1], (later, 1));
+}
+
+#[test]
+fn realtime_decides_after_the_beacon_round_without_a_late_neighbour_and_keeps_it() {
+    let clock = FakeClock::new();
+    let mut link = started_link(&clock);
+    link.schedule(ms(5), vec![beacon(1, 0), beacon(2, 0)]);
+    link.schedule(ms(50), vec![state(1)]);
+    link.schedule(ms(52), vec![beacon(1, 1)]);
+    // Neighbour 2's step-1 beacon comes after agent 0 has decided step 1.
+    link.schedule(ms(80), vec![beacon(2, 1)]);
+    link.schedule(ms(100), vec![state(2)]);
+    link.schedule(ms(101), vec![beacon(1, 2), beacon(2, 2)]);
+    link.schedule(ms(150), vec![Arrival::Control(RunCommand::Stop)]);
+    let f = fly(config(ClockMode::Realtime, &[1, 2]), &mut link, &clock);
+    assert_eq!(f.ending, Ending::Stopped);
+    let round = DT / 4;
+    assert_eq!(
+        commands(&link),
+        vec![(ms(5), 0), (ms(50) + round, 1), (ms(101), 2)],
+        "step 1 is decided when the beacon round is over"
+    );
+    assert_eq!(f.method.decided[1], (1, vec![(1, 1), (2, 0)]));
+    assert_eq!(
+        f.method.observed[2],
+        (2, vec![(1, 1), (2, 1)]),
+        "the late beacon is taken in"
+    );
+    assert!(f.lost.is_empty(), "late is not lost");
+}
+
+#[test]
+fn realtime_a_neighbour_silent_for_lost_after_is_lost_and_the_agent_goes_on() {
+    let clock = FakeClock::new();
+    let mut link = started_link(&clock);
+    link.deliver(vec![beacon(1, 0), beacon(2, 0)]);
+    for step in 1..=12 {
+        let t = DT * step as u32;
+        link.schedule(t, vec![state(step), beacon(1, step)]);
+    }
+    link.schedule(ms(640), vec![Arrival::Control(RunCommand::Stop)]);
+    let f = fly(config(ClockMode::Realtime, &[1, 2]), &mut link, &clock);
+    assert_eq!(f.ending, Ending::Stopped);
+    assert_eq!(f.lost, vec![2]);
+    assert_eq!(commands(&link).len(), 13, "no step is skipped");
+    let (step, last) = f.method.decided.last().expect("decided");
+    assert_eq!((*step, last.as_slice()), (12, &[(1, 12)][..]));
+}
+
+#[test]
+fn a_stop_mid_round_ends_the_flight_with_a_signing_off_beacon() {
+    let clock = FakeClock::new();
+    let mut link = started_link(&clock);
+    link.schedule(ms(200), vec![Arrival::Control(RunCommand::Stop)]);
+    let f = fly(config(ClockMode::Lockstep, &[1]), &mut link, &clock);
+    assert_eq!(f.ending, Ending::Stopped);
+    assert!(link.ready);
+    assert!(link.commands.is_empty(), "step 0 was never decided");
+    let flags: Vec<(u64, BeaconFlags)> = link
+        .broadcasts
+        .iter()
+        .map(|(_, b)| (b.stamp.step, b.flags))
+        .collect();
+    assert_eq!(
+        flags,
+        vec![(0, BeaconFlags::empty()), (0, BeaconFlags::SIGNING_OFF)]
+    );
+}
+
+#[test]
+fn a_stop_before_the_start_ends_the_flight_having_sent_nothing() {
+    let clock = FakeClock::new();
+    let mut link = FakeLink::new(clock.clone());
+    link.schedule(ms(70), vec![Arrival::Control(RunCommand::Stop)]);
+    let f = fly(config(ClockMode::Lockstep, &[1]), &mut link, &clock);
+    assert_eq!(f.ending, Ending::Stopped);
+    assert!(link.broadcasts.is_empty() && link.commands.is_empty());
+}
+
+#[test]
+fn a_crashed_vehicle_ends_the_flight_and_signs_off() {
+    let clock = FakeClock::new();
+    let mut link = started_link(&clock);
+    link.schedule(ms(1), vec![beacon(1, 0)]);
+    let Arrival::State(mut crashed) = state(1) else {
+        unreachable!()
+    };
+    crashed.flags = VehicleFlags::CRASHED;
+    link.schedule(ms(50), vec![Arrival::State(crashed)]);
+    let f = fly(config(ClockMode::Lockstep, &[1]), &mut link, &clock);
+    assert_eq!(f.ending, Ending::Crashed);
+    let (_, bye) = link.broadcasts.last().expect("a sign-off");
+    assert!(bye.flags.contains(BeaconFlags::SIGNING_OFF));
+    assert_eq!(bye.stamp.step, 1);
+}
+
+#[test]
+fn a_vehicle_whose_world_died_is_lost() {
+    let clock = FakeClock::new();
+    let mut link = started_link(&clock);
+    link.schedule(ms(1), vec![beacon(1, 0)]);
+    link.schedule(ms(30), vec![Arrival::VehicleGone]);
+    let f = fly(config(ClockMode::Lockstep, &[1]), &mut link, &clock);
+    assert_eq!(f.ending, Ending::VehicleLost);
+    assert_eq!(commands(&link), vec![(ms(1), 0)]);
+}
