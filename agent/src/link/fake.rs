@@ -15,7 +15,7 @@ use crate::clock::{Clock, FakeClock};
 
 /// One thing that reaches the agent (or happens to a peer).
 #[derive(Debug, Clone)]
-pub enum Arrival {
+pub enum Incoming {
     /// The vehicle's state.
     State(VehicleState),
     /// The vehicle's LiDAR scan.
@@ -36,7 +36,7 @@ pub enum Arrival {
     VehicleGone,
 }
 
-impl Arrival {
+impl Incoming {
     /// What a wait reports for this arrival, if it rings at all.
     fn event(&self) -> Option<Event> {
         match self {
@@ -50,7 +50,7 @@ impl Arrival {
 }
 
 /// The [`Event`] a batch of arrivals makes, named as [`Event`] orders them.
-fn event_of(arrivals: &[Arrival]) -> Option<Event> {
+fn event_of(arrivals: &[Incoming]) -> Option<Event> {
     let rank = |e: &Event| match e {
         Event::PeerDied => 0,
         Event::Control => 1,
@@ -58,14 +58,14 @@ fn event_of(arrivals: &[Arrival]) -> Option<Event> {
         Event::Beacon => 3,
         Event::Timeout => 4,
     };
-    arrivals.iter().filter_map(Arrival::event).min_by_key(rank)
+    arrivals.iter().filter_map(Incoming::event).min_by_key(rank)
 }
 
 /// Arrivals that land together, `at` after the link was made.
 #[derive(Debug)]
 struct Batch {
     at: Duration,
-    arrivals: Vec<Arrival>,
+    arrivals: Vec<Incoming>,
 }
 
 /// The fake link. Outbound traffic is kept, stamped with the fake time
@@ -121,14 +121,14 @@ impl FakeLink {
     /// Makes `arrivals` land `at` after the link was made (after the ones
     /// already scheduled for the same time). Each batch ends one wait, so
     /// batches at the same time are read by successive waits, in order.
-    pub fn schedule(&mut self, at: Duration, arrivals: Vec<Arrival>) -> &mut Self {
+    pub fn schedule(&mut self, at: Duration, arrivals: Vec<Incoming>) -> &mut Self {
         let i = self.script.partition_point(|b| b.at <= at);
         self.script.insert(i, Batch { at, arrivals });
         self
     }
 
     /// Makes `arrivals` land right away, before any wait.
-    pub fn deliver(&mut self, arrivals: Vec<Arrival>) -> &mut Self {
+    pub fn deliver(&mut self, arrivals: Vec<Incoming>) -> &mut Self {
         for a in arrivals {
             self.land(a);
         }
@@ -145,17 +145,17 @@ impl FakeLink {
         self.script.len()
     }
 
-    fn land(&mut self, a: Arrival) {
+    fn land(&mut self, a: Incoming) {
         match a {
-            Arrival::State(s) => self.state = Some(s),
-            Arrival::Scan(s) => self.scan = Some(s),
-            Arrival::Beacon(from, b) => self.beacons.push((from, b)),
-            Arrival::Mission(m) => self.mission = Some(*m),
-            Arrival::Control(c) => self.control = Some(c),
-            Arrival::Dies(j) | Arrival::Vanishes(j) => {
+            Incoming::State(s) => self.state = Some(s),
+            Incoming::Scan(s) => self.scan = Some(s),
+            Incoming::Beacon(from, b) => self.beacons.push((from, b)),
+            Incoming::Mission(m) => self.mission = Some(*m),
+            Incoming::Control(c) => self.control = Some(c),
+            Incoming::Dies(j) | Incoming::Vanishes(j) => {
                 self.dead.insert(j);
             }
-            Arrival::VehicleGone => self.vehicle_lost = true,
+            Incoming::VehicleGone => self.vehicle_lost = true,
         }
     }
 }

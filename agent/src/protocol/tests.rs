@@ -12,7 +12,7 @@ use shared::signal::Termination;
 
 use super::{Ending, Pilot, PilotConfig};
 use crate::clock::FakeClock;
-use crate::link::fake::{Arrival, FakeLink};
+use crate::link::fake::{FakeLink, Incoming};
 use crate::method::{Method, Own};
 use crate::radio::channel::Channel;
 use crate::radio::neighbours::Neighbours;
@@ -22,7 +22,7 @@ type Seen = (u64, Vec<(u32, u64)>);
 
 /// A method that records the neighbours' beacons it sees and flies +x.
 #[derive(Default)]
-struct Recorder {
+struct Witness {
     observed: Vec<Seen>,
     decided: Vec<Seen>,
 }
@@ -31,7 +31,7 @@ fn seen(step: u64, n: &Neighbours) -> Seen {
     (step, n.alive().map(|b| (b.id, b.stamp.step)).collect())
 }
 
-impl Method for Recorder {
+impl Method for Witness {
     fn observe(
         &mut self,
         own: &Own,
@@ -89,16 +89,16 @@ fn config(mode: ClockMode, neighbours: &[u32]) -> PilotConfig {
     }
 }
 
-fn state(step: u64) -> Arrival {
-    Arrival::State(VehicleState {
+fn state(step: u64) -> Incoming {
+    Incoming::State(VehicleState {
         stamp: Stamp { step, sent_ns: 0 },
         attitude: [1.0, 0.0, 0.0, 0.0],
         ..Default::default()
     })
 }
 
-fn beacon(id: u32, step: u64) -> Arrival {
-    Arrival::Beacon(
+fn beacon(id: u32, step: u64) -> Incoming {
+    Incoming::Beacon(
         id,
         Beacon {
             id,
@@ -113,29 +113,29 @@ fn beacon(id: u32, step: u64) -> Arrival {
 fn started_link(clock: &FakeClock) -> FakeLink {
     let mut link = FakeLink::new(clock.clone());
     link.deliver(vec![
-        Arrival::Mission(Box::new(Mission::new(&[[10.0, 0.0, 0.0]]))),
-        Arrival::Control(RunCommand::Start),
+        Incoming::Mission(Box::new(Mission::new(&[[10.0, 0.0, 0.0]]))),
+        Incoming::Control(RunCommand::Start),
         state(0),
     ]);
     link
 }
 
 /// How a flight went.
-struct Flight {
+struct Flown {
     ending: Ending,
-    method: Recorder,
+    method: Witness,
     lost: Vec<u32>,
 }
 
-fn fly(cfg: PilotConfig, link: &mut FakeLink, clock: &FakeClock) -> Flight {
-    let mut method = Recorder::default();
+fn fly(cfg: PilotConfig, link: &mut FakeLink, clock: &FakeClock) -> Flown {
+    let mut method = Witness::default();
     let term = Termination::install().expect("signal handlers");
     let mut pilot = Pilot::new(cfg, link, &mut method, clock, term);
     let ending = pilot.fly();
     let n = &pilot.neighbours;
     let lost = n.expected().filter(|j| n.is_lost(*j)).collect();
     drop(pilot);
-    Flight {
+    Flown {
         ending,
         method,
         lost,
@@ -161,7 +161,7 @@ fn lockstep_observes_step_k_minus_1_and_decides_on_every_step_k_beacon() {
         // Neighbour 1 ran first: its step-1 beacon is out with our state.
         vec![state(1), beacon(1, 1)],
         vec![beacon(2, 1)],
-        vec![Arrival::Control(RunCommand::Stop)],
+        vec![Incoming::Control(RunCommand::Stop)],
     ] {
         link.schedule(Duration::ZERO, batch);
     }
@@ -188,10 +188,10 @@ fn lockstep_a_neighbour_whose_death_is_signalled_is_lost_at_once() {
     let mut link = started_link(&clock);
     for batch in [
         vec![beacon(1, 0)],
-        vec![Arrival::Dies(2)],
+        vec![Incoming::Dies(2)],
         vec![state(1)],
         vec![beacon(1, 1)],
-        vec![Arrival::Control(RunCommand::Stop)],
+        vec![Incoming::Control(RunCommand::Stop)],
     ] {
         link.schedule(ms(10), batch);
     }
@@ -211,10 +211,10 @@ fn lockstep_a_neighbour_whose_death_is_signalled_is_lost_at_once() {
 fn lockstep_a_neighbour_that_dies_unsignalled_is_looked_into_after_a_second() {
     let clock = FakeClock::new();
     let mut link = started_link(&clock);
-    link.deliver(vec![beacon(1, 0), Arrival::Vanishes(2)]);
+    link.deliver(vec![beacon(1, 0), Incoming::Vanishes(2)]);
     let later = Duration::from_secs(3);
     link.schedule(later, vec![state(1), beacon(1, 1)]);
-    link.schedule(later, vec![Arrival::Control(RunCommand::Stop)]);
+    link.schedule(later, vec![Incoming::Control(RunCommand::Stop)]);
     let f = fly(config(ClockMode::Lockstep, &[1, 2]), &mut link, &clock);
     assert_eq!(f.ending, Ending::Stopped);
     assert_eq!(f.lost, vec![2]);
@@ -235,7 +235,7 @@ fn realtime_decides_after_the_beacon_round_without_a_late_neighbour_and_keeps_it
     link.schedule(ms(80), vec![beacon(2, 1)]);
     link.schedule(ms(100), vec![state(2)]);
     link.schedule(ms(101), vec![beacon(1, 2), beacon(2, 2)]);
-    link.schedule(ms(150), vec![Arrival::Control(RunCommand::Stop)]);
+    link.schedule(ms(150), vec![Incoming::Control(RunCommand::Stop)]);
     let f = fly(config(ClockMode::Realtime, &[1, 2]), &mut link, &clock);
     assert_eq!(f.ending, Ending::Stopped);
     let round = DT / 4;
@@ -262,7 +262,7 @@ fn realtime_a_neighbour_silent_for_lost_after_is_lost_and_the_agent_goes_on() {
         let t = DT * step as u32;
         link.schedule(t, vec![state(step), beacon(1, step)]);
     }
-    link.schedule(ms(640), vec![Arrival::Control(RunCommand::Stop)]);
+    link.schedule(ms(640), vec![Incoming::Control(RunCommand::Stop)]);
     let f = fly(config(ClockMode::Realtime, &[1, 2]), &mut link, &clock);
     assert_eq!(f.ending, Ending::Stopped);
     assert_eq!(f.lost, vec![2]);
@@ -275,7 +275,7 @@ fn realtime_a_neighbour_silent_for_lost_after_is_lost_and_the_agent_goes_on() {
 fn a_stop_mid_round_ends_the_flight_with_a_signing_off_beacon() {
     let clock = FakeClock::new();
     let mut link = started_link(&clock);
-    link.schedule(ms(200), vec![Arrival::Control(RunCommand::Stop)]);
+    link.schedule(ms(200), vec![Incoming::Control(RunCommand::Stop)]);
     let f = fly(config(ClockMode::Lockstep, &[1]), &mut link, &clock);
     assert_eq!(f.ending, Ending::Stopped);
     assert!(link.ready);
@@ -295,7 +295,7 @@ fn a_stop_mid_round_ends_the_flight_with_a_signing_off_beacon() {
 fn a_stop_before_the_start_ends_the_flight_having_sent_nothing() {
     let clock = FakeClock::new();
     let mut link = FakeLink::new(clock.clone());
-    link.schedule(ms(70), vec![Arrival::Control(RunCommand::Stop)]);
+    link.schedule(ms(70), vec![Incoming::Control(RunCommand::Stop)]);
     let f = fly(config(ClockMode::Lockstep, &[1]), &mut link, &clock);
     assert_eq!(f.ending, Ending::Stopped);
     assert!(link.broadcasts.is_empty() && link.commands.is_empty());
@@ -306,11 +306,11 @@ fn a_crashed_vehicle_ends_the_flight_and_signs_off() {
     let clock = FakeClock::new();
     let mut link = started_link(&clock);
     link.schedule(ms(1), vec![beacon(1, 0)]);
-    let Arrival::State(mut crashed) = state(1) else {
+    let Incoming::State(mut crashed) = state(1) else {
         unreachable!()
     };
     crashed.flags = VehicleFlags::CRASHED;
-    link.schedule(ms(50), vec![Arrival::State(crashed)]);
+    link.schedule(ms(50), vec![Incoming::State(crashed)]);
     let f = fly(config(ClockMode::Lockstep, &[1]), &mut link, &clock);
     assert_eq!(f.ending, Ending::Crashed);
     let (_, bye) = link.broadcasts.last().expect("a sign-off");
@@ -323,7 +323,7 @@ fn a_vehicle_whose_world_died_is_lost() {
     let clock = FakeClock::new();
     let mut link = started_link(&clock);
     link.schedule(ms(1), vec![beacon(1, 0)]);
-    link.schedule(ms(30), vec![Arrival::VehicleGone]);
+    link.schedule(ms(30), vec![Incoming::VehicleGone]);
     let f = fly(config(ClockMode::Lockstep, &[1]), &mut link, &clock);
     assert_eq!(f.ending, Ending::VehicleLost);
     assert_eq!(commands(&link), vec![(ms(1), 0)]);
