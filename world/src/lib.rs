@@ -6,9 +6,11 @@
 //! * [`lidar`]: the two planar scanners of every sensing vehicle;
 //! * [`section`]: the scene cut at a scanner's height, where beams are 2-D rays;
 //! * [`sim`]: every vehicle's state, pure;
-//! * [`ports`]: its iceoryx2 topics;
+//! * [`ports`]: what the stepper sends and receives (a trait), over iceoryx2;
+//! * [`clock`]: the time the stepper reads (the wall clock, or a manual one);
 //! * [`stepper`]: the lock-step and real-time clocks.
 
+pub mod clock;
 pub mod dynamics;
 pub mod environment;
 pub mod lidar;

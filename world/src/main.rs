@@ -7,13 +7,14 @@ use anyhow::{Context, Result};
 use clap::Parser;
 use shared::scenario::{ClockMode, Scenario};
 use shared::signal::{self, Termination};
-use world::ports::Ports;
+use world::clock::MonotonicClock;
+use world::ports::IoxPorts;
 use world::sim::Sim;
-use world::stepper::{Exit, Stepper};
+use world::stepper::{Exit, Stepper, StepperConfig};
 
 #[derive(Parser)]
 #[command(about = "swarmpass world: physics and sensors of one run")]
-struct Args {
+struct WorldArgs {
     /// Scenario file.
     #[arg(long)]
     scenario: PathBuf,
@@ -34,21 +35,25 @@ fn main() -> Result<()> {
         .with_env_filter(tracing_subscriber::EnvFilter::from_default_env())
         .with_writer(std::io::stderr)
         .init();
-    let args = Args::parse();
+    let args = WorldArgs::parse();
     let term = Termination::install().context("installing signal handlers")?;
     let scenario = Scenario::load(&args.scenario)?;
     let cfg = shared::ipc::load_config(&args.iox_config)?;
     let sim =
         Sim::new(&scenario).map_err(|e| anyhow::anyhow!("{}: {e}", args.scenario.display()))?;
-    let ports = Ports::open(cfg, &sim).context("opening the world's topics")?;
+    let ports = IoxPorts::open(cfg, &sim).context("opening the world's topics")?;
     let sync_steps = scenario
         .faults
         .iter()
         .filter(|f| f.get_ref().is_process_fault())
         .map(|f| f.get_ref().at_step)
         .collect();
-    let mut stepper = Stepper::new(sim, ports, term, scenario.lidar.scan_every, sync_steps);
-    stepper.window = args.recorder_window.min(shared::topic::RECORDER_WINDOW);
+    let config = StepperConfig {
+        scan_every: scenario.lidar.scan_every,
+        sync_steps,
+        window: args.recorder_window.min(shared::topic::RECORDER_WINDOW),
+    };
+    let mut stepper = Stepper::new(sim, ports, MonotonicClock::new(), term, config);
     stepper.ports.announce_ready()?;
     if let Err(exit) = stepper.wait_for_start() {
         tracing::info!(?exit, "stopped before start");

@@ -1,10 +1,15 @@
-//! The world's iceoryx2 ports: it publishes each vehicle's state and scan,
-//! receives each agent's command, and reports telemetry to the recorder.
+//! What the world's stepper exchanges with the other processes, as a trait
+//! ([`Ports`]): it publishes each vehicle's state and scan, receives each
+//! agent's command, reports telemetry to the recorder, waits on its inbox and
+//! asks which agents are gone. [`IoxPorts`] is the iceoryx2 implementation;
+//! the stepper's unit tests drive an in-memory one.
+
+use std::time::Duration;
 
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use shared::ipc::{self, Doorbell, Inbox, IpcError, Svc, Wake};
+use shared::ipc::{self, Doorbell, Inbox, IpcError, Obituaries, Svc, Wake};
 use shared::msg::{
     Command, LidarScan, Progress, Ready, RunCommand, RunControl, Stamp, TelemetryHeader,
     VehicleRecord, VehicleState, WORLD_ID,
@@ -13,9 +18,42 @@ use shared::topic::{Topics, node_name};
 
 use crate::sim::Sim;
 
-pub struct Ports {
-    pub cfg: Config,
-    pub inbox: Inbox,
+/// What a wait on the world's inbox brought, as far as the stepper cares.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Waited {
+    /// Nothing rang before the timeout.
+    TimedOut,
+    /// Something arrived (a command, progress, run control).
+    Arrived,
+    /// A process that could ring the inbox died: worth a liveness listing.
+    PeerDied,
+}
+
+/// The stepper's side of the step protocol (ARCHITECTURE.md, "Step
+/// protocol"): everything it sends, receives and waits for.
+pub trait Ports {
+    /// The newest run-control command, if any arrived.
+    fn control(&self) -> Option<RunCommand>;
+    /// Newest step the recorder has stored, if it reported since last asked.
+    fn recorder_progress(&self) -> Option<u64>;
+    /// Publishes vehicle `i`'s state (and scan, if `with_scan`) and wakes
+    /// its agent.
+    fn publish_sensors(&mut self, sim: &Sim, i: usize, with_scan: bool);
+    /// Every command that arrived since the last call, oldest first per
+    /// agent.
+    fn drain_commands(&mut self, out: &mut Vec<Arrival>);
+    /// Publishes the step's telemetry and wakes the recorder.
+    fn publish_telemetry(&mut self, sim: &Sim, contacts: u32, bad_commands: u32);
+    /// Blocks until something arrives or `timeout` passes.
+    fn wait(&mut self, timeout: Duration) -> Waited;
+    /// Which of `agents` (ids) are confirmed gone: dead or cleaned up.
+    fn gone(&mut self, agents: &[u32]) -> Vec<u32>;
+}
+
+/// The world's iceoryx2 ports.
+pub struct IoxPorts {
+    cfg: Config,
+    inbox: Inbox,
     states: Vec<Publisher<Svc, VehicleState, ()>>,
     scans: Vec<Option<Publisher<Svc, LidarScan, ()>>>,
     commands: Vec<Subscriber<Svc, Command, ()>>,
@@ -27,6 +65,7 @@ pub struct Ports {
     ready: Publisher<Svc, Ready, ()>,
     /// When each vehicle's state of the current step went out.
     state_sent_ns: Vec<u64>,
+    obituaries: Obituaries,
     // Dropped last: every port above belongs to it.
     _node: Node<Svc>,
 }
@@ -38,7 +77,7 @@ pub struct Arrival {
     pub at_ns: u64,
 }
 
-impl Ports {
+impl IoxPorts {
     pub fn open(cfg: Config, sim: &Sim) -> Result<Self, IpcError> {
         let n = sim.vehicles.len();
         let t = Topics::new(n);
@@ -69,6 +108,7 @@ impl Ports {
             commands,
             agents,
             state_sent_ns: vec![0; n],
+            obituaries: Obituaries::removing_the_dead(),
             cfg,
             _node: node,
         })
@@ -88,9 +128,10 @@ impl Ports {
         self.orchestrator.ring(Wake::Ready);
         Ok(())
     }
+}
 
-    /// The newest run-control command, if any arrived.
-    pub fn control(&self) -> Option<RunCommand> {
+impl Ports for IoxPorts {
+    fn control(&self) -> Option<RunCommand> {
         let mut last = None;
         while let Ok(Some(s)) = self.control.receive() {
             last = s.command().or(last);
@@ -98,8 +139,7 @@ impl Ports {
         last
     }
 
-    /// Newest step the recorder has stored.
-    pub fn recorder_progress(&self) -> Option<u64> {
+    fn recorder_progress(&self) -> Option<u64> {
         let mut last = None;
         while let Ok(Some(s)) = self.progress.receive() {
             last = Some(s.stamp.step);
@@ -107,9 +147,7 @@ impl Ports {
         last
     }
 
-    /// Publishes vehicle `i`'s state (and scan, if `with_scan`) and wakes its
-    /// agent.
-    pub fn publish_sensors(&mut self, sim: &Sim, i: usize, with_scan: bool) {
+    fn publish_sensors(&mut self, sim: &Sim, i: usize, with_scan: bool) {
         let state = sim.state(i);
         self.state_sent_ns[i] = state.stamp.sent_ns;
         let _ = self.states[i].send_copy(state);
@@ -130,8 +168,7 @@ impl Ports {
         }
     }
 
-    /// Every command waiting in the subscribers, oldest first per agent.
-    pub fn drain_commands(&self, out: &mut Vec<Arrival>) {
+    fn drain_commands(&mut self, out: &mut Vec<Arrival>) {
         for (index, sub) in self.commands.iter().enumerate() {
             while let Ok(Some(s)) = sub.receive() {
                 out.push(Arrival {
@@ -143,8 +180,7 @@ impl Ports {
         }
     }
 
-    /// Publishes the step's telemetry and wakes the recorder.
-    pub fn publish_telemetry(&self, sim: &Sim, contacts: u32, bad_commands: u32) {
+    fn publish_telemetry(&mut self, sim: &Sim, contacts: u32, bad_commands: u32) {
         let n = sim.vehicles.len();
         let Ok(sample) = self.telemetry.loan_slice_uninit(n) else {
             tracing::warn!(step = sim.step, "telemetry sample could not be loaned");
@@ -164,5 +200,30 @@ impl Ports {
         };
         let _ = sample.send();
         self.orchestrator.ring(Wake::Telemetry);
+    }
+
+    fn wait(&mut self, timeout: Duration) -> Waited {
+        let woke = self.inbox.wait(timeout);
+        if woke.contains(Wake::PeerDied) {
+            Waited::PeerDied
+        } else if woke.is_empty() {
+            Waited::TimedOut
+        } else {
+            Waited::Arrived
+        }
+    }
+
+    /// Lists the nodes (removing what the dead left, which rings
+    /// `PeerDied` in the dead node's neighbours' inboxes); a node must be
+    /// missing from two listings in a row to count as gone.
+    fn gone(&mut self, agents: &[u32]) -> Vec<u32> {
+        let names: Vec<String> = agents.iter().map(|&id| node_name::agent(id)).collect();
+        let gone = self.obituaries.confirm(&self.cfg, &names);
+        agents
+            .iter()
+            .zip(&names)
+            .filter(|(_, name)| gone.contains(name))
+            .map(|(&id, _)| id)
+            .collect()
     }
 }

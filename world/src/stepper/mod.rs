@@ -1,16 +1,26 @@
 //! The world's clock: lock-step (advance only when every live agent has
 //! answered the step) or real-time (fixed period, latest command wins).
+//!
+//! The stepper talks to the other processes only through [`Ports`] and
+//! reads the time only from a [`WorldClock`], so its unit tests (`tests.rs`)
+//! drive it with an in-memory fake of both.
 
-use std::time::{Duration, Instant};
+use std::collections::BTreeSet;
+use std::time::Duration;
 
-use shared::ipc::{self, Wake};
 use shared::msg::RunCommand;
 use shared::scenario::ClockMode;
 use shared::signal::Termination;
-use shared::topic::{RECORDER_WINDOW, node_name};
+use shared::topic::RECORDER_WINDOW;
 
-use crate::ports::{Arrival, Ports};
+use crate::clock::WorldClock;
+use crate::ports::{Arrival, Ports, Waited};
 use crate::sim::Sim;
+
+#[cfg(test)]
+mod fake;
+#[cfg(test)]
+mod tests;
 
 use shared::ipc::WAIT_SLICE as SLICE;
 
@@ -25,43 +35,56 @@ pub enum Exit {
     NoAgents,
 }
 
-pub struct Stepper {
+/// How the stepper paces a run, from the scenario and the command line.
+#[derive(Debug, Clone)]
+pub struct StepperConfig {
+    /// Scan once every this many steps (`[lidar] scan_every`).
+    pub scan_every: u32,
+    /// Steps after which the world waits for the recorder (process faults).
+    pub sync_steps: BTreeSet<u64>,
+    /// How many steps the world may run ahead of the recorder (profiling
+    /// sets 0, so a run stops at an exact step); at most [`RECORDER_WINDOW`].
+    pub window: u64,
+}
+
+impl Default for StepperConfig {
+    fn default() -> Self {
+        Self {
+            scan_every: 1,
+            sync_steps: BTreeSet::new(),
+            window: RECORDER_WINDOW,
+        }
+    }
+}
+
+pub struct Stepper<P: Ports, C: WorldClock> {
     pub sim: Sim,
-    pub ports: Ports,
-    pub term: Termination,
+    pub ports: P,
+    clock: C,
+    term: Termination,
     scan_every: u64,
     arrivals: Vec<Arrival>,
     /// Commands discarded as unfit (non-finite, future step, wrong id).
     pub bad_commands: u64,
-    /// Steps after which the world waits for the recorder (process faults).
-    sync_steps: std::collections::BTreeSet<u64>,
+    sync_steps: BTreeSet<u64>,
     /// Newest telemetry step the recorder has received.
     recorded: Option<u64>,
-    /// How many steps the world may run ahead of the recorder (profiling
-    /// sets 0, so a run stops at an exact step).
-    pub window: u64,
-    obituaries: ipc::Obituaries,
+    window: u64,
 }
 
-impl Stepper {
-    pub fn new(
-        sim: Sim,
-        ports: Ports,
-        term: Termination,
-        scan_every: u32,
-        sync_steps: std::collections::BTreeSet<u64>,
-    ) -> Self {
+impl<P: Ports, C: WorldClock> Stepper<P, C> {
+    pub fn new(sim: Sim, ports: P, clock: C, term: Termination, config: StepperConfig) -> Self {
         Self {
             sim,
             ports,
+            clock,
             term,
-            scan_every: scan_every as u64,
+            scan_every: config.scan_every as u64,
             arrivals: Vec::new(),
             bad_commands: 0,
-            sync_steps,
+            sync_steps: config.sync_steps,
             recorded: None,
-            window: RECORDER_WINDOW,
-            obituaries: ipc::Obituaries::removing_the_dead(),
+            window: config.window,
         }
     }
 
@@ -74,7 +97,7 @@ impl Stepper {
                 None => {}
             }
             self.check_signals()?;
-            self.ports.inbox.wait(SLICE);
+            self.ports.wait(SLICE);
         }
     }
 
@@ -144,18 +167,19 @@ impl Stepper {
     }
 
     /// Drops vehicles whose agent node is dead or gone from the lock-step;
-    /// their bodies leave the scene (SPEC §7: leader loss).
+    /// their bodies leave the scene, so the survivors neither wait for nor
+    /// collide with a vehicle nobody flies (docs/algorithms.md §4 and §7).
     fn drop_dead_agents(&mut self) -> Result<(), Exit> {
-        let names: Vec<String> = self
+        let live: Vec<u32> = self
             .sim
             .vehicles
             .iter()
             .filter(|v| v.live)
-            .map(|v| node_name::agent(v.id))
+            .map(|v| v.id)
             .collect();
-        let gone = self.obituaries.confirm(&self.ports.cfg, &names);
+        let gone = self.ports.gone(&live);
         for v in self.sim.vehicles.iter_mut().filter(|v| v.live) {
-            if gone.contains(&node_name::agent(v.id)) {
+            if gone.contains(&v.id) {
                 tracing::warn!(
                     agent = v.id,
                     step = self.sim.step,
@@ -207,19 +231,19 @@ impl Stepper {
     }
 
     fn await_commands(&mut self) -> Result<(), Exit> {
-        let mut looked = Instant::now();
+        let mut looked = self.clock.now();
         loop {
             self.take_commands();
             if self.all_answered() {
                 return Ok(());
             }
-            let woke = self.ports.inbox.wait(SLICE);
+            let woke = self.ports.wait(SLICE);
             self.check_control()?;
             // Listing the nodes reads a file per node: only a signalled
             // death or a whole slice without every answer is worth it (a
             // wait can also return early with nothing).
-            if woke.contains(Wake::PeerDied) || looked.elapsed() >= SLICE {
-                looked = Instant::now();
+            if woke == Waited::PeerDied || self.clock.now().saturating_sub(looked) >= SLICE {
+                looked = self.clock.now();
                 self.drop_dead_agents()?;
             }
         }
@@ -238,35 +262,35 @@ impl Stepper {
             if caught_up {
                 return Ok(());
             }
-            self.ports.inbox.wait(SLICE);
+            self.ports.wait(SLICE);
             self.check_control()?;
         }
     }
 
     fn realtime(&mut self) -> Result<(), Exit> {
         let period = Duration::from_secs_f64(self.sim.dt);
-        let mut next = Instant::now();
-        let mut last_liveness = Instant::now();
+        let mut next = self.clock.now();
+        let mut last_liveness = self.clock.now();
         loop {
             self.check_control()?;
             self.publish_sensors();
             next += period;
-            while let Some(left) = next.checked_duration_since(Instant::now()) {
-                let woke = self.ports.inbox.wait(left);
+            while let Some(left) = next.checked_sub(self.clock.now()) {
+                let woke = self.ports.wait(left);
                 self.take_commands();
                 self.check_control()?;
-                if woke.contains(Wake::PeerDied) {
+                if woke == Waited::PeerDied {
                     self.drop_dead_agents()?;
                 }
             }
-            if last_liveness.elapsed() > SLICE * 2 {
+            if self.clock.now().saturating_sub(last_liveness) > SLICE * 2 {
                 self.drop_dead_agents()?;
-                last_liveness = Instant::now();
+                last_liveness = self.clock.now();
             }
             self.finish_step();
             // A world that fell behind does not try to catch up in a burst.
-            if Instant::now() > next + period {
-                next = Instant::now();
+            if self.clock.now() > next + period {
+                next = self.clock.now();
             }
         }
     }

@@ -1,0 +1,153 @@
+//! An in-memory [`Ports`] for the stepper's tests: scripted agents answer
+//! the states the stepper publishes, and every wait advances a
+//! [`ManualClock`] by the time it would have taken.
+
+use std::collections::VecDeque;
+use std::time::Duration;
+
+use shared::msg::{Command, RunCommand, Stamp};
+
+use crate::clock::ManualClock;
+use crate::ports::{Arrival, Ports, Waited};
+use crate::sim::Sim;
+
+/// How one scripted agent answers the state of step k.
+pub struct ScriptedAgent {
+    /// The velocity setpoints it sends for step k (several: the last one is
+    /// the newest; none: it stays silent that step).
+    pub answer: Box<dyn FnMut(u64) -> Vec<[f64; 3]>>,
+    /// Waits of the stepper before an answer arrives (0: at once).
+    pub delay_waits: usize,
+    /// From this step on its process is dead: it answers nothing and a
+    /// liveness check finds it gone.
+    pub dies_at: Option<u64>,
+}
+
+impl ScriptedAgent {
+    /// Answers every step with `velocity`, at once.
+    pub fn steady(velocity: [f64; 3]) -> Self {
+        Self {
+            answer: Box::new(move |_| vec![velocity]),
+            delay_waits: 0,
+            dies_at: None,
+        }
+    }
+}
+
+/// What the stepper's telemetry said at one step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sent {
+    pub step: u64,
+    /// Every vehicle's position, as integrated up to this step.
+    pub positions: Vec<[f64; 3]>,
+    /// Every vehicle's command at this step (what it flies to the next).
+    pub commands: Vec<[f64; 3]>,
+    pub live: Vec<bool>,
+}
+
+pub struct FakePorts {
+    pub agents: Vec<ScriptedAgent>,
+    pub clock: ManualClock,
+    /// A stop is published once this many telemetry samples went out.
+    pub stop_after: usize,
+    /// Every telemetry sample, in order.
+    pub telemetry: Vec<Sent>,
+    /// How many waits the stepper made.
+    pub waits: usize,
+    /// Commands on their way: (waits left, arrival).
+    in_flight: VecDeque<(usize, Arrival)>,
+    step: u64,
+}
+
+impl FakePorts {
+    pub fn new(agents: Vec<ScriptedAgent>, clock: ManualClock, stop_after: usize) -> Self {
+        Self {
+            agents,
+            clock,
+            stop_after,
+            telemetry: Vec::new(),
+            waits: 0,
+            in_flight: VecDeque::new(),
+            step: 0,
+        }
+    }
+
+    fn dead(&self, id: u32) -> bool {
+        self.agents[id as usize]
+            .dies_at
+            .is_some_and(|at| self.step >= at)
+    }
+}
+
+impl Ports for FakePorts {
+    fn control(&self) -> Option<RunCommand> {
+        (self.telemetry.len() >= self.stop_after).then_some(RunCommand::Stop)
+    }
+
+    fn recorder_progress(&self) -> Option<u64> {
+        self.telemetry.last().map(|t| t.step)
+    }
+
+    fn publish_sensors(&mut self, sim: &Sim, i: usize, _with_scan: bool) {
+        self.step = sim.step;
+        if self.dead(i as u32) {
+            return;
+        }
+        let agent = &mut self.agents[i];
+        for velocity in (agent.answer)(sim.step) {
+            let command = Command {
+                stamp: Stamp::now(sim.step),
+                id: i as u32,
+                velocity,
+                ..Default::default()
+            };
+            let arrival = Arrival {
+                index: i,
+                command,
+                at_ns: 0,
+            };
+            self.in_flight.push_back((agent.delay_waits, arrival));
+        }
+    }
+
+    fn drain_commands(&mut self, out: &mut Vec<Arrival>) {
+        let (due, later): (VecDeque<_>, VecDeque<_>) =
+            self.in_flight.drain(..).partition(|(left, _)| *left == 0);
+        self.in_flight = later;
+        out.extend(due.into_iter().map(|(_, a)| a));
+    }
+
+    fn publish_telemetry(&mut self, sim: &Sim, _contacts: u32, _bad_commands: u32) {
+        let v3 = |v: nalgebra::Vector3<f64>| [v.x, v.y, v.z];
+        self.telemetry.push(Sent {
+            step: sim.step,
+            positions: sim
+                .vehicles
+                .iter()
+                .map(|v| v3(v.body().position()))
+                .collect(),
+            commands: sim.vehicles.iter().map(|v| v3(v.command)).collect(),
+            live: sim.vehicles.iter().map(|v| v.live).collect(),
+        });
+    }
+
+    /// Something due arrives a millisecond into the wait; otherwise the
+    /// whole timeout passes (at least a microsecond: no wait is free).
+    fn wait(&mut self, timeout: Duration) -> Waited {
+        self.waits += 1;
+        for (left, _) in self.in_flight.iter_mut() {
+            *left = left.saturating_sub(1);
+        }
+        if self.in_flight.iter().any(|(left, _)| *left == 0) {
+            self.clock.advance(timeout.min(Duration::from_millis(1)));
+            Waited::Arrived
+        } else {
+            self.clock.advance(timeout.max(Duration::from_micros(1)));
+            Waited::TimedOut
+        }
+    }
+
+    fn gone(&mut self, agents: &[u32]) -> Vec<u32> {
+        agents.iter().copied().filter(|&id| self.dead(id)).collect()
+    }
+}

@@ -1,0 +1,155 @@
+//! The step protocol driven through the fake ports and a manual clock.
+
+use shared::scenario::{ClockMode, Scenario};
+use shared::signal::Termination;
+
+use super::fake::{FakePorts, ScriptedAgent};
+use super::{Exit, Stepper, StepperConfig};
+use crate::clock::{ManualClock, WorldClock};
+use crate::sim::Sim;
+
+const TWO_VEHICLES: &str = r#"
+name = "stepper"
+method = "los"
+dt = 0.05
+speed = 1.0
+goals = [[5.0, 0.0, 2.0]]
+
+[[formations]]
+name = "spread"
+slots = [{ attribute = 2, distance = 1.0, yaw_deg = 180.0 }]
+
+[[vehicles]]
+position = [0.0, 0.0, 2.0]
+
+[[vehicles]]
+position = [-1.0, 0.0, 2.0]
+"#;
+
+const DT: f64 = 0.05;
+
+fn stepper(agents: Vec<ScriptedAgent>, stop_after: usize) -> Stepper<FakePorts, ManualClock> {
+    let scenario = Scenario::parse(TWO_VEHICLES, "stepper.toml").unwrap();
+    let sim = Sim::new(&scenario).unwrap();
+    let clock = ManualClock::default();
+    let ports = FakePorts::new(agents, clock.clone(), stop_after);
+    let term = Termination::install().unwrap();
+    Stepper::new(sim, ports, clock, term, StepperConfig::default())
+}
+
+/// Answers only step 0, with `first` then `second` (the newer).
+fn answers_step_0_only(first: [f64; 3], second: [f64; 3]) -> ScriptedAgent {
+    ScriptedAgent {
+        answer: Box::new(move |step| match step {
+            0 => vec![first, second],
+            _ => vec![],
+        }),
+        delay_waits: 0,
+        dies_at: None,
+    }
+}
+
+#[test]
+fn lockstep_waits_for_every_live_agents_command_before_integrating() {
+    let late = ScriptedAgent {
+        delay_waits: 3,
+        ..ScriptedAgent::steady([0.0, 1.0, 0.0])
+    };
+    let mut s = stepper(vec![ScriptedAgent::steady([1.0, 0.0, 0.0]), late], 2);
+    assert_eq!(s.run(ClockMode::Lockstep), Exit::Stopped);
+    let sent = &s.ports.telemetry;
+    assert_eq!(sent.len(), 2);
+    assert!(s.ports.waits >= 3, "the late answer needs waits");
+    // Step 0 integrated with both answers, the late one included.
+    assert_eq!(sent[0].commands, vec![[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]]);
+    assert_eq!(sent[1].positions[0], [DT, 0.0, 2.0]);
+    assert_eq!(sent[1].positions[1], [-1.0, DT, 2.0]);
+}
+
+#[test]
+fn a_dead_agent_is_dropped_from_the_lockstep_and_its_body_from_the_scene() {
+    let dying = ScriptedAgent {
+        dies_at: Some(1),
+        ..ScriptedAgent::steady([0.0, 1.0, 0.0])
+    };
+    let mut s = stepper(vec![ScriptedAgent::steady([1.0, 0.0, 0.0]), dying], 3);
+    assert_eq!(s.run(ClockMode::Lockstep), Exit::Stopped);
+    let sent = &s.ports.telemetry;
+    assert_eq!(sent.len(), 3, "the survivor keeps stepping");
+    assert_eq!(sent[0].live, vec![true, true]);
+    assert_eq!(sent[1].live, vec![true, false]);
+    assert!(s.sim.vehicles[1].crashed, "its body left the scene");
+    assert_eq!(sent[1].commands[1], [0.0; 3]);
+    assert_eq!(
+        sent[2].positions[1], sent[1].positions[1],
+        "nobody flies it"
+    );
+    assert_eq!(sent[2].positions[0], [2.0 * DT, 0.0, 2.0]);
+}
+
+#[test]
+fn every_agent_gone_ends_the_lockstep() {
+    let dying = |v| ScriptedAgent {
+        dies_at: Some(1),
+        ..ScriptedAgent::steady(v)
+    };
+    let mut s = stepper(vec![dying([1.0, 0.0, 0.0]), dying([0.0, 1.0, 0.0])], 10);
+    assert_eq!(s.run(ClockMode::Lockstep), Exit::NoAgents);
+    assert_eq!(s.ports.telemetry.len(), 1);
+}
+
+#[test]
+fn realtime_applies_the_latest_command_and_holds_it_when_none_arrives() {
+    let a = answers_step_0_only([1.0, 0.0, 0.0], [2.0, 0.0, 0.0]);
+    let b = answers_step_0_only([0.0, 0.0, 0.0], [0.0, -1.0, 0.0]);
+    let mut s = stepper(vec![a, b], 3);
+    assert_eq!(s.run(ClockMode::Realtime), Exit::Stopped);
+    let sent = &s.ports.telemetry;
+    assert_eq!(sent.len(), 3);
+    for k in 0..3 {
+        assert_eq!(sent[k].commands, vec![[2.0, 0.0, 0.0], [0.0, -1.0, 0.0]]);
+    }
+    assert_eq!(sent[2].positions[0], [2.0 * DT * 2.0, 0.0, 2.0]);
+    // Each tick waited out its period on the clock.
+    assert!(s.clock.now().as_secs_f64() >= 3.0 * DT - 1e-9);
+}
+
+#[test]
+fn realtime_does_not_wait_for_a_silent_agent() {
+    let silent = ScriptedAgent {
+        answer: Box::new(|_| vec![]),
+        delay_waits: 0,
+        dies_at: None,
+    };
+    let mut s = stepper(vec![ScriptedAgent::steady([1.0, 0.0, 0.0]), silent], 4);
+    assert_eq!(s.run(ClockMode::Realtime), Exit::Stopped);
+    let sent = &s.ports.telemetry;
+    assert_eq!(sent.len(), 4);
+    assert!(sent.iter().all(|t| t.commands[1] == [0.0; 3]));
+    assert!(sent.iter().all(|t| t.live == vec![true, true]));
+}
+
+#[test]
+fn a_stop_ends_the_run() {
+    for clock in [ClockMode::Lockstep, ClockMode::Realtime] {
+        let mut s = stepper(
+            vec![
+                ScriptedAgent::steady([1.0, 0.0, 0.0]),
+                ScriptedAgent::steady([0.0, 1.0, 0.0]),
+            ],
+            0,
+        );
+        assert_eq!(s.wait_for_start(), Err(Exit::Stopped));
+        assert_eq!(s.run(clock), Exit::Stopped);
+        assert!(s.ports.telemetry.is_empty(), "{clock:?}");
+        let mut s = stepper(
+            vec![
+                ScriptedAgent::steady([1.0, 0.0, 0.0]),
+                ScriptedAgent::steady([0.0, 1.0, 0.0]),
+            ],
+            1,
+        );
+        assert_eq!(s.run(clock), Exit::Stopped);
+        assert_eq!(s.ports.telemetry.len(), 1, "{clock:?}");
+    }
+}
