@@ -1,7 +1,8 @@
-//! What the world adds around the vehicles (SPEC §1, "optional"), from the
-//! scenario's `[environment]`: rotor downwash between vehicles, wind (a
-//! constant part plus gusts) and noise on what the world serves (each
-//! vehicle's position and velocity, each LiDAR return).
+//! What the world adds around the vehicles, optionally and off by default
+//! (the control laws need none of it), from the scenario's `[environment]`:
+//! rotor downwash between vehicles, wind (a constant part plus gusts) and
+//! noise on what the world serves (each vehicle's position and velocity, each
+//! LiDAR return).
 //!
 //! # Determinism
 //! Every random number is drawn from a ChaCha8 stream keyed by

@@ -1,5 +1,6 @@
 //! Two planar scanners per vehicle against the obstacles and the other
-//! vehicles (a real LiDAR sees its neighbours), SPEC §1.
+//! vehicles (a real LiDAR sees its neighbours); listing A.3's geometry,
+//! docs/algorithms.md §1.
 //!
 //! Beams are horizontal, so a scan is cast in the scene's cross-section at
 //! the scanner's height ([`crate::section`]): each shape in range is cast
@@ -79,7 +80,8 @@ impl Lidar {
     }
 
     /// Beam k's direction for a scanner whose first beam is at `first`
-    /// = (cos, sin): SPEC §1, beam k at first + k·fov/beams.
+    /// = (cos, sin): beam k at first + k·fov/beams, evenly over the field
+    /// of view as listing A.3 casts them.
     fn direction(&self, first: (f64, f64), k: usize) -> Vector2<f64> {
         let ((c0, s0), (c, s)) = (first, self.fan[k]);
         Vector2::new(c0 * c - s0 * s, s0 * c + c0 * s)
@@ -158,7 +160,7 @@ impl Lidar {
                 .collect();
             let o = vec(&origin);
             for (k, r) in ranges.iter_mut().take(self.beams).enumerate() {
-                let a = first + k as f64 * self.step; // SPEC §1
+                let a = first + k as f64 * self.step; // listing A.3: evenly spaced beams
                 let ray = Ray::new(o, Vector::new(a.cos() as f32, a.sin() as f32, 0.0));
                 *r = near
                     .iter()

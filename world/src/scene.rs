@@ -64,7 +64,8 @@ impl Scene {
 }
 
 /// Contacts among spheres of `radius` at `positions` (None = not in the
-/// scene) and the obstacles: a contact is a crash (SPEC §1). A vehicle that
+/// scene) and the obstacles: a contact is a crash, the vehicle is down
+/// (docs/algorithms.md §1). A vehicle that
 /// touches several things reports the obstacle first, then the lowest id.
 pub fn contacts(
     scene: &Scene,

@@ -127,7 +127,7 @@ pub struct Scenario {
     pub faults: Vec<Spanned<crate::fault::FaultSpec>>,
 }
 
-/// What the world adds to the vehicles' own physics, none of it in the thesis:
+/// What the world adds to the vehicles' own physics, optionally:
 /// rotor downwash between vehicles, wind, sensor noise. Everything is off by
 /// default; every random draw comes from `seed`, so a lock-step run is
 /// reproduced exactly. The kinematic model ignores forces and wind (noise

@@ -5,8 +5,8 @@ use nalgebra::{UnitQuaternion, Vector3};
 use super::{Dynamics, External};
 
 /// A point that moves exactly as commanded: `p(t+dt) = p(t) + dt v_cmd`
-/// (SPEC §1, listing A.1 l. 349). External forces and wind have no effect on
-/// it.
+/// (listing A.1 l. 349, docs/algorithms.md §1). External forces and wind
+/// have no effect on it.
 #[derive(Debug, Clone)]
 pub struct Kinematic {
     position: Vector3<f64>,
