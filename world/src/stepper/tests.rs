@@ -106,8 +106,8 @@ fn realtime_applies_the_latest_command_and_holds_it_when_none_arrives() {
     assert_eq!(s.run(ClockMode::Realtime), Exit::Stopped);
     let sent = &s.ports.telemetry;
     assert_eq!(sent.len(), 3);
-    for k in 0..3 {
-        assert_eq!(sent[k].commands, vec![[2.0, 0.0, 0.0], [0.0, -1.0, 0.0]]);
+    for t in sent {
+        assert_eq!(t.commands, vec![[2.0, 0.0, 0.0], [0.0, -1.0, 0.0]]);
     }
     assert_eq!(sent[2].positions[0], [2.0 * DT * 2.0, 0.0, 2.0]);
     // Each tick waited out its period on the clock.
