@@ -1,40 +1,30 @@
 //! One quadrotor's companion computer. It decides only from its own sensor
 //! topics and its neighbours' beacons.
 //!
-//! Control laws (pure, unit-tested):
-//! * [`los`]: the LOS guidance law, eq. 3.3-3.14;
-//! * [`avoidance`]: priority avoidance, eq. 3.15-3.16;
-//! * [`attribute`]: attribute numbers and their re-assignment;
-//! * [`formation`]: named formations and their slots;
-//! * [`chokepoint`]: LiDAR returns that nothing known explains;
-//! * [`ghosts`]: the bodies of neighbours just lost, which may still be there.
+//! One folder per swarm method, each holding its laws (pure, unit-tested)
+//! and its per-step decisions:
+//! * [`los`]: LOS leader-follower (thesis ch. 3-4), decided by
+//!   [`los::LeaderFollower`];
+//! * [`containment`]: formation-containment with scaling (thesis ch. 5-6),
+//!   decided by [`containment::method::Containment`].
 //!
-//! Methods and glue:
+//! Shared by both:
 //! * [`method`]: what a swarm method answers each step;
-//! * [`leader_follower`]: the LOS method's decisions;
+//! * [`perception`]: chokepoint evidence and the ghosts of lost neighbours;
 //! * [`neighbours`]: the latest beacon of each neighbour, and who is lost;
-//! * [`relay`]: the leader's state passed on hop by hop;
 //! * [`pilot`]: the step protocol (lock-step or real time);
 //! * [`link`]: the one messaging seam; [`iox`]: it over iceoryx2.
 
-pub mod attribute;
-pub mod avoidance;
 /// The radio's scheduled channel faults.
 pub mod channel;
-pub mod chokepoint;
-/// Formation-containment control laws, pure (thesis ch. 5-6).
+/// Formation-containment: its laws and its per-step decisions (thesis ch. 5-6).
 pub mod containment;
-/// The containment method's decisions for one agent.
-pub mod containment_method;
-pub mod formation;
-pub mod ghosts;
 pub mod iox;
-pub mod leader_follower;
 pub mod link;
 pub mod los;
 pub mod method;
 pub mod neighbours;
+pub mod perception;
 pub mod pilot;
 /// Latency histograms of the agent's hops (`up --profile`).
 pub mod profile;
-pub mod relay;

@@ -4,9 +4,9 @@
 use std::path::PathBuf;
 use std::time::Duration;
 
-use agent::containment_method::{Containment, VirtualRule};
+use agent::containment::method::{Containment, VirtualRule};
 use agent::iox::IoxLink;
-use agent::leader_follower::LeaderFollower;
+use agent::los::LeaderFollower;
 use agent::method::Method;
 use agent::neighbours::Neighbours;
 use agent::pilot::{Outcome, Pilot};

@@ -51,7 +51,7 @@ use thiserror::Error;
 use toml::Spanned;
 
 use crate::scenario::{Finding, Method, Role as VehicleRole, Scenario};
-use attribute::{Attribute, Role, Roster};
+use attribute::{Attribute, Post, Roster};
 use polygon::{Polygon, PolygonError, Slot};
 use topology::{Edge, EdgeProblem, Topology, TopologyError};
 
@@ -210,10 +210,10 @@ impl AttrRef {
         };
         let a = Attribute::new(number).ok_or("attribute numbers start at 1")?;
         let role = roster
-            .role(a)
+            .post(a)
             .ok_or_else(|| format!("{number} is not an attribute of this swarm"))?;
         match (letter, role) {
-            (Some('F'), Role::Follower) | (Some('L'), Role::Leader(_)) | (None, _) => Ok(a),
+            (Some('F'), Post::Follower) | (Some('L'), Post::Leader(_)) | (None, _) => Ok(a),
             _ => Err(format!(
                 "{self} names {}, not what its letter says",
                 roster.label(a)
@@ -353,8 +353,8 @@ fn slot(roster: Roster, k: usize, v: &VertexSpec) -> Result<Slot, SpecError> {
         problem: p,
     };
     let a = v.leader.resolve(roster).map_err(problem)?;
-    match roster.role(a) {
-        Some(Role::Leader(leader)) => Ok(Slot {
+    match roster.post(a) {
+        Some(Post::Leader(leader)) => Ok(Slot {
             leader,
             at: Vector2::new(v.x, v.y),
         }),

@@ -31,12 +31,12 @@ use super::polygon::Polygon;
 /// A convex polygon as half-planes `n · (p − a) ≥ 0` (n the inward unit
 /// normal of the edge starting at vertex a), vertices counter-clockwise.
 #[derive(Clone, Debug)]
-pub struct Shape {
+pub struct HalfPlanes {
     vertices: Vec<Vector2<f64>>,
     normals: Vec<Vector2<f64>>,
 }
 
-impl Shape {
+impl HalfPlanes {
     pub fn new(polygon: &Polygon) -> Self {
         let vertices: Vec<Vector2<f64>> = polygon.slots().iter().map(|s| s.at).collect();
         let n = vertices.len();
@@ -136,7 +136,7 @@ pub fn rest_points(
     layout: Layout,
     polygon_unchanged: bool,
 ) -> Vec<Vector2<f64>> {
-    let shape = Shape::new(polygon);
+    let shape = HalfPlanes::new(polygon);
     let keep_margin = (layout.spacing_m / 2.0).min(shape.margin(&shape.centroid()) / 2.0);
     let keep = polygon_unchanged
         && followers
@@ -153,7 +153,7 @@ pub fn rest_points(
 /// to half a row spacing) to where the nearest leader is farthest at the
 /// narrowest width: a triangle's apex is a worse neighbour than its wide
 /// front edge.
-fn rows(shape: &Shape, followers: &[Follower], layout: Layout) -> Vec<Vector2<f64>> {
+fn rows(shape: &HalfPlanes, followers: &[Follower], layout: Layout) -> Vec<Vector2<f64>> {
     if followers.is_empty() {
         return Vec::new();
     }
@@ -178,7 +178,7 @@ fn rows(shape: &Shape, followers: &[Follower], layout: Layout) -> Vec<Vector2<f6
 
 /// The rows [`rows`] lays followers out in, before the block shift.
 struct Rows<'a> {
-    shape: &'a Shape,
+    shape: &'a HalfPlanes,
     followers: &'a [Follower],
     /// Followers front to rear by their old rest points.
     order: Vec<usize>,
@@ -188,7 +188,7 @@ struct Rows<'a> {
 }
 
 impl<'a> Rows<'a> {
-    fn new(shape: &'a Shape, followers: &'a [Follower], layout: Layout) -> Self {
+    fn new(shape: &'a HalfPlanes, followers: &'a [Follower], layout: Layout) -> Self {
         let m = followers.len();
         let (rear, front) = shape.forward_range();
         let depth = front - rear;
@@ -286,7 +286,7 @@ pub fn anchor_edges(
     follower_edges: &[(f64, Vector2<f64>)],
     leader_weight: f64,
 ) -> Vec<f64> {
-    let shape = Shape::new(polygon);
+    let shape = HalfPlanes::new(polygon);
     // Σ_f a_kf (p_k − p_f) + β (p_k − t) = 0  ⇒  t = p_k + pull / β.
     let pull: Vector2<f64> = follower_edges.iter().map(|(w, p)| *w * (rest - p)).sum();
     let margin = shape.margin(rest);
@@ -316,7 +316,7 @@ mod tests {
 
     #[test]
     fn sections_and_margins_of_the_thesis_rectangle() {
-        let s = Shape::new(&Polygon::thesis());
+        let s = HalfPlanes::new(&Polygon::thesis());
         assert_eq!(s.forward_range(), (-2.8, -0.8));
         let (lo, hi) = s.section(-1.5).unwrap();
         assert!((lo + 1.5).abs() < 1e-12 && (hi - 1.5).abs() < 1e-12);
@@ -328,7 +328,7 @@ mod tests {
     #[test]
     fn mean_value_coordinates_reproduce_the_point() {
         for polygon in [Polygon::thesis(), Polygon::regular(6, 1.5, 0.8).unwrap()] {
-            let s = Shape::new(&polygon);
+            let s = HalfPlanes::new(&polygon);
             let p = s.centroid() + v(0.3, -0.2);
             let l = s.mean_value(&p);
             assert!(l.iter().all(|x| *x > 0.0));
@@ -355,7 +355,7 @@ mod tests {
             assert!((pair[0] - pair[1] - 0.4).abs() < 1e-9, "{xs:?}");
         }
         assert!(xs[0] > -1.2 && xs[0] < -0.8 - 0.2, "{xs:?}");
-        let s = Shape::new(&tri);
+        let s = HalfPlanes::new(&tri);
         assert!(p.iter().all(|p| s.margin(p) > 0.1), "{p:?}");
     }
 
@@ -373,7 +373,7 @@ mod tests {
             old_rest: v(-1.4, -1.5),
         }];
         let p = rest_points(&rect, &on_edge, LAYOUT, true);
-        assert!(Shape::new(&rect).margin(&p[0]) > 0.5, "{p:?}");
+        assert!(HalfPlanes::new(&rect).margin(&p[0]) > 0.5, "{p:?}");
     }
 
     #[test]
@@ -383,7 +383,7 @@ mod tests {
         // A heavy pull towards a follower far to the left.
         let others = [(0.5, v(-1.2, 1.2))];
         let w = anchor_edges(&rect, &rest, &others, 0.3);
-        let s = Shape::new(&rect);
+        let s = HalfPlanes::new(&rect);
         let beta: f64 = w.iter().sum();
         assert!(beta > 0.3 && w.iter().all(|x| *x > 0.0), "{w:?}");
         // Equilibrium: Σ a (p − p_j) = 0 over leaders and the follower.

@@ -5,7 +5,7 @@ use nalgebra::{Vector2, Vector3};
 use thiserror::Error;
 
 use super::attribute::{Attribute, LeaderIndex, Roster};
-use super::law::{LawError, Neighbours};
+use super::law::{KinematicsTable, LawError};
 use super::polygon::{Constraints, Heading, Polygon, ScaleVector};
 use super::topology::Topology;
 use shared::hull::ConvexHull;
@@ -108,7 +108,7 @@ impl FormationStatus {
 pub fn formation_status(
     topology: &Topology,
     constraints: &Constraints<'_>,
-    nbrs: &(impl Neighbours + ?Sized),
+    nbrs: &(impl KinematicsTable + ?Sized),
 ) -> Result<FormationStatus, LawError> {
     let r = topology.roster();
     let pos = |a: Attribute| {
@@ -148,7 +148,7 @@ pub fn formation_status(
 pub fn formation_complete(
     topology: &Topology,
     constraints: &Constraints<'_>,
-    nbrs: &(impl Neighbours + ?Sized),
+    nbrs: &(impl KinematicsTable + ?Sized),
 ) -> Result<bool, LawError> {
     formation_status(topology, constraints, nbrs).map(|s| s.is_complete())
 }

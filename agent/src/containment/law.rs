@@ -15,7 +15,7 @@ use std::collections::BTreeMap;
 use nalgebra::Vector3;
 use thiserror::Error;
 
-use super::attribute::{Attribute, Role};
+use super::attribute::{Attribute, Post};
 use super::polygon::{Constraints, ScaleVector};
 use super::topology::Topology;
 
@@ -30,24 +30,24 @@ pub struct Kinematics {
 }
 
 /// Where an agent looks up its neighbours' latest kinematics.
-pub trait Neighbours {
+pub trait KinematicsTable {
     fn kinematics(&self, a: Attribute) -> Option<Kinematics>;
 }
 
 /// A table indexed by attribute: entry 0 is attribute 1, V last.
-impl Neighbours for [Kinematics] {
+impl KinematicsTable for [Kinematics] {
     fn kinematics(&self, a: Attribute) -> Option<Kinematics> {
         self.get(a.index()).copied()
     }
 }
 
-impl Neighbours for Vec<Kinematics> {
+impl KinematicsTable for Vec<Kinematics> {
     fn kinematics(&self, a: Attribute) -> Option<Kinematics> {
         self.as_slice().kinematics(a)
     }
 }
 
-impl Neighbours for BTreeMap<Attribute, Kinematics> {
+impl KinematicsTable for BTreeMap<Attribute, Kinematics> {
     fn kinematics(&self, a: Attribute) -> Option<Kinematics> {
         self.get(&a).copied()
     }
@@ -87,11 +87,11 @@ pub fn leader_command(
     constraints: &Constraints<'_>,
     s: &ScaleVector,
     leader: Attribute,
-    nbrs: &(impl Neighbours + ?Sized),
+    nbrs: &(impl KinematicsTable + ?Sized),
     gains: &Gains,
 ) -> Result<Vector3<f64>, LawError> {
     let r = topology.roster();
-    if !matches!(r.role(leader), Some(Role::Leader(_))) {
+    if !matches!(r.post(leader), Some(Post::Leader(_))) {
         return Err(LawError::WrongRole {
             agent: r.label(leader),
             expected: "leader",
@@ -106,11 +106,11 @@ pub fn leader_command(
 pub fn follower_command(
     topology: &Topology,
     follower: Attribute,
-    nbrs: &(impl Neighbours + ?Sized),
+    nbrs: &(impl KinematicsTable + ?Sized),
     gains: &Gains,
 ) -> Result<Vector3<f64>, LawError> {
     let r = topology.roster();
-    if r.role(follower) != Some(Role::Follower) {
+    if r.post(follower) != Some(Post::Follower) {
         return Err(LawError::WrongRole {
             agent: r.label(follower),
             expected: "follower",
@@ -123,7 +123,7 @@ pub fn follower_command(
 fn consensus(
     topology: &Topology,
     i: Attribute,
-    nbrs: &(impl Neighbours + ?Sized),
+    nbrs: &(impl KinematicsTable + ?Sized),
     gains: &Gains,
     d: impl Fn(Attribute) -> Vector3<f64>,
 ) -> Result<Vector3<f64>, LawError> {
@@ -143,7 +143,7 @@ fn lookup(
     topology: &Topology,
     agent: Attribute,
     j: Attribute,
-    nbrs: &(impl Neighbours + ?Sized),
+    nbrs: &(impl KinematicsTable + ?Sized),
 ) -> Result<Kinematics, LawError> {
     nbrs.kinematics(j).ok_or_else(|| {
         let r = topology.roster();

@@ -34,7 +34,7 @@ use thiserror::Error;
 use nalgebra::Vector2;
 
 use super::anchor::{Follower, Layout, anchor_edges, rest_points};
-use super::attribute::{Attribute, LeaderIndex, Role, Roster};
+use super::attribute::{Attribute, LeaderIndex, Post, Roster};
 use super::formation::{Formation, FormationError};
 use super::polygon::{Polygon, PolygonError, ScaleVector, Slot};
 use super::scaling::narrowest_lateral;
@@ -254,7 +254,7 @@ impl<'f> Plan<'f> {
         let into_leaders = self
             .lost
             .iter()
-            .filter(|e| matches!(r.role(e.to), Some(Role::Leader(_))));
+            .filter(|e| matches!(r.post(e.to), Some(Post::Leader(_))));
         let gone: Vec<Edge> = into_leaders.copied().collect();
         for gone in gone {
             let leaders = r
@@ -314,7 +314,7 @@ impl<'f> Plan<'f> {
 
     fn cut_error(&self, agent: Attribute) -> LossError {
         let r = self.roster();
-        let source_kind = if r.role(agent) == Some(Role::Follower) {
+        let source_kind = if r.post(agent) == Some(Post::Follower) {
             Source::AnyLeader
         } else {
             Source::Virtual
@@ -365,7 +365,7 @@ impl<'f> Plan<'f> {
     fn sources_for(&self, agent: Attribute) -> Vec<Attribute> {
         let r = self.roster();
         let leaders = r.leader_attributes().filter(|l| self.kept[l.index()]);
-        if r.role(agent) == Some(Role::Follower) {
+        if r.post(agent) == Some(Post::Follower) {
             return leaders.collect();
         }
         let from_v = reachable(r, &self.edges, std::iter::once(r.virtual_leader()));
@@ -399,7 +399,7 @@ impl<'f> Plan<'f> {
         let into_leaders = self
             .edges
             .iter()
-            .filter(|e| r.role(e.to) != Some(Role::Follower));
+            .filter(|e| r.post(e.to) != Some(Post::Follower));
         edges.extend(into_leaders.map(renumber));
         let topology = Topology::new(m, l, edges)?;
         let mut new_of_old = vec![None; r.vehicles() + 1];
@@ -412,7 +412,7 @@ impl<'f> Plan<'f> {
         let reattached = self
             .added
             .iter()
-            .filter(|e| r.role(e.to) != Some(Role::Follower));
+            .filter(|e| r.post(e.to) != Some(Post::Follower));
         let formation = Formation::new(topology, polygon)?;
         let new_r = formation.roster();
         let moved = r
@@ -460,7 +460,7 @@ impl<'f> Plan<'f> {
             let from_followers: Vec<Edge> = self
                 .edges
                 .iter()
-                .filter(|e| e.to == *f && r.role(e.from) == Some(Role::Follower))
+                .filter(|e| e.to == *f && r.post(e.from) == Some(Post::Follower))
                 .map(|e| Edge {
                     to,
                     from: new_role[e.from.index()].expect("kept edge"),
@@ -518,7 +518,7 @@ impl<'f> Plan<'f> {
         let leader_weight = old
             .neighbours(f)
             .iter()
-            .filter(|(j, _)| matches!(r.role(*j), Some(Role::Leader(_))))
+            .filter(|(j, _)| matches!(r.post(*j), Some(Post::Leader(_))))
             .map(|(_, w)| w)
             .sum::<f64>();
         if leader_weight > 0.0 {
@@ -753,7 +753,7 @@ mod tests {
         let from: Vec<u16> = t.neighbours(attr(1)).iter().map(|(j, _)| j.get()).collect();
         assert_eq!(from, vec![2, 3, 4]);
         let rest = s.formation.rest_positions(&ScaleVector::ONE)[0];
-        let shape = crate::containment::anchor::Shape::new(s.formation.polygon());
+        let shape = crate::containment::anchor::HalfPlanes::new(s.formation.polygon());
         assert!(shape.margin(&rest) > 0.2, "{rest}");
     }
 

@@ -1,12 +1,16 @@
-//! Formation-containment with scaling (thesis ch. 5-6, listing B; SPEC §4,
-//! §5, §7). Pure: no I/O, no clocks; every agent calls these with what its
-//! neighbours broadcast and gets the same answers as every other agent.
+//! Formation-containment with scaling (thesis ch. 5-6, listing B;
+//! docs/algorithms.md): the laws, and [`method`], the method's per-step
+//! decisions for one agent. The laws are pure: no I/O, no clocks; every
+//! agent calls them with what its neighbours broadcast and gets the same
+//! answers as every other agent.
 //!
-//! * [`attribute`]: attribute numbers and roles (F 1..M, L M+1..M+L, V).
+//! * [`method`]: the containment method as one agent runs it
+//!   ([`method::Containment`]), its observe and decide halves.
+//! * [`attribute`]: attribute numbers and their posts (F 1..M, L M+1..M+L, V).
 //! * [`topology`]: the validated interaction graph (fig. 5.3).
 //! * [`polygon`]: leader polygon, heading, scaling vector, δ_ij (B.4).
 //! * [`law`]: leader and follower commands (eq. 5.1-5.10).
-//! * [`hull`], [`formation`]: convex hull and the formation-complete test (B.3).
+//! * [`formation`]: the formation-complete test (B.3), on [`ConvexHull`].
 //! * [`virtual_leader`]: V's motion towards the goal.
 //! * [`scaling`]: chokepoint detection (B.5), the shrink state machine, gap
 //!   measurement, the B.7 gain table.
@@ -28,6 +32,7 @@ pub mod crossing;
 pub mod formation;
 pub mod law;
 pub mod loss;
+pub mod method;
 pub mod polygon;
 pub mod reassign;
 pub mod scaling;
@@ -38,11 +43,11 @@ pub mod virtual_leader;
 #[cfg(test)]
 pub(crate) mod sim;
 
-pub use attribute::{Attribute, LeaderIndex, Role, Roster};
+pub use attribute::{Attribute, LeaderIndex, Post, Roster};
 pub use formation::{
     CONSTRAINT_TOLERANCE_M, Formation, FormationStatus, formation_complete, formation_status,
 };
-pub use law::{Gains, Kinematics, Neighbours, THESIS_DT_S, follower_command, leader_command};
+pub use law::{Gains, Kinematics, KinematicsTable, THESIS_DT_S, follower_command, leader_command};
 pub use loss::{
     DEFAULT_SPACING_M, LossError, Reattach, Survivors, shrink_to_survivors,
     shrink_to_survivors_with,

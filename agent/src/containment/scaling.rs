@@ -15,7 +15,7 @@ use nalgebra::Vector2;
 
 use super::attribute::{Attribute, LeaderIndex};
 use super::formation::Formation;
-use super::law::Neighbours;
+use super::law::KinematicsTable;
 use super::polygon::{Constraints, Heading, ScaleVector};
 
 /// Returns this close to a front leader's half-line block it (listing B.5).
@@ -377,7 +377,7 @@ pub fn thesis_spacing_gain(excess_m: f64) -> f64 {
 pub fn spacing_vector(
     gain: SpacingGain,
     c: &Constraints<'_>,
-    nbrs: &(impl Neighbours + ?Sized),
+    nbrs: &(impl KinematicsTable + ?Sized),
 ) -> ScaleVector {
     if gain == SpacingGain::Off {
         return ScaleVector::ONE;
@@ -401,7 +401,7 @@ pub fn spacing_vector(
 /// `|p_i − p_j| − |δ_ij|` per local component (listing B.1 `preDistance`).
 fn excess(
     c: &Constraints<'_>,
-    nbrs: &(impl Neighbours + ?Sized),
+    nbrs: &(impl KinematicsTable + ?Sized),
     i: Attribute,
     j: Attribute,
 ) -> Option<Vector2<f64>> {

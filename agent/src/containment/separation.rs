@@ -36,7 +36,7 @@ use std::collections::BTreeMap;
 
 use nalgebra::{Matrix2, Matrix3, Vector2, Vector3};
 
-use super::attribute::{Attribute, Role, Roster};
+use super::attribute::{Attribute, Post, Roster};
 use super::crossing::{held, view};
 use super::formation::{CONSTRAINT_TOLERANCE_M, Formation};
 use super::law::{Gains, Kinematics, follower_command, leader_command};
@@ -123,8 +123,8 @@ pub fn commands(
                 return (a, v);
             }
             let seen = view(table, crossing, a, constraints);
-            let u = match r.role(a) {
-                Some(Role::Follower) => follower_command(t, a, &*seen, gains),
+            let u = match r.post(a) {
+                Some(Post::Follower) => follower_command(t, a, &*seen, gains),
                 _ => {
                     let s = spacing_vector(spacing_gain, constraints, &*seen);
                     leader_command(t, constraints, &s, a, &*seen, gains)

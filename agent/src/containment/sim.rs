@@ -5,7 +5,7 @@
 use nalgebra::{Vector2, Vector3};
 use shared::scenario::ObstacleSpec;
 
-use super::attribute::{Attribute, Role};
+use super::attribute::{Attribute, Post};
 use super::formation::{Formation, formation_status};
 use super::law::{Gains, Kinematics, THESIS_DT_S, follower_command, leader_command};
 use super::polygon::Heading;
@@ -271,8 +271,8 @@ impl Sim {
         let s = spacing_vector(self.gain, &c, &self.kin);
         let gains = Gains::default();
         r.vehicle_attributes()
-            .map(|a| match r.role(a) {
-                Some(Role::Follower) => follower_command(f.topology(), a, &self.kin, &gains),
+            .map(|a| match r.post(a) {
+                Some(Post::Follower) => follower_command(f.topology(), a, &self.kin, &gains),
                 _ => leader_command(f.topology(), &c, &s, a, &self.kin, &gains),
             })
             .collect::<Result<_, _>>()

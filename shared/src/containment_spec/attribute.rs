@@ -1,4 +1,4 @@
-//! Attribute numbers and roles (thesis §5.1, listing B.1 `Q.Att`).
+//! Attribute numbers and the posts they stand for (thesis §5.1, listing B.1 `Q.Att`).
 //!
 //! Followers are `1..=M`, leaders `M+1..=M+L`, the virtual leader V is
 //! `M+L+1`. Control laws, the topology and the polygon are all tied to
@@ -58,9 +58,10 @@ impl fmt::Display for Attribute {
     }
 }
 
-/// What an attribute number stands for, given the roster.
+/// What an attribute number stands for, given the roster: its post in the
+/// formation (a vehicle's flying role is [`crate::scenario::Role`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Role {
+pub enum Post {
     /// No sensor; converges into the leaders' hull (eq. 5.8-5.10).
     Follower,
     /// LiDAR; keeps its polygon vertex (eq. 5.1-5.7).
@@ -94,7 +95,7 @@ pub enum RosterError {
     TooMany { followers: u16, leaders: u16 },
 }
 
-/// How many followers and leaders there are; maps attributes to roles.
+/// How many followers and leaders there are; maps attributes to their posts.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(try_from = "RosterCounts", into = "RosterCounts")]
 pub struct Roster {
@@ -164,14 +165,14 @@ impl Roster {
         Attribute(self.followers + 1 + index.0)
     }
 
-    pub fn role(self, a: Attribute) -> Option<Role> {
+    pub fn post(self, a: Attribute) -> Option<Post> {
         let n = a.get();
         if n <= self.followers {
-            Some(Role::Follower)
+            Some(Post::Follower)
         } else if n <= self.followers + self.leaders {
-            Some(Role::Leader(LeaderIndex(n - self.followers - 1)))
+            Some(Post::Leader(LeaderIndex(n - self.followers - 1)))
         } else if a == self.virtual_leader() {
-            Some(Role::Virtual)
+            Some(Post::Virtual)
         } else {
             None
         }
@@ -192,10 +193,10 @@ impl Roster {
 
     /// "F3", "L5", "V", or "#12" for a number outside the roster.
     pub fn label(self, a: Attribute) -> String {
-        match self.role(a) {
-            Some(Role::Follower) => format!("F{}", a.get()),
-            Some(Role::Leader(_)) => format!("L{}", a.get()),
-            Some(Role::Virtual) => "V".to_owned(),
+        match self.post(a) {
+            Some(Post::Follower) => format!("F{}", a.get()),
+            Some(Post::Leader(_)) => format!("L{}", a.get()),
+            Some(Post::Virtual) => "V".to_owned(),
             None => a.to_string(),
         }
     }
@@ -212,11 +213,11 @@ mod tests {
     #[test]
     fn thesis_roles() {
         let r = Roster::THESIS;
-        assert_eq!(r.role(a(4)), Some(Role::Follower));
-        assert_eq!(r.role(a(5)), Some(Role::Leader(LeaderIndex::FRONT_RIGHT)));
-        assert_eq!(r.role(a(8)), Some(Role::Leader(LeaderIndex(3))));
-        assert_eq!(r.role(a(9)), Some(Role::Virtual));
-        assert_eq!(r.role(a(10)), None);
+        assert_eq!(r.post(a(4)), Some(Post::Follower));
+        assert_eq!(r.post(a(5)), Some(Post::Leader(LeaderIndex::FRONT_RIGHT)));
+        assert_eq!(r.post(a(8)), Some(Post::Leader(LeaderIndex(3))));
+        assert_eq!(r.post(a(9)), Some(Post::Virtual));
+        assert_eq!(r.post(a(10)), None);
         assert_eq!(r.label(a(6)), "L6");
         assert_eq!(r.label(a(12)), "#12");
         assert_eq!(Attribute::new(0), None);

@@ -11,7 +11,7 @@
 use nalgebra::Vector2;
 use thiserror::Error;
 
-use super::attribute::{Attribute, LeaderIndex, Role, Roster};
+use super::attribute::{Attribute, LeaderIndex, Post, Roster};
 
 /// One polygon vertex: which leader sits there, at what local position.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -176,10 +176,10 @@ impl Polygon {
     /// Local position of an attribute with a vertex: V at the origin, a
     /// leader at its vertex, a follower (or unknown number) none.
     pub fn local(&self, roster: Roster, a: Attribute) -> Option<Vector2<f64>> {
-        match roster.role(a)? {
-            Role::Virtual => Some(Vector2::zeros()),
-            Role::Leader(li) => self.vertex(li),
-            Role::Follower => None,
+        match roster.post(a)? {
+            Post::Virtual => Some(Vector2::zeros()),
+            Post::Leader(li) => self.vertex(li),
+            Post::Follower => None,
         }
     }
 }

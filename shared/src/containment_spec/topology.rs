@@ -8,7 +8,7 @@ use std::collections::VecDeque;
 use nalgebra::DMatrix;
 use thiserror::Error;
 
-use super::attribute::{Attribute, Role, Roster, RosterError};
+use super::attribute::{Attribute, Post, Roster, RosterError};
 
 /// One directed edge: `to` listens to `from` with weight `a_{to,from}`.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -191,9 +191,9 @@ impl Topology {
         for e in self.edges.iter().filter(|e| e.to.index() < m) {
             let k = e.to.index();
             lhs[(k, k)] += e.weight;
-            match r.role(e.from) {
-                Some(Role::Follower) => lhs[(k, e.from.index())] -= e.weight,
-                Some(Role::Leader(li)) => rhs[(k, li.get())] += e.weight,
+            match r.post(e.from) {
+                Some(Post::Follower) => lhs[(k, e.from.index())] -= e.weight,
+                Some(Post::Leader(li)) => rhs[(k, li.get())] += e.weight,
                 _ => {}
             }
         }
@@ -237,7 +237,7 @@ fn check_edge(r: Roster, earlier: &[Edge], k: usize, e: &Edge) -> Result<(), Top
 
 fn edge_problem(r: Roster, earlier: &[Edge], e: &Edge) -> Result<(), EdgeProblem> {
     let max = r.virtual_leader().get();
-    if let Some(a) = [e.to, e.from].into_iter().find(|a| r.role(*a).is_none()) {
+    if let Some(a) = [e.to, e.from].into_iter().find(|a| r.post(*a).is_none()) {
         return Err(EdgeProblem::OutOfRange {
             number: a.get(),
             max,
@@ -261,16 +261,16 @@ fn edge_problem(r: Roster, earlier: &[Edge], e: &Edge) -> Result<(), EdgeProblem
 
 /// Leaders hear V or leaders, followers hear leaders or followers, V no one.
 fn check_roles(r: Roster, e: &Edge) -> Result<(), EdgeProblem> {
-    match (r.role(e.to), r.role(e.from)) {
-        (Some(Role::Virtual), _) => Err(EdgeProblem::IntoVirtual),
-        (Some(Role::Leader(_)), Some(Role::Follower)) => Err(EdgeProblem::LeaderFromFollower),
-        (Some(Role::Leader(li)), Some(Role::Virtual)) if li.get() >= 2 => {
+    match (r.post(e.to), r.post(e.from)) {
+        (Some(Post::Virtual), _) => Err(EdgeProblem::IntoVirtual),
+        (Some(Post::Leader(_)), Some(Post::Follower)) => Err(EdgeProblem::LeaderFromFollower),
+        (Some(Post::Leader(li)), Some(Post::Virtual)) if li.get() >= 2 => {
             let front: Vec<String> = r.leader_attributes().take(2).map(|a| r.label(a)).collect();
             Err(EdgeProblem::VirtualToRear {
                 front: front.join(", "),
             })
         }
-        (Some(Role::Follower), Some(Role::Virtual)) => Err(EdgeProblem::FollowerFromVirtual),
+        (Some(Post::Follower), Some(Post::Virtual)) => Err(EdgeProblem::FollowerFromVirtual),
         _ => Ok(()),
     }
 }

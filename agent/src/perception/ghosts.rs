@@ -22,7 +22,7 @@ pub const LINGER_S: f64 = 1.0;
 
 /// Where a neighbour was last heard: position, velocity, step.
 #[derive(Debug, Clone, Copy, PartialEq)]
-struct Sighting {
+struct LastHeard {
     position: Vector3<f64>,
     velocity: Vector3<f64>,
     step: u64,
@@ -31,9 +31,9 @@ struct Sighting {
 /// The neighbours heard last step, and the ghosts of those lost since.
 #[derive(Debug, Clone)]
 pub struct Ghosts {
-    heard: BTreeMap<u32, Sighting>,
+    heard: BTreeMap<u32, LastHeard>,
     /// Lost neighbour -> its last sighting and the step it was noticed lost.
-    lost: BTreeMap<u32, (Sighting, u64)>,
+    lost: BTreeMap<u32, (LastHeard, u64)>,
     linger_steps: u64,
     dt: f64,
 }
@@ -57,10 +57,10 @@ impl Ghosts {
     /// Takes in the living neighbours at `step`: whoever was heard before
     /// and is gone now becomes a ghost; ghosts older than [`LINGER_S`] fade.
     pub fn update(&mut self, step: u64, n: &Neighbours) {
-        let now: BTreeMap<u32, Sighting> = n
+        let now: BTreeMap<u32, LastHeard> = n
             .alive()
             .map(|b| {
-                let s = Sighting {
+                let s = LastHeard {
                     position: v3(b.position),
                     velocity: v3(b.velocity),
                     step: b.stamp.step,

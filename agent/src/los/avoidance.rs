@@ -4,19 +4,19 @@
 
 use nalgebra::Vector3;
 
-use crate::attribute::Attribute;
+use crate::los::attribute::LosAttribute;
 
 /// Another vehicle as its beacon describes it.
 #[derive(Debug, Clone, Copy)]
 pub struct Other {
-    pub attribute: Attribute,
+    pub attribute: LosAttribute,
     pub position: Vector3<f64>,
     pub velocity: Vector3<f64>,
 }
 
 /// Whether `a` has priority over `b`: the leader first, then higher
 /// attribute numbers over lower (SPEC §2.3).
-pub fn outranks(a: Attribute, b: Attribute) -> bool {
+pub fn outranks(a: LosAttribute, b: LosAttribute) -> bool {
     match (a.is_leader(), b.is_leader()) {
         (true, false) => true,
         (false, true) => false,
@@ -33,7 +33,7 @@ fn horizontal(v: &Vector3<f64>) -> Vector3<f64> {
 /// horizontal speed, no vertical motion (eq. 3.15-3.16). With several, we
 /// yield to the highest-ranked. `None`: fly the formation law.
 pub fn yield_velocity(
-    me: Attribute,
+    me: LosAttribute,
     position: &Vector3<f64>,
     others: &[Other],
     radius: f64,
@@ -127,7 +127,7 @@ fn geometry(
 /// With several, we yield to the highest-ranked, as in the thesis. No
 /// vertical motion. `None`: fly the formation law (see [`cap_closing`]).
 pub fn yield_velocity_braking(
-    me: Attribute,
+    me: LosAttribute,
     position: &Vector3<f64>,
     velocity: &Vector3<f64>,
     others: &[Other],
@@ -158,7 +158,7 @@ pub fn yield_velocity_braking(
 /// vehicle sheds in one step and a rigid body does not). Only the component
 /// along each line of centres is reduced; the rest of `v` is kept.
 pub fn cap_closing(
-    me: Attribute,
+    me: LosAttribute,
     position: &Vector3<f64>,
     v: Vector3<f64>,
     others: &[Other],
@@ -183,8 +183,8 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
-    fn attr(n: u32) -> Attribute {
-        Attribute::new(n).unwrap()
+    fn attr(n: u32) -> LosAttribute {
+        LosAttribute::new(n).unwrap()
     }
 
     fn other(n: u32, x: f64, y: f64, vx: f64) -> Other {
@@ -221,7 +221,9 @@ mod tests {
         let p = Vector3::new(0.0, 0.0, 2.0);
         assert!(yield_velocity(attr(4), &p, &[other(2, 0.5, 0.0, 1.0)], 0.8).is_none());
         assert!(yield_velocity(attr(2), &p, &[other(4, 0.0, 0.9, 1.0)], 0.8).is_none());
-        assert!(yield_velocity(Attribute::LEADER, &p, &[other(5, 0.1, 0.0, 1.0)], 0.8).is_none());
+        assert!(
+            yield_velocity(LosAttribute::LEADER, &p, &[other(5, 0.1, 0.0, 1.0)], 0.8).is_none()
+        );
     }
 
     #[test]

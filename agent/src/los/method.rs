@@ -6,15 +6,15 @@ use nalgebra::Vector3;
 use shared::msg::{Beacon, BeaconFlags, Failure, LidarScan};
 use shared::scenario::{LosSpec, Scenario};
 
-use crate::attribute::{Assignment, Attribute, assign_by_distance};
-use crate::avoidance::{Braking, Other, cap_closing, yield_velocity, yield_velocity_braking};
-use crate::chokepoint::{Mount, corridor_width, unexplained};
-use crate::formation::{FormationId, Formations};
-use crate::ghosts::Ghosts;
-use crate::los::{Gains, follower_velocity, slot_offset, tracking_vector};
+use crate::los::attribute::{Assignment, LosAttribute, assign_by_distance};
+use crate::los::avoidance::{Braking, Other, cap_closing, yield_velocity, yield_velocity_braking};
+use crate::los::formation::{FormationId, Formations};
+use crate::los::law::{LosGains, follower_velocity, slot_offset, tracking_vector};
+use crate::los::relay::{Sighting, freshest};
 use crate::method::{Method, Own};
 use crate::neighbours::Neighbours;
-use crate::relay::{Sighting, freshest};
+use crate::perception::chokepoint::{Mount, corridor_width, unexplained};
+use crate::perception::ghosts::Ghosts;
 
 /// Scans in a row that must find the corridor too narrow before the leader
 /// stops the swarm: one scan can be fooled (a body leaving the scene, noise).
@@ -22,7 +22,7 @@ pub const NARROW_SCANS: u32 = 3;
 
 pub struct LeaderFollower {
     spec: LosSpec,
-    gains: Gains,
+    gains: LosGains,
     /// How this vehicle stops; `None`: the thesis's instant point (exactly
     /// eq. 3.15-3.16).
     braking: Option<Braking>,
@@ -79,7 +79,7 @@ impl LeaderFollower {
             .and_then(|n| formations.id_of(n));
         Self {
             spec: s.los.clone(),
-            gains: Gains::from(&s.los),
+            gains: LosGains::from(&s.los),
             braking: s.los.braking(s.dynamics).map(|(accel, lag)| Braking {
                 accel,
                 lag,
@@ -111,7 +111,7 @@ impl LeaderFollower {
                 Assignment::fixed(
                     (0u32..)
                         .zip(a)
-                        .filter_map(|(id, a)| Some((id, Attribute::new(a)?))),
+                        .filter_map(|(id, a)| Some((id, LosAttribute::new(a)?))),
                 )
             }),
             sighting: None,
@@ -240,7 +240,7 @@ impl LeaderFollower {
     fn follower_command(
         &mut self,
         own: &Own,
-        me: Attribute,
+        me: LosAttribute,
         leader: (Vector3<f64>, Vector3<f64>),
         goal: &Vector3<f64>,
     ) -> Vector3<f64> {
@@ -270,7 +270,7 @@ impl LeaderFollower {
         let gains = match &self.braking {
             None => self.gains,
             // Look-ahead ≥ twice, k_s ≥ once the distance flown in the
-            // response time (see `Gains::for_response_time`).
+            // response time (see `LosGains::for_response_time`).
             Some(b) => self.gains.for_response_time(v_l.norm(), b.lag, 2.0, 1.0),
         };
         follower_velocity(&l, &v_l, &heading, &gains)
@@ -296,7 +296,13 @@ impl LeaderFollower {
         self.failed = Some((f, why));
     }
 
-    fn avoid(&mut self, own: &Own, me: Attribute, n: &Neighbours, v: Vector3<f64>) -> Vector3<f64> {
+    fn avoid(
+        &mut self,
+        own: &Own,
+        me: LosAttribute,
+        n: &Neighbours,
+        v: Vector3<f64>,
+    ) -> Vector3<f64> {
         self.avoiding = false;
         if !self.spec.avoidance {
             return v;
@@ -368,7 +374,7 @@ impl Method for LeaderFollower {
         .filter(|(on, _)| *on)
         .fold(BeaconFlags::empty(), |acc, (_, bit)| acc | *bit);
         let mut beacon = Beacon {
-            attribute: self.assignment.of(own.id).map_or(0, Attribute::get),
+            attribute: self.assignment.of(own.id).map_or(0, LosAttribute::get),
             formation: self.formation.0,
             goal_index: self.goal_index as u32,
             flags,

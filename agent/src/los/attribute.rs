@@ -6,12 +6,12 @@ use std::num::NonZeroU32;
 use nalgebra::Vector3;
 
 /// A vehicle's attribute number: 1 is the leader, 2..N the followers (LOS).
-/// Never 0: an unassigned vehicle has no `Attribute` at all.
+/// Never 0: an unassigned vehicle has no `LosAttribute` at all.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
-pub struct Attribute(NonZeroU32);
+pub struct LosAttribute(NonZeroU32);
 
-impl Attribute {
-    pub const LEADER: Attribute = Attribute(NonZeroU32::MIN);
+impl LosAttribute {
+    pub const LEADER: LosAttribute = LosAttribute(NonZeroU32::MIN);
 
     pub fn new(n: u32) -> Option<Self> {
         NonZeroU32::new(n).map(Self)
@@ -28,20 +28,20 @@ impl Attribute {
 
 /// Who has which attribute: vehicle id -> attribute.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
-pub struct Assignment(BTreeMap<u32, Attribute>);
+pub struct Assignment(BTreeMap<u32, LosAttribute>);
 
 impl Assignment {
-    pub fn of(&self, id: u32) -> Option<Attribute> {
+    pub fn of(&self, id: u32) -> Option<LosAttribute> {
         self.0.get(&id).copied()
     }
 
     /// The vehicle holding `a`.
-    pub fn holder(&self, a: Attribute) -> Option<u32> {
+    pub fn holder(&self, a: LosAttribute) -> Option<u32> {
         self.0.iter().find(|(_, x)| **x == a).map(|(id, _)| *id)
     }
 
     pub fn leader(&self) -> Option<u32> {
-        self.holder(Attribute::LEADER)
+        self.holder(LosAttribute::LEADER)
     }
 
     pub fn len(&self) -> usize {
@@ -52,12 +52,12 @@ impl Assignment {
         self.0.is_empty()
     }
 
-    pub fn iter(&self) -> impl Iterator<Item = (u32, Attribute)> + '_ {
+    pub fn iter(&self) -> impl Iterator<Item = (u32, LosAttribute)> + '_ {
         self.0.iter().map(|(id, a)| (*id, *a))
     }
 
     /// An assignment given before take-off (`[[vehicles]] attribute`).
-    pub fn fixed(attributes: impl IntoIterator<Item = (u32, Attribute)>) -> Self {
+    pub fn fixed(attributes: impl IntoIterator<Item = (u32, LosAttribute)>) -> Self {
         Self(attributes.into_iter().collect())
     }
 
@@ -70,7 +70,7 @@ impl Assignment {
     /// different times (real time), and the result depends only on the old
     /// assignment and who was lost: every agent computes the same one.
     pub fn without(&self, lost: &[u32]) -> Assignment {
-        let mut kept: BTreeMap<u32, Attribute> = self
+        let mut kept: BTreeMap<u32, LosAttribute> = self
             .0
             .iter()
             .filter(|(id, _)| !lost.contains(id))
@@ -79,7 +79,7 @@ impl Assignment {
         let leaderless = !kept.values().any(|a| a.is_leader());
         let heir = kept.iter().max_by_key(|(_, a)| **a).map(|(id, _)| *id);
         if let (true, Some(heir)) = (leaderless, heir) {
-            kept.insert(heir, Attribute::LEADER);
+            kept.insert(heir, LosAttribute::LEADER);
         }
         Assignment(kept)
     }
@@ -116,7 +116,7 @@ pub fn assign_by_distance(positions: &[(u32, Vector3<f64>)], goal: &Vector3<f64>
         .enumerate()
         .map(|(rank, (_, id))| {
             let a = if rank == 0 { 1 } else { n + 1 - rank as u32 };
-            (*id, Attribute::new(a).expect("attributes start at 1"))
+            (*id, LosAttribute::new(a).expect("attributes start at 1"))
         })
         .collect();
     Assignment(map)
@@ -135,10 +135,10 @@ mod tests {
         // Distances to the goal at x = 10: id 0 -> 10, 1 -> 1, 2 -> 5, 3 -> 8.
         let p = [(0, at(0.0)), (1, at(9.0)), (2, at(5.0)), (3, at(2.0))];
         let a = assign_by_distance(&p, &at(10.0));
-        assert_eq!(a.of(1), Attribute::new(1));
-        assert_eq!(a.of(2), Attribute::new(4));
-        assert_eq!(a.of(3), Attribute::new(3));
-        assert_eq!(a.of(0), Attribute::new(2));
+        assert_eq!(a.of(1), LosAttribute::new(1));
+        assert_eq!(a.of(2), LosAttribute::new(4));
+        assert_eq!(a.of(3), LosAttribute::new(3));
+        assert_eq!(a.of(0), LosAttribute::new(2));
         assert_eq!(a.leader(), Some(1));
     }
 
@@ -177,7 +177,7 @@ mod tests {
 
     #[test]
     fn a_lost_follower_leaves_its_slot_empty() {
-        let a = Assignment::fixed((0..5).map(|i| (i, Attribute::new(i + 1).unwrap())));
+        let a = Assignment::fixed((0..5).map(|i| (i, LosAttribute::new(i + 1).unwrap())));
         assert_eq!(
             ranks(&a.without(&[2])),
             vec![(0, 1), (1, 2), (3, 4), (4, 5)]
@@ -192,7 +192,8 @@ mod tests {
     #[test]
     fn a_lost_leader_is_replaced_by_the_highest_follower_and_nobody_else_moves() {
         let a = Assignment::fixed(
-            [(0, 1), (1, 5), (2, 4), (3, 3), (4, 2)].map(|(i, x)| (i, Attribute::new(x).unwrap())),
+            [(0, 1), (1, 5), (2, 4), (3, 3), (4, 2)]
+                .map(|(i, x)| (i, LosAttribute::new(x).unwrap())),
         );
         let b = a.without(&[0]);
         assert_eq!(ranks(&b), vec![(1, 1), (2, 4), (3, 3), (4, 2)]);
@@ -217,7 +218,7 @@ mod tests {
 
     #[test]
     fn attribute_zero_does_not_exist() {
-        assert!(Attribute::new(0).is_none());
-        assert!(Attribute::new(1).unwrap().is_leader());
+        assert!(LosAttribute::new(0).is_none());
+        assert!(LosAttribute::new(1).unwrap().is_leader());
     }
 }

@@ -4,11 +4,11 @@ use std::collections::BTreeMap;
 
 use shared::scenario::Scenario;
 
-use crate::attribute::Attribute;
+use crate::los::attribute::LosAttribute;
 
 /// Where a follower flies, seen from the leader.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Slot {
+pub struct LosSlot {
     /// D, m.
     pub distance: f64,
     /// ψ, rad, about the leader's local z.
@@ -20,20 +20,20 @@ pub struct Slot {
 /// A formation: slots tied to attribute numbers (thesis 4.1), so re-assigning
 /// attributes re-assigns slots.
 #[derive(Debug, Clone)]
-pub struct Formation {
+pub struct LosFormation {
     pub name: String,
-    slots: BTreeMap<Attribute, Slot>,
+    slots: BTreeMap<LosAttribute, LosSlot>,
 }
 
-impl Formation {
-    pub fn slot(&self, a: Attribute) -> Option<Slot> {
+impl LosFormation {
+    pub fn slot(&self, a: LosAttribute) -> Option<LosSlot> {
         self.slots.get(&a).copied()
     }
 }
 
 /// The scenario's formations, by index (the index travels in beacons).
 #[derive(Debug, Clone, Default)]
-pub struct Formations(Vec<Formation>);
+pub struct Formations(Vec<LosFormation>);
 
 /// The index of a formation in [`Formations`].
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -50,15 +50,15 @@ impl Formations {
                         .slots
                         .iter()
                         .filter_map(|s| {
-                            let slot = Slot {
+                            let slot = LosSlot {
                                 distance: s.distance,
                                 yaw: s.yaw_deg.to_radians(),
                                 pitch: s.pitch_deg.to_radians(),
                             };
-                            Attribute::new(s.attribute).map(|a| (a, slot))
+                            LosAttribute::new(s.attribute).map(|a| (a, slot))
                         })
                         .collect();
-                    Formation {
+                    LosFormation {
                         name: f.name.clone(),
                         slots,
                     }
@@ -67,7 +67,7 @@ impl Formations {
         )
     }
 
-    pub fn get(&self, id: FormationId) -> Option<&Formation> {
+    pub fn get(&self, id: FormationId) -> Option<&LosFormation> {
         self.0.get(id.0 as usize)
     }
 
@@ -116,16 +116,16 @@ position = [-2.0, 0.0, 2.0]
         let s = Scenario::parse(TEXT, "t.toml").unwrap();
         let f = Formations::from_scenario(&s);
         let line = f.get(f.id_of("line").unwrap()).unwrap();
-        let two = line.slot(Attribute::new(2).unwrap()).unwrap();
+        let two = line.slot(LosAttribute::new(2).unwrap()).unwrap();
         assert_eq!(two.distance, 1.6);
         assert!((two.yaw - std::f64::consts::PI).abs() < 1e-12);
         let spread = f.get(FormationId(0)).unwrap();
         assert_eq!(
-            spread.slot(Attribute::new(3).unwrap()).unwrap().distance,
+            spread.slot(LosAttribute::new(3).unwrap()).unwrap().distance,
             1.0
         );
-        assert!(spread.slot(Attribute::LEADER).is_none());
-        assert!(spread.slot(Attribute::new(4).unwrap()).is_none());
+        assert!(spread.slot(LosAttribute::LEADER).is_none());
+        assert!(spread.slot(LosAttribute::new(4).unwrap()).is_none());
         assert!(f.get(FormationId(2)).is_none());
     }
 }

@@ -6,11 +6,11 @@ use std::f64::consts::PI;
 use nalgebra::{Matrix3, Vector3};
 use shared::scenario::{LosSpec, SpeedLaw};
 
-use crate::formation::Slot;
+use crate::los::formation::LosSlot;
 
-/// Gains of eq. 3.13-3.14.
+/// LosGains of eq. 3.13-3.14.
 #[derive(Debug, Clone, Copy)]
-pub struct Gains {
+pub struct LosGains {
     pub k0: f64,
     pub k_l: f64,
     /// Length unit eq. 3.13 was tuned in (the listing's cm: 0.01 m).
@@ -19,11 +19,11 @@ pub struct Gains {
     pub k_s: f64,
     pub law: SpeedLaw,
     /// Floor on h of eq. 3.13, m; `-inf`: none (the thesis). See
-    /// [`Gains::for_response_time`].
+    /// [`LosGains::for_response_time`].
     pub h_min: f64,
 }
 
-impl From<&LosSpec> for Gains {
+impl From<&LosSpec> for LosGains {
     fn from(s: &LosSpec) -> Self {
         Self {
             k0: s.k0,
@@ -37,7 +37,7 @@ impl From<&LosSpec> for Gains {
     }
 }
 
-impl Gains {
+impl LosGains {
     /// The gains for a vehicle that answers a command only after `lag`
     /// seconds, following a leader flying at `speed` (beyond the thesis).
     ///
@@ -84,7 +84,7 @@ pub fn leader_axes(v_hat: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
 }
 
 /// `D_vec = D R(x_l, φ) R(z_l, ψ) v̂_l` (eq. 3.4): the slot seen from the leader.
-pub fn slot_offset(slot: &Slot, v_hat: &Vector3<f64>) -> Vector3<f64> {
+pub fn slot_offset(slot: &LosSlot, v_hat: &Vector3<f64>) -> Vector3<f64> {
     let (x_l, z_l) = leader_axes(v_hat);
     slot.distance * rodrigues(&x_l, slot.pitch) * rodrigues(&z_l, slot.yaw) * v_hat
 }
@@ -104,9 +104,9 @@ pub fn follower_velocity(
     l: &Vector3<f64>,
     v_leader: &Vector3<f64>,
     v_hat: &Vector3<f64>,
-    g: &Gains,
+    g: &LosGains,
 ) -> Vector3<f64> {
-    let h = (g.k0 + g.k_l / (1.0 + l.norm() / g.l_u)).max(g.h_min); // eq. 3.13 (floor: see Gains)
+    let h = (g.k0 + g.k_l / (1.0 + l.norm() / g.l_u)).max(g.h_min); // eq. 3.13 (floor: see LosGains)
     let f = l + h * v_hat; // eq. 3.12
     let Some(nu_hat) = f.try_normalize(1e-12) else {
         return Vector3::zeros();
@@ -125,8 +125,8 @@ mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
-    fn gains() -> Gains {
-        Gains::from(&LosSpec::default())
+    fn gains() -> LosGains {
+        LosGains::from(&LosSpec::default())
     }
 
     #[test]
@@ -155,7 +155,7 @@ mod tests {
 
     #[test]
     fn slot_behind_right_of_a_leader_flying_plus_x() {
-        let slot = Slot {
+        let slot = LosSlot {
             distance: 2.0,
             yaw: (-140.0f64).to_radians(),
             pitch: 0.0,
@@ -167,7 +167,7 @@ mod tests {
 
     #[test]
     fn pitch_lifts_the_slot_about_the_local_x_axis() {
-        let slot = Slot {
+        let slot = LosSlot {
             distance: 1.0,
             yaw: PI,
             pitch: PI / 2.0,
@@ -203,7 +203,7 @@ mod tests {
             &ahead,
             &Vector3::x(),
             &Vector3::x(),
-            &Gains {
+            &LosGains {
                 law: SpeedLaw::ListingAbs,
                 ..gains()
             },
