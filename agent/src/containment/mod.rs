@@ -40,9 +40,6 @@ pub mod separation;
 pub mod setup;
 pub mod virtual_leader;
 
-#[cfg(test)]
-pub(crate) mod sim;
-
 pub use attribute::{Attribute, LeaderIndex, Post, Roster};
 pub use formation::{
     CONSTRAINT_TOLERANCE_M, Formation, FormationStatus, formation_complete, formation_status,

@@ -33,8 +33,8 @@ use thiserror::Error;
 use crate::containment::reassign::virtual_for_front_pair;
 use crate::containment::separation::Separation;
 use crate::containment::{
-    Attribute, ContainmentSetup, Corridor, Heading, Kinematics, LeaderIndex, Post, SetupError,
-    Topology, VirtualMotion, goal_reached,
+    Attribute, ContainmentSetup, Corridor, Formation, Heading, Kinematics, LeaderIndex, Post,
+    SetupError, Topology, VirtualMotion, goal_reached,
 };
 use crate::method::{Method, Own};
 use crate::neighbours::Neighbours;
@@ -108,7 +108,7 @@ pub struct Containment {
     /// taken from, with everyone lost since: shrinking from here with the
     /// whole lost set gives the same formation however the losses were
     /// noticed (one at a time or together, as survivors in real time may).
-    base: (crate::containment::Formation, BTreeMap<u32, Attribute>),
+    base: (Formation, BTreeMap<u32, Attribute>),
     lost: BTreeSet<u32>,
     look: Look,
     /// Scaler: its state machine holds V this step.
@@ -197,6 +197,46 @@ impl Containment {
         self.setup.scaling.lateral()
     }
 
+    /// The formation in force (shrunk after a loss).
+    pub fn formation(&self) -> &Formation {
+        &self.setup.formation
+    }
+
+    /// Vehicle id -> attribute, as this agent holds it.
+    pub fn assignment(&self) -> &BTreeMap<u32, Attribute> {
+        &self.assignment
+    }
+
+    /// The vehicle at the front-right vertex, which runs the scaling.
+    pub fn scaler(&self) -> Option<u32> {
+        self.holder(LeaderIndex::FRONT_RIGHT)
+    }
+
+    /// The goal V is heading for (the goal count once the last is reached).
+    pub fn goal_index(&self) -> usize {
+        self.goal_index
+    }
+
+    /// The last goal is reached: holding.
+    pub fn is_done(&self) -> bool {
+        self.done
+    }
+
+    /// This agent's verdict on the formation at its last decision.
+    pub fn is_complete(&self) -> bool {
+        self.complete
+    }
+
+    /// Steps at which keeping clear changed the law's command.
+    pub fn yielded(&self) -> u64 {
+        self.yielded
+    }
+
+    /// Leaders (vehicle ids) still on their way to a vertex a loss handed them.
+    pub fn crossing(&self) -> &BTreeSet<u32> {
+        &self.crossing
+    }
+
     fn topology(&self) -> &Topology {
         self.setup.formation.topology()
     }
@@ -232,7 +272,7 @@ impl Containment {
 
     /// Agents that agree on who is who carry equal digests
     /// ([`shared::digest`]).
-    fn digest(&self) -> u64 {
+    pub fn digest(&self) -> u64 {
         shared::digest::assignment(
             self.assignment
                 .iter()

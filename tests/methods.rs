@@ -1,0 +1,11 @@
+//! The swarm methods' unit tests that need a whole swarm: every agent's
+//! method in one process over the world's physics and LiDAR, in lock-step
+//! ([`swarm::Swarm`]). No processes, no iceoryx2: these run in seconds.
+
+mod swarm;
+
+#[path = "methods/containment.rs"]
+mod containment;
+
+#[path = "methods/containment_thesis.rs"]
+mod containment_thesis;
