@@ -17,7 +17,6 @@
 
 /// The radio's scheduled channel faults.
 pub mod channel;
-/// Formation-containment: its laws and its per-step decisions (thesis ch. 5-6).
 pub mod containment;
 pub mod iox;
 pub mod link;
