@@ -9,3 +9,6 @@ mod containment;
 
 #[path = "methods/containment_thesis.rs"]
 mod containment_thesis;
+
+#[path = "methods/los.rs"]
+mod los;
