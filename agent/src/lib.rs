@@ -1,18 +1,16 @@
 //! One quadrotor's companion computer. It decides only from its own sensor
 //! topics and its neighbours' beacons.
 //!
-//! Control laws (pure, unit-tested):
-//! * [`los`]: the LOS guidance law, eq. 3.3-3.14;
-//! * [`avoidance`]: priority avoidance, eq. 3.15-3.16;
-//! * [`attribute`]: attribute numbers and their re-assignment;
-//! * [`formation`]: named formations and their slots;
-//! * [`chokepoint`]: LiDAR returns that nothing known explains;
-//! * [`ghosts`]: the bodies of neighbours just lost, which may still be there.
+//! One folder per swarm method, each holding its laws (pure, unit-tested)
+//! and its per-step decisions:
+//! * [`los`]: LOS leader-follower (thesis ch. 3-4), decided by
+//!   [`los::LeaderFollower`];
+//! * [`containment`]: formation-containment with scaling (thesis ch. 5-6),
+//!   decided by [`containment::method::Containment`].
 //!
-//! Methods and glue:
+//! Shared by both:
 //! * [`method`]: what a swarm method answers each step;
-//! * [`leader_follower`]: the LOS method's decisions;
-//! * [`relay`]: the leader's state passed on hop by hop.
+//! * [`perception`]: chokepoint evidence and the ghosts of lost neighbours.
 //!
 //! The step protocol and what it stands on:
 //! * [`protocol`]: the [`protocol::Pilot`] flying a method step by step, in
@@ -26,22 +24,13 @@
 //!   ([`radio::channel`]);
 //! * [`profile`]: latency histograms.
 
-pub mod attribute;
-pub mod avoidance;
-pub mod chokepoint;
 pub mod clock;
-/// Formation-containment control laws, pure (thesis ch. 5-6).
 pub mod containment;
-/// The containment method's decisions for one agent.
-pub mod containment_method;
-pub mod formation;
-pub mod ghosts;
-pub mod leader_follower;
 pub mod link;
 pub mod los;
 pub mod method;
+pub mod perception;
 /// Latency histograms of the agent's hops (`up --profile`).
 pub mod profile;
 pub mod protocol;
 pub mod radio;
-pub mod relay;

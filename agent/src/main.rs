@@ -4,9 +4,9 @@
 use std::path::PathBuf;
 
 use agent::clock::WallClock;
-use agent::containment_method::{Containment, VirtualRule};
-use agent::leader_follower::LeaderFollower;
+use agent::containment::method::{Containment, VirtualRule};
 use agent::link::iox::IoxLink;
+use agent::los::LeaderFollower;
 use agent::method::Method;
 use agent::protocol::{Ending, Pilot, PilotConfig};
 use anyhow::{Context, Result, bail};
