@@ -30,7 +30,7 @@ use shared::outcome::Outcome;
 use shared::scenario::{self, Method, Scenario};
 
 use crate::ground::Frame;
-use crate::summary::Event;
+use crate::summary::RunEvent;
 
 /// File name inside the run directory.
 pub const FILE: &str = "flight.mcap";
@@ -123,7 +123,7 @@ impl FlightRecord {
     }
 
     /// The events in `all` not written yet (the recorder's growing list).
-    pub fn events(&mut self, all: &[Event]) {
+    pub fn events(&mut self, all: &[RunEvent]) {
         self.with(|i| i.events(all));
     }
 
@@ -395,8 +395,8 @@ impl Inner {
         Ok(())
     }
 
-    fn events(&mut self, all: &[Event]) -> mcap::McapResult<()> {
-        let new: Vec<Event> = all.get(self.events_seen..).unwrap_or(&[]).to_vec();
+    fn events(&mut self, all: &[RunEvent]) -> mcap::McapResult<()> {
+        let new: Vec<RunEvent> = all.get(self.events_seen..).unwrap_or(&[]).to_vec();
         self.events_seen = all.len();
         for e in new {
             let fields = serde_json::to_value(&e).unwrap_or(Value::Null);

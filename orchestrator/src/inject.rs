@@ -8,7 +8,7 @@ use std::time::Duration;
 use shared::fault::{FaultKind, FaultSpec};
 
 use crate::launch::Proc;
-use crate::summary::{Event, EventKind};
+use crate::summary::{RunEvent, EventKind};
 
 pub struct Injector {
     pending: Vec<FaultSpec>,
@@ -25,7 +25,7 @@ impl Injector {
     }
 
     /// Injects the faults due at `step` into `agents` (indexed by id).
-    pub fn at(&mut self, step: u64, agents: &mut [Proc], events: &mut Vec<Event>) {
+    pub fn at(&mut self, step: u64, agents: &mut [Proc], events: &mut Vec<RunEvent>) {
         let (due, later): (Vec<FaultSpec>, Vec<FaultSpec>) =
             self.pending.iter().partition(|f| f.at_step <= step);
         self.pending = later;
@@ -53,7 +53,7 @@ impl Injector {
                 _ => continue,
             };
             tracing::info!(agent = f.agent, step, fault = label, "fault injected");
-            events.push(Event {
+            events.push(RunEvent {
                 step,
                 kind: EventKind::Fault {
                     agent: f.agent,

@@ -1,24 +1,13 @@
 //! `orchestrator`: launches swarms, publishes their missions, records them.
-//! It computes no control input. See ARCHITECTURE.md.
-
-mod bench;
-mod cleanup;
-mod flight_record;
-mod ground;
-mod inject;
-mod launch;
-mod plot;
-mod profile;
-mod recorder;
-mod registry;
-mod summary;
-mod up;
+//! This file parses the command line and dispatches to the library
+//! (`orchestrator::*`). It computes no control input. See ARCHITECTURE.md.
 
 use std::path::PathBuf;
 use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
+use orchestrator::{bench, plot, profile, registry, summary, up};
 use shared::scenario::ClockMode;
 use shared::signal::Termination;
 

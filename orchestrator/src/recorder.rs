@@ -15,8 +15,8 @@ use shared::scenario::Method;
 use shared::outcome::Outcome;
 
 use crate::ground::Frame;
-use crate::plot::TRACE_HEADER;
-use crate::summary::{Collision, Event, EventKind, Takeover};
+use crate::trace::{self, TraceRow};
+use crate::summary::{Collision, RunEvent, EventKind, Takeover};
 
 #[derive(Default, Clone)]
 struct AgentTrack {
@@ -39,7 +39,7 @@ pub struct Recorder {
     pending: Option<Frame>,
     agents: Vec<AgentTrack>,
     trace: csv::Writer<std::fs::File>,
-    pub events: Vec<Event>,
+    pub events: Vec<RunEvent>,
     pub collisions: Vec<Collision>,
     pub min_separation: f64,
     pub min_clearance: f64,
@@ -73,8 +73,12 @@ impl Recorder {
         max_steps: u64,
         goal_count: u32,
     ) -> Result<Self> {
-        let mut trace = csv::Writer::from_path(run_dir.join("trace.csv"))?;
-        trace.write_record(TRACE_HEADER)?;
+        // The header is written here, not by `serialize`, so that a run
+        // with no rows still has one.
+        let mut trace = csv::WriterBuilder::new()
+            .has_headers(false)
+            .from_path(run_dir.join("trace.csv"))?;
+        trace.write_record(trace::columns())?;
         Ok(Self {
             method,
             formations,
@@ -167,17 +171,17 @@ impl Recorder {
         let formation = self.formation_name(b.formation);
         let [x, y, z] = r.position;
         let [vx, vy, vz] = r.velocity;
-        let [cx, cy, cz] = r.command;
+        let [cmd_x, cmd_y, cmd_z] = r.command;
         let [qw, qx, qy, qz] = r.attitude;
         let (roll, pitch, yaw) =
             nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(qw, qx, qy, qz))
                 .euler_angles();
-        let [m1, m2, m3, m4] = r.motor_speeds;
-        self.trace.serialize((
-            k,
+        let [motor_1, motor_2, motor_3, motor_4] = r.motor_speeds;
+        self.trace.serialize(TraceRow {
+            step: k,
             t,
-            r.id,
-            b.attribute,
+            id: r.id,
+            attribute: b.attribute,
             formation,
             x,
             y,
@@ -185,13 +189,18 @@ impl Recorder {
             vx,
             vy,
             vz,
-            cx,
-            cy,
-            cz,
-            b.tracking_error,
-            // serde's tuples stop at 16 fields; csv flattens the array.
-            [roll, pitch, yaw, m1, m2, m3, m4],
-        ))?;
+            cmd_x,
+            cmd_y,
+            cmd_z,
+            tracking_error: b.tracking_error,
+            roll,
+            pitch,
+            yaw,
+            motor_1,
+            motor_2,
+            motor_3,
+            motor_4,
+        })?;
         Ok(())
     }
 
@@ -204,7 +213,7 @@ impl Recorder {
             // verdict never waits on it.
             a.down = r.flags.contains(RecordFlags::CRASHED);
             if a.live && !live {
-                self.events.push(Event {
+                self.events.push(RunEvent {
                     step: k,
                     kind: EventKind::AgentLost { id: r.id },
                 });
@@ -229,7 +238,7 @@ impl Recorder {
                 vehicle: r.id,
                 with: with.clone(),
             });
-            self.events.push(Event {
+            self.events.push(RunEvent {
                 step: k,
                 kind: EventKind::Collision {
                     vehicle: r.id,
@@ -299,7 +308,7 @@ impl Recorder {
                 .map(|r| r.command_sent_ns)
                 .filter(|&ns| ns != 0),
         });
-        self.events.push(Event {
+        self.events.push(RunEvent {
             step: k,
             kind: EventKind::AttributeChange { changes, takeover },
         });
@@ -322,7 +331,7 @@ impl Recorder {
         if let Some(prev) = previous[leader.id as usize].filter(|p| p.attribute == 1)
             && prev.formation != leader.formation
         {
-            self.events.push(Event {
+            self.events.push(RunEvent {
                 step: k,
                 kind: EventKind::FormationChange {
                     from: self.formation_name(prev.formation),
@@ -341,7 +350,7 @@ impl Recorder {
             .unwrap_or(0);
         while self.goals_reached < reached {
             self.goals_reached += 1;
-            self.events.push(Event {
+            self.events.push(RunEvent {
                 step: k,
                 kind: EventKind::GoalReached {
                     goal: self.goals_reached - 1,
@@ -490,12 +499,12 @@ mod tests {
     }
 
     /// Vehicles 0 and 1 swap attributes 1 and 2 at step 2: the event.
-    fn swap(method: Method) -> Event {
+    fn swap(method: Method) -> RunEvent {
         change_to(method, [2, 1])
     }
 
     /// Vehicles 0 and 1 hold attributes 1 and 2, then `after` from step 2.
-    fn change_to(method: Method, after: [u32; 2]) -> Event {
+    fn change_to(method: Method, after: [u32; 2]) -> RunEvent {
         let dir = tempfile::tempdir().unwrap();
         let mut rec = Recorder::new(dir.path(), method, 2, Vec::new(), 100, 1).unwrap();
         for (step, attributes) in [(0, [1, 2]), (1, [1, 2]), (2, after), (3, after)] {

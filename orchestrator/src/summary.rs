@@ -2,10 +2,10 @@
 
 use std::collections::BTreeMap;
 
-use serde::Serialize;
+use serde::{Deserialize, Deserializer, Serialize};
 use shared::outcome::Outcome;
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Summary {
     pub scenario: String,
     /// `completed` or `failed: <reason>`.
@@ -23,7 +23,7 @@ pub struct Summary {
     /// Smallest surface-to-obstacle distance of a vehicle (null: no obstacles).
     pub min_obstacle_clearance_m: Option<f64>,
     pub agents: Vec<AgentSummary>,
-    pub events: Vec<Event>,
+    pub events: Vec<RunEvent>,
     /// Steps at which living agents disagreed on the attribute assignment.
     pub assignment_disagreements: u64,
     /// Beacons the agents discarded as unfit (non-finite, bad step, bad
@@ -36,7 +36,7 @@ pub struct Summary {
     pub world_pid: u32,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct AgentSummary {
     pub id: u32,
     pub pid: u32,
@@ -46,7 +46,7 @@ pub struct AgentSummary {
     pub exit: String,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Collision {
     pub step: u64,
     pub vehicle: u32,
@@ -55,21 +55,23 @@ pub struct Collision {
 }
 
 /// One thing that happened, at the step it was decided.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Event {
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunEvent {
     pub step: u64,
     #[serde(flatten)]
     pub kind: EventKind,
 }
 
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum EventKind {
     AttributeChange {
         /// id -> [old, new] for every vehicle whose attribute changed.
+        #[serde(deserialize_with = "id_keys")]
         changes: BTreeMap<u32, [u32; 2]>,
-        /// LOS only: containment has no single leader.
-        #[serde(flatten)]
+        /// LOS only: containment has no single leader (and writes no
+        /// `leader` key, which reads back as `None`).
+        #[serde(flatten, deserialize_with = "takeover_if_leader_key")]
         takeover: Option<Takeover>,
     },
     FormationChange {
@@ -95,7 +97,7 @@ pub enum EventKind {
 }
 
 /// Who leads after an LOS attribute change (attribute 1).
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Takeover {
     /// The new leader's id; `null` if no living vehicle has attribute 1.
     pub leader: Option<u32>,
@@ -103,4 +105,90 @@ pub struct Takeover {
     /// (CLOCK_MONOTONIC ns): for take-over latency in real time; `null`
     /// without a leader or before it has sent one.
     pub leader_command_sent_ns: Option<u64>,
+}
+
+/// JSON writes the ids as string keys; inside a tagged enum serde hands
+/// them over as strings, so they are parsed here.
+fn id_keys<'de, D: Deserializer<'de>>(d: D) -> Result<BTreeMap<u32, [u32; 2]>, D::Error> {
+    BTreeMap::<String, [u32; 2]>::deserialize(d)?
+        .into_iter()
+        .map(|(id, v)| Ok((id.parse().map_err(serde::de::Error::custom)?, v)))
+        .collect()
+}
+
+/// A [`Takeover`]'s keys as read: `Some(None)` for a key that is there
+/// with `null`, `None` for one that is not.
+#[derive(Deserialize)]
+struct TakeoverKeys {
+    #[serde(default, deserialize_with = "present")]
+    leader: Option<Option<u32>>,
+    #[serde(default, deserialize_with = "present")]
+    leader_command_sent_ns: Option<Option<u64>>,
+}
+
+fn present<'de, D: Deserializer<'de>, T: Deserialize<'de>>(
+    d: D,
+) -> Result<Option<Option<T>>, D::Error> {
+    Option::<T>::deserialize(d).map(Some)
+}
+
+/// The flattened takeover is there iff the event has a `leader` key, so a
+/// summary reads back as it was written.
+fn takeover_if_leader_key<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Takeover>, D::Error> {
+    let keys = TakeoverKeys::deserialize(d)?;
+    Ok(keys.leader.map(|leader| Takeover {
+        leader,
+        leader_command_sent_ns: keys.leader_command_sent_ns.flatten(),
+    }))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn events_read_back_as_they_were_written() {
+        let changes = BTreeMap::from([(0, [1, 2]), (4, [2, 1])]);
+        let events = vec![
+            RunEvent {
+                step: 295,
+                kind: EventKind::AttributeChange {
+                    changes: changes.clone(),
+                    takeover: Some(Takeover {
+                        leader: Some(4),
+                        leader_command_sent_ns: None,
+                    }),
+                },
+            },
+            RunEvent {
+                step: 300,
+                kind: EventKind::AttributeChange {
+                    changes: changes.clone(),
+                    takeover: Some(Takeover {
+                        leader: None,
+                        leader_command_sent_ns: None,
+                    }),
+                },
+            },
+            RunEvent {
+                step: 310,
+                kind: EventKind::AttributeChange {
+                    changes,
+                    takeover: None,
+                },
+            },
+            RunEvent {
+                step: 39,
+                kind: EventKind::FormationChange {
+                    from: "spread".into(),
+                    to: "line".into(),
+                    by: 0,
+                },
+            },
+        ];
+        let text = serde_json::to_string(&events).unwrap();
+        assert!(text.contains(r#""leader":4"#) && text.contains(r#""leader":null"#));
+        let back: Vec<RunEvent> = serde_json::from_str(&text).unwrap();
+        assert_eq!(back, events);
+    }
 }

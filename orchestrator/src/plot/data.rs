@@ -1,6 +1,6 @@
 //! Rows grouped by step and by vehicle, shared by every figure.
 
-use crate::plot::{PlotInput, Role, Row};
+use crate::plot::{PlotInput, Role, Sample};
 use plotters::style::RGBColor;
 use std::collections::BTreeMap;
 use std::ops::Range;
@@ -8,7 +8,7 @@ use std::ops::Range;
 /// One real vehicle (never the virtual leader) and its rows in step order.
 pub(crate) struct Agent<'a> {
     pub id: u32,
-    pub rows: Vec<&'a Row>,
+    pub rows: Vec<&'a Sample>,
     leader_rank: Option<usize>,
     follower_rank: Option<usize>,
 }
@@ -36,15 +36,15 @@ impl Agent<'_> {
 /// The input, sorted and indexed.
 pub(crate) struct Prepared<'a> {
     pub input: &'a PlotInput,
-    sorted: Vec<&'a Row>,
+    sorted: Vec<&'a Sample>,
     groups: Vec<(u64, Range<usize>)>,
     pub agents: Vec<Agent<'a>>,
-    pub virtual_track: Vec<&'a Row>,
+    pub virtual_track: Vec<&'a Sample>,
 }
 
 impl<'a> Prepared<'a> {
     pub fn new(input: &'a PlotInput) -> Self {
-        let mut sorted: Vec<&Row> = input.rows.iter().collect();
+        let mut sorted: Vec<&Sample> = input.rows.iter().collect();
         sorted.sort_by_key(|r| (r.step, r.id));
         let groups = group_by_step(&sorted);
         let virtual_track = sorted
@@ -63,7 +63,7 @@ impl<'a> Prepared<'a> {
     }
 
     /// `(step, rows at that step)` in step order, rows in id order.
-    pub fn steps(&self) -> impl Iterator<Item = (u64, &[&'a Row])> + '_ {
+    pub fn steps(&self) -> impl Iterator<Item = (u64, &[&'a Sample])> + '_ {
         self.groups
             .iter()
             .map(|(step, range)| (*step, &self.sorted[range.clone()]))
@@ -74,7 +74,7 @@ impl<'a> Prepared<'a> {
     }
 
     /// Rows at `step`, if that step was recorded.
-    pub fn rows_at(&self, step: u64) -> Option<&[&'a Row]> {
+    pub fn rows_at(&self, step: u64) -> Option<&[&'a Sample]> {
         let i = self.groups.binary_search_by_key(&step, |g| g.0).ok()?;
         Some(&self.sorted[self.groups[i].1.clone()])
     }
@@ -144,7 +144,7 @@ impl<'a> Prepared<'a> {
     }
 }
 
-fn group_by_step(sorted: &[&Row]) -> Vec<(u64, Range<usize>)> {
+fn group_by_step(sorted: &[&Sample]) -> Vec<(u64, Range<usize>)> {
     let mut groups: Vec<(u64, Range<usize>)> = Vec::new();
     for (i, row) in sorted.iter().enumerate() {
         match groups.last_mut() {
@@ -155,13 +155,13 @@ fn group_by_step(sorted: &[&Row]) -> Vec<(u64, Range<usize>)> {
     groups
 }
 
-fn collect_agents<'a>(sorted: &[&'a Row]) -> Vec<Agent<'a>> {
-    let mut by_id: BTreeMap<u32, Vec<&'a Row>> = BTreeMap::new();
+fn collect_agents<'a>(sorted: &[&'a Sample]) -> Vec<Agent<'a>> {
+    let mut by_id: BTreeMap<u32, Vec<&'a Sample>> = BTreeMap::new();
     for row in sorted.iter().filter(|r| r.role != Role::VirtualLeader) {
         by_id.entry(row.id).or_default().push(row);
     }
     let (mut leaders, mut followers) = (0, 0);
-    let rank = |rows: &[&Row], role: Role, counter: &mut usize| {
+    let rank = |rows: &[&Sample], role: Role, counter: &mut usize| {
         rows.iter().any(|r| r.role == role).then(|| {
             *counter += 1;
             *counter - 1
@@ -181,23 +181,21 @@ fn collect_agents<'a>(sorted: &[&'a Row]) -> Vec<Agent<'a>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::trace::TraceRow;
 
-    fn row(step: u64, id: u32, role: Role) -> Row {
-        Row {
-            step,
-            t: step as f64 * 0.1,
-            id,
-            attribute: 0,
+    fn row(step: u64, id: u32, role: Role) -> Sample {
+        Sample {
+            row: TraceRow {
+                step,
+                t: step as f64 * 0.1,
+                id,
+                ..TraceRow::default()
+            },
             role,
-            formation: String::new(),
-            pos: [0.0; 3],
-            vel: [0.0; 3],
-            cmd: [0.0; 3],
-            tracking_error: 0.0,
         }
     }
 
-    fn input(rows: Vec<Row>) -> PlotInput {
+    fn input(rows: Vec<Sample>) -> PlotInput {
         PlotInput {
             title: String::new(),
             obstacles: vec![],

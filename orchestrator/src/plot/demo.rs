@@ -4,7 +4,8 @@
 //! one is lost at 85 % of the run. Near misses closer than the collision
 //! radius are reported as `collision` events.
 
-use crate::plot::{Event, Obstacle, PlotInput, Role, Row};
+use crate::plot::{EventLabel, Obstacle, PlotInput, Role, Sample};
+use crate::trace::TraceRow;
 use std::f64::consts::TAU;
 
 const DT: f64 = 0.02;
@@ -52,8 +53,8 @@ pub fn synthetic_run(vehicles: usize, steps: u64, virtual_leader: bool) -> PlotI
     }
 }
 
-fn event(step: u64, kind: &str, label: &str) -> Event {
-    Event {
+fn event(step: u64, kind: &str, label: &str) -> EventLabel {
+    EventLabel {
         step,
         kind: kind.to_string(),
         label: label.to_string(),
@@ -61,7 +62,7 @@ fn event(step: u64, kind: &str, label: &str) -> Event {
 }
 
 /// `collision` events where two vehicles first come closer than `RADIUS`.
-fn collisions(rows: &[Row]) -> Vec<Event> {
+fn collisions(rows: &[Sample]) -> Vec<EventLabel> {
     let mut out = Vec::new();
     let mut was_close = false;
     for step_rows in rows.chunk_by(|a, b| a.step == b.step) {
@@ -74,8 +75,8 @@ fn collisions(rows: &[Row]) -> Vec<Event> {
     out
 }
 
-fn closest_pair(rows: &[Row]) -> Option<(f64, u32, u32)> {
-    let vehicles: Vec<&Row> = rows
+fn closest_pair(rows: &[Sample]) -> Option<(f64, u32, u32)> {
+    let vehicles: Vec<&Sample> = rows
         .iter()
         .filter(|r| r.role != Role::VirtualLeader)
         .collect();
@@ -83,7 +84,7 @@ fn closest_pair(rows: &[Row]) -> Option<(f64, u32, u32)> {
     for (i, a) in vehicles.iter().enumerate() {
         for b in &vehicles[i + 1..] {
             let d = (0..3)
-                .map(|k| (a.pos[k] - b.pos[k]).powi(2))
+                .map(|k| (a.pos()[k] - b.pos()[k]).powi(2))
                 .sum::<f64>()
                 .sqrt();
             if best.is_none_or(|(bd, _, _)| d < bd) {
@@ -167,7 +168,7 @@ impl Sim {
         ]
     }
 
-    fn step(&mut self, k: u64, rows: &mut Vec<Row>, virtual_leader: bool) {
+    fn step(&mut self, k: u64, rows: &mut Vec<Sample>, virtual_leader: bool) {
         let leader = self.leader(k);
         for i in 0..self.n {
             if self.lost.is_some_and(|(id, at)| id == i && k >= at) {
@@ -190,7 +191,7 @@ impl Sim {
                 Role::Follower
             };
             let mut r = row(k, i as u32, role, old, new, err);
-            r.formation = self.formation(k).to_string();
+            r.row.formation = self.formation(k).to_string();
             rows.push(r);
         }
         if virtual_leader {
@@ -201,18 +202,29 @@ impl Sim {
     }
 }
 
-fn row(k: u64, id: u32, role: Role, pos: [f64; 3], next: [f64; 3], err: f64) -> Row {
+fn row(k: u64, id: u32, role: Role, pos: [f64; 3], next: [f64; 3], err: f64) -> Sample {
     let vel = std::array::from_fn(|d| (next[d] - pos[d]) / DT);
-    Row {
-        step: k,
-        t: k as f64 * DT,
-        id,
-        attribute: u32::from(role == Role::Leader),
+    let [x, y, z] = pos;
+    let [vx, vy, vz] = vel;
+    Sample {
+        row: TraceRow {
+            step: k,
+            t: k as f64 * DT,
+            id,
+            attribute: u32::from(role == Role::Leader),
+            formation: String::from("spread"),
+            x,
+            y,
+            z,
+            vx,
+            vy,
+            vz,
+            cmd_x: vx,
+            cmd_y: vy,
+            cmd_z: vz,
+            tracking_error: if role == Role::Follower { err } else { 0.0 },
+            ..TraceRow::default()
+        },
         role,
-        formation: String::from("spread"),
-        pos,
-        vel,
-        cmd: vel,
-        tracking_error: if role == Role::Follower { err } else { 0.0 },
     }
 }

@@ -4,7 +4,7 @@
 use crate::plot::decimate::{finite_runs, m4};
 use crate::plot::layout::{LabelPlacer, PxRect};
 use crate::plot::style::{self, INK, MUTED};
-use crate::plot::{Event, PlotError};
+use crate::plot::{EventLabel, PlotError};
 use plotters::coord::Shift;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
@@ -353,9 +353,9 @@ pub(crate) struct Marker {
 /// Markers for the events of `kinds`, each in its kind's colour, with the
 /// text `label` gives it.
 pub(crate) fn event_markers(
-    events: &[Event],
+    events: &[EventLabel],
     kinds: &[&str],
-    label: fn(&Event) -> String,
+    label: fn(&EventLabel) -> String,
 ) -> Vec<Marker> {
     let marked = events.iter().filter(|e| kinds.contains(&e.kind.as_str()));
     marked
@@ -370,7 +370,7 @@ pub(crate) fn event_markers(
 /// A dashed swatch, named after its kind, for each of `kinds` that occurs
 /// in `events`, so the legend names only markers that are drawn.
 pub(crate) fn event_legend<'a>(
-    events: &'a [Event],
+    events: &'a [EventLabel],
     kinds: &'a [&str],
 ) -> impl Iterator<Item = LegendItem> + 'a {
     let occurring = kinds

@@ -31,7 +31,9 @@ mod velocity;
 
 use std::path::{Path, PathBuf};
 
-pub use trace::{TRACE_HEADER, read_trace_csv};
+pub use trace::read_trace_csv;
+
+use crate::trace::TraceRow;
 
 /// Axis-aligned box obstacle, metres.
 #[derive(Debug, Clone, PartialEq)]
@@ -52,24 +54,26 @@ pub enum Role {
     VirtualLeader,
 }
 
-/// One agent at one step.
+/// One agent at one step: its `trace.csv` row and the role the plot
+/// draws it in (the trace has no role column; `run_dir::roles` derives it).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Row {
-    pub step: u64,
-    pub t: f64,
-    pub id: u32,
-    pub attribute: u32,
+pub struct Sample {
+    pub row: TraceRow,
     pub role: Role,
-    pub formation: String,
-    pub pos: [f64; 3],
-    pub vel: [f64; 3],
-    pub cmd: [f64; 3],
-    pub tracking_error: f64,
 }
 
-/// Something that happened at a step, e.g. `formation_change` / `"spread -> line"`.
+impl std::ops::Deref for Sample {
+    type Target = TraceRow;
+
+    fn deref(&self) -> &TraceRow {
+        &self.row
+    }
+}
+
+/// An event of `summary.json` as the figures mark it, e.g.
+/// `formation_change` / `"spread -> line"` (`run_dir::events` labels them).
 #[derive(Debug, Clone, PartialEq)]
-pub struct Event {
+pub struct EventLabel {
     pub step: u64,
     pub kind: String,
     pub label: String,
@@ -82,8 +86,8 @@ pub struct PlotInput {
     pub obstacles: Vec<Obstacle>,
     pub goals: Vec<[f64; 3]>,
     pub collision_radius: f64,
-    pub rows: Vec<Row>,
-    pub events: Vec<Event>,
+    pub rows: Vec<Sample>,
+    pub events: Vec<EventLabel>,
     pub dt: f64,
 }
 
@@ -95,12 +99,8 @@ pub enum PlotError {
         #[source]
         source: std::io::Error,
     },
-    #[error("{}: line {line}: {message}", path.display())]
-    Csv {
-        path: PathBuf,
-        line: u64,
-        message: String,
-    },
+    #[error(transparent)]
+    Trace(#[from] crate::trace::TraceError),
     #[error("nothing to plot: the input has no rows")]
     Empty,
     #[error("cannot load the embedded font: {0}")]

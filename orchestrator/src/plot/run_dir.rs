@@ -8,7 +8,9 @@ use anyhow::{Context, Result};
 use serde_json::Value;
 use shared::scenario::{self, Method, Scenario};
 
-use crate::plot::{Event, Obstacle, PlotInput, Role, read_trace_csv, render};
+use crate::plot::{EventLabel, Obstacle, PlotInput, Role, read_trace_csv, render};
+use crate::summary::{EventKind, RunEvent};
+use serde::Deserialize;
 
 /// Writes `top.png`, `tracking_error.png`, `leader_velocity.png` and
 /// `separation.png` into `dir`; returns their paths.
@@ -99,8 +101,10 @@ fn footprint(o: &scenario::ObstacleSpec) -> Obstacle {
 }
 
 /// `summary.json`'s events with a short label each (`los`: the run's
-/// attribute 1 is its leader).
-pub fn events(summary: &Value, los: bool) -> Vec<Event> {
+/// attribute 1 is its leader). Each event reads as the recorder's
+/// [`RunEvent`]; one this build does not know (a later kind) is labelled
+/// with its kind and fields.
+pub fn events(summary: &Value, los: bool) -> Vec<EventLabel> {
     let Some(list) = summary["events"].as_array() else {
         return Vec::new();
     };
@@ -108,61 +112,53 @@ pub fn events(summary: &Value, los: bool) -> Vec<Event> {
         .filter_map(|e| {
             let step = e["step"].as_u64()?;
             let kind = e["kind"].as_str()?.to_string();
-            Some(Event {
-                step,
-                label: label(&kind, e, los),
-                kind,
-            })
+            let label = match RunEvent::deserialize(e) {
+                Ok(known) => label(&known.kind, los),
+                Err(_) => unknown_label(&kind, e),
+            };
+            Some(EventLabel { step, kind, label })
         })
         .collect()
 }
 
-fn label(kind: &str, e: &Value, los: bool) -> String {
-    let id = |v: &Value| match v {
+fn label(kind: &EventKind, los: bool) -> String {
+    match kind {
+        EventKind::FormationChange { from, to, .. } => format!("{from} -> {to}"),
+        EventKind::AttributeChange { changes, takeover } => {
+            let n = changes.len();
+            match takeover.as_ref().and_then(|t| t.leader) {
+                Some(l) if los => format!("leader → vehicle {l}, {n} re-numbered"),
+                _ => format!("{n} attributes changed"),
+            }
+        }
+        EventKind::GoalReached { goal } => format!("goal {goal} reached"),
+        EventKind::AgentLost { id } => format!("vehicle {id} lost"),
+        EventKind::Collision { vehicle, with } if with == "obstacle" => {
+            format!("vehicle {vehicle} hit an obstacle")
+        }
+        EventKind::Collision { vehicle, with } => format!("vehicle {vehicle} hit vehicle {with}"),
+        EventKind::Fault { agent, fault } => format!("fault: agent {agent}, fault {fault}"),
+    }
+}
+
+/// A kind added after this build: the kind and its fields.
+fn unknown_label(kind: &str, e: &Value) -> String {
+    let value = |v: &Value| match v {
         Value::Null => "none".to_string(),
         Value::String(s) => s.clone(),
         other => other.to_string(),
     };
-    match kind {
-        "formation_change" => format!(
-            "{} -> {}",
-            e["from"].as_str().unwrap_or("?"),
-            e["to"].as_str().unwrap_or("?")
-        ),
-        "attribute_change" => {
-            let n = e["changes"].as_object().map_or(0, |c| c.len());
-            match e.get("leader") {
-                Some(l) if !l.is_null() && los => {
-                    format!("leader → vehicle {}, {n} re-numbered", id(l))
-                }
-                _ => format!("{n} attributes changed"),
-            }
-        }
-        "goal_reached" => format!("goal {} reached", id(&e["goal"])),
-        "agent_lost" => format!("vehicle {} lost", id(&e["id"])),
-        "collision" => match e["with"].as_str() {
-            Some("obstacle") => format!("vehicle {} hit an obstacle", id(&e["vehicle"])),
-            _ => format!(
-                "vehicle {} hit vehicle {}",
-                id(&e["vehicle"]),
-                id(&e["with"])
-            ),
-        },
-        other => {
-            // Kinds added later (e.g. faults): the kind and its fields.
-            let fields: Vec<String> = e
-                .as_object()
-                .into_iter()
-                .flatten()
-                .filter(|(k, _)| *k != "step" && *k != "kind")
-                .map(|(k, v)| format!("{k} {}", id(v)))
-                .collect();
-            let name = other.replace('_', " ");
-            if fields.is_empty() {
-                name
-            } else {
-                format!("{name}: {}", fields.join(", "))
-            }
-        }
+    let fields: Vec<String> = e
+        .as_object()
+        .into_iter()
+        .flatten()
+        .filter(|(k, _)| *k != "step" && *k != "kind")
+        .map(|(k, v)| format!("{k} {}", value(v)))
+        .collect();
+    let name = kind.replace('_', " ");
+    if fields.is_empty() {
+        name
+    } else {
+        format!("{name}: {}", fields.join(", "))
     }
 }

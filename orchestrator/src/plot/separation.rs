@@ -4,7 +4,7 @@
 use crate::plot::data::Prepared;
 use crate::plot::frame::{self, Glyph, LegendItem, Marker, PanelSpec};
 use crate::plot::style::{RADIUS, RADIUS2, pretty_label};
-use crate::plot::{Obstacle, PlotError, Role, Row, SEPARATION_SIZE};
+use crate::plot::{Obstacle, PlotError, Role, Sample, SEPARATION_SIZE};
 use plotters::prelude::*;
 use std::path::Path;
 
@@ -114,15 +114,15 @@ pub(crate) fn metrics(p: &Prepared) -> (Points, Points) {
     let mut pos: Vec<[f64; 3]> = Vec::new();
     for (step, rows) in p.steps() {
         pos.clear();
-        pos.extend(rows.iter().filter(|r| is_vehicle(r)).map(|r| r.pos));
+        pos.extend(rows.iter().filter(|r| is_vehicle(r)).map(|r| r.pos()));
         pairs.push((step as f64, min_pair_distance(&pos)));
         clearance.push((step as f64, min_clearance(&pos, obstacles)));
     }
     (pairs, clearance)
 }
 
-fn is_vehicle(r: &Row) -> bool {
-    r.role != Role::VirtualLeader && r.pos.iter().all(|v| v.is_finite())
+fn is_vehicle(r: &Sample) -> bool {
+    r.role != Role::VirtualLeader && r.pos().iter().all(|v| v.is_finite())
 }
 
 /// O(N²) minimum distance between any two points; NaN for fewer than two.

@@ -1,7 +1,7 @@
 //! Colours, font sizes and text styles shared by every figure.
 
 use crate::plot::font::FAMILY;
-use crate::plot::{Event, Role};
+use crate::plot::{EventLabel, Role};
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{FontStyle, IntoFont, RGBColor, TextStyle};
 
@@ -115,7 +115,7 @@ pub(crate) fn pretty_label(label: &str) -> String {
 }
 
 /// An event's label, or its kind in words when it has none.
-pub(crate) fn event_label(e: &Event) -> String {
+pub(crate) fn event_label(e: &EventLabel) -> String {
     if e.label.is_empty() {
         e.kind.replace('_', " ")
     } else {

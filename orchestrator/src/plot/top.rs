@@ -6,7 +6,7 @@ use crate::plot::decimate::{finite_runs, thin};
 use crate::plot::frame::{self, Area, Chart, Glyph, LegendItem};
 use crate::plot::layout::{self, LabelPlacer, PxRect, Span};
 use crate::plot::style::{self, HULL, INK, event_colour};
-use crate::plot::{Event, PlotError, Role, Row, TOP_SIZE};
+use crate::plot::{EventLabel, PlotError, Role, Sample, TOP_SIZE};
 use nalgebra::Vector2;
 use plotters::prelude::*;
 use shared::hull::ConvexHull;
@@ -22,7 +22,7 @@ const MAX_EVENT_HULLS: usize = 30;
 /// A step at which the swarm outline is drawn.
 pub(crate) struct Snapshot<'e> {
     pub step: u64,
-    pub event: Option<&'e Event>,
+    pub event: Option<&'e EventLabel>,
 }
 
 pub(crate) fn draw(p: &Prepared, path: &Path) -> Result<(), PlotError> {
@@ -84,7 +84,7 @@ fn data_extent(p: &Prepared) -> (Span, Span) {
             b = [b[0].min(x), b[1].max(x), b[2].min(y), b[3].max(y)];
         }
     };
-    p.input.rows.iter().for_each(|r| add(r.pos[0], r.pos[1]));
+    p.input.rows.iter().for_each(|r| add(r.pos()[0], r.pos()[1]));
     p.input.goals.iter().for_each(|g| add(g[0], g[1]));
     for o in &p.input.obstacles {
         add(o.min[0], o.min[1]);
@@ -192,11 +192,11 @@ fn paths(chart: &mut Chart, plot: &Area, p: &Prepared) -> Result<(), PlotError> 
 }
 
 /// x–y of a row when both are finite.
-fn xy(r: &Row) -> Option<(f64, f64)> {
-    (r.pos[0].is_finite() && r.pos[1].is_finite()).then_some((r.pos[0], r.pos[1]))
+fn xy(r: &Sample) -> Option<(f64, f64)> {
+    (r.pos()[0].is_finite() && r.pos()[1].is_finite()).then_some((r.pos()[0], r.pos()[1]))
 }
 
-fn xy_or_nan(rows: &[&Row]) -> Vec<(f64, f64)> {
+fn xy_or_nan(rows: &[&Sample]) -> Vec<(f64, f64)> {
     rows.iter()
         .map(|r| xy(r).unwrap_or((f64::NAN, f64::NAN)))
         .collect()
@@ -204,7 +204,7 @@ fn xy_or_nan(rows: &[&Row]) -> Vec<(f64, f64)> {
 
 /// Split rows at role changes; each run repeats the previous run's last row
 /// so the path stays connected.
-fn role_runs<'r, 'a>(rows: &'r [&'a Row]) -> Vec<(Role, &'r [&'a Row])> {
+fn role_runs<'r, 'a>(rows: &'r [&'a Sample]) -> Vec<(Role, &'r [&'a Sample])> {
     let mut out = Vec::new();
     let mut start = 0;
     for i in 1..=rows.len() {
@@ -329,13 +329,13 @@ fn hulls(
         let Some(rows) = p.rows_at(snap.step) else {
             continue;
         };
-        let vehicles: Vec<&&Row> = rows
+        let vehicles: Vec<&&Sample> = rows
             .iter()
             .filter(|r| r.role != Role::VirtualLeader && xy(r).is_some())
             .collect();
         let pts: Vec<(i32, i32)> = vehicles
             .iter()
-            .map(|r| to_px(chart, plot, r.pos[0], r.pos[1]))
+            .map(|r| to_px(chart, plot, r.pos()[0], r.pos()[1]))
             .collect();
         let colour = snap.event.map_or(HULL, |e| event_colour(&e.kind));
         outline(plot, &pts, colour, snap.event.is_some())?;
@@ -389,7 +389,7 @@ fn outline(
 }
 
 /// Vehicle positions at a snapshot, in their path colours.
-fn dots(plot: &Area, p: &Prepared, rows: &[&&Row], pts: &[(i32, i32)]) -> Result<(), PlotError> {
+fn dots(plot: &Area, p: &Prepared, rows: &[&&Sample], pts: &[(i32, i32)]) -> Result<(), PlotError> {
     for (r, &c) in rows.iter().zip(pts) {
         let colour = p
             .agents
@@ -402,7 +402,7 @@ fn dots(plot: &Area, p: &Prepared, rows: &[&&Row], pts: &[(i32, i32)]) -> Result
 }
 
 /// Short text for an event in the legend list.
-pub(crate) fn event_text(e: &Event) -> String {
+pub(crate) fn event_text(e: &EventLabel) -> String {
     format!("k={}  {}", e.step, style::event_label(e))
 }
 

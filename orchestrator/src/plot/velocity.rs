@@ -3,7 +3,7 @@
 use crate::plot::data::Prepared;
 use crate::plot::frame::{self, Glyph, LegendItem, Marker, PanelSpec};
 use crate::plot::style::{event_colour, pretty_label};
-use crate::plot::{PlotError, Role, Row, VELOCITY_SIZE};
+use crate::plot::{PlotError, Role, Sample, VELOCITY_SIZE};
 use plotters::style::RGBColor;
 use std::path::Path;
 
@@ -37,8 +37,8 @@ impl Rule {
         }
     }
 
-    fn pick<'a>(self, rows: &[&'a Row]) -> Option<&'a Row> {
-        let real = |r: &&&Row| r.role != Role::VirtualLeader;
+    fn pick<'a>(self, rows: &[&'a Sample]) -> Option<&'a Sample> {
+        let real = |r: &&&Sample| r.role != Role::VirtualLeader;
         match self {
             Rule::Virtual => rows.iter().find(|r| r.role == Role::VirtualLeader),
             Rule::Attribute => rows.iter().filter(real).find(|r| r.attribute == 1),
@@ -62,7 +62,7 @@ impl Rule {
 
 pub(crate) fn draw(p: &Prepared, path: &Path) -> Result<(), PlotError> {
     let rule = Rule::of(p);
-    let track: Vec<(f64, Option<&Row>)> = p
+    let track: Vec<(f64, Option<&Sample>)> = p
         .steps()
         .map(|(s, rows)| (s as f64, rule.pick(rows)))
         .collect();
@@ -87,14 +87,14 @@ pub(crate) fn draw(p: &Prepared, path: &Path) -> Result<(), PlotError> {
 
 fn panel(
     p: &Prepared,
-    track: &[(f64, Option<&Row>)],
+    track: &[(f64, Option<&Sample>)],
     axis: usize,
     area: &frame::Area,
     marks: &[Marker],
 ) -> Result<(), PlotError> {
     let pts: Vec<(f64, f64)> = track
         .iter()
-        .map(|(x, r)| (*x, r.map_or(f64::NAN, |r| r.vel[axis])))
+        .map(|(x, r)| (*x, r.map_or(f64::NAN, |r| r.vel()[axis])))
         .collect();
     let finite = pts.iter().map(|p| p.1).filter(|v| v.is_finite());
     let (lo, hi) = finite.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
@@ -120,7 +120,7 @@ fn panel(
 }
 
 /// Leader hand-overs (from the data) and formation changes (from events).
-fn marks(p: &Prepared, track: &[(f64, Option<&Row>)], rule: Rule) -> Vec<Marker> {
+fn marks(p: &Prepared, track: &[(f64, Option<&Sample>)], rule: Rule) -> Vec<Marker> {
     let mut out = Vec::new();
     let mut last: Option<u32> = None;
     for (x, row) in track {

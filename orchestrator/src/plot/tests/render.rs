@@ -4,49 +4,17 @@ use crate::plot::{
     PlotError, PlotInput, SEPARATION_SIZE, TOP_SIZE, VELOCITY_SIZE, demo::synthetic_run, render,
     tracking_size,
 };
-use std::collections::HashMap;
+use crate::figure::{self, Png};
 use std::path::Path;
 
-/// A decoded figure. `tests/flight_record.rs` has its own copy: that crate
-/// cannot see this binary crate's code, and this one should not depend on
-/// the end-to-end test package; keep the two alike.
-struct Png {
-    width: u32,
-    height: u32,
-    pixels: Vec<[u8; 3]>,
-}
-
 fn decode(path: &Path) -> Png {
-    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let mut reader = png::Decoder::new(file).read_info().expect("PNG header");
-    let mut buf = vec![0; reader.output_buffer_size()];
-    let info = reader.next_frame(&mut buf).expect("PNG data");
-    let channels = info.color_type.samples();
-    assert!(
-        channels >= 3,
-        "{}: colour type {:?}",
-        path.display(),
-        info.color_type
-    );
-    let pixels = buf[..info.buffer_size()]
-        .chunks_exact(channels)
-        .map(|c| [c[0], c[1], c[2]])
-        .collect();
-    Png {
-        width: info.width,
-        height: info.height,
-        pixels,
-    }
+    figure::decode(path).unwrap()
 }
 
 /// More than a few colours and no colour covering almost everything.
 fn assert_non_trivial(name: &str, png: &Png) {
-    let mut counts: HashMap<[u8; 3], usize> = HashMap::new();
-    for p in &png.pixels {
-        *counts.entry(*p).or_default() += 1;
-    }
-    let top = counts.values().max().copied().unwrap_or(0) as f64 / png.pixels.len() as f64;
-    assert!(counts.len() > 3, "{name}: only {} colours", counts.len());
+    let top = png.commonest_share();
+    assert!(png.colours() > 3, "{name}: only {} colours", png.colours());
     assert!(
         top < 0.95,
         "{name}: one colour covers {:.1}% of the image",
@@ -127,9 +95,13 @@ fn non_finite_values_do_not_break_rendering() {
         .enumerate()
         .filter(|(i, _)| i % 37 == 0)
     {
-        row.pos[i % 2] = f64::NAN;
-        row.vel = [f64::INFINITY; 3];
-        row.tracking_error = f64::NAN;
+        if i % 2 == 0 {
+            row.row.x = f64::NAN;
+        } else {
+            row.row.y = f64::NAN;
+        }
+        [row.row.vx, row.row.vy, row.row.vz] = [f64::INFINITY; 3];
+        row.row.tracking_error = f64::NAN;
     }
     render_and_check(&input, 5);
 }
@@ -141,7 +113,7 @@ fn leaders_get_the_panels_when_only_leaders_report_an_error() {
     assert_eq!(tracked_role(&Prepared::new(&input)), Role::Follower);
     // Containment: followers carry 0, leaders their formation error.
     for r in &mut input.rows {
-        r.tracking_error = if r.role == Role::Follower { 0.0 } else { 0.3 };
+        r.row.tracking_error = if r.role == Role::Follower { 0.0 } else { 0.3 };
     }
     assert_eq!(tracked_role(&Prepared::new(&input)), Role::Leader);
     render_and_check(&input, 2);

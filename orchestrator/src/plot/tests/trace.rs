@@ -1,9 +1,11 @@
 //! `read_trace_csv` on the recorder's format.
 
 use crate::plot::trace::write_trace_csv;
-use crate::plot::{PlotError, Role, Row, demo::synthetic_run, read_trace_csv};
+use crate::trace::TraceError;
+use crate::plot::{PlotError, Role, Sample, demo::synthetic_run, read_trace_csv};
 
-/// The recorder's header (`orchestrator::recorder`).
+/// The recorder's header up to `tracking_error`: files without the
+/// rigid-body columns still read.
 const HEADER: &str =
     "step,t,id,attribute,formation,x,y,z,vx,vy,vz,cmd_x,cmd_y,cmd_z,tracking_error";
 
@@ -22,9 +24,9 @@ fn write(text: &str) -> (tempfile::TempDir, std::path::PathBuf) {
     (dir, path)
 }
 
-fn csv_error_line(result: Result<Vec<Row>, PlotError>) -> (u64, String) {
+fn csv_error_line(result: Result<Vec<Sample>, PlotError>) -> (u64, String) {
     match result {
-        Err(e @ PlotError::Csv { line, .. }) => (line, e.to_string()),
+        Err(e @ PlotError::Trace(TraceError::Csv { line, .. })) => (line, e.to_string()),
         other => panic!("expected a CSV error, got {other:?}"),
     }
 }
@@ -36,7 +38,8 @@ fn round_trip_with_a_role_column_is_exact() {
     let path = dir.path().join("trace.csv");
     write_trace_csv(&path, &rows).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
-    assert!(text.starts_with(&format!("{HEADER},role\n")));
+    let header = crate::trace::columns().join(",");
+    assert!(text.starts_with(&format!("{header},role\n")));
     assert!(text.contains(",virtual\n") && text.contains(",leader\n"));
     let never = |_: u32, _: u32| -> Role { panic!("the role column must win") };
     assert_eq!(read_trace_csv(&path, &never).unwrap(), rows);
@@ -69,7 +72,8 @@ fn extra_columns_at_the_end_are_ignored() {
     let (_dir, path) = write(&text);
     let rows = read_trace_csv(&path, &los).unwrap();
     assert_eq!(rows.len(), 1);
-    assert_eq!(rows[0].pos, [1.0, 2.0, 3.0]);
+    assert_eq!(rows[0].pos(), [1.0, 2.0, 3.0]);
+    assert_eq!(rows[0].roll, 0.1);
 }
 
 #[test]
@@ -100,5 +104,5 @@ fn missing_column_is_reported_on_line_1() {
 #[test]
 fn missing_file_is_an_io_error() {
     let result = read_trace_csv("/nonexistent/trace.csv", &los);
-    assert!(matches!(result, Err(PlotError::Io { .. })));
+    assert!(matches!(result, Err(PlotError::Trace(TraceError::Io { .. }))));
 }

@@ -1,0 +1,20 @@
+//! The orchestrator's library: everything `orchestrator` does, and the
+//! readers of a run directory (`trace`, `summary`, `plot`, `figure`) that
+//! the end-to-end tests in `tests/` reuse. `main.rs` only parses the
+//! command line and dispatches here. It computes no control input; see
+//! ARCHITECTURE.md.
+
+pub mod bench;
+pub mod cleanup;
+pub mod figure;
+pub mod flight_record;
+pub mod ground;
+pub mod inject;
+pub mod launch;
+pub mod plot;
+pub mod profile;
+pub mod recorder;
+pub mod registry;
+pub mod summary;
+pub mod trace;
+pub mod up;
