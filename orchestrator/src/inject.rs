@@ -8,7 +8,7 @@ use std::time::Duration;
 use shared::fault::{FaultKind, FaultSpec};
 
 use crate::launch::Proc;
-use crate::summary::{RunEvent, EventKind};
+use crate::summary::{EventKind, RunEvent};
 
 pub struct Injector {
     pending: Vec<FaultSpec>,

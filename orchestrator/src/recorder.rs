@@ -15,8 +15,8 @@ use shared::scenario::Method;
 use shared::outcome::Outcome;
 
 use crate::ground::Frame;
+use crate::summary::{Collision, EventKind, RunEvent, Takeover};
 use crate::trace::{self, TraceRow};
-use crate::summary::{Collision, RunEvent, EventKind, Takeover};
 
 #[derive(Default, Clone)]
 struct AgentTrack {

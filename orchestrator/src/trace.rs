@@ -86,7 +86,10 @@ pub fn columns() -> &'static [String] {
 /// The columns every trace file has.
 pub fn required_columns() -> &'static [String] {
     let all = columns();
-    let n = all.iter().position(|c| c == FIRST_OPTIONAL).unwrap_or(all.len());
+    let n = all
+        .iter()
+        .position(|c| c == FIRST_OPTIONAL)
+        .unwrap_or(all.len());
     &all[..n]
 }
 

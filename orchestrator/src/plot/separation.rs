@@ -4,7 +4,7 @@
 use crate::plot::data::Prepared;
 use crate::plot::frame::{self, Glyph, LegendItem, Marker, PanelSpec};
 use crate::plot::style::{RADIUS, RADIUS2, pretty_label};
-use crate::plot::{Obstacle, PlotError, Role, Sample, SEPARATION_SIZE};
+use crate::plot::{Obstacle, PlotError, Role, SEPARATION_SIZE, Sample};
 use plotters::prelude::*;
 use std::path::Path;
 

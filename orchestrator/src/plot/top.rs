@@ -84,7 +84,10 @@ fn data_extent(p: &Prepared) -> (Span, Span) {
             b = [b[0].min(x), b[1].max(x), b[2].min(y), b[3].max(y)];
         }
     };
-    p.input.rows.iter().for_each(|r| add(r.pos()[0], r.pos()[1]));
+    p.input
+        .rows
+        .iter()
+        .for_each(|r| add(r.pos()[0], r.pos()[1]));
     p.input.goals.iter().for_each(|g| add(g[0], g[1]));
     for o in &p.input.obstacles {
         add(o.min[0], o.min[1]);

@@ -1,10 +1,10 @@
 //! Render synthetic runs and check the PNGs that come out.
 
+use crate::figure::{self, Png};
 use crate::plot::{
     PlotError, PlotInput, SEPARATION_SIZE, TOP_SIZE, VELOCITY_SIZE, demo::synthetic_run, render,
     tracking_size,
 };
-use crate::figure::{self, Png};
 use std::path::Path;
 
 fn decode(path: &Path) -> Png {

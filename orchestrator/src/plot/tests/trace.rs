@@ -1,8 +1,8 @@
 //! `read_trace_csv` on the recorder's format.
 
 use crate::plot::trace::write_trace_csv;
-use crate::trace::TraceError;
 use crate::plot::{PlotError, Role, Sample, demo::synthetic_run, read_trace_csv};
+use crate::trace::TraceError;
 
 /// The recorder's header up to `tracking_error`: files without the
 /// rigid-body columns still read.
@@ -104,5 +104,8 @@ fn missing_column_is_reported_on_line_1() {
 #[test]
 fn missing_file_is_an_io_error() {
     let result = read_trace_csv("/nonexistent/trace.csv", &los);
-    assert!(matches!(result, Err(PlotError::Trace(TraceError::Io { .. }))));
+    assert!(matches!(
+        result,
+        Err(PlotError::Trace(TraceError::Io { .. }))
+    ));
 }

@@ -1,9 +1,10 @@
-//! Formation-containment acceptance (thesis ch. 5-6, SPEC §4-§6): the
+//! Formation-containment acceptance (thesis ch. 5-6; docs/algorithms.md §5-6): the
 //! bundled containment scenarios flown as real processes, lock-step, and
 //! judged from `summary.json` and `trace.csv` alone.
 
-use harness::{Row, Run, finish, spawn_up, up};
+use crate::harness::{Run, finish, spawn_up, up};
 use nalgebra::Vector2;
+use orchestrator::trace::TraceRow;
 use shared::hull::ConvexHull;
 use shared::outcome::Outcome;
 
@@ -71,7 +72,7 @@ fn unit(from: P, to: P) -> P {
     (dx / n, dy / n)
 }
 
-fn centroid(rows: &[&Row]) -> P {
+fn centroid(rows: &[&TraceRow]) -> P {
     let n = rows.len() as f64;
     (
         rows.iter().map(|r| r.x).sum::<f64>() / n,
@@ -81,8 +82,8 @@ fn centroid(rows: &[&Row]) -> P {
 
 /// One step of a run, split by role.
 struct Step<'a> {
-    leaders: Vec<&'a Row>,
-    followers: Vec<&'a Row>,
+    leaders: Vec<&'a TraceRow>,
+    followers: Vec<&'a TraceRow>,
 }
 
 impl<'a> Step<'a> {
@@ -124,7 +125,7 @@ impl<'a> Step<'a> {
 
     /// Extent across `heading` of every body, radius included.
     fn body_width(&self, heading: P) -> f64 {
-        let all: Vec<&Row> = self
+        let all: Vec<&TraceRow> = self
             .leaders
             .iter()
             .chain(&self.followers)
@@ -133,14 +134,14 @@ impl<'a> Step<'a> {
         extent(&all, heading) + 2.0 * RADIUS
     }
 
-    fn front(&self, case: &Case) -> Vec<&'a Row> {
+    fn front(&self, case: &Case) -> Vec<&'a TraceRow> {
         let front = [case.followers + 1, case.followers + 2];
         let rows = self.leaders.iter().filter(|r| front.contains(&r.attribute));
         rows.copied().collect()
     }
 }
 
-fn extent(rows: &[&Row], heading: P) -> f64 {
+fn extent(rows: &[&TraceRow], heading: P) -> f64 {
     let lateral = rows.iter().map(|r| -r.x * heading.1 + r.y * heading.0);
     let (lo, hi) = lateral.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| {
         (lo.min(y), hi.max(y))
@@ -201,7 +202,7 @@ fn check_contained(run: &Run, case: &Case) -> u64 {
 /// Narrower than the gap before the front leaders reach the boxes, back
 /// within 5% of the default width after the rear leaders leave them.
 fn check_scaling(run: &Run, case: &Case, gap: &Gap, leg: (u64, u64), heading: P) {
-    let coord = |r: &Row| if gap.axis == 0 { r.x } else { r.y };
+    let coord = |r: &TraceRow| if gap.axis == 0 { r.x } else { r.y };
     let enters = (leg.0..=leg.1)
         .find(|&k| {
             let s = Step::of(run, case, k);

@@ -1,12 +1,13 @@
-//! Helpers for the end-to-end tests: build the binaries, fly a scenario as
-//! real processes, read back its run directory.
+//! Helpers for the end-to-end tests: fly a scenario as real processes and
+//! read back its run directory with the orchestrator's own readers
+//! (`orchestrator::trace`).
 
 use shared::outcome::Outcome;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
 
-use serde::Deserialize;
+use orchestrator::trace::{self, TraceRow};
 
 /// The workspace root.
 pub fn root() -> PathBuf {
@@ -16,49 +17,33 @@ pub fn root() -> PathBuf {
         .to_path_buf()
 }
 
-/// The folder holding `orchestrator`, `world` and `agent`, built once per
-/// test binary with the same profile as the tests.
+/// `tests/fixtures/<name>.toml`: a scenario made for one test.
+pub fn fixture_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("fixtures")
+        .join(format!("{name}.toml"))
+}
+
+/// A folder holding `orchestrator`, `world` and `agent`: links to the
+/// copies of the three processes that cargo built into this package for the
+/// test run (`e2e-*` in tests/Cargo.toml), so the processes flown are always
+/// those of the code under test and nothing is built while the tests run.
+/// The orchestrator is always told to take its `world` and `agent` from
+/// here (`--bin-dir`): beside its own executable are the workspace's.
 pub fn bin_dir() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
-        // target/<profile>/deps/<test> -> target/<profile>
-        let exe = std::env::current_exe().unwrap();
-        let dir = exe.parent().unwrap().parent().unwrap().to_path_buf();
-        if std::env::var_os("SWARMPASS_NO_BUILD").is_some() {
-            return dir;
+        let dir = run_dir("bin");
+        std::fs::create_dir_all(&dir).unwrap();
+        for (name, exe) in [
+            ("orchestrator", env!("CARGO_BIN_EXE_e2e-orchestrator")),
+            ("world", env!("CARGO_BIN_EXE_e2e-world")),
+            ("agent", env!("CARGO_BIN_EXE_e2e-agent")),
+        ] {
+            std::os::unix::fs::symlink(exe, dir.join(name)).unwrap();
         }
-        let profile = dir.file_name().unwrap().to_str().unwrap().to_string();
-        let mut cargo = Command::new(env!("CARGO"));
-        cargo
-            .current_dir(root())
-            .args(["build", "--workspace", "--bins"]);
-        if profile == "release" {
-            cargo.arg("--release");
-        }
-        let status = cargo.status().expect("running cargo build");
-        assert!(status.success(), "cargo build --workspace --bins failed");
         dir
     })
-}
-
-/// One row of `trace.csv`.
-#[derive(Debug, Clone, Deserialize)]
-pub struct Row {
-    pub step: u64,
-    pub t: f64,
-    pub id: u32,
-    pub attribute: u32,
-    pub formation: String,
-    pub x: f64,
-    pub y: f64,
-    pub z: f64,
-    pub vx: f64,
-    pub vy: f64,
-    pub vz: f64,
-    pub cmd_x: f64,
-    pub cmd_y: f64,
-    pub cmd_z: f64,
-    pub tracking_error: f64,
 }
 
 /// A finished `orchestrator up`.
@@ -66,7 +51,7 @@ pub struct Run {
     pub dir: PathBuf,
     pub output: Output,
     pub summary: serde_json::Value,
-    pub rows: Vec<Row>,
+    pub rows: Vec<TraceRow>,
 }
 
 impl Run {
@@ -80,11 +65,7 @@ impl Run {
                 String::from_utf8_lossy(&output.stderr)
             )
         });
-        let rows = csv::Reader::from_path(dir.join("trace.csv"))
-            .unwrap()
-            .deserialize()
-            .collect::<Result<Vec<Row>, _>>()
-            .unwrap();
+        let rows = trace::read(dir.join("trace.csv")).unwrap();
         Run {
             summary: serde_json::from_str(&summary_text).unwrap(),
             dir,
@@ -99,12 +80,12 @@ impl Run {
     }
 
     /// Rows of vehicle `id`, in step order.
-    pub fn of(&self, id: u32) -> Vec<&Row> {
+    pub fn of(&self, id: u32) -> Vec<&TraceRow> {
         self.rows.iter().filter(|r| r.id == id).collect()
     }
 
     /// Rows of step `step`.
-    pub fn at(&self, step: u64) -> Vec<&Row> {
+    pub fn at(&self, step: u64) -> Vec<&TraceRow> {
         self.rows.iter().filter(|r| r.step == step).collect()
     }
 
@@ -150,12 +131,19 @@ pub fn orchestrator(args: &[&str]) -> Output {
         .expect("running the orchestrator")
 }
 
+/// `up <scenario> --out <dir> --bin-dir <bin_dir()>`, then `extra`.
+fn up_args<'a>(scenario: &'a str, dir: &'a str, extra: &[&'a str]) -> Vec<&'a str> {
+    let bins = bin_dir().to_str().unwrap();
+    let mut args = vec!["up", scenario, "--out", dir, "--bin-dir", bins];
+    args.extend_from_slice(extra);
+    args
+}
+
 /// Flies `scenario` (relative to the workspace root) to its end.
 pub fn up(scenario: &str, name: &str, extra: &[&str]) -> Run {
     let dir = run_dir(name);
     let d = dir.display().to_string();
-    let mut args = vec!["up", scenario, "--out", &d];
-    args.extend_from_slice(extra);
+    let args = up_args(scenario, &d, extra);
     let output = orchestrator(&args);
     Run::load(dir, output)
 }
@@ -190,11 +178,6 @@ pub fn processes_mentioning(needle: &str) -> Vec<u32> {
     out
 }
 
-/// Horizontal distance between two rows.
-pub fn dist_xy(a: &Row, b: &Row) -> f64 {
-    ((a.x - b.x).powi(2) + (a.y - b.y).powi(2)).sqrt()
-}
-
 /// A copy of bundled `scenario` with `extra` TOML appended (faults, say),
 /// written under the test's run directory; returns its path.
 pub fn scenario_with(scenario: &str, name: &str, extra: &str) -> String {
@@ -209,12 +192,11 @@ pub fn scenario_with(scenario: &str, name: &str, extra: &str) -> String {
 /// `orchestrator up` started in the background; finish it with [`finish`].
 pub fn spawn_up(scenario: &str, name: &str, extra: &[&str]) -> (std::process::Child, PathBuf) {
     let dir = run_dir(name);
+    let d = dir.display().to_string();
     let child = Command::new(bin_dir().join("orchestrator"))
         .current_dir(root())
         .env("RUST_LOG", "warn")
-        .args(["up", scenario, "--out"])
-        .arg(&dir)
-        .args(extra)
+        .args(up_args(scenario, &d, extra))
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()

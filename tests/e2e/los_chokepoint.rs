@@ -1,11 +1,12 @@
 //! Issue 3 acceptance: `los-chokepoint` as real processes, lock-step.
 
-use harness::{Row, Run, root, run_dir, up};
+use crate::harness::{Run, fixture_path, up};
+use orchestrator::trace::TraceRow;
 use shared::outcome::Outcome;
 
 const BOX_X: (f64, f64) = (2.0, 4.0);
 
-fn between_boxes(r: &Row) -> bool {
+fn between_boxes(r: &TraceRow) -> bool {
     (BOX_X.0..=BOX_X.1).contains(&r.x)
 }
 
@@ -19,7 +20,7 @@ fn leader_formation(run: &Run, step: u64) -> String {
         .clone()
 }
 
-fn segments_cross(a0: &Row, a1: &Row, b0: &Row, b1: &Row) -> bool {
+fn segments_cross(a0: &TraceRow, a1: &TraceRow, b0: &TraceRow, b1: &TraceRow) -> bool {
     let cross = |ox: f64, oy: f64, ax: f64, ay: f64, bx: f64, by: f64| {
         (ax - ox) * (by - oy) - (ay - oy) * (bx - ox)
     };
@@ -80,7 +81,7 @@ fn los_chokepoint_passes_both_ways_with_a_new_leader() {
         .expect("attribute change at the first goal");
     let new_leader = change["leader"].as_u64().unwrap() as u32;
     let at_goal = run.at(goal1);
-    let dist2 = |r: &Row| (r.x + 6.5).powi(2) + (r.y + 0.15).powi(2) + (r.z - 2.8).powi(2);
+    let dist2 = |r: &TraceRow| (r.x + 6.5).powi(2) + (r.y + 0.15).powi(2) + (r.z - 2.8).powi(2);
     let nearest = at_goal
         .iter()
         .min_by(|a, b| dist2(a).total_cmp(&dist2(b)))
@@ -107,15 +108,8 @@ fn los_chokepoint_passes_both_ways_with_a_new_leader() {
 
 #[test]
 fn a_gap_too_narrow_for_the_line_stops_the_swarm_short_of_the_boxes() {
-    let text = std::fs::read_to_string(root().join("scenarios/los-chokepoint.toml")).unwrap();
-    // A 0.25 m gap centred on y = -0.15.
-    let text = text
-        .replace("min = [2.0, 0.35, 0.0]", "min = [2.0, -0.025, 0.0]")
-        .replace("max = [4.0, -0.65, 4.0]", "max = [4.0, -0.275, 4.0]");
-    let dir = run_dir("narrow-scenario");
-    std::fs::create_dir_all(&dir).unwrap();
-    let file = dir.join("narrow.toml");
-    std::fs::write(&file, text).unwrap();
+    // los-chokepoint with a 0.25 m gap centred on y = -0.15.
+    let file = fixture_path("los-chokepoint-narrow-gap");
     let run = up(file.to_str().unwrap(), "narrow", &[]);
     let outcome = run.outcome().to_string();
     assert!(

@@ -1,6 +1,6 @@
 //! Issue 7: the profiler drops nothing and changes nothing.
 
-use harness::up;
+use crate::harness::up;
 use shared::outcome::Outcome;
 
 #[test]
@@ -13,7 +13,7 @@ fn latency_json_counts_every_message_and_profiling_leaves_the_trajectory_alone()
         "{}",
         profiled.stderr()
     );
-    let trace = |r: &harness::Run| std::fs::read_to_string(r.dir.join("trace.csv")).unwrap();
+    let trace = |r: &crate::harness::Run| std::fs::read_to_string(r.dir.join("trace.csv")).unwrap();
     assert!(
         trace(&plain) == trace(&profiled),
         "profiling changed the trajectory"

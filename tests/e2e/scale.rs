@@ -3,7 +3,7 @@
 //! goal in lock-step on fixed attributes and the leader's relayed state.
 //! Most followers never hear the leader; they must still hold their slots.
 
-use harness::{orchestrator, run_dir, up};
+use crate::harness::{orchestrator, run_dir, up};
 use shared::outcome::Outcome;
 
 const N: usize = 25;

@@ -3,43 +3,17 @@
 //! the expected channels and message counts.
 
 use shared::outcome::Outcome;
-use std::collections::{BTreeMap, BTreeSet, HashMap};
+use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
-use harness::up;
+use crate::harness::up;
+use orchestrator::figure;
 
 const SCENARIO: &str = "scenarios/los-chokepoint.toml";
 const VEHICLES: u32 = 5;
 /// los-chokepoint: dt = 0.05 s, LiDAR on every vehicle, a scan every step.
 const DT_NS: u64 = 50_000_000;
 const SCAN_EVERY: u64 = 1;
-
-/// A decoded figure, as `orchestrator/src/plot/tests/render.rs` decodes
-/// it (the orchestrator is a binary crate: its test code is not ours to
-/// call); keep the two alike.
-struct Png {
-    width: u32,
-    height: u32,
-    pixels: Vec<[u8; 3]>,
-}
-
-fn decode(path: &Path) -> Png {
-    let file = std::fs::File::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-    let mut reader = png::Decoder::new(file).read_info().expect("PNG header");
-    let mut buf = vec![0; reader.output_buffer_size()];
-    let info = reader.next_frame(&mut buf).expect("PNG data");
-    let channels = info.color_type.samples();
-    assert!(channels >= 3, "{}: {:?}", path.display(), info.color_type);
-    let pixels = buf[..info.buffer_size()]
-        .chunks_exact(channels)
-        .map(|c| [c[0], c[1], c[2]])
-        .collect();
-    Png {
-        width: info.width,
-        height: info.height,
-        pixels,
-    }
-}
 
 fn check_figures(dir: &Path) {
     // 5 vehicles, so 4 follower panels: tracking_error.png is 1600 x 1000.
@@ -49,14 +23,10 @@ fn check_figures(dir: &Path) {
         ("leader_velocity.png", (1600, 1000)),
         ("separation.png", (1600, 900)),
     ] {
-        let png = decode(&dir.join(name));
+        let png = figure::decode(&dir.join(name)).unwrap();
         assert_eq!((png.width, png.height), size, "{name}");
-        let mut counts: HashMap<[u8; 3], usize> = HashMap::new();
-        for p in &png.pixels {
-            *counts.entry(*p).or_default() += 1;
-        }
-        let top = *counts.values().max().unwrap() as f64 / png.pixels.len() as f64;
-        assert!(counts.len() > 20, "{name}: only {} colours", counts.len());
+        let top = png.commonest_share();
+        assert!(png.colours() > 20, "{name}: only {} colours", png.colours());
         assert!(top < 0.95, "{name}: one colour covers {:.1}%", top * 100.0);
     }
 }

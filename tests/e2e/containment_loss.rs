@@ -4,7 +4,7 @@
 //! after it: the survivors fly on through the gaps and the re-labelling
 //! to the last goal, with no collision. Real processes, lock-step.
 
-use harness::{Run, scenario_with, up};
+use crate::harness::{Run, scenario_with, up};
 use shared::outcome::Outcome;
 
 fn kill_fault(agent: u32, step: u64) -> String {

@@ -1,6 +1,6 @@
 //! Issue 2 acceptance: `los-follow` flown as real processes, lock-step.
 
-use harness::{processes_mentioning, up};
+use crate::harness::{processes_mentioning, up};
 use shared::outcome::Outcome;
 
 #[test]
@@ -63,7 +63,10 @@ fn los_follow_flies_in_formation_to_the_goal() {
 
     // Every child reaped, nothing left in the process table.
     for pid in run.pids() {
-        assert!(!harness::alive(pid), "process {pid} outlived the run");
+        assert!(
+            !crate::harness::alive(pid),
+            "process {pid} outlived the run"
+        );
     }
     assert!(processes_mentioning(run.dir.to_str().unwrap()).is_empty());
 }

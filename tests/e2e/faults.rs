@@ -5,7 +5,7 @@ use shared::outcome::Outcome;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use harness::{alive, bin_dir, processes_mentioning, root, run_dir, up};
+use crate::harness::{alive, bin_dir, processes_mentioning, root, run_dir, up};
 
 #[test]
 fn killing_the_orchestrator_takes_the_swarm_with_it() {
@@ -17,6 +17,8 @@ fn killing_the_orchestrator_takes_the_swarm_with_it() {
             "scenarios/los-follow.toml",
             "--clock",
             "realtime",
+            "--bin-dir",
+            bin_dir().to_str().unwrap(),
             "--out",
         ])
         .arg(&dir)

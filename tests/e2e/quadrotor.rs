@@ -15,8 +15,8 @@
 use shared::outcome::Outcome;
 use std::path::PathBuf;
 
-use harness::{Run, root, run_dir, up};
-use serde::Deserialize;
+use crate::harness::{Run, fixture_path, root, run_dir, up};
+use orchestrator::trace::TraceRow;
 
 const RADIUS: f64 = 0.15;
 /// No vehicle's surface within this of a box, m.
@@ -47,30 +47,9 @@ fn fly(name: &str, text: &str) -> Run {
     up(&write_variant(name, text), name, &[])
 }
 
-/// One row of `trace.csv` with the columns this issue added.
-#[derive(Debug, Clone, Deserialize)]
-struct Row {
-    step: u64,
-    attribute: u32,
-    x: f64,
-    y: f64,
-    z: f64,
-    tracking_error: f64,
-    roll: f64,
-    pitch: f64,
-    yaw: f64,
-    motor_1: f64,
-    motor_2: f64,
-    motor_3: f64,
-    motor_4: f64,
-}
-
-fn trace(run: &Run) -> Vec<Row> {
-    csv::Reader::from_path(run.dir.join("trace.csv"))
-        .unwrap()
-        .deserialize()
-        .collect::<Result<Vec<Row>, _>>()
-        .unwrap()
+/// Its `trace.csv`, the rigid-body columns included.
+fn trace(run: &Run) -> &[TraceRow] {
+    &run.rows
 }
 
 /// What the note reports of one run.
@@ -91,7 +70,7 @@ struct Figures {
 
 fn figures(run: &Run, los: bool, settled: u64) -> Figures {
     let rows = trace(run);
-    let tracked = |r: &&Row| !(los && r.attribute == 1);
+    let tracked = |r: &&TraceRow| !(los && r.attribute == 1);
     let max_from = |from: u64| {
         rows.iter()
             .filter(tracked)
@@ -118,7 +97,8 @@ fn passes_like_kinematic(file: &str, los: bool) -> (Figures, Figures) {
     let name = file
         .trim_start_matches("scenarios/")
         .trim_end_matches(".toml");
-    // LOS: after the followers gather (SPEC §2 reference: step 50);
+    // LOS: after the followers gather (the thesis listing's followers settle
+    // by step 50, as README.md's los-follow summary shows);
     // containment: 10 s in, after the leaders close their polygon.
     let settled = 50;
     let kin = fly(
@@ -234,23 +214,13 @@ const VEHICLE_RADIUS: f64 = 0.27;
 /// bundled ones; the follower starts at the bundled second vehicle's x, y,
 /// at its slot's height.
 fn stacked_follow(avoidance: bool, downwash: bool) -> String {
-    let text = scenario_text("scenarios/los-follow.toml", "quadrotor", "");
-    let head = text.split("[[formations]]").next().unwrap();
-    let head = if avoidance {
-        head.to_string()
+    let fixture = if avoidance {
+        "stacked-follow"
     } else {
-        head.replace(
-            "avoid_radius = 0.8",
-            "avoid_radius = 0.8\navoidance = false",
-        )
+        "stacked-follow-no-avoidance"
     };
-    format!(
-        "{head}[[formations]]\nname = \"spread\"\n\
-         slots = [{{ attribute = 2, distance = 0.6, yaw_deg = 180.0, pitch_deg = 80.0 }}]\n\n\
-         [[vehicles]]\nposition = [-4.0, 0.0, 2.2]\n\
-         [[vehicles]]\nposition = [-5.0, -0.6, 1.6]\n\n\
-         [environment]\ndownwash = {downwash}\n"
-    )
+    let text = std::fs::read_to_string(fixture_path(fixture)).unwrap();
+    format!("{text}\n[environment]\ndownwash = {downwash}\n")
 }
 
 /// Per step: (follower z, whether it was inside the leader's wake cone).
@@ -259,7 +229,7 @@ fn follower_track(run: &Run) -> Vec<(f64, bool)> {
     let steps = rows.iter().map(|r| r.step).max().unwrap();
     (0..=steps)
         .filter_map(|k| {
-            let at: Vec<&Row> = rows.iter().filter(|r| r.step == k).collect();
+            let at: Vec<&TraceRow> = rows.iter().filter(|r| r.step == k).collect();
             let leader = at.iter().find(|r| r.attribute == 1)?;
             let follower = at.iter().find(|r| r.attribute == 2)?;
             let dz = leader.z - follower.z;
@@ -373,7 +343,7 @@ fn a_bad_environment_is_refused_naming_the_field() {
             &format!("[environment]\n{line}\n"),
         );
         let file = write_variant("bad-environment", &text);
-        let out = harness::orchestrator(&["check", &file]);
+        let out = crate::harness::orchestrator(&["check", &file]);
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert!(!out.status.success(), "{line}: accepted");
         assert!(stderr.contains(field), "{line}: {stderr}");

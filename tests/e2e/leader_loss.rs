@@ -4,7 +4,7 @@
 use shared::outcome::Outcome;
 use std::time::{Duration, Instant};
 
-use harness::{Run, alive, finish, ls, processes_mentioning, scenario_with, spawn_up, up};
+use crate::harness::{Run, alive, finish, ls, processes_mentioning, scenario_with, spawn_up, up};
 
 fn kill_fault(agent: u32, step: u64) -> String {
     format!("[[faults]]\nagent = {agent}\nat_step = {step}\nkind = \"kill\"\n")

@@ -1,0 +1,19 @@
+//! The end-to-end tests: real processes flying the bundled scenarios and
+//! small fixtures (`tests/fixtures/`). One test binary, so the test run
+//! builds and links once; `harness` starts the processes that cargo built
+//! for it (the `e2e-*` binaries of this package) and reads the run back
+//! with the orchestrator's own readers.
+
+mod harness;
+
+mod bad_input;
+mod containment;
+mod containment_loss;
+mod faults;
+mod flight_record;
+mod leader_loss;
+mod los_chokepoint;
+mod los_follow;
+mod profile;
+mod quadrotor;
+mod scale;
