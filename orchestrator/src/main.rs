@@ -7,7 +7,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use orchestrator::{bench, plot, profile, registry, summary, up};
+use orchestrator::{bench, plot, profile, registry, up};
 use shared::scenario::ClockMode;
 use shared::signal::Termination;
 
@@ -155,7 +155,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
 fn fly(args: up::UpArgs) -> Result<ExitCode> {
     let term = Termination::install()?;
     let s = up::up(args, term)?;
-    print_summary(&s);
+    print!("{s}");
     Ok(if s.outcome.is_completed() {
         ExitCode::SUCCESS
     } else {
@@ -173,35 +173,4 @@ fn check(scenario: &std::path::Path) -> Result<ExitCode> {
         s.goal_list().len()
     );
     Ok(ExitCode::SUCCESS)
-}
-
-fn print_summary(s: &summary::Summary) {
-    println!("{}: {}", s.scenario, s.outcome);
-    println!(
-        "  {} goal(s) reached in {} steps ({:.2} s simulated, {:.2} s wall, {:.1}x real time)",
-        s.goals_reached,
-        s.steps,
-        s.sim_time_s,
-        s.wall_time_s,
-        s.sim_time_s / s.wall_time_s.max(1e-9)
-    );
-    let metres = |x: Option<f64>| x.map_or("-".to_string(), |m| format!("{m:.3} m"));
-    println!(
-        "  collisions: {}   min separation: {}   min obstacle clearance: {}",
-        s.collisions.len(),
-        metres(s.min_separation_m),
-        metres(s.min_obstacle_clearance_m)
-    );
-    for a in &s.agents {
-        println!(
-            "  agent {:>2} (pid {:>7}): attribute {:>2}  max tracking error {:.3} m  final {:.3} m  [{}]",
-            a.id,
-            a.pid,
-            a.final_attribute,
-            a.max_tracking_error_m,
-            a.final_tracking_error_m,
-            a.exit
-        );
-    }
-    println!("  run directory: {}", s.run_dir);
 }

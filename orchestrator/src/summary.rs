@@ -107,6 +107,45 @@ pub struct Takeover {
     pub leader_command_sent_ns: Option<u64>,
 }
 
+/// What `orchestrator up` prints when the run is over.
+impl std::fmt::Display for Summary {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let s = self;
+        writeln!(f, "{}: {}", s.scenario, s.outcome)?;
+        writeln!(
+            f,
+            "  {} goal(s) reached in {} steps ({:.2} s simulated, {:.2} s wall, {:.1}x real time)",
+            s.goals_reached,
+            s.steps,
+            s.sim_time_s,
+            s.wall_time_s,
+            s.sim_time_s / s.wall_time_s.max(1e-9)
+        )?;
+        let metres = |x: Option<f64>| x.map_or("-".to_string(), |m| format!("{m:.3} m"));
+        writeln!(
+            f,
+            "  collisions: {}   min separation: {}   min obstacle clearance: {}",
+            s.collisions.len(),
+            metres(s.min_separation_m),
+            metres(s.min_obstacle_clearance_m)
+        )?;
+        for a in &s.agents {
+            writeln!(
+                f,
+                "  agent {:>2} (pid {:>7}): attribute {:>2}  max tracking error {:.3} m  final {:.3} m  [{}]",
+                a.id,
+                a.pid,
+                a.final_attribute,
+                a.max_tracking_error_m,
+                a.final_tracking_error_m,
+                a.exit
+            )?;
+        }
+        writeln!(f, "  run directory: {}", s.run_dir)?;
+        Ok(())
+    }
+}
+
 /// JSON writes the ids as string keys; inside a tagged enum serde hands
 /// them over as strings, so they are parsed here.
 fn id_keys<'de, D: Deserializer<'de>>(d: D) -> Result<BTreeMap<u32, [u32; 2]>, D::Error> {
