@@ -12,7 +12,7 @@ use agent::protocol::{Ending, Pilot, PilotConfig};
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use shared::exit::ExitCode;
-use shared::scenario::{ClockMode, Method as MethodKind, Scenario};
+use shared::scenario::{ClockMode, MethodKind, Scenario};
 use shared::signal::{self, Termination};
 
 #[derive(Parser)]

@@ -27,7 +27,7 @@ use mcap::records::{MessageHeader, Metadata};
 use serde_json::{Value, json};
 use shared::msg::{Beacon, LidarScan, RecordFlags, VehicleRecord};
 use shared::outcome::Outcome;
-use shared::scenario::{self, Method, Scenario};
+use shared::scenario::{self, MethodKind, Scenario};
 
 use crate::ground::Frame;
 use crate::summary::RunEvent;
@@ -63,7 +63,7 @@ struct Inner {
     ch: Channels,
     sequence: u32,
     dt: f64,
-    method: Method,
+    method: MethodKind,
     radius: f64,
     followers: Vec<bool>,
     fov: f64,
@@ -167,7 +167,7 @@ impl Inner {
             followers: s
                 .vehicles
                 .iter()
-                .map(|v| v.get_ref().role == scenario::Role::Follower)
+                .map(|v| v.get_ref().role == scenario::VehicleRole::Follower)
                 .collect(),
             fov: s.lidar.fov_deg.to_radians(),
             offset: s.lidar.offset,
@@ -210,8 +210,8 @@ impl Inner {
 
     fn is_leader(&self, id: u32) -> bool {
         match self.method {
-            Method::Los => self.attributes.get(id as usize) == Some(&1),
-            Method::Containment => !self.followers.get(id as usize).copied().unwrap_or(false),
+            MethodKind::Los => self.attributes.get(id as usize) == Some(&1),
+            MethodKind::Containment => !self.followers.get(id as usize).copied().unwrap_or(false),
         }
     }
 
@@ -328,10 +328,10 @@ impl Inner {
         };
         let attribute = self.attributes.get(r.id as usize).copied().unwrap_or(0);
         let label = match (self.method, leader) {
-            (Method::Los, true) => format!("{} leader", r.id),
-            (Method::Los, false) => format!("{} F{attribute}", r.id),
-            (Method::Containment, true) => format!("{} L{attribute}", r.id),
-            (Method::Containment, false) => format!("{} F{attribute}", r.id),
+            (MethodKind::Los, true) => format!("{} leader", r.id),
+            (MethodKind::Los, false) => format!("{} F{attribute}", r.id),
+            (MethodKind::Containment, true) => format!("{} L{attribute}", r.id),
+            (MethodKind::Containment, false) => format!("{} F{attribute}", r.id),
         };
         let [x, y, z] = r.position;
         let d = 2.0 * self.radius;

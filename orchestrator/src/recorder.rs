@@ -10,7 +10,7 @@ use std::path::Path;
 
 use anyhow::Result;
 use shared::msg::{self, Beacon, BeaconFlags, Contact, RecordFlags, VehicleRecord};
-use shared::scenario::Method;
+use shared::scenario::MethodKind;
 
 use shared::outcome::Outcome;
 
@@ -32,7 +32,7 @@ struct AgentTrack {
 
 pub struct Recorder {
     /// Which method the swarm flies: what "the leader" means.
-    method: Method,
+    method: MethodKind,
     formations: Vec<String>,
     max_steps: u64,
     goal_count: u32,
@@ -67,7 +67,7 @@ fn give_up_reason(b: &Beacon) -> String {
 impl Recorder {
     pub fn new(
         run_dir: &Path,
-        method: Method,
+        method: MethodKind,
         vehicles: usize,
         formations: Vec<String>,
         max_steps: u64,
@@ -270,7 +270,7 @@ impl Recorder {
     /// there attribute 1 is a follower and the leaders are the polygon's
     /// vertices.
     fn los_leader(&self) -> Option<Beacon> {
-        if self.method != Method::Los {
+        if self.method != MethodKind::Los {
             return None;
         }
         // A vehicle lost this step may still claim 1 in its last beacon:
@@ -301,7 +301,7 @@ impl Recorder {
         if changes.is_empty() {
             return;
         }
-        let takeover = (self.method == Method::Los).then(|| Takeover {
+        let takeover = (self.method == MethodKind::Los).then(|| Takeover {
             leader: leader.map(|b| b.id),
             leader_command_sent_ns: leader
                 .and_then(|b| records.iter().find(|r| r.id == b.id))
@@ -499,12 +499,12 @@ mod tests {
     }
 
     /// Vehicles 0 and 1 swap attributes 1 and 2 at step 2: the event.
-    fn swap(method: Method) -> RunEvent {
+    fn swap(method: MethodKind) -> RunEvent {
         change_to(method, [2, 1])
     }
 
     /// Vehicles 0 and 1 hold attributes 1 and 2, then `after` from step 2.
-    fn change_to(method: Method, after: [u32; 2]) -> RunEvent {
+    fn change_to(method: MethodKind, after: [u32; 2]) -> RunEvent {
         let dir = tempfile::tempdir().unwrap();
         let mut rec = Recorder::new(dir.path(), method, 2, Vec::new(), 100, 1).unwrap();
         for (step, attributes) in [(0, [1, 2]), (1, [1, 2]), (2, after), (3, after)] {
@@ -529,7 +529,7 @@ mod tests {
 
     #[test]
     fn los_attribute_change_names_the_vehicle_with_attribute_1() {
-        let e = swap(Method::Los);
+        let e = swap(MethodKind::Los);
         let expected = Takeover {
             leader: Some(1),
             leader_command_sent_ns: Some(101),
@@ -545,7 +545,7 @@ mod tests {
 
     #[test]
     fn los_attribute_change_without_attribute_1_writes_a_null_leader() {
-        let e = change_to(Method::Los, [2, 3]);
+        let e = change_to(MethodKind::Los, [2, 3]);
         let json = serde_json::to_value(&e).unwrap();
         assert!(json["leader"].is_null(), "{json}");
         assert!(json["leader_command_sent_ns"].is_null(), "{json}");
@@ -556,7 +556,7 @@ mod tests {
     #[test]
     fn a_run_with_a_crash_ends_when_the_survivors_are_done_and_names_it() {
         let dir = tempfile::tempdir().unwrap();
-        let mut rec = Recorder::new(dir.path(), Method::Los, 4, Vec::new(), 1000, 1).unwrap();
+        let mut rec = Recorder::new(dir.path(), MethodKind::Los, 4, Vec::new(), 1000, 1).unwrap();
         for step in 0..12 {
             let mut f = frame(step, 4);
             if step >= 2 {
@@ -598,7 +598,7 @@ mod tests {
     #[test]
     fn a_run_whose_every_vehicle_is_down_fails_at_once() {
         let dir = tempfile::tempdir().unwrap();
-        let mut rec = Recorder::new(dir.path(), Method::Los, 2, Vec::new(), 1000, 1).unwrap();
+        let mut rec = Recorder::new(dir.path(), MethodKind::Los, 2, Vec::new(), 1000, 1).unwrap();
         for step in 0..6 {
             let mut f = frame(step, 2);
             if step >= 2 {
@@ -628,7 +628,7 @@ mod tests {
     #[test]
     fn containment_attribute_change_claims_no_leader() {
         // Attribute 1 is a follower there, not the leader.
-        let e = swap(Method::Containment);
+        let e = swap(MethodKind::Containment);
         let EventKind::AttributeChange { changes, takeover } = &e.kind else {
             panic!("{e:?}");
         };

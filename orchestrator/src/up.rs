@@ -36,7 +36,7 @@ pub struct UpArgs {
     pub profile: bool,
 }
 
-struct Run {
+struct LiveRun {
     scenario: Scenario,
     dir: PathBuf,
     prefix: String,
@@ -170,7 +170,7 @@ impl Launch<'_> {
         ground: Ground,
         prefix: String,
         term: Termination,
-    ) -> Result<Run> {
+    ) -> Result<LiveRun> {
         // Profiling stops the world exactly one step past the end (no
         // look-ahead), so every message exchanged is accounted for.
         let world_extra: Vec<String> = if self.profile {
@@ -186,7 +186,7 @@ impl Launch<'_> {
             &self.args(&world_extra),
             &log,
         )?;
-        let mut run = Run {
+        let mut run = LiveRun {
             scenario,
             dir: self.dir.to_path_buf(),
             prefix,
@@ -212,7 +212,7 @@ impl Launch<'_> {
     }
 }
 
-impl Run {
+impl LiveRun {
     /// Writes latency.json from the world's and the agents' histograms
     /// beside the `baseline` ping-pong, and prints its table.
     fn report_latency(&self, baseline: &hdrhistogram::Histogram<u64>) -> Result<()> {
@@ -292,7 +292,7 @@ impl Run {
         self.ground.publish_mission(Mission::new(goals))?;
         self.ground.publish_control(RunCommand::Start);
         let flying = Instant::now();
-        let mut progress = Progress::new(self.scenario.dt);
+        let mut progress = ProgressLine::new(self.scenario.dt);
         let mut injector = Injector::new(self.scenario.faults.iter().map(|f| *f.get_ref()));
         let entry = self.entry();
         self.publish_entry(&entry, &rec);
@@ -448,13 +448,13 @@ impl Run {
 }
 
 /// The progress line: steps, sim time, speed-up over real time.
-struct Progress {
+struct ProgressLine {
     dt: f64,
     tty: bool,
     last: Instant,
 }
 
-impl Progress {
+impl ProgressLine {
     fn new(dt: f64) -> Self {
         Self {
             dt,

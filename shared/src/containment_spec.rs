@@ -1,4 +1,4 @@
-//! The scenario file's `[containment]` table (thesis ch. 5-6, SPEC §4-§5)
+//! The scenario file's `[containment]` table (thesis ch. 5-6)
 //! and the checks that make a containment scenario flyable before any
 //! process starts.
 //!
@@ -50,7 +50,7 @@ use serde::{Deserialize, Serialize};
 use thiserror::Error;
 use toml::Spanned;
 
-use crate::scenario::{Finding, Method, Role as VehicleRole, Scenario};
+use crate::scenario::{Finding, MethodKind, Scenario, VehicleRole};
 use attribute::{Attribute, Post, Roster};
 use polygon::{Polygon, PolygonError, Slot};
 use topology::{Edge, EdgeProblem, Topology, TopologyError};
@@ -253,7 +253,7 @@ impl ContainmentSpec {
         Roster::new(self.followers, self.leaders).map_err(|e| TopologyError::from(e).into())
     }
 
-    /// The validated interaction topology (fig. 5.3 rules, SPEC §4).
+    /// The validated interaction topology (fig. 5.3 rules).
     pub fn topology(&self) -> Result<Topology, SpecError> {
         let roster = self.roster()?;
         let edges = self
@@ -373,7 +373,7 @@ fn finding(field: impl Into<String>, at: Option<usize>, message: impl Into<Strin
 /// `Scenario::validate`'s containment check: a containment scenario needs
 /// a valid `[containment]` table that matches its vehicles.
 pub fn validate_scenario(s: &Scenario) -> Result<(), Finding> {
-    if s.method != Method::Containment {
+    if s.method != MethodKind::Containment {
         return Ok(());
     }
     let Some(spec) = &s.containment else {
@@ -389,7 +389,7 @@ pub fn validate_scenario(s: &Scenario) -> Result<(), Finding> {
 
 impl ContainmentSpec {
     /// What makes the table flyable with vehicles of `roles` (file order):
-    /// counts that match the roles, the topology rules of SPEC §4, a sane
+    /// counts that match the roles, the topology rules of fig. 5.3, a sane
     /// polygon with one vertex per leader, positive gains and margins.
     pub fn validate(&self, roles: &[VehicleRole]) -> Result<(), Finding> {
         self.validate_counts(roles)?;

@@ -43,16 +43,23 @@ fn sources() -> Vec<(PathBuf, String)> {
         .collect()
 }
 
-/// `pub struct Name`, `pub(crate) enum Name`, `pub trait Name`, `pub type Name`.
+/// Every `struct`, `enum` and `trait` (any visibility) and every `pub type`
+/// (a private `type` is an associated type or a local alias).
 fn defined_types(text: &str) -> Vec<String> {
-    let kinds = ["struct ", "enum ", "trait ", "type "];
     text.lines()
         .filter_map(|l| {
             let l = l.trim_start();
-            let rest = l
-                .strip_prefix("pub ")
-                .or_else(|| l.strip_prefix("pub(crate) "))?;
-            let rest = kinds.iter().find_map(|k| rest.strip_prefix(k))?;
+            let (public, rest) = match l.strip_prefix("pub ") {
+                Some(r) => (true, r),
+                None => match l.strip_prefix("pub(") {
+                    Some(r) => (true, r.split_once(") ")?.1),
+                    None => (false, l),
+                },
+            };
+            let rest = ["struct ", "enum ", "trait "]
+                .iter()
+                .find_map(|k| rest.strip_prefix(k))
+                .or_else(|| rest.strip_prefix("type ").filter(|_| public))?;
             let name: String = rest
                 .chars()
                 .take_while(|c| c.is_alphanumeric() || *c == '_')
@@ -63,7 +70,7 @@ fn defined_types(text: &str) -> Vec<String> {
 }
 
 #[test]
-fn every_public_type_name_is_defined_once() {
+fn every_type_name_is_defined_once() {
     let mut seen: BTreeMap<String, Vec<String>> = BTreeMap::new();
     for (path, text) in sources() {
         for name in defined_types(&text) {
@@ -126,8 +133,11 @@ fn the_agent_never_depends_on_the_world() {
 }
 
 #[test]
-fn the_rules_see_a_planted_duplicate() {
-    // The scanner itself: a file defining a name twice is caught.
-    let text = "pub struct Alpha;\npub(crate) enum Beta {}\n    pub trait Gamma {}\nstruct Hidden;";
-    assert_eq!(defined_types(text), ["Alpha", "Beta", "Gamma"]);
+fn the_scanner_finds_every_kind_of_definition() {
+    // The scanner itself: what the rule above counts as a definition.
+    let text = "pub struct Alpha;\npub(crate) enum Beta {}\n    pub trait Gamma {}\nstruct Delta;\n    type Error = String;\npub type Epsilon = u8;";
+    assert_eq!(
+        defined_types(text),
+        ["Alpha", "Beta", "Gamma", "Delta", "Epsilon"]
+    );
 }

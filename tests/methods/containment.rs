@@ -9,7 +9,7 @@ use agent::method::Method;
 use nalgebra::Vector3;
 use shared::hull::ConvexHull;
 use shared::msg::{BeaconFlags, Failure};
-use shared::scenario::{Role as VehicleRole, Scenario};
+use shared::scenario::{Scenario, VehicleRole};
 
 use crate::swarm::{Swarm, scenario};
 

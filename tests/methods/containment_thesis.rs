@@ -8,7 +8,7 @@ use nalgebra::Vector3;
 use shared::containment_spec::SpacingGain;
 use shared::hull::ConvexHull;
 use shared::msg::Failure;
-use shared::scenario::{Role as VehicleRole, Scenario};
+use shared::scenario::{Scenario, VehicleRole};
 
 use crate::containment::{ContainmentSwarm, containment_swarm as swarm};
 use crate::swarm::scenario;

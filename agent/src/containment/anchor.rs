@@ -1,5 +1,5 @@
 //! Where followers come to rest after a loss, and the follower edges that
-//! put them there (SPEC §7).
+//! put them there (beyond the thesis; docs/algorithms.md §7).
 //!
 //! Eq. 5.8 brings follower k to rest where `Σ_j a_kj (p_k − p_j) = 0`, so
 //! its place is set by its in-edges. Dropping the edges of a lost vehicle

@@ -1,5 +1,5 @@
 //! Attribute change at a goal for any direction and any number of leaders
-//! (thesis ch. 6, SPEC §5; generalises listings B.6 `VL_CoordChange` and
+//! (thesis ch. 6; generalises listings B.6 `VL_CoordChange` and
 //! B.8 `ChangeLeader`, which know only the four axis directions).
 //!
 //! * **Leaders**: the adjacent pair whose edge faces the next goal (its

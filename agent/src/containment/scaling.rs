@@ -1,5 +1,5 @@
 //! Chokepoint detection and scaling (thesis §5.1-5.2, listings B.5, B.7 and
-//! B.1 lines 336-368), plus scaling from a measured gap (SPEC §7).
+//! B.1 lines 336-368), plus scaling from a measured gap (beyond the thesis; docs/algorithms.md §5).
 //!
 //! Two things scale the constraints:
 //! * the **geometry** in force ([`Scaling`]): while the path ahead of a front
@@ -90,7 +90,7 @@ pub fn measure_corridor(
 /// How far apart bodies must stay.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Clearance {
-    /// Vehicle collision radius (SPEC §1: 0.15 m).
+    /// Vehicle collision radius (0.15 m, the thesis's vehicles).
     pub radius_m: f64,
     /// Pairs stay ≥ 2·radius + this apart.
     pub separation_margin_m: f64,
@@ -277,7 +277,7 @@ impl Scaling {
         }
     }
 
-    /// The listing's 0.05 m per step, SPEC §1 radius 0.15 m.
+    /// The listing's 0.05 m per step, the vehicles' radius 0.15 m.
     pub fn thesis(formation: &Formation) -> Self {
         Self::new(formation, Clearance::default(), THESIS_WIDTH_STEP_M)
     }

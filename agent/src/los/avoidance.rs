@@ -15,7 +15,7 @@ pub struct Other {
 }
 
 /// Whether `a` has priority over `b`: the leader first, then higher
-/// attribute numbers over lower (SPEC §2.3).
+/// attribute numbers over lower (thesis 3.4).
 pub fn outranks(a: LosAttribute, b: LosAttribute) -> bool {
     match (a.is_leader(), b.is_leader()) {
         (true, false) => true,

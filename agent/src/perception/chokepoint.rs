@@ -58,7 +58,7 @@ pub fn unexplained(
 }
 
 /// Width of the free corridor along `heading` from `origin`, from obstacle
-/// points up to `lookahead` ahead (beyond the thesis: SPEC §7 chooses from the
+/// points up to `lookahead` ahead (beyond the thesis: the formation is chosen from the
 /// measured gap): the nearest point left of the path line plus the nearest
 /// right of it. `None`: nothing ahead. One side only: that side's distance
 /// counts twice (the corridor is at most symmetric about the path).

@@ -23,7 +23,7 @@ pub fn synthetic_run(vehicles: usize, steps: u64, virtual_leader: bool) -> PlotI
         event(at(0.7), "attribute_change", "leader 0 -> 1"),
         event(steps - 1, "goal_reached", "goal 1"),
     ];
-    let mut sim = Sim::new(vehicles.max(1), steps);
+    let mut sim = DemoFlight::new(vehicles.max(1), steps);
     if let Some((id, step)) = sim.lost {
         events.push(event(step, "agent_lost", &format!("vehicle {id} lost")));
     }
@@ -95,17 +95,17 @@ fn closest_pair(rows: &[Sample]) -> Option<(f64, u32, u32)> {
     best
 }
 
-struct Sim {
+struct DemoFlight {
     n: usize,
     steps: u64,
     pos: Vec<[f64; 3]>,
     lost: Option<(usize, u64)>,
 }
 
-impl Sim {
-    fn new(n: usize, steps: u64) -> Sim {
+impl DemoFlight {
+    fn new(n: usize, steps: u64) -> DemoFlight {
         let lost = (n >= 6).then_some((n - 1, (0.85 * steps as f64) as u64));
-        let mut sim = Sim {
+        let mut sim = DemoFlight {
             n,
             steps,
             pos: Vec::new(),

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use serde_json::Value;
-use shared::scenario::{self, Method, Scenario};
+use shared::scenario::{self, MethodKind, Scenario};
 
 use crate::plot::{EventLabel, Obstacle, PlotInput, Role, read_trace_csv, render};
 use crate::summary::{EventKind, RunEvent};
@@ -31,7 +31,7 @@ pub fn load(dir: &Path) -> Result<PlotInput> {
         .as_ref()
         .and_then(|s| s["outcome"].as_str())
         .map(str::to_string);
-    let los = scenario.method == Method::Los;
+    let los = scenario.method == MethodKind::Los;
     let events = summary.as_ref().map(|s| events(s, los)).unwrap_or_default();
     Ok(PlotInput {
         title: match outcome {
@@ -68,15 +68,15 @@ pub fn roles(scenario: &Scenario) -> impl Fn(u32, u32) -> Role + use<> {
     let followers: Vec<bool> = scenario
         .vehicles
         .iter()
-        .map(|v| v.get_ref().role == scenario::Role::Follower)
+        .map(|v| v.get_ref().role == scenario::VehicleRole::Follower)
         .collect();
     move |id: u32, attribute: u32| match method {
-        Method::Los if attribute == 1 => Role::Leader,
-        Method::Los => Role::Follower,
-        Method::Containment if followers.get(id as usize).copied().unwrap_or(false) => {
+        MethodKind::Los if attribute == 1 => Role::Leader,
+        MethodKind::Los => Role::Follower,
+        MethodKind::Containment if followers.get(id as usize).copied().unwrap_or(false) => {
             Role::Follower
         }
-        Method::Containment => Role::Leader,
+        MethodKind::Containment => Role::Leader,
     }
 }
 

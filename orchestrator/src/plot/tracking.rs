@@ -110,7 +110,7 @@ fn panel(
             (r.step as f64, e)
         })
         .collect();
-    let stats = Stats::of(&pts);
+    let stats = ErrorStats::of(&pts);
     let captions = stats.captions(who(role), agent.id);
     let x_desc = p.step_axis_desc();
     let spec = PanelSpec {
@@ -126,7 +126,7 @@ fn panel(
     frame::series(&mut chart, &pts, agent.colour(role), 2)
 }
 
-struct Stats {
+struct ErrorStats {
     min: f64,
     max: f64,
     max_step: f64,
@@ -134,9 +134,9 @@ struct Stats {
     n: usize,
 }
 
-impl Stats {
-    fn of(pts: &[(f64, f64)]) -> Stats {
-        let mut s = Stats {
+impl ErrorStats {
+    fn of(pts: &[(f64, f64)]) -> ErrorStats {
+        let mut s = ErrorStats {
             min: f64::INFINITY,
             max: f64::NEG_INFINITY,
             max_step: 0.0,

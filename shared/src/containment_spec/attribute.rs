@@ -59,7 +59,7 @@ impl fmt::Display for Attribute {
 }
 
 /// What an attribute number stands for, given the roster: its post in the
-/// formation (a vehicle's flying role is [`crate::scenario::Role`]).
+/// formation (a vehicle's flying role is [`crate::scenario::VehicleRole`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Post {
     /// No sensor; converges into the leaders' hull (eq. 5.8-5.10).

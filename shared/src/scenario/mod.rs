@@ -17,7 +17,7 @@ use toml::Spanned;
 /// The swarm method a scenario flies.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum Method {
+pub enum MethodKind {
     /// LOS leader-follower (thesis ch. 3-4).
     Los,
     /// Formation-containment with a virtual leader (thesis ch. 5-6).
@@ -50,7 +50,7 @@ pub enum ClockMode {
 /// The vehicle's part in the swarm, where the method has parts.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
 #[serde(rename_all = "kebab-case")]
-pub enum Role {
+pub enum VehicleRole {
     /// LOS: leader or follower by attribute; containment: a LiDAR leader.
     #[default]
     Leader,
@@ -83,7 +83,7 @@ pub struct Scenario {
     pub name: String,
     #[serde(default)]
     pub description: String,
-    pub method: Method,
+    pub method: MethodKind,
     /// Control period, s.
     pub dt: f64,
     /// Steps after which an unfinished mission fails.
@@ -361,7 +361,7 @@ pub struct SlotSpec {
 pub struct VehicleSpec {
     pub position: [f64; 3],
     #[serde(default)]
-    pub role: Role,
+    pub role: VehicleRole,
     /// Whether it carries the LiDAR (default: LOS all, containment leaders).
     pub lidar: Option<bool>,
     /// LOS: the attribute this vehicle flies with, fixed before take-off
@@ -478,8 +478,8 @@ impl Scenario {
     pub fn has_lidar(&self, id: u32) -> bool {
         let v = self.vehicles[id as usize].get_ref();
         v.lidar.unwrap_or(match self.method {
-            Method::Los => true,
-            Method::Containment => v.role == Role::Leader,
+            MethodKind::Los => true,
+            MethodKind::Containment => v.role == VehicleRole::Leader,
         })
     }
 

@@ -4,7 +4,7 @@
 use toml::Spanned;
 
 use super::{
-    EnvironmentSpec, Finding, FormationSpec, Graph, Method, Scenario, VehicleSpec, distance,
+    EnvironmentSpec, Finding, FormationSpec, Graph, MethodKind, Scenario, VehicleSpec, distance,
 };
 
 impl Scenario {
@@ -87,8 +87,8 @@ impl Scenario {
 
     fn validate_vehicles(&self) -> Result<(), Finding> {
         let min_vehicles = match self.method {
-            Method::Los => 1,
-            Method::Containment => 4,
+            MethodKind::Los => 1,
+            MethodKind::Containment => 4,
         };
         if self.vehicles.len() < min_vehicles {
             return Err(finding(
@@ -143,7 +143,7 @@ impl Scenario {
         };
         let at = |i: usize| Some(self.vehicles[i].span().start);
         let field = |i: usize| format!("vehicles[{i}].attribute");
-        if self.method != Method::Los {
+        if self.method != MethodKind::Los {
             return Err(finding(
                 field(*first),
                 at(*first),
@@ -226,7 +226,7 @@ impl Scenario {
     }
 
     fn validate_formations(&self) -> Result<(), Finding> {
-        if self.method != Method::Los {
+        if self.method != MethodKind::Los {
             return Ok(());
         }
         let n = self.vehicles.len() as u32;

@@ -1,5 +1,5 @@
 //! Leader (and follower) loss: shrink the formation to the survivors
-//! (SPEC §7; the thesis proposes attribute change on loss but stops there).
+//! (docs/algorithms.md §7; the thesis proposes attribute change on loss but stops there).
 //!
 //! * A lost **front** leader (V-adjacent, M+1 or M+2) is replaced by the
 //!   next living leader along the polygon, walking away from the other front
@@ -99,7 +99,7 @@ impl LossError {
     }
 }
 
-/// Vehicle centres stay this far apart by default (SPEC §1 radius 0.15 m
+/// Vehicle centres stay this far apart by default (the vehicles' collision radius 0.15 m
 /// twice, plus the default 0.1 m separation margin).
 pub const DEFAULT_SPACING_M: f64 = 0.4;
 

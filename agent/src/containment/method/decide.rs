@@ -50,7 +50,7 @@ impl Containment {
     }
 
     /// A vehicle heard alive before and missing now is lost: shrink the
-    /// formation to the survivors (SPEC §7). One never heard is waited for
+    /// formation to the survivors (docs/algorithms.md §7). One never heard is waited for
     /// (its attribute's laws hold) rather than dropped.
     fn note_losses(&mut self, own: &Own, n: &Neighbours) {
         let alive: BTreeSet<u32> = n.alive().map(|b| b.id).chain([own.id]).collect();
@@ -180,7 +180,7 @@ impl Containment {
     }
 
     /// V reached goal `goal_index`: the next goal with an attribute change
-    /// (SPEC §5, any direction), or hold after the last (listing B.1 l. 493).
+    /// (thesis ch. 6, listing B.6, in any direction), or hold after the last (listing B.1 l. 493).
     pub(super) fn on_goal(
         &mut self,
         step: u64,
@@ -213,7 +213,7 @@ impl Containment {
         self.relabel_from(step, &positions, goals);
     }
 
-    /// The attribute change at the current goal (SPEC §5, any direction)
+    /// The attribute change at the current goal (thesis ch. 6, any direction)
     /// from `positions` (indexed by attribute), towards the next goal.
     pub(super) fn relabel_from(
         &mut self,

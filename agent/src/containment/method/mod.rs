@@ -1,5 +1,5 @@
 //! The formation-containment method as one agent runs it (thesis ch. 5-6,
-//! SPEC §4-§5, §7): its attribute, the virtual leader V, the scaling in
+//! thesis ch. 5-6, docs/algorithms.md §5-§7): its attribute, the virtual leader V, the scaling in
 //! force and the velocity this vehicle flies — from its own sensors and its
 //! neighbours' beacons only.
 //!
@@ -16,8 +16,8 @@
 //!   machine, on its own scan and the OBSTACLE_SEEN / PATH_BLOCKED flags it
 //!   heard, because only it has its returns to measure the gap with;
 //! * at a goal with another after it, every agent re-labels from the same
-//!   step-k positions (SPEC §5); after a loss every agent shrinks the
-//!   formation to the same survivors (SPEC §7, [`crate::containment::loss`]);
+//!   step-k positions (thesis ch. 6); after a loss every agent shrinks the
+//!   formation to the same survivors (docs/algorithms.md §7, [`crate::containment::loss`]);
 //! * an agent that gives up says why in its beacon: FAILED and a
 //!   [`Failure`] code (`TooFewLeaders`, `FollowerCutOff` for a loss the
 //!   formation cannot absorb, `GapTooNarrow` with `gap_m` for an
@@ -27,7 +27,7 @@ use std::collections::{BTreeMap, BTreeSet};
 
 use nalgebra::Vector3;
 use shared::msg::{Beacon, BeaconFlags, Failure, LidarScan};
-use shared::scenario::{Role as VehicleRole, Scenario};
+use shared::scenario::{Scenario, VehicleRole};
 use thiserror::Error;
 
 use crate::containment::reassign::virtual_for_front_pair;
@@ -37,8 +37,8 @@ use crate::containment::{
     SetupError, Topology, VirtualMotion, goal_reached,
 };
 use crate::method::{Method, Own};
-use crate::radio::neighbours::Neighbours;
 use crate::perception::chokepoint::Mount;
+use crate::radio::neighbours::Neighbours;
 
 mod decide;
 mod keeper;

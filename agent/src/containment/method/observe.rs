@@ -8,8 +8,8 @@ use crate::containment::{
     LeaderIndex, ScalingDecision, ScanSummary, measure_corridor, path_blocked,
 };
 use crate::method::Own;
-use crate::radio::neighbours::Neighbours;
 use crate::perception::chokepoint::{Mount, unexplained};
+use crate::radio::neighbours::Neighbours;
 
 use super::{Containment, Look, STALL_PATIENCE_STEPS};
 
@@ -35,7 +35,7 @@ impl Containment {
     /// Whether `p` lies where the swarm at its default width would fly:
     /// across V's path within the polygon's lateral range plus the wall
     /// distance, and not behind the rear vertices. Only such returns keep
-    /// the constraints shrunk ("detects anything", SPEC §4); a wall left
+    /// the constraints shrunk ("detects anything", thesis ch. 5); a wall left
     /// behind does not.
     fn in_band(&self, p: &Vector2<f64>) -> bool {
         let local = self.v.heading.to_local(&(p - self.v.position.xy()));
