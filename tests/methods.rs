@@ -12,3 +12,6 @@ mod containment_thesis;
 
 #[path = "methods/los.rs"]
 mod los;
+
+#[path = "methods/own_method.rs"]
+mod own_method;

@@ -4,15 +4,12 @@
 use std::path::PathBuf;
 
 use agent::clock::WallClock;
-use agent::containment::method::{Containment, VirtualRule};
 use agent::link::iox::IoxLink;
-use agent::los::LeaderFollower;
-use agent::method::Method;
 use agent::protocol::{Ending, Pilot, PilotConfig};
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use shared::exit::ExitCode;
-use shared::scenario::{ClockMode, MethodKind, Scenario};
+use shared::scenario::{ClockMode, Scenario};
 use shared::signal::{self, Termination};
 
 #[derive(Parser)]
@@ -62,7 +59,9 @@ fn main() -> Result<()> {
     };
     let mut link = IoxLink::open(cfg, id, n, &pilot_cfg.neighbours, pilot_cfg.has_lidar)
         .with_context(|| format!("agent {id}: opening topics"))?;
-    let mut method = build_method(&scenario, id, clock)?;
+    let mut method = agent::method::build(&scenario, id, clock)
+        .map_err(|e| anyhow::anyhow!(e))
+        .with_context(|| format!("agent {id}: building the {:?} method", scenario.method))?;
     let mut pilot = Pilot::new(pilot_cfg, &mut link, method.as_mut(), &WallClock, term);
     let ending = pilot.fly();
     if let (Some(path), Some(p)) = (&args.profile, &pilot.profile) {
@@ -87,19 +86,4 @@ fn main() -> Result<()> {
         Ending::VehicleLost => ExitCode::VehicleLost.exit(),
         Ending::Crashed => ExitCode::Crashed.exit(),
     }
-}
-
-/// The scenario's swarm method for vehicle `id`, flown on `clock`.
-fn build_method(scenario: &Scenario, id: u32, clock: ClockMode) -> Result<Box<dyn Method>> {
-    Ok(match scenario.method {
-        MethodKind::Los => Box::new(LeaderFollower::new(scenario, id)),
-        MethodKind::Containment => Box::new(
-            Containment::new(scenario, id)
-                .with_context(|| format!("agent {id}: building the containment method"))?
-                .with_rule(match clock {
-                    ClockMode::Lockstep => VirtualRule::Replicated,
-                    ClockMode::Realtime => VirtualRule::Keeper,
-                }),
-        ),
-    })
 }

@@ -2,7 +2,10 @@
 
 use nalgebra::Vector3;
 use shared::msg::{Beacon, LidarScan, VehicleState};
+use shared::scenario::{ClockMode, MethodKind, Scenario};
 
+use crate::containment::method::{Containment, VirtualRule};
+use crate::los::LeaderFollower;
 use crate::radio::neighbours::Neighbours;
 
 /// The agent's own vehicle at this step, from its state topic.
@@ -53,4 +56,26 @@ pub trait Method {
     ) -> Vector3<f64>;
     /// Why the mission cannot be flown, once the method knows.
     fn failure(&self) -> Option<&str>;
+}
+
+/// Why a method could not be built from the scenario.
+pub type MethodError = Box<dyn std::error::Error + Send + Sync>;
+
+/// The registry of swarm methods: the one vehicle `id` flies, as the
+/// scenario's `method` names it, on `clock`. A new method gets a
+/// [`MethodKind`] variant and an arm here (docs/adding-a-method.md).
+pub fn build(
+    scenario: &Scenario,
+    id: u32,
+    clock: ClockMode,
+) -> Result<Box<dyn Method>, MethodError> {
+    Ok(match scenario.method {
+        MethodKind::Los => Box::new(LeaderFollower::new(scenario, id)),
+        MethodKind::Containment => {
+            Box::new(Containment::new(scenario, id)?.with_rule(match clock {
+                ClockMode::Lockstep => VirtualRule::Replicated,
+                ClockMode::Realtime => VirtualRule::Keeper,
+            }))
+        }
+    })
 }
