@@ -2,8 +2,8 @@
 //! and the checks that make a containment scenario flyable before any
 //! process starts.
 //!
-//! The attribute numbering ([`attribute`]), the interaction topology
-//! ([`topology`]) and the leader polygon ([`polygon`]) live here because
+//! The attribute numbering ([`attribute`](crate::containment_spec::attribute)), the interaction topology
+//! ([`topology`](crate::containment_spec::topology)) and the leader polygon ([`polygon`](crate::containment_spec::polygon)) live here because
 //! validating a scenario needs them; the agents' control laws build on the
 //! same types (`agent::containment` re-exports them).
 //!

@@ -114,7 +114,7 @@ pub fn reassign_at_goal(
 /// [`reassign_at_goal`], but if the least-distance match sends two
 /// bodies along straight ways to their new places that pass closer than
 /// `apart_m`, the followers take the match whose ways stay farthest apart
-/// (see [`assign_followers`]).
+/// (see `assign_followers`).
 pub fn reassign_at_goal_apart(
     formation: &Formation,
     positions: &[Vector3<f64>],

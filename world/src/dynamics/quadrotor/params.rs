@@ -25,7 +25,7 @@ pub struct QuadrotorParams {
     /// Distance from the centre of mass to each rotor hub, m. RotorPy: 0.17.
     pub arm_length: f64,
     /// Rotor radius, m; used only for the rotor disc area in
-    /// [`downwash_force`]. RotorPy: 0.10.
+    /// [`downwash_force`](super::downwash_force). RotorPy: 0.10.
     pub rotor_radius: f64,
     /// Thrust coefficient k_f: rotor thrust = k_f ω², N/(rad/s)².
     /// RotorPy `k_eta`: 5.57e-6.
@@ -75,7 +75,7 @@ impl Default for QuadrotorParams {
     }
 }
 
-/// Gains and limits of the onboard flight controller (see [`FlightController`]).
+/// Gains and limits of the onboard flight controller (see [`FlightController`](super::FlightController)).
 ///
 /// Gains were tuned in this simulator for the default vehicle; limits follow
 /// PX4 multicopter defaults where one is named.
@@ -146,7 +146,7 @@ impl Default for ControllerParams {
     }
 }
 
-/// Parameters of the simple rotor-wake model in [`downwash_force`]. The
+/// Parameters of the simple rotor-wake model in [`downwash_force`](super::downwash_force). The
 /// wake is a property of the air between vehicles, so a scenario sets it in
 /// `[environment]` (`shared::scenario::EnvironmentSpec`, which also holds
 /// the defaults and checks the values); the rotor geometry comes from
