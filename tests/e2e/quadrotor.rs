@@ -188,7 +188,7 @@ fn containment_turn_on_quadrotors_completes_like_kinematic() {
 /// `shared::scenario`): the yield triggers at contact plus stopping distance,
 /// matches the closing speed, catch-up is capped to what can stop before the
 /// radius, and the LOS gains are floored at the distance flown in the
-/// response time (`agent::avoidance`, `agent::los::Gains`). The scenario
+/// response time (`agent::los::avoidance`, `agent::los::law::LosGains`). The scenario
 /// file is the same; only `dynamics` changes.
 #[test]
 fn los_chokepoint_on_quadrotors_completes_like_kinematic() {

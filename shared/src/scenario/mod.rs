@@ -274,7 +274,7 @@ pub struct LosSpec {
     /// A LiDAR return this close to a known vehicle is that vehicle.
     pub ignore_radius: f64,
     /// Deceleration the agent counts on when it must stop relative to a
-    /// vehicle it yields to, m/s² (beyond the thesis: `agent::avoidance`
+    /// vehicle it yields to, m/s² (beyond the thesis: `agent::los::avoidance`
     /// makes eq. 3.15-3.16 braking-aware with it). Unset: infinite
     /// (the thesis's instant point) for `dynamics = "kinematic"`,
     /// [`QUADROTOR_BRAKE_ACCEL`] for `"quadrotor"`. `inf` keeps the thesis

@@ -588,7 +588,7 @@ fn along(chain: &[Vector2<f64>], fraction: f64) -> Vector2<f64> {
 }
 
 /// Small formations whose losses cut agents off, for the tests here and in
-/// `containment_method`.
+/// `containment::method`.
 #[cfg(test)]
 pub(crate) mod fixtures;
 
