@@ -8,7 +8,6 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 use orchestrator::{bench, plot, profile, registry, up};
-use shared::scenario::ClockMode;
 use shared::signal::Termination;
 
 #[derive(Parser)]
@@ -21,28 +20,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Cmd {
     /// Launch a swarm on a scenario and fly it to the end.
-    Up {
-        /// Scenario file (TOML), e.g. scenarios/los-follow.toml.
-        scenario: PathBuf,
-        /// Run directory (default: runs/<scenario>-<timestamp>).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// Clock mode (default: the scenario's, normally lock-step).
-        #[arg(long, value_enum)]
-        clock: Option<ClockMode>,
-        /// Where the `world` and `agent` binaries are (default: beside this one).
-        #[arg(long)]
-        bin_dir: Option<PathBuf>,
-        /// Draw the figures into the run directory afterwards (as `plot`).
-        #[arg(long)]
-        plot: bool,
-        /// Record flight.mcap (scene, LiDAR, beacons, commands, events) for Foxglove.
-        #[arg(long)]
-        record: bool,
-        /// Profile per-hop latency against a raw iceoryx2 baseline into latency.json.
-        #[arg(long)]
-        profile: bool,
-    },
+    Up(up::UpArgs),
     /// Draw top.png, tracking_error.png, leader_velocity.png and
     /// separation.png into a run directory.
     Plot { run_dir: PathBuf },
@@ -101,23 +79,7 @@ fn main() -> ExitCode {
 
 fn run(cli: Cli) -> Result<ExitCode> {
     match cli.command {
-        Cmd::Up {
-            scenario,
-            out,
-            clock,
-            bin_dir,
-            plot,
-            record,
-            profile,
-        } => fly(up::UpArgs {
-            scenario,
-            out,
-            clock,
-            bin_dir,
-            plot,
-            record,
-            profile,
-        }),
+        Cmd::Up(args) => fly(args),
         Cmd::Plot { run_dir } => {
             for png in plot::run_dir::plot_run(&run_dir)? {
                 println!("{}", png.display());

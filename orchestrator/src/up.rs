@@ -23,16 +23,28 @@ use shared::ipc::WAIT_SLICE as SLICE;
 /// How long processes may take to create their ports.
 const READY_TIMEOUT: Duration = Duration::from_secs(30);
 
+/// `orchestrator up`'s arguments.
+#[derive(Debug, clap::Args)]
 pub struct UpArgs {
+    /// Scenario file (TOML), e.g. scenarios/los-follow.toml.
     pub scenario: PathBuf,
+    /// Run directory (default: runs/<scenario>-<timestamp>).
+    #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Clock mode (default: the scenario's, normally lock-step).
+    #[arg(long, value_enum)]
     pub clock: Option<ClockMode>,
+    /// Where the `world` and `agent` binaries are (default: beside this one).
+    #[arg(long)]
     pub bin_dir: Option<PathBuf>,
-    /// Draw the figures into the run directory at the end.
+    /// Draw the figures into the run directory afterwards (as `plot`).
+    #[arg(long)]
     pub plot: bool,
-    /// Record flight.mcap.
+    /// Record flight.mcap (scene, LiDAR, beacons, commands, events) for Foxglove.
+    #[arg(long)]
     pub record: bool,
-    /// Profile per-hop latency into latency.json.
+    /// Profile per-hop latency against a raw iceoryx2 baseline into latency.json.
+    #[arg(long)]
     pub profile: bool,
 }
 

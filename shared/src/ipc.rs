@@ -300,13 +300,6 @@ impl Inbox {
         let _ = self.listener.timed_wait(|a| woke.insert(a.id), timeout);
         woke
     }
-
-    /// Drains pending notifications without blocking.
-    pub fn drain(&self) -> Wakes {
-        let mut woke = Wakes::default();
-        let _ = self.listener.try_wait(|a| woke.insert(a.id));
-        woke
-    }
 }
 
 /// A notifier on another process's inbox.

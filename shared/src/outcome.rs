@@ -16,20 +16,8 @@ pub enum Outcome {
 }
 
 impl Outcome {
-    pub fn failed(reason: impl Into<String>) -> Self {
-        Self::Failed(reason.into())
-    }
-
     pub fn is_completed(&self) -> bool {
         *self == Self::Completed
-    }
-
-    /// Why it failed; `None` if it completed.
-    pub fn reason(&self) -> Option<&str> {
-        match self {
-            Self::Completed => None,
-            Self::Failed(why) => Some(why),
-        }
     }
 }
 
@@ -82,7 +70,7 @@ mod tests {
         for (o, s) in [
             (Outcome::Completed, "completed"),
             (
-                Outcome::failed("world lost (crashed)"),
+                Outcome::Failed("world lost (crashed)".into()),
                 "failed: world lost (crashed)",
             ),
         ] {
