@@ -28,7 +28,7 @@ const READY_TIMEOUT: Duration = Duration::from_secs(30);
 pub struct UpArgs {
     /// Scenario file (TOML), e.g. scenarios/los-follow.toml.
     pub scenario: PathBuf,
-    /// Run directory (default: runs/<scenario>-<timestamp>).
+    /// Run directory (default: `runs/<scenario>-<timestamp>`).
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Clock mode (default: the scenario's, normally lock-step).
