@@ -32,10 +32,23 @@ fn loss_and_takeover(run: &Run, agent: u32) -> (u64, u64, Option<u64>) {
 }
 
 fn assert_clean_pass(run: &Run, goals: u64) {
+    assert_clean_pass_disagreeing_at_most(run, goals, 0);
+}
+
+/// In real time the survivors learn of a death each on its own clock: for
+/// the steps between the first and the last to hear, they may hold two
+/// assignments. That window must stay within the take-over bound.
+const REALTIME_TAKEOVER_STEPS: u64 = 3;
+
+fn assert_clean_pass_disagreeing_at_most(run: &Run, goals: u64, steps: u64) {
     assert_eq!(run.outcome(), Outcome::Completed, "{}", run.stderr());
     assert_eq!(run.summary["goals_reached"], goals);
     assert!(run.summary["collisions"].as_array().unwrap().is_empty());
-    assert_eq!(run.summary["assignment_disagreements"], 0);
+    let disagreeing = run.summary["assignment_disagreements"].as_u64().unwrap();
+    assert!(
+        disagreeing <= steps,
+        "{disagreeing} steps of disagreement, at most {steps} allowed"
+    );
 }
 
 /// Attribute of each vehicle at step `k`, by id.
@@ -131,7 +144,7 @@ fn los_leader_killed_with_kill_9_from_ls() {
             .success()
     );
     let run = finish(child, dir);
-    assert_clean_pass(&run, 2);
+    assert_clean_pass_disagreeing_at_most(&run, 2, REALTIME_TAKEOVER_STEPS);
     let lost_id = run.summary["agents"]
         .as_array()
         .unwrap()
@@ -141,7 +154,10 @@ fn los_leader_killed_with_kill_9_from_ls() {
         .as_u64()
         .unwrap() as u32;
     let (lost, change, leader) = loss_and_takeover(&run, lost_id);
-    assert!(change <= lost + 3, "lost at {lost}, new leader at {change}");
+    assert!(
+        change <= lost + REALTIME_TAKEOVER_STEPS,
+        "lost at {lost}, new leader at {change}"
+    );
     assert_ne!(leader.expect("LOS names the new leader"), lost_id as u64);
 }
 
