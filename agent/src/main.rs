@@ -9,7 +9,8 @@ use agent::protocol::{Ending, Pilot, PilotConfig};
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use shared::exit::ExitCode;
-use shared::scenario::{ClockMode, Scenario};
+use shared::scenario::{ClockMode, NeighbourGraph, Scenario};
+use shared::topic::Topics;
 use shared::signal::{self, Termination};
 
 #[derive(Parser)]
@@ -30,6 +31,43 @@ struct Args {
     /// Write latency histograms to this file at exit.
     #[arg(long)]
     profile: Option<PathBuf>,
+    /// The vehicles this one hears, comma-separated (its row of the
+    /// communication graph, which the orchestrator computes once for the
+    /// whole swarm); computed from the scenario when absent.
+    #[arg(long)]
+    neighbours: Option<IdList>,
+    /// The most neighbours any vehicle of the swarm has (sizes the topics);
+    /// computed from the scenario when absent.
+    #[arg(long)]
+    max_degree: Option<usize>,
+}
+
+/// Vehicle ids as the command line gives them: `3,5,8`, or empty for none.
+#[derive(Debug, Clone)]
+struct IdList(Vec<u32>);
+
+impl std::str::FromStr for IdList {
+    type Err = std::num::ParseIntError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        s.split(',')
+            .filter(|t| !t.is_empty())
+            .map(str::parse)
+            .collect::<Result<_, _>>()
+            .map(IdList)
+    }
+}
+
+/// This vehicle's neighbours and the swarm's largest degree, from the
+/// command line or, when it does not say, from the scenario's graph.
+fn graph_row(args: &Args, scenario: &Scenario) -> (Vec<u32>, usize) {
+    match (&args.neighbours, args.max_degree) {
+        (Some(IdList(row)), Some(degree)) => (row.clone(), degree),
+        _ => {
+            let graph = NeighbourGraph::of(scenario);
+            (graph.neighbours(args.id).to_vec(), graph.max_degree())
+        }
+    }
 }
 
 fn main() -> Result<()> {
@@ -53,11 +91,16 @@ fn main() -> Result<()> {
     }
     let cfg = shared::ipc::load_config(&args.iox_config)?;
     let clock = args.clock.unwrap_or(scenario.clock);
+    let (neighbours, degree) = graph_row(&args, &scenario);
+    if let Some(bad) = neighbours.iter().find(|&&j| j as usize >= n || j == id) {
+        bail!("--neighbours: vehicle {bad} is not another vehicle of the scenario (0..{n})");
+    }
     let pilot_cfg = PilotConfig {
         profile: args.profile.is_some(),
-        ..PilotConfig::new(&scenario, id, clock)
+        ..PilotConfig::new(&scenario, id, clock, neighbours)
     };
-    let mut link = IoxLink::open(cfg, id, n, &pilot_cfg.neighbours, pilot_cfg.has_lidar)
+    let topics = Topics::new(n, degree.max(pilot_cfg.neighbours.len()));
+    let mut link = IoxLink::open(cfg, &topics, id, &pilot_cfg.neighbours, pilot_cfg.has_lidar)
         .with_context(|| format!("agent {id}: opening topics"))?;
     let mut method = agent::method::build(&scenario, id, clock)
         .map_err(|e| anyhow::anyhow!(e))

@@ -26,6 +26,7 @@ pub struct Ground {
     scans: Option<Vec<Subscriber<Svc, LidarScan, ()>>>,
     bells: Vec<Doorbell>,
     world: Doorbell,
+    topics: Topics,
     _node: Node<Svc>,
 }
 
@@ -36,8 +37,8 @@ pub struct Frame {
 }
 
 impl Ground {
-    pub fn open(cfg: Config, vehicles: usize) -> Result<Self> {
-        let t = Topics::new(vehicles);
+    pub fn open(cfg: Config, t: Topics) -> Result<Self> {
+        let vehicles = t.vehicles;
         let node = ipc::node(&cfg, node_name::ORCHESTRATOR)?;
         let ids = 0..vehicles as u32;
         Ok(Self {
@@ -56,6 +57,7 @@ impl Ground {
                 .map(|i| Doorbell::open(&node, &t.agent_inbox(i)))
                 .collect::<Result<_, _>>()?,
             world: Doorbell::open(&node, &t.world_inbox())?,
+            topics: t,
             _node: node,
         })
     }
@@ -116,7 +118,7 @@ impl Ground {
     /// Subscribes to the scans of vehicles `ids` (for `up --record`); call
     /// before the world starts.
     pub fn subscribe_scans(&mut self, ids: impl IntoIterator<Item = u32>) -> Result<()> {
-        let t = Topics::new(self.bells.len());
+        let t = self.topics;
         self.scans = Some(
             ids.into_iter()
                 .map(|i| ipc::subscriber(&self._node, &t.scan(i), usize::MAX))

@@ -15,6 +15,9 @@ pub struct Summary {
     pub sim_time_s: f64,
     /// The whole run: processes started, flown and stopped, s.
     pub wall_time_s: f64,
+    /// Start-up: from spawning the first process to the start command,
+    /// once every process is ready, s.
+    pub startup_s: f64,
     /// The flight alone: from the start command to the verdict, s.
     pub flight_wall_time_s: f64,
     pub collisions: Vec<Collision>,

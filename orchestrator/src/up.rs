@@ -6,7 +6,8 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use shared::msg::{Mission, RunCommand, WORLD_ID};
-use shared::scenario::{ClockMode, Scenario};
+use shared::scenario::{ClockMode, NeighbourGraph, Scenario};
+use shared::topic::Topics;
 use shared::signal::Termination;
 
 use crate::flight_record::FlightRecord;
@@ -57,6 +58,8 @@ struct LiveRun {
     procs: Vec<Proc>,
     /// World-side latency histograms, when profiling.
     latency: Option<Latency>,
+    /// Wall time from spawning to the start command, s.
+    startup_s: f64,
     /// Wall time from the start command to the verdict, s.
     flight_wall_s: f64,
     term: Termination,
@@ -82,7 +85,9 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
         .transpose()?;
     let cfg = shared::ipc::run_config(&prefix)?;
     let cfg_path = shared::ipc::write_config(&cfg, &dir)?;
-    let mut ground = Ground::open(cfg, scenario.vehicles.len())?;
+    let graph = NeighbourGraph::of(&scenario);
+    let topics = Topics::new(scenario.vehicles.len(), graph.max_degree());
+    let mut ground = Ground::open(cfg, topics)?;
     if args.record {
         let n = scenario.vehicles.len() as u32;
         ground.subscribe_scans((0..n).filter(|&i| scenario.has_lidar(i)))?;
@@ -96,6 +101,7 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
         iox_config: &cfg_path,
         clock: args.clock.unwrap_or(scenario.clock),
         profile: args.profile,
+        graph: &graph,
     };
     let mut run = plan.spawn(scenario, ground, prefix, term)?;
     let result = run.fly(started, &mut flight);
@@ -144,6 +150,8 @@ struct Launch<'a> {
     iox_config: &'a Path,
     clock: ClockMode,
     profile: bool,
+    /// Who hears whom: each agent is given its row.
+    graph: &'a NeighbourGraph,
 }
 
 impl Launch<'_> {
@@ -166,7 +174,19 @@ impl Launch<'_> {
     }
 
     fn agent_args(&self, id: usize) -> Vec<String> {
-        let mut a = vec!["--id".into(), id.to_string()];
+        let row: Vec<String> = self
+            .graph
+            .neighbours(id as u32)
+            .iter()
+            .map(u32::to_string)
+            .collect();
+        let mut a = vec![
+            "--id".into(),
+            id.to_string(),
+            format!("--neighbours={}", row.join(",")),
+            "--max-degree".into(),
+            self.graph.max_degree().to_string(),
+        ];
         if self.profile {
             let hdr = self.dir.join(format!("profile/agent-{id}.hdr"));
             a.extend(["--profile".into(), hdr.display().to_string()]);
@@ -205,6 +225,7 @@ impl Launch<'_> {
             ground,
             procs: vec![world],
             latency: self.profile.then(Latency::default),
+            startup_s: 0.0,
             flight_wall_s: 0.0,
             term,
         };
@@ -304,6 +325,7 @@ impl LiveRun {
         self.ground.publish_mission(Mission::new(goals))?;
         self.ground.publish_control(RunCommand::Start);
         let flying = Instant::now();
+        self.startup_s = (flying - started).as_secs_f64();
         let mut progress = ProgressLine::new(self.scenario.dt);
         let mut injector = Injector::new(self.scenario.faults.iter().map(|f| *f.get_ref()));
         let entry = self.entry();
@@ -443,6 +465,7 @@ impl LiveRun {
             steps: rec.last_step,
             sim_time_s: rec.last_t,
             wall_time_s: wall,
+            startup_s: self.startup_s,
             flight_wall_time_s: self.flight_wall_s,
             collisions: rec.collisions.clone(),
             min_separation_m: rec.min_separation.is_finite().then_some(rec.min_separation),

@@ -12,6 +12,7 @@ use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::prelude::*;
+use iceoryx2::prelude::Path as IoxPath;
 
 use thiserror::Error;
 
@@ -43,20 +44,50 @@ fn service_err(topic: &Topic, e: impl std::fmt::Debug) -> IpcError {
     }
 }
 
-/// The iceoryx2 configuration of one run: its own prefix, small
+/// Where a run keeps its iceoryx2 files (node and service descriptions):
+/// a directory of its own on tmpfs. Its own, so a node listing reads only
+/// this run's nodes and clean-up removes one directory; on tmpfs, because
+/// iceoryx2 syncs every such file it writes, which on a disk made start-up
+/// take seconds at a few hundred vehicles (shared-memory segments live in
+/// `/dev/shm` anyway).
+pub fn run_root(prefix: &str) -> std::path::PathBuf {
+    Path::new("/dev/shm").join(prefix)
+}
+
+/// The iceoryx2 configuration of one run: its own prefix and root, small
 /// expired-connection buffers (iceoryx2's default of 128 costs ~485 KiB a
-/// subscriber, measured), cleanup of dead nodes left to us.
+/// subscriber, measured), and no implicit dead-node scans. Each of those
+/// scans reads every node of the run, so with one on every node creation,
+/// destruction and service open, start-up grew with N². Dead nodes are
+/// cleaned up on purpose instead: by the world and the orchestrator when a
+/// process dies ([`Obituaries::removing_the_dead`]), and by `up` for runs
+/// whose orchestrator died.
 pub fn run_config(prefix: &str) -> Result<Config, IpcError> {
     let mut cfg = Config::default();
     cfg.global.prefix = FileName::new(prefix.as_bytes()).map_err(|e| IpcError::Config {
         path: "global.prefix".into(),
         reason: format!("{prefix:?} is not a valid file name prefix: {e:?}"),
     })?;
+    let root = format!("{}/", run_root(prefix).display());
+    let root = IoxPath::new(root.as_bytes()).map_err(|e| IpcError::Config {
+        path: "global.root-path".into(),
+        reason: format!("{root:?} is not a valid path: {e:?}"),
+    })?;
+    cfg.global.set_root_path(&root);
+    cfg.global.service.cleanup_dead_nodes_on_open = false;
+    cfg.global.node.cleanup_dead_nodes_on_creation = false;
+    cfg.global.node.cleanup_dead_nodes_on_destruction = false;
+    // Hundreds of processes open the same services at once on two cores:
+    // one creating a service may take longer than the default second.
+    cfg.global.creation_timeout = CREATION_TIMEOUT;
     cfg.defaults
         .publish_subscribe
         .subscriber_expired_connection_buffer = 4;
     Ok(cfg)
 }
+
+/// How long a process waits for a service another is still creating.
+const CREATION_TIMEOUT: Duration = Duration::from_secs(10);
 
 /// Writes `cfg` as TOML where iceoryx2's own CLI looks for it when started in
 /// `run_dir` (`config/iceoryx2.toml`), and returns that path.

@@ -1,9 +1,11 @@
 //! The names and limits of every service of a run.
 //!
-//! Every process derives a topic from the same inputs (vehicle count, id), so
-//! whoever creates a service asks for the same limits as everyone who opens it
-//! (iceoryx2: the creator's values stick, an opener asking for more fails).
-//! Names read as a map of the swarm in `iox2 service list`.
+//! Every process derives a topic from the same inputs (vehicle count, the
+//! neighbour graph's largest degree, id), so whoever creates a service asks
+//! for the same limits as everyone who opens it (iceoryx2: the creator's
+//! values stick, an opener asking for more fails). A vehicle's own topics are
+//! sized by the degree, not the swarm: their shared memory grows with N, not
+//! N². Names read as a map of the swarm in `iox2 service list`.
 
 /// Per-service capacity.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -31,15 +33,17 @@ pub struct Topic {
 pub const RECORDER_WINDOW: u64 = 8;
 const RECORDER_BUFFER: usize = 2 * RECORDER_WINDOW as usize + 2;
 
-/// The topics of a swarm of `vehicles` vehicles.
+/// The topics of a swarm of `vehicles` vehicles in which nobody has more
+/// than `degree` neighbours.
 #[derive(Debug, Clone, Copy)]
 pub struct Topics {
     pub vehicles: usize,
+    pub degree: usize,
 }
 
 impl Topics {
-    pub fn new(vehicles: usize) -> Self {
-        Self { vehicles }
+    pub fn new(vehicles: usize, degree: usize) -> Self {
+        Self { vehicles, degree }
     }
 
     fn point_to_point(name: String) -> Topic {
@@ -73,9 +77,10 @@ impl Topics {
         Self::point_to_point(format!("swarmpass/agent/{id}/command"))
     }
 
-    /// Agent `id` -> its neighbours (and the recorder): its beacon.
+    /// Agent `id` -> its neighbours (and the recorder, and one monitoring
+    /// tool such as `iox2 service hz`): its beacon.
     pub fn beacon(&self, id: u32) -> Topic {
-        let n = self.vehicles;
+        let n = self.degree;
         Topic {
             name: format!("swarmpass/agent/{id}/beacon"),
             limits: Limits {
@@ -88,8 +93,11 @@ impl Topics {
         }
     }
 
-    fn inbox(&self, name: String) -> Topic {
-        let n = self.vehicles;
+    /// An inbox `ringers` processes ring, with room for the world, the
+    /// orchestrator and two cleaners of a dead node (each rings `PeerDied`
+    /// through a notifier of its own).
+    fn inbox(name: String, ringers: usize) -> Topic {
+        let n = ringers;
         Topic {
             name,
             limits: Limits {
@@ -104,17 +112,17 @@ impl Topics {
 
     /// Event: wakes agent `id`.
     pub fn agent_inbox(&self, id: u32) -> Topic {
-        self.inbox(format!("swarmpass/agent/{id}/inbox"))
+        Self::inbox(format!("swarmpass/agent/{id}/inbox"), self.degree)
     }
 
     /// Event: wakes the world.
     pub fn world_inbox(&self) -> Topic {
-        self.inbox("swarmpass/world/inbox".into())
+        Self::inbox("swarmpass/world/inbox".into(), self.vehicles)
     }
 
     /// Event: wakes the orchestrator.
     pub fn orchestrator_inbox(&self) -> Topic {
-        self.inbox("swarmpass/orchestrator/inbox".into())
+        Self::inbox("swarmpass/orchestrator/inbox".into(), self.vehicles)
     }
 
     fn broadcast(&self, name: &str, history: usize) -> Topic {
@@ -192,7 +200,7 @@ mod tests {
 
     #[test]
     fn names_say_who_talks_to_whom() {
-        let t = Topics::new(5);
+        let t = Topics::new(5, 4);
         assert_eq!(t.state(3).name, "swarmpass/vehicle/3/state");
         assert_eq!(t.beacon(0).name, "swarmpass/agent/0/beacon");
         assert_eq!(t.agent_inbox(4).name, "swarmpass/agent/4/inbox");
@@ -200,11 +208,13 @@ mod tests {
 
     #[test]
     fn recorder_buffer_covers_its_window() {
-        let t = Topics::new(5);
+        let t = Topics::new(5, 2);
         assert!(t.beacon(0).limits.buffer as u64 > RECORDER_WINDOW);
         assert!(t.telemetry().limits.buffer as u64 > RECORDER_WINDOW);
         assert!(t.scan(0).limits.buffer as u64 > RECORDER_WINDOW);
-        // Every vehicle may subscribe to a beacon, plus the recorder.
-        assert!(t.beacon(0).limits.subscribers > 5);
+        // Every neighbour may subscribe to a beacon, plus the recorder.
+        assert!(t.beacon(0).limits.subscribers > 2 + 1);
+        // Every vehicle rings the world.
+        assert!(t.world_inbox().limits.publishers > 5);
     }
 }

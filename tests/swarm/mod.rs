@@ -45,8 +45,9 @@ impl<M: Method> Swarm<M> {
     pub fn new(s: Scenario, build: impl Fn(&Scenario, u32) -> M) -> Self {
         let n = s.vehicles.len() as u32;
         let agents = (0..n).map(|i| build(&s, i)).collect();
+        let graph = shared::scenario::NeighbourGraph::of(&s);
         let nbrs = (0..n)
-            .map(|i| Neighbours::new(s.neighbours(i), n))
+            .map(|i| Neighbours::new(graph.neighbours(i).iter().copied(), n))
             .collect();
         Self {
             world: Sim::new(&s).expect("the scenario's world"),

@@ -41,7 +41,9 @@ fn main() -> Result<()> {
     let cfg = shared::ipc::load_config(&args.iox_config)?;
     let sim =
         Sim::new(&scenario).map_err(|e| anyhow::anyhow!("{}: {e}", args.scenario.display()))?;
-    let ports = IoxPorts::open(cfg, &sim).context("opening the world's topics")?;
+    let graph = shared::scenario::NeighbourGraph::of(&scenario);
+    let topics = shared::topic::Topics::new(scenario.vehicles.len(), graph.max_degree());
+    let ports = IoxPorts::open(cfg, &topics, &sim).context("opening the world's topics")?;
     let sync_steps = scenario
         .faults
         .iter()

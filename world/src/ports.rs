@@ -78,9 +78,9 @@ pub struct Arrival {
 }
 
 impl IoxPorts {
-    pub fn open(cfg: Config, sim: &Sim) -> Result<Self, IpcError> {
+    /// Opens the world's ports among the run's topics `t`.
+    pub fn open(cfg: Config, t: &Topics, sim: &Sim) -> Result<Self, IpcError> {
         let n = sim.vehicles.len();
-        let t = Topics::new(n);
         let node = ipc::node(&cfg, node_name::WORLD)?;
         let mut states = Vec::with_capacity(n);
         let mut scans = Vec::with_capacity(n);

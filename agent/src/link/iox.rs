@@ -38,16 +38,15 @@ pub struct IoxLink {
 }
 
 impl IoxLink {
-    /// Opens agent `id`'s ports in a swarm of `vehicles`, hearing
+    /// Opens agent `id`'s ports among the run's topics `t`, hearing
     /// `neighbours`; `lidar`: whether its vehicle has a scanner.
     pub fn open(
         cfg: Config,
+        t: &Topics,
         id: u32,
-        vehicles: usize,
         neighbours: &[u32],
         lidar: bool,
     ) -> Result<Self, IpcError> {
-        let t = Topics::new(vehicles);
         let node = ipc::node(&cfg, &node_name::agent(id))?;
         let mut bells = Vec::with_capacity(neighbours.len());
         let mut beacons = Vec::with_capacity(neighbours.len());

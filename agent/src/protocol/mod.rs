@@ -74,15 +74,16 @@ pub struct PilotConfig {
 }
 
 impl PilotConfig {
-    /// Vehicle `id`'s settings in `scenario`, flown on `mode`.
-    pub fn new(scenario: &Scenario, id: u32, mode: ClockMode) -> Self {
+    /// Vehicle `id`'s settings in `scenario`, flown on `mode`, hearing
+    /// `neighbours` (its row of [`shared::scenario::NeighbourGraph`]).
+    pub fn new(scenario: &Scenario, id: u32, mode: ClockMode, neighbours: Vec<u32>) -> Self {
         let dt = scenario.dt;
         Self {
             id,
             mode,
             scan_every: scenario.lidar.scan_every as u64,
             has_lidar: scenario.has_lidar(id),
-            neighbours: scenario.neighbours(id),
+            neighbours,
             max_attribute: scenario.vehicles.len() as u32,
             lost_after: Duration::from_millis(scenario.comms.lost_after_ms),
             vehicle_timeout: Duration::from_secs(2),

@@ -8,8 +8,11 @@
 //! processes ask of a loaded scenario; `load` reads the file and attaches file
 //! and line to a finding, `validate` makes the whole-file checks.
 
+mod graph;
 mod load;
 mod validate;
+
+pub use graph::NeighbourGraph;
 
 use serde::Deserialize;
 use toml::Spanned;
@@ -483,51 +486,11 @@ impl Scenario {
         })
     }
 
-    /// The vehicles `id` hears, by the communication graph (static: computed
-    /// from the initial positions, the same in every process).
+    /// The vehicles `id` hears, by the communication graph. Computes the
+    /// whole graph: a process that needs several rows builds a
+    /// [`NeighbourGraph`] once.
     pub fn neighbours(&self, id: u32) -> Vec<u32> {
-        let n = self.vehicles.len() as u32;
-        match &self.comms.graph {
-            Graph::All => (0..n).filter(|&j| j != id).collect(),
-            Graph::Links(links) => {
-                let mut out: Vec<u32> = links
-                    .iter()
-                    .filter_map(|&[a, b]| match () {
-                        _ if a == id => Some(b),
-                        _ if b == id => Some(a),
-                        _ => None,
-                    })
-                    .collect();
-                out.sort_unstable();
-                out.dedup();
-                out
-            }
-            Graph::KNearest(k) => {
-                let mut out: Vec<u32> = (0..n)
-                    .filter(|&j| j != id && self.nearest(j, *k).contains(&id))
-                    .chain(self.nearest(id, *k))
-                    .collect();
-                out.sort_unstable();
-                out.dedup();
-                out
-            }
-        }
-    }
-
-    /// The `k` vehicles nearest to `id` at the start, ties by id.
-    fn nearest(&self, id: u32, k: usize) -> Vec<u32> {
-        let p = self.vehicles[id as usize].get_ref().position;
-        let mut others: Vec<(f64, u32)> = (0..self.vehicles.len() as u32)
-            .filter(|&j| j != id)
-            .map(|j| {
-                (
-                    distance(&p, &self.vehicles[j as usize].get_ref().position),
-                    j,
-                )
-            })
-            .collect();
-        others.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
-        others.into_iter().take(k).map(|(_, j)| j).collect()
+        NeighbourGraph::of(self).neighbours(id).to_vec()
     }
 }
 
