@@ -10,8 +10,9 @@ use anyhow::{Context, Result, bail};
 use clap::Parser;
 use shared::exit::ExitCode;
 use shared::scenario::{ClockMode, NeighbourGraph, Scenario};
-use shared::topic::Topics;
 use shared::signal::{self, Termination};
+use shared::step_board::StepBoard;
+use shared::topic::Topics;
 
 #[derive(Parser)]
 #[command(about = "swarmpass agent: one quadrotor's companion computer")]
@@ -70,6 +71,35 @@ fn graph_row(args: &Args, scenario: &Scenario) -> (Vec<u32>, usize) {
     }
 }
 
+/// This vehicle's settings and its link: its row of the graph, the run's
+/// topics and, in lock-step, the step board.
+fn connect(args: &Args, scenario: &Scenario, clock: ClockMode) -> Result<(PilotConfig, IoxLink)> {
+    let (id, n) = (args.id, scenario.vehicles.len());
+    let cfg = shared::ipc::load_config(&args.iox_config)?;
+    let (neighbours, degree) = graph_row(args, scenario);
+    if let Some(bad) = neighbours.iter().find(|&&j| j as usize >= n || j == id) {
+        bail!("--neighbours: vehicle {bad} is not another vehicle of the scenario (0..{n})");
+    }
+    let pilot_cfg = PilotConfig {
+        profile: args.profile.is_some(),
+        ..PilotConfig::new(scenario, id, clock, neighbours)
+    };
+    let topics = Topics::new(n, degree.max(pilot_cfg.neighbours.len()));
+    let board = (clock == ClockMode::Lockstep)
+        .then(|| StepBoard::open(&cfg.global.prefix.to_string(), n))
+        .transpose()?;
+    let link = IoxLink::open(
+        cfg,
+        &topics,
+        id,
+        &pilot_cfg.neighbours,
+        pilot_cfg.has_lidar,
+        board,
+    )
+    .with_context(|| format!("agent {id}: opening topics"))?;
+    Ok((pilot_cfg, link))
+}
+
 fn main() -> Result<()> {
     signal::die_with_parent();
     tracing_subscriber::fmt()
@@ -89,19 +119,8 @@ fn main() -> Result<()> {
     if id as usize >= n {
         bail!("--id {id}: the scenario has vehicles 0..{n}");
     }
-    let cfg = shared::ipc::load_config(&args.iox_config)?;
     let clock = args.clock.unwrap_or(scenario.clock);
-    let (neighbours, degree) = graph_row(&args, &scenario);
-    if let Some(bad) = neighbours.iter().find(|&&j| j as usize >= n || j == id) {
-        bail!("--neighbours: vehicle {bad} is not another vehicle of the scenario (0..{n})");
-    }
-    let pilot_cfg = PilotConfig {
-        profile: args.profile.is_some(),
-        ..PilotConfig::new(&scenario, id, clock, neighbours)
-    };
-    let topics = Topics::new(n, degree.max(pilot_cfg.neighbours.len()));
-    let mut link = IoxLink::open(cfg, &topics, id, &pilot_cfg.neighbours, pilot_cfg.has_lidar)
-        .with_context(|| format!("agent {id}: opening topics"))?;
+    let (pilot_cfg, mut link) = connect(&args, &scenario, clock)?;
     let mut method = agent::method::build(&scenario, id, clock)
         .map_err(|e| anyhow::anyhow!(e))
         .with_context(|| format!("agent {id}: building the {:?} method", scenario.method))?;

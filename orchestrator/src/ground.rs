@@ -1,6 +1,7 @@
 //! The orchestrator's iceoryx2 ports: it publishes the mission and run
 //! control, and listens to telemetry and beacons to record the flight.
 
+use shared::step_board::StepBoard;
 use std::time::Duration;
 
 use anyhow::Result;
@@ -27,6 +28,7 @@ pub struct Ground {
     bells: Vec<Doorbell>,
     world: Doorbell,
     topics: Topics,
+    board: StepBoard,
     _node: Node<Svc>,
 }
 
@@ -37,7 +39,7 @@ pub struct Frame {
 }
 
 impl Ground {
-    pub fn open(cfg: Config, t: Topics) -> Result<Self> {
+    pub fn open(cfg: Config, t: Topics, board: StepBoard) -> Result<Self> {
         let vehicles = t.vehicles;
         let node = ipc::node(&cfg, node_name::ORCHESTRATOR)?;
         let ids = 0..vehicles as u32;
@@ -58,6 +60,7 @@ impl Ground {
                 .collect::<Result<_, _>>()?,
             world: Doorbell::open(&node, &t.world_inbox())?,
             topics: t,
+            board,
             _node: node,
         })
     }
@@ -84,11 +87,16 @@ impl Ground {
         self.ring_all();
     }
 
+    /// Tells the world the recorder has stored `step`; wakes it only if it
+    /// blocks on the recorder (lock-step: otherwise it reads the progress
+    /// when it next looks).
     pub fn publish_progress(&self, step: u64) {
         let _ = self.progress.send_copy(Progress {
             stamp: Stamp::now(step),
         });
-        self.world.ring(Wake::Progress);
+        if self.board.world_awaits_recorder() {
+            self.world.ring(Wake::Progress);
+        }
     }
 
     /// Ids of the processes that said they are ready since the last call.

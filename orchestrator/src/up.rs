@@ -7,8 +7,9 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use shared::msg::{Mission, RunCommand, WORLD_ID};
 use shared::scenario::{ClockMode, NeighbourGraph, Scenario};
-use shared::topic::Topics;
 use shared::signal::Termination;
+use shared::step_board::StepBoard;
+use shared::topic::Topics;
 
 use crate::flight_record::FlightRecord;
 use crate::ground::Ground;
@@ -87,7 +88,9 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
     let cfg_path = shared::ipc::write_config(&cfg, &dir)?;
     let graph = NeighbourGraph::of(&scenario);
     let topics = Topics::new(scenario.vehicles.len(), graph.max_degree());
-    let mut ground = Ground::open(cfg, topics)?;
+    // Before anyone starts: the world and the agents map it.
+    let board = StepBoard::create(&prefix, scenario.vehicles.len())?;
+    let mut ground = Ground::open(cfg, topics, board)?;
     if args.record {
         let n = scenario.vehicles.len() as u32;
         ground.subscribe_scans((0..n).filter(|&i| scenario.has_lidar(i)))?;

@@ -11,8 +11,8 @@ use std::time::Duration;
 use iceoryx2::node::NodeView;
 use iceoryx2::port::listener::Listener;
 use iceoryx2::port::notifier::Notifier;
-use iceoryx2::prelude::*;
 use iceoryx2::prelude::Path as IoxPath;
+use iceoryx2::prelude::*;
 
 use thiserror::Error;
 

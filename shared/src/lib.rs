@@ -1,7 +1,7 @@
 //! What every swarmpass process shares: message types ([`msg`]), the scenario
 //! file ([`scenario`]), topic names ([`topic`]), iceoryx2 plumbing ([`ipc`]),
-//! the clock ([`clock`]), signal handling ([`signal`]) and a run's prefix
-//! ([`run`]).
+//! the clock ([`clock`]), signal handling ([`signal`]), a run's prefix
+//! ([`run`]) and the lock-step countdowns ([`step_board`]).
 
 pub mod clock;
 /// The `[containment]` table and its checks (thesis ch. 5-6).
@@ -17,4 +17,5 @@ pub mod outcome;
 pub mod run;
 pub mod scenario;
 pub mod signal;
+pub mod step_board;
 pub mod topic;

@@ -7,6 +7,7 @@ use anyhow::{Context, Result};
 use clap::Parser;
 use shared::scenario::{ClockMode, Scenario};
 use shared::signal::{self, Termination};
+use shared::step_board::StepBoard;
 use world::clock::MonotonicClock;
 use world::ports::IoxPorts;
 use world::sim::Sim;
@@ -43,7 +44,11 @@ fn main() -> Result<()> {
         Sim::new(&scenario).map_err(|e| anyhow::anyhow!("{}: {e}", args.scenario.display()))?;
     let graph = shared::scenario::NeighbourGraph::of(&scenario);
     let topics = shared::topic::Topics::new(scenario.vehicles.len(), graph.max_degree());
-    let ports = IoxPorts::open(cfg, &topics, &sim).context("opening the world's topics")?;
+    let clock = args.clock.unwrap_or(scenario.clock);
+    let board = (clock == ClockMode::Lockstep)
+        .then(|| StepBoard::open(&cfg.global.prefix.to_string(), scenario.vehicles.len()))
+        .transpose()?;
+    let ports = IoxPorts::open(cfg, &topics, &sim, board).context("opening the world's topics")?;
     let sync_steps = scenario
         .faults
         .iter()
@@ -61,7 +66,7 @@ fn main() -> Result<()> {
         tracing::info!(?exit, "stopped before start");
         return Ok(());
     }
-    let exit = stepper.run(args.clock.unwrap_or(scenario.clock));
+    let exit = stepper.run(clock);
     tracing::info!(
         ?exit,
         step = stepper.sim.step,

@@ -14,6 +14,7 @@ use shared::msg::{
     Command, LidarScan, Progress, Ready, RunCommand, RunControl, Stamp, TelemetryHeader,
     VehicleRecord, VehicleState, WORLD_ID,
 };
+use shared::step_board::{Seat, StepBoard};
 use shared::topic::{Topics, node_name};
 
 use crate::sim::Sim;
@@ -48,6 +49,13 @@ pub trait Ports {
     fn wait(&mut self, timeout: Duration) -> Waited;
     /// Which of `agents` (ids) are confirmed gone: dead or cleaned up.
     fn gone(&mut self, agents: &[u32]) -> Vec<u32>;
+    /// Lock-step: the world needs `need` commands of the step it is about
+    /// to publish (or, after dropping an agent mid-step, of the current
+    /// one, which it then re-reads), so only the last of them wakes it.
+    fn expect_commands(&mut self, need: u32);
+    /// The world blocks on the recorder (`true`) or no longer does: only
+    /// then does the recorder's progress wake it.
+    fn await_recorder(&mut self, waiting: bool);
 }
 
 /// The world's iceoryx2 ports.
@@ -66,6 +74,8 @@ pub struct IoxPorts {
     /// When each vehicle's state of the current step went out.
     state_sent_ns: Vec<u64>,
     obituaries: Obituaries,
+    /// Lock-step only: who rings whom ([`StepBoard`]).
+    board: Option<StepBoard>,
     // Dropped last: every port above belongs to it.
     _node: Node<Svc>,
 }
@@ -78,8 +88,14 @@ pub struct Arrival {
 }
 
 impl IoxPorts {
-    /// Opens the world's ports among the run's topics `t`.
-    pub fn open(cfg: Config, t: &Topics, sim: &Sim) -> Result<Self, IpcError> {
+    /// Opens the world's ports among the run's topics `t`; `board`: the
+    /// run's step board, in lock-step.
+    pub fn open(
+        cfg: Config,
+        t: &Topics,
+        sim: &Sim,
+        board: Option<StepBoard>,
+    ) -> Result<Self, IpcError> {
         let n = sim.vehicles.len();
         let node = ipc::node(&cfg, node_name::WORLD)?;
         let mut states = Vec::with_capacity(n);
@@ -109,6 +125,7 @@ impl IoxPorts {
             agents,
             state_sent_ns: vec![0; n],
             obituaries: Obituaries::removing_the_dead(),
+            board,
             cfg,
             _node: node,
         })
@@ -151,10 +168,11 @@ impl Ports for IoxPorts {
         let state = sim.state(i);
         self.state_sent_ns[i] = state.stamp.sent_ns;
         let _ = self.states[i].send_copy(state);
-        // Wake the agent for the state at once: it may start while the
-        // world still casts this vehicle's rays.
-        self.agents[i].ring(Wake::Sensor);
-        if with_scan && let Some(p) = &self.scans[i] {
+        let scanning = with_scan && self.scans[i].is_some();
+        if !scanning {
+            self.agents[i].ring(Wake::Sensor);
+        }
+        if scanning && let Some(p) = &self.scans[i] {
             // The rays are cast straight into the loaned shared-memory
             // sample: no copy of the 8 KiB scan on its way to the agent.
             match p.loan() {
@@ -164,6 +182,8 @@ impl Ports for IoxPorts {
                 }
                 Err(e) => tracing::warn!(vehicle = i, step = sim.step, "scan not loaned: {e:?}"),
             }
+            // One wake-up for state and scan: a scanning agent waits for
+            // both anyway.
             self.agents[i].ring(Wake::Sensor);
         }
     }
@@ -210,6 +230,18 @@ impl Ports for IoxPorts {
             Waited::TimedOut
         } else {
             Waited::Arrived
+        }
+    }
+
+    fn expect_commands(&mut self, need: u32) {
+        if let Some(board) = &self.board {
+            board.expect(Seat::World, need);
+        }
+    }
+
+    fn await_recorder(&mut self, waiting: bool) {
+        if let Some(board) = &self.board {
+            board.await_recorder(waiting);
         }
     }
 

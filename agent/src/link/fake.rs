@@ -88,6 +88,8 @@ pub struct FakeLink {
     pub commands: Vec<(Duration, Command)>,
     /// Beacons broadcast.
     pub broadcasts: Vec<(Duration, Beacon)>,
+    /// Each [`Link::expect_beacons`]: the step and the beacons needed.
+    pub expected: Vec<(u64, u32)>,
     /// Whether the agent said it is ready.
     pub ready: bool,
     /// Each [`Link::health`] question: the neighbours asked about.
@@ -112,6 +114,7 @@ impl FakeLink {
             give_up_after: Duration::from_secs(60),
             commands: Vec::new(),
             broadcasts: Vec::new(),
+            expected: Vec::new(),
             ready: false,
             health_checks: Vec::new(),
             events: Vec::new(),
@@ -179,6 +182,10 @@ impl Link for FakeLink {
 
     fn broadcast(&mut self, b: &Beacon) {
         self.broadcasts.push((self.elapsed(), *b));
+    }
+
+    fn expect_beacons(&mut self, step: u64, need: u32) {
+        self.expected.push((step, need));
     }
 
     fn beacons(&mut self, out: &mut Vec<(u32, Beacon)>) {

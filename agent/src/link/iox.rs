@@ -8,8 +8,10 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use shared::ipc::{self, Doorbell, Inbox, IpcError, Svc, Wake, Wakes};
 use shared::msg::{
-    Beacon, Command, LidarScan, Mission, Ready, RunCommand, RunControl, Stamp, VehicleState,
+    Beacon, BeaconFlags, Command, LidarScan, Mission, Ready, RunCommand, RunControl, Stamp,
+    VehicleState,
 };
+use shared::step_board::{Seat, StepBoard};
 use shared::topic::{Topics, node_name};
 
 use super::{Event, Health, Link};
@@ -33,19 +35,24 @@ pub struct IoxLink {
     control: Subscriber<Svc, RunControl, ()>,
     ready: Publisher<Svc, Ready, ()>,
     orchestrator: Doorbell,
+    /// Lock-step only: who rings whom ([`StepBoard`]). Without it (real
+    /// time) every beacon rings every neighbour and every command the world.
+    board: Option<StepBoard>,
     // Dropped last: every port above belongs to it.
     _node: Node<Svc>,
 }
 
 impl IoxLink {
     /// Opens agent `id`'s ports among the run's topics `t`, hearing
-    /// `neighbours`; `lidar`: whether its vehicle has a scanner.
+    /// `neighbours`; `lidar`: whether its vehicle has a scanner; `board`:
+    /// the run's step board, in lock-step.
     pub fn open(
         cfg: Config,
         t: &Topics,
         id: u32,
         neighbours: &[u32],
         lidar: bool,
+        board: Option<StepBoard>,
     ) -> Result<Self, IpcError> {
         let node = ipc::node(&cfg, &node_name::agent(id))?;
         let mut bells = Vec::with_capacity(neighbours.len());
@@ -76,6 +83,7 @@ impl IoxLink {
             control: ipc::subscriber(&node, &t.control(), 2)?,
             ready: ipc::publisher(&node, &t.ready())?,
             orchestrator: Doorbell::open(&node, &t.orchestrator_inbox())?,
+            board,
             cfg,
             id,
             _node: node,
@@ -113,15 +121,35 @@ impl Link for IoxLink {
         if let Err(e) = self.command.send_copy(*c) {
             tracing::warn!(agent = self.id, "command not sent: {e:?}");
         }
-        self.world.ring(Wake::Command);
+        let last = self
+            .board
+            .as_ref()
+            .is_none_or(|b| b.arrive(Seat::World, c.stamp.step));
+        if last {
+            self.world.ring(Wake::Command);
+        }
     }
 
     fn broadcast(&mut self, b: &Beacon) {
         if let Err(e) = self.beacon.send_copy(*b) {
             tracing::warn!(agent = self.id, "beacon not sent: {e:?}");
         }
-        for bell in &self.neighbours {
-            bell.ring(Wake::Beacon);
+        // A sign-off is no step's beacon: everyone hears of it at once.
+        let counted = !b.flags.contains(BeaconFlags::SIGNING_OFF);
+        for (bell, &j) in self.neighbours.iter().zip(&self.neighbour_ids) {
+            let last = match &self.board {
+                Some(board) if counted => board.arrive(Seat::Agent(j), b.stamp.step),
+                _ => true,
+            };
+            if last {
+                bell.ring(Wake::Beacon);
+            }
+        }
+    }
+
+    fn expect_beacons(&mut self, _step: u64, need: u32) {
+        if let Some(board) = &self.board {
+            board.expect(Seat::Agent(self.id), need);
         }
     }
 

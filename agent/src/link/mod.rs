@@ -52,6 +52,11 @@ pub trait Link {
     fn command(&mut self, c: &Command);
     /// Broadcasts our beacon to whoever listens.
     fn broadcast(&mut self, b: &Beacon);
+    /// Lock-step: this agent needs `need` neighbour beacons of `step`
+    /// before it can decide, so only the one completing them need wake it.
+    /// Said before any of them can be sent (or, after losing a neighbour
+    /// mid-step, for the current step, which the agent then re-reads).
+    fn expect_beacons(&mut self, step: u64, need: u32);
     /// Neighbours' beacons that arrived since the last call, each with the
     /// id of the neighbour whose channel it came on.
     fn beacons(&mut self, out: &mut Vec<(u32, Beacon)>);

@@ -174,6 +174,10 @@ impl<'a> Pilot<'a> {
     /// Announces readiness, waits for the mission and the start, then flies
     /// until told to stop or the vehicle is gone.
     pub fn fly(&mut self) -> Ending {
+        if self.cfg.mode == ClockMode::Lockstep {
+            // Nobody sends a beacon before every process is ready.
+            self.expect_beacons(0);
+        }
         self.link.announce_ready();
         let ending = match self.await_start().and_then(|_| self.steps()) {
             Ok(()) => Ending::Stopped,

@@ -207,6 +207,44 @@ fn lockstep_a_neighbour_whose_death_is_signalled_is_lost_at_once() {
     assert_eq!(commands(&link), vec![(ms(10), 0), (ms(10), 1)]);
 }
 
+/// The step board wakes an agent once, on the last beacon it needs: the
+/// agent must say how many it needs before any can be sent, and lower the
+/// count the moment it gives a neighbour up (it then reads the beacons
+/// itself, since the one that completed the lower count rang no one).
+#[test]
+fn lockstep_tells_the_link_how_many_beacons_each_step_needs() {
+    let clock = FakeClock::new();
+    let mut link = started_link(&clock);
+    for batch in [
+        vec![beacon(1, 0)],
+        vec![Incoming::Dies(2)],
+        vec![state(1)],
+        vec![beacon(1, 1)],
+        vec![Incoming::Control(RunCommand::Stop)],
+    ] {
+        link.schedule(ms(10), batch);
+    }
+    let f = fly(config(ClockMode::Lockstep, &[1, 2]), &mut link, &clock);
+    assert_eq!(f.lost, vec![2]);
+    assert_eq!(
+        link.expected,
+        vec![(0, 2), (0, 1), (1, 1), (2, 1)],
+        "2 before the start; 1 once 2 died mid-step 0, for the rest of 0 and after"
+    );
+    // Each need was said before the command that lets the next step begin.
+    let (first_command, _) = link.commands[0];
+    assert!(first_command >= ms(10));
+}
+
+#[test]
+fn realtime_needs_no_count() {
+    let clock = FakeClock::new();
+    let mut link = started_link(&clock);
+    link.schedule(DT, vec![Incoming::Control(RunCommand::Stop)]);
+    fly(config(ClockMode::Realtime, &[1]), &mut link, &clock);
+    assert!(link.expected.is_empty());
+}
+
 #[test]
 fn lockstep_a_neighbour_that_dies_unsignalled_is_looked_into_after_a_second() {
     let clock = FakeClock::new();

@@ -75,7 +75,8 @@ fn nearest(positions: &[[f64; 3]], id: usize, k: usize) -> Vec<u32> {
         .filter(|(j, _)| *j != id)
         .map(|(j, q)| (distance(&p, q), j as u32))
         .collect();
-    let by_distance_then_id = |a: &(f64, u32), b: &(f64, u32)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
+    let by_distance_then_id =
+        |a: &(f64, u32), b: &(f64, u32)| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1));
     if k < others.len() {
         // Linear selection, then order only the k kept.
         others.select_nth_unstable_by(k, by_distance_then_id);

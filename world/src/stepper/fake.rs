@@ -54,6 +54,8 @@ pub struct FakePorts {
     pub telemetry: Vec<Sent>,
     /// How many waits the stepper made.
     pub waits: usize,
+    /// Each [`Ports::expect_commands`]: the commands needed.
+    pub expected: Vec<u32>,
     /// Commands on their way: (waits left, arrival).
     in_flight: VecDeque<(usize, Arrival)>,
     step: u64,
@@ -67,6 +69,7 @@ impl FakePorts {
             stop_after,
             telemetry: Vec::new(),
             waits: 0,
+            expected: Vec::new(),
             in_flight: VecDeque::new(),
             step: 0,
         }
@@ -146,6 +149,12 @@ impl Ports for FakePorts {
             Waited::TimedOut
         }
     }
+
+    fn expect_commands(&mut self, need: u32) {
+        self.expected.push(need);
+    }
+
+    fn await_recorder(&mut self, _waiting: bool) {}
 
     fn gone(&mut self, agents: &[u32]) -> Vec<u32> {
         agents.iter().copied().filter(|&id| self.dead(id)).collect()

@@ -215,6 +215,8 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
     fn lockstep(&mut self) -> Result<(), Exit> {
         loop {
             self.check_control()?;
+            // No agent can answer before its state is out.
+            self.expect_commands();
             self.publish_sensors();
             self.await_commands()?;
             let step = self.sim.step;
@@ -245,14 +247,29 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
             if woke == Waited::PeerDied || self.clock.now().saturating_sub(looked) >= SLICE {
                 looked = self.clock.now();
                 self.drop_dead_agents()?;
+                // Fewer to wait for: the loop re-reads the commands.
+                self.expect_commands();
             }
         }
+    }
+
+    /// Tells the ports how many commands this step needs: one from every
+    /// live vehicle that has not crashed.
+    fn expect_commands(&mut self) {
+        let need = self
+            .sim
+            .vehicles
+            .iter()
+            .filter(|v| v.live && !v.crashed)
+            .count();
+        self.ports.expect_commands(need as u32);
     }
 
     /// Keeps the world at most `window` steps ahead of the telemetry the
     /// recorder has received ([`RECORDER_WINDOW`] normally), so its buffers
     /// never overflow and no step goes unrecorded.
     fn await_recorder(&mut self, step: u64, window: u64) -> Result<(), Exit> {
+        let mut waiting = false;
         loop {
             self.recorded = self.ports.recorder_progress().or(self.recorded);
             let caught_up = match self.recorded {
@@ -260,7 +277,16 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
                 None => window > step,
             };
             if caught_up {
+                if waiting {
+                    self.ports.await_recorder(false);
+                }
                 return Ok(());
+            }
+            if !std::mem::replace(&mut waiting, true) {
+                // Say so, then look once more before blocking: progress
+                // sent before the recorder saw the flag rang no one.
+                self.ports.await_recorder(true);
+                continue;
             }
             self.ports.wait(SLICE);
             self.check_control()?;

@@ -87,6 +87,34 @@ fn a_dead_agent_is_dropped_from_the_lockstep_and_its_body_from_the_scene() {
     assert_eq!(sent[2].positions[0], [2.0 * DT, 0.0, 2.0]);
 }
 
+/// The step board wakes the world once, on the last command it needs: it
+/// must say, before each step's states go out, how many it needs, and lower
+/// the count as soon as it drops an agent.
+#[test]
+fn lockstep_tells_the_ports_how_many_commands_each_step_needs() {
+    let dying = ScriptedAgent {
+        dies_at: Some(1),
+        ..ScriptedAgent::steady([0.0, 1.0, 0.0])
+    };
+    let mut s = stepper(vec![ScriptedAgent::steady([1.0, 0.0, 0.0]), dying], 3);
+    assert_eq!(s.run(ClockMode::Lockstep), Exit::Stopped);
+    let expected = &s.ports.expected;
+    assert_eq!(
+        expected[..2],
+        [2, 2],
+        "both for step 0 and (until dropped) step 1"
+    );
+    assert_eq!(
+        expected.last(),
+        Some(&1),
+        "one once the dead one is dropped"
+    );
+    assert!(
+        expected.windows(2).all(|w| w[1] <= w[0]),
+        "nobody is waited for again: {expected:?}"
+    );
+}
+
 #[test]
 fn every_agent_gone_ends_the_lockstep() {
     let dying = |v| ScriptedAgent {
