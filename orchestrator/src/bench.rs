@@ -70,6 +70,10 @@ struct Flight {
     wall_s: f64,
     /// The flight alone (start command to verdict).
     flight_s: f64,
+    /// Spawn to start, every process ready.
+    startup_s: f64,
+    /// Voluntary context switches per agent-step and per world step.
+    wakeups: Option<(f64, f64)>,
     sim_s: f64,
     outcome: String,
     collisions: usize,
@@ -95,6 +99,10 @@ fn fly(exe: &Path, scenario: &Path, out: &Path, extra: &[&str]) -> Result<Flight
         steps: s["steps"].as_u64().unwrap_or(0) + 1,
         wall_s: wall,
         flight_s: s["flight_wall_time_s"].as_f64().unwrap_or(wall),
+        startup_s: s["startup_s"].as_f64().unwrap_or(f64::NAN),
+        wakeups: s["wakeups"]["agent_per_step"]
+            .as_f64()
+            .zip(s["wakeups"]["world_per_step"].as_f64()),
         sim_s: s["sim_time_s"].as_f64().unwrap_or(0.0),
         outcome: s["outcome"].as_str().unwrap_or("?").to_string(),
         collisions: s["collisions"].as_array().map_or(0, Vec::len),
@@ -103,14 +111,14 @@ fn fly(exe: &Path, scenario: &Path, out: &Path, extra: &[&str]) -> Result<Flight
 
 fn lockstep_table(exe: &Path, work: &Path) -> Result<String> {
     let mut t = String::from(
-        "| swarm | vehicles | outcome | steps | whole run s | flight s | steps/s | vehicle-steps/s | x real time |\n\
-         |---|---|---|---|---|---|---|---|---|\n",
+        "| swarm | vehicles | outcome | steps | start-up s | whole run s | flight s | steps/s | vehicle-steps/s | x real time | wake-ups per agent-step | world wake-ups per step |\n\
+         |---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     let mut cases: Vec<(String, PathBuf)> = ["los-follow", "los-chokepoint", "containment"]
         .iter()
         .map(|n| (n.to_string(), PathBuf::from(format!("scenarios/{n}.toml"))))
         .collect();
-    for n in [32, 128, 256] {
+    for n in [32, 64, 128, 256] {
         let p = work.join(format!("grid-{n}.toml"));
         std::fs::write(&p, generated_swarm(n))?;
         cases.push((format!("grid-{n} (k = 8)"), p));
@@ -128,10 +136,14 @@ fn lockstep_table(exe: &Path, work: &Path) -> Result<String> {
             0 => f.outcome.clone(),
             c => format!("{} ({c} contacts)", f.outcome),
         };
+        let (agent_wakes, world_wakes) = f.wakeups.map_or(("-".into(), "-".into()), |(a, w)| {
+            (format!("{a:.2}"), format!("{w:.2}"))
+        });
         let _ = writeln!(
             t,
-            "| {name} | {n} | {outcome} | {} | {:.2} | {:.3} | {rate:.0} | {:.0} | {:.0} |",
+            "| {name} | {n} | {outcome} | {} | {:.2} | {:.2} | {:.3} | {rate:.0} | {:.0} | {:.0} | {agent_wakes} | {world_wakes} |",
             f.steps,
+            f.startup_s,
             f.wall_s,
             f.flight_s,
             rate * n as f64,
@@ -145,16 +157,31 @@ fn lockstep_table(exe: &Path, work: &Path) -> Result<String> {
     Ok(t)
 }
 
-/// Share of live vehicle-steps whose command missed the step, and the
-/// end-to-end p99 in ms, for a real-time run of the generated `n` swarm.
-fn realtime_case(exe: &Path, work: &Path, n: usize) -> Result<(f64, f64)> {
+/// One real-time flight of a generated swarm.
+struct RealtimeCase {
+    /// Share of live vehicle-steps whose command missed the step.
+    missed: f64,
+    /// End-to-end (state out to command out) p99, ms.
+    p99_ms: f64,
+    /// Voluntary context switches per agent-step.
+    wakeups: Option<f64>,
+}
+
+impl RealtimeCase {
+    fn within_budget(&self) -> bool {
+        self.missed < 0.001 && self.p99_ms < 5.0
+    }
+}
+
+/// A real-time run of the generated `n` swarm, 100 steps.
+fn realtime_case(exe: &Path, work: &Path, n: usize) -> Result<RealtimeCase> {
     let p = work.join(format!("rt-grid-{n}.toml"));
     std::fs::write(
         &p,
         generated_swarm(n).replace("max_steps = 200", "max_steps = 100"),
     )?;
     let out = work.join(format!("rt-run-{n}"));
-    fly(exe, &p, &out, &["--clock", "realtime", "--profile"])?;
+    let flight = fly(exe, &p, &out, &["--clock", "realtime", "--profile"])?;
     let latency: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("latency.json"))?)?;
     let e2e = &latency["hops"]["end_to_end"];
@@ -164,39 +191,52 @@ fn realtime_case(exe: &Path, work: &Path, n: usize) -> Result<(f64, f64)> {
         .count()
         .saturating_sub(1) as f64;
     let answered = e2e["count"].as_f64().unwrap_or(0.0);
-    let missed = ((rows - answered) / rows.max(1.0)).max(0.0);
-    Ok((
-        missed,
-        e2e["p99_us"].as_f64().unwrap_or(f64::INFINITY) / 1e3,
-    ))
+    Ok(RealtimeCase {
+        missed: ((rows - answered) / rows.max(1.0)).max(0.0),
+        p99_ms: e2e["p99_us"].as_f64().unwrap_or(f64::INFINITY) / 1e3,
+        wakeups: flight.wakeups.map(|(a, _)| a),
+    })
 }
 
 fn realtime_table(exe: &Path, work: &Path) -> Result<String> {
     let mut t = String::from(
-        "| vehicles | missed steps | end-to-end p99 ms | within budget |\n|---|---|---|---|\n",
+        "| vehicles | missed steps | end-to-end p99 ms | wake-ups per agent-step | within budget |\n|---|---|---|---|---|\n",
     );
-    let mut largest = 0;
-    for n in [8, 16, 32, 64, 128] {
-        let (missed, p99) = realtime_case(exe, work, n)?;
-        let ok = missed < 0.001 && p99 < 5.0;
+    let (mut largest, mut largest_clean) = (0, 0);
+    let (mut budget_holds, mut clean_holds) = (true, true);
+    for n in [8, 16, 32, 64, 128, 256, 512] {
+        let case = realtime_case(exe, work, n)?;
+        let ok = case.within_budget();
         let _ = writeln!(
             t,
-            "| {n} | {:.3} % | {p99:.2} | {} |",
-            missed * 100.0,
+            "| {n} | {:.3} % | {:.2} | {} | {} |",
+            case.missed * 100.0,
+            case.p99_ms,
+            case.wakeups.map_or("-".into(), |w| format!("{w:.2}")),
             if ok { "yes" } else { "no" }
         );
         eprintln!(
-            "real time {n}: missed {:.3} %, p99 {p99:.2} ms",
-            missed * 100.0
+            "real time {n}: missed {:.3} %, p99 {:.2} ms",
+            case.missed * 100.0,
+            case.p99_ms
         );
-        if !ok {
+        // The largest N up to which every smaller swarm held too.
+        budget_holds &= ok;
+        clean_holds &= case.missed == 0.0;
+        if budget_holds {
+            largest = n;
+        }
+        if clean_holds {
+            largest_clean = n;
+        }
+        if !budget_holds && !clean_holds && case.missed > 0.01 {
             break;
         }
-        largest = n;
     }
     let _ = writeln!(
         t,
-        "\nLargest swarm within budget (< 0.1 % missed, p99 < 5 ms): **{largest}** vehicles."
+        "\nLargest swarm within budget (< 0.1 % missed, p99 < 5 ms): **{largest}** vehicles; \
+         largest with no missed step: **{largest_clean}**."
     );
     Ok(t)
 }

@@ -31,9 +31,15 @@ pub fn stale_runs() -> usize {
         root.join("services"),
         Path::new("/dev/shm").to_path_buf(),
     ];
+    // Run roots are named by the orchestrator's pid.
+    let roots = entries(Path::new(shared::ipc::RUNS_ROOT))
+        .into_iter()
+        .filter_map(|pid| pid.parse::<u32>().ok())
+        .map(shared::run::prefix);
     let mut prefixes: Vec<String> = dirs
         .iter()
         .flat_map(|d| entries(d))
+        .chain(roots)
         .filter_map(|n| dead_prefix(&n))
         .collect();
     prefixes.sort();
@@ -52,6 +58,7 @@ pub fn stale_runs() -> usize {
                 let _ = std::fs::remove_file(&p).or_else(|_| std::fs::remove_dir_all(&p));
             }
         }
+        let _ = std::fs::remove_dir_all(shared::ipc::run_root(prefix));
         tracing::info!(prefix, "cleaned up a dead run");
     }
     prefixes.len()

@@ -18,3 +18,4 @@ pub mod registry;
 pub mod summary;
 pub mod trace;
 pub mod up;
+pub mod wakeups;

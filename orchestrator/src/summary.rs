@@ -20,6 +20,10 @@ pub struct Summary {
     pub startup_s: f64,
     /// The flight alone: from the start command to the verdict, s.
     pub flight_wall_time_s: f64,
+    /// How often the processes were woken during the flight (null where
+    /// `/proc` is missing).
+    #[serde(default)]
+    pub wakeups: Option<crate::wakeups::Wakeups>,
     pub collisions: Vec<Collision>,
     /// Smallest centre-to-centre distance between two vehicles (null: one vehicle).
     pub min_separation_m: Option<f64>,

@@ -19,6 +19,7 @@ use crate::profile::Latency;
 use crate::recorder::Recorder;
 use crate::registry::{AgentEntry, RunEntry};
 use crate::summary::{AgentSummary, Summary};
+use crate::wakeups::{Switches, Wakeups};
 use shared::outcome::Outcome;
 
 use shared::ipc::WAIT_SLICE as SLICE;
@@ -61,6 +62,8 @@ struct LiveRun {
     latency: Option<Latency>,
     /// Wall time from spawning to the start command, s.
     startup_s: f64,
+    /// Wake-ups during the flight (None without `/proc`).
+    wakeups: Option<Wakeups>,
     /// Wall time from the start command to the verdict, s.
     flight_wall_s: f64,
     term: Termination,
@@ -106,6 +109,7 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
         profile: args.profile,
         graph: &graph,
     };
+    let prefix_of_run = prefix.clone();
     let mut run = plan.spawn(scenario, ground, prefix, term)?;
     let result = run.fly(started, &mut flight);
     run.ground.publish_control(RunCommand::Stop);
@@ -126,6 +130,10 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
     {
         eprintln!("warning: no figures: {e:#}");
     }
+    // Every process of the run is gone with `run`: its iceoryx2 files and
+    // step board go too.
+    drop(run);
+    let _ = std::fs::remove_dir_all(shared::ipc::run_root(&prefix_of_run));
     Ok(summary)
 }
 
@@ -229,6 +237,7 @@ impl Launch<'_> {
             procs: vec![world],
             latency: self.profile.then(Latency::default),
             startup_s: 0.0,
+            wakeups: None,
             flight_wall_s: 0.0,
             term,
         };
@@ -329,6 +338,7 @@ impl LiveRun {
         self.ground.publish_control(RunCommand::Start);
         let flying = Instant::now();
         self.startup_s = (flying - started).as_secs_f64();
+        let switches = self.switches();
         let mut progress = ProgressLine::new(self.scenario.dt);
         let mut injector = Injector::new(self.scenario.faults.iter().map(|f| *f.get_ref()));
         let entry = self.entry();
@@ -358,10 +368,16 @@ impl LiveRun {
             }
         };
         self.flight_wall_s = flying.elapsed().as_secs_f64();
+        self.wakeups = switches.since(&self.switches(), rec.last_step + 1);
         progress.finish();
         entry.withdraw();
         rec.flush()?;
         Ok((rec, verdict))
+    }
+
+    /// The processes' context-switch counters now, the world's first.
+    fn switches(&self) -> Switches {
+        Switches::sample(self.procs.iter().map(Proc::pid))
     }
 
     fn recorder(&self, goals: u32) -> Result<Recorder> {
@@ -469,6 +485,7 @@ impl LiveRun {
             sim_time_s: rec.last_t,
             wall_time_s: wall,
             startup_s: self.startup_s,
+            wakeups: self.wakeups,
             flight_wall_time_s: self.flight_wall_s,
             collisions: rec.collisions.clone(),
             min_separation_m: rec.min_separation.is_finite().then_some(rec.min_separation),

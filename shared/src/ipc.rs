@@ -49,10 +49,19 @@ fn service_err(topic: &Topic, e: impl std::fmt::Debug) -> IpcError {
 /// this run's nodes and clean-up removes one directory; on tmpfs, because
 /// iceoryx2 syncs every such file it writes, which on a disk made start-up
 /// take seconds at a few hundred vehicles (shared-memory segments live in
-/// `/dev/shm` anyway).
+/// `/dev/shm` anyway). Not in `/dev/shm` itself: iceoryx2 takes every
+/// entry there that starts with the run's prefix for one of its segments.
+/// Named by the orchestrator's pid, short, because event sockets live
+/// there under their prefixed names and a socket path has 108 bytes at
+/// most; the run's latency baseline shares it.
 pub fn run_root(prefix: &str) -> std::path::PathBuf {
-    Path::new("/dev/shm").join(prefix)
+    let name = crate::run::orchestrator_of(prefix)
+        .map_or_else(|| prefix.to_string(), |pid| pid.to_string());
+    Path::new(RUNS_ROOT).join(name)
 }
+
+/// Where every run's [`run_root`] is.
+pub const RUNS_ROOT: &str = "/dev/shm/swarmpass";
 
 /// The iceoryx2 configuration of one run: its own prefix and root, small
 /// expired-connection buffers (iceoryx2's default of 128 costs ~485 KiB a
