@@ -15,6 +15,7 @@ pub mod plot;
 pub mod profile;
 pub mod recorder;
 pub mod registry;
+pub mod replay;
 pub mod summary;
 pub mod trace;
 pub mod up;

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use orchestrator::{bench, plot, profile, registry, up};
+use orchestrator::{bench, plot, profile, registry, replay, up};
 use shared::signal::Termination;
 
 #[derive(Parser)]
@@ -59,6 +59,9 @@ enum Cmd {
     },
     /// Check a scenario file without flying it.
     Check { scenario: PathBuf },
+    /// Serve a finished run to Foxglove (WebSocket) with play, pause and
+    /// seek: its flight.mcap, or its trace.csv when it has none.
+    Replay(replay::ReplayArgs),
 }
 
 fn main() -> ExitCode {
@@ -110,6 +113,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Cmd::Check { scenario } => check(&scenario),
+        Cmd::Replay(args) => replay::run(&args),
     }
 }
 

@@ -43,6 +43,8 @@ pub struct UpArgs {
     /// Record flight.mcap (scene, LiDAR, beacons, commands, events) for Foxglove.
     #[arg(long)]
     pub record: bool,
+    #[command(flatten)]
+    pub live: crate::flight_record::LiveArgs,
     /// Profile per-hop latency against a raw iceoryx2 baseline into latency.json.
     #[arg(long)]
     pub profile: bool,
@@ -83,11 +85,12 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
     let cfg = shared::ipc::run_config(&prefix)?;
     let cfg_path = shared::ipc::write_config(&cfg, &dir)?;
     let mut ground = Ground::open(cfg, scenario.vehicles.len())?;
-    if args.record {
+    let live = args.live.options(args.clock.unwrap_or(scenario.clock));
+    if args.record || live.is_some() {
         let n = scenario.vehicles.len() as u32;
         ground.subscribe_scans((0..n).filter(|&i| scenario.has_lidar(i)))?;
     }
-    let mut flight = FlightRecord::open(&dir, &scenario, args.record)?;
+    let mut flight = FlightRecord::open(&dir, &scenario, args.record, live)?;
     let started = Instant::now();
     let plan = Launch {
         bins: &bins,

@@ -1,12 +1,17 @@
-//! Issue 8 acceptance: `up --plot --record` on `los-chokepoint` leaves four
-//! readable figures and a `flight.mcap` that the mcap crate reads back with
-//! the expected channels and message counts.
+//! Issue 8 and 16 acceptance: `up --plot --record` on `los-chokepoint`
+//! leaves four readable figures and a `flight.mcap` (zstd chunks, under
+//! 5 MB) that the mcap crate reads back with the expected channels and
+//! message counts, every message decoding with the schema it names; and
+//! `orchestrator replay` serves it with seek.
 
 use shared::outcome::Outcome;
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::Path;
 
-use crate::harness::up;
+use foxglove::messages::{LaserScan, SceneUpdate};
+
+use crate::foxglove_view::{Decoded, Received, Viewer, decode, matches_trace, printed_address};
+use crate::harness::{bin_dir, root, up};
 use orchestrator::figure;
 
 const SCENARIO: &str = "scenarios/los-chokepoint.toml";
@@ -31,37 +36,61 @@ fn check_figures(dir: &Path) {
     }
 }
 
-/// Steps (log time / dt) of the messages on each topic, and the schema names.
-fn read_mcap(path: &Path) -> (BTreeMap<String, Vec<u64>>, BTreeMap<String, String>) {
+/// A recording read back: the steps (log time / dt) of the messages on
+/// each topic, the schema names, and the vehicles' scene of each step.
+struct ReadBack {
+    steps: BTreeMap<String, Vec<u64>>,
+    schemas: BTreeMap<String, String>,
+    vehicles: Vec<(u64, SceneUpdate)>,
+    front_scans: Vec<LaserScan>,
+}
+
+/// Reads `path` with the mcap crate, decoding every message with the
+/// schema its channel names (`foxglove_view::decode`).
+fn read_mcap(path: &Path) -> ReadBack {
     let bytes = std::fs::read(path).unwrap();
-    let mut steps: BTreeMap<String, Vec<u64>> = BTreeMap::new();
-    let mut schemas = BTreeMap::new();
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("a summary section");
+    assert!(!summary.chunk_indexes.is_empty());
+    for c in &summary.chunk_indexes {
+        assert_eq!(c.compression, "zstd", "every chunk is compressed");
+        assert!(c.compressed_size < c.uncompressed_size);
+    }
+    let mut rec = ReadBack {
+        steps: BTreeMap::new(),
+        schemas: BTreeMap::new(),
+        vehicles: Vec::new(),
+        front_scans: Vec::new(),
+    };
+    let mut total = 0;
     for m in mcap::MessageStream::new(&bytes).unwrap() {
         let m = m.expect("a readable message");
-        assert_eq!(m.channel.message_encoding, "json");
+        let topic = m.channel.topic.clone();
         let schema = m
             .channel
             .schema
             .as_ref()
             .expect("every channel has a schema");
-        assert_eq!(schema.encoding, "jsonschema");
-        let _: serde_json::Value = serde_json::from_slice(&schema.data).expect("schema is JSON");
-        let msg: serde_json::Value = serde_json::from_slice(&m.data).expect("message is JSON");
-        assert!(msg.is_object(), "{}", m.channel.topic);
-        assert_eq!(m.log_time % DT_NS, 0, "{}: sim time", m.channel.topic);
-        schemas.insert(m.channel.topic.clone(), schema.name.clone());
-        steps
-            .entry(m.channel.topic.clone())
-            .or_default()
-            .push(m.log_time / DT_NS);
+        assert_eq!(m.log_time % DT_NS, 0, "{topic}: sim time");
+        let step = m.log_time / DT_NS;
+        match decode(schema, &m.data) {
+            Decoded::Scene(u) if topic == "/scene/vehicles" => rec.vehicles.push((step, u)),
+            Decoded::Scan(s) if topic == "/vehicle/0/lidar/front" => rec.front_scans.push(s),
+            Decoded::Beacon(b) => {
+                assert_eq!(b.step, step, "{topic}");
+                assert_eq!(topic, format!("/agent/{}/beacon", b.id));
+            }
+            Decoded::Command(c) => assert_eq!(c.step, step, "{topic}"),
+            _ => {}
+        }
+        rec.schemas.insert(topic.clone(), schema.name.clone());
+        rec.steps.entry(topic).or_default().push(step);
+        total += 1;
     }
-    let summary = mcap::Summary::read(&bytes)
-        .unwrap()
-        .expect("a summary section");
     let stats = summary.stats.expect("statistics");
-    let total: usize = steps.values().map(Vec::len).sum();
     assert_eq!(stats.message_count as usize, total);
-    (steps, schemas)
+    rec
 }
 
 /// Exactly one message per step in `0..=last` (a run may record a step or
@@ -94,8 +123,20 @@ fn plot_and_record_los_chokepoint() {
     check_figures(&run.dir);
 
     let last = run.summary["steps"].as_u64().unwrap();
-    let (steps, schemas) = read_mcap(&run.dir.join("flight.mcap"));
+    let path = run.dir.join("flight.mcap");
+    let size = std::fs::metadata(&path).unwrap().len();
+    assert!(size < 5_000_000, "flight.mcap is {size} bytes");
+    let rec = read_mcap(&path);
+    let (steps, schemas) = (&rec.steps, &rec.schemas);
     let schema = |topic: &str| schemas.get(topic).map(String::as_str);
+    // The scene shows each vehicle where trace.csv has it.
+    let checked: usize = rec
+        .vehicles
+        .iter()
+        .filter(|(k, _)| *k <= last)
+        .map(|(k, u)| matches_trace(u, *k, &run.rows))
+        .sum();
+    assert_eq!(checked, run.rows.len());
     assert_eq!(schema("/scene/static"), Some("foxglove.SceneUpdate"));
     assert_eq!(steps["/scene/static"], vec![0]);
     assert_eq!(schema("/scene/vehicles"), Some("foxglove.SceneUpdate"));
@@ -129,33 +170,68 @@ fn plot_and_record_los_chokepoint() {
 }
 
 #[test]
-fn a_scan_message_is_a_laser_scan_with_returns_from_the_boxes() {
+fn a_scan_message_is_a_laser_scan_with_returns_from_the_boxes_and_replay_seeks() {
     // Reuses nothing: a short look at one recording's content.
     let run = up(SCENARIO, "flight-record-scan", &["--record"]);
     assert!(!run.dir.join("top.png").exists(), "no --plot, no figures");
-    let bytes = std::fs::read(run.dir.join("flight.mcap")).unwrap();
+    let rec = read_mcap(&run.dir.join("flight.mcap"));
     let mut hits = 0;
     let mut beams = None;
-    for m in mcap::MessageStream::new(&bytes).unwrap() {
-        let m = m.unwrap();
-        if m.channel.topic != "/vehicle/0/lidar/front" {
-            continue;
-        }
-        let scan: serde_json::Value = serde_json::from_slice(&m.data).unwrap();
-        assert_eq!(scan["frame_id"], "vehicle_0");
-        let ranges = scan["ranges"].as_array().unwrap();
-        beams.get_or_insert(ranges.len());
-        assert_eq!(Some(ranges.len()), beams);
-        let start = scan["start_angle"].as_f64().unwrap();
+    for scan in &rec.front_scans {
+        assert_eq!(scan.frame_id, "vehicle_0");
+        beams.get_or_insert(scan.ranges.len());
+        assert_eq!(Some(scan.ranges.len()), beams);
         assert!(
-            (start + 120f64.to_radians()).abs() < 1e-9,
+            (scan.start_angle + 120f64.to_radians()).abs() < 1e-9,
             "240° field of view"
         );
-        hits += ranges.iter().filter(|r| r.as_f64().unwrap() > 0.0).count();
+        hits += scan.ranges.iter().filter(|&&r| r > 0.0).count();
     }
     assert_eq!(beams, Some(684));
     assert!(
         hits > 1000,
         "the leader's front scanner sees the boxes: {hits} returns"
     );
+    replay_seeks(&run.dir, &run.rows);
+}
+
+/// `orchestrator replay` serves the recording; a seek to mid-flight plays
+/// on from there, the vehicles where trace.csv has them.
+pub fn replay_seeks(dir: &Path, rows: &[orchestrator::trace::TraceRow]) {
+    let mut child = std::process::Command::new(bin_dir().join("orchestrator"))
+        .current_dir(root())
+        .args(["replay", dir.to_str().unwrap(), "--addr", "127.0.0.1:0"])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("starting replay");
+    let url = printed_address(&mut child, "replay: ");
+    let mut viewer = Viewer::connect(&url);
+    viewer.subscribe(&["/scene/vehicles"]);
+    let last = rows.iter().map(|r| r.step).max().unwrap();
+    let seek_step = last / 2;
+    let seek = seek_step * DT_NS;
+    viewer.play_from(seek, 4.0);
+    let (mut seeked, mut after) = (false, 0);
+    while after < 5 {
+        match viewer.next() {
+            Received::Playback {
+                t, did_seek: true, ..
+            } => {
+                assert_eq!(t, seek, "the seek lands where asked");
+                seeked = true;
+            }
+            Received::Data { topic, t, data } if seeked && t >= seek => {
+                let Decoded::Scene(u) = viewer.decode(&topic, &data) else {
+                    panic!("{topic}: not a scene update");
+                };
+                assert!(t / DT_NS <= last, "beyond the trace");
+                assert_eq!(matches_trace(&u, t / DT_NS, rows), VEHICLES as usize);
+                after += 1;
+            }
+            Received::Closed => panic!("replay closed the connection"),
+            _ => {}
+        }
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
 }

@@ -4,6 +4,7 @@
 //! for it (the `e2e-*` binaries of this package) and reads the run back
 //! with the orchestrator's own readers.
 
+mod foxglove_view;
 mod harness;
 
 mod bad_input;
@@ -12,6 +13,7 @@ mod containment_loss;
 mod faults;
 mod flight_record;
 mod leader_loss;
+mod live;
 mod los_chokepoint;
 mod los_follow;
 mod profile;
