@@ -82,6 +82,10 @@ fn read_mcap(path: &Path) -> ReadBack {
                 assert_eq!(topic, format!("/agent/{}/beacon", b.id));
             }
             Decoded::Command(c) => assert_eq!(c.step, step, "{topic}"),
+            Decoded::Transforms(tf) => {
+                assert_eq!(tf.transforms.len(), VEHICLES as usize, "{topic}");
+                assert!(tf.transforms.iter().all(|f| f.rotation.is_some()));
+            }
             _ => {}
         }
         rec.schemas.insert(topic.clone(), schema.name.clone());
@@ -215,9 +219,12 @@ pub fn replay_seeks(dir: &Path, rows: &[orchestrator::trace::TraceRow]) {
     while after < 5 {
         match viewer.next() {
             Received::Playback {
-                t, did_seek: true, ..
+                status,
+                t,
+                did_seek: true,
             } => {
                 assert_eq!(t, seek, "the seek lands where asked");
+                assert_eq!(status, 0, "playing after the seek");
                 seeked = true;
             }
             Received::Data { topic, t, data } if seeked && t >= seek => {
