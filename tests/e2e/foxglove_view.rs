@@ -165,9 +165,8 @@ impl Viewer {
     /// The next data message or playback state (advertisements are noted).
     pub fn next(&mut self) -> Received {
         loop {
-            let msg = match self.ws.read() {
-                Ok(m) => m,
-                Err(_) => return Received::Closed,
+            let Ok(msg) = self.ws.read() else {
+                return Received::Closed;
             };
             match msg {
                 Message::Text(t) => self.advertised(&t),
