@@ -1,6 +1,6 @@
 //! Issue 3 acceptance: `los-chokepoint` as real processes, lock-step.
 
-use crate::harness::{Run, fixture_path, up};
+use crate::harness::{Run, fixture_path, orchestrator, root, run_dir, up};
 use orchestrator::trace::TraceRow;
 use shared::outcome::Outcome;
 
@@ -122,4 +122,53 @@ fn a_gap_too_narrow_for_the_line_stops_the_swarm_short_of_the_boxes() {
         run.at(last).iter().all(|r| r.x < BOX_X.0 - 0.3),
         "the swarm did not stop short"
     );
+}
+
+/// `los-chokepoint` with its gap `width` wide (still centred on y = −0.15,
+/// the leader starting 0.15 m off that line), written under the test's run
+/// directory.
+fn with_gap(width: f64, name: &str) -> String {
+    let text = std::fs::read_to_string(root().join("scenarios/los-chokepoint.toml")).unwrap();
+    let (top, bottom) = (-0.15 + width / 2.0, -0.15 - width / 2.0);
+    let text = text
+        .replace(
+            "min = [2.0, 0.35, 0.0]",
+            &format!("min = [2.0, {top}, 0.0]"),
+        )
+        .replace(
+            "max = [4.0, -0.65, 4.0]",
+            &format!("max = [4.0, {bottom}, 4.0]"),
+        );
+    let dir = run_dir(&format!("{name}-scenario"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join("los-chokepoint.toml");
+    std::fs::write(&file, text).unwrap();
+    file.display().to_string()
+}
+
+#[test]
+fn a_gap_just_wider_than_a_vehicle_needs_is_passed_and_one_just_narrower_refused_in_flight() {
+    // A vehicle needs 2r + 0.1 = 0.40 m. 0.45 m: the line passes, both ways.
+    let wide = with_gap(0.45, "gap-0.45");
+    let run = up(&wide, "gap-0.45", &[]);
+    assert_eq!(run.outcome(), Outcome::Completed, "{}", run.stderr());
+    assert_eq!(run.summary["goals_reached"], 2);
+    assert!(run.summary["collisions"].as_array().unwrap().is_empty());
+
+    // 0.35 m: `check` takes the file, the leader measures the gap in flight
+    // and the run fails naming what it measured.
+    let narrow = with_gap(0.35, "gap-0.35");
+    let check = orchestrator(&["check", &narrow]);
+    assert!(check.status.success(), "{check:?}");
+    let run = up(&narrow, "gap-0.35", &[]);
+    let outcome = run.outcome().to_string();
+    assert!(outcome.starts_with("failed"), "{outcome}");
+    let measured: f64 = outcome
+        .split("gap ahead is ")
+        .nth(1)
+        .and_then(|t| t.split(' ').next())
+        .and_then(|m| m.parse().ok())
+        .unwrap_or_else(|| panic!("no measured width in {outcome}"));
+    assert!((measured - 0.35).abs() <= 0.03, "{outcome}");
+    assert!(run.summary["collisions"].as_array().unwrap().is_empty());
 }

@@ -12,13 +12,16 @@ use crate::los::formation::{FormationId, Formations};
 use crate::los::law::{LosGains, follower_velocity, slot_offset, tracking_vector};
 use crate::los::relay::{Sighting, freshest};
 use crate::method::{Method, Own};
-use crate::perception::chokepoint::{Mount, corridor_width, unexplained};
+use crate::perception::chokepoint::{Mount, Opening, opening, unexplained};
 use crate::perception::ghosts::Ghosts;
 use crate::radio::neighbours::Neighbours;
 
 /// Scans in a row that must find the corridor too narrow before the leader
 /// stops the swarm: one scan can be fooled (a body leaving the scene, noise).
 pub const NARROW_SCANS: u32 = 3;
+
+/// A leader aims this far past a gap's narrowest point along its axis, m.
+const GAP_AXIS_M: f64 = 1.0;
 
 pub struct LeaderFollower {
     spec: LosSpec,
@@ -40,6 +43,8 @@ pub struct LeaderFollower {
     sees_obstacle: bool,
     /// Free corridor ahead measured at this step, m.
     gap: Option<f64>,
+    /// What the obstacles ahead leave free, measured at this step.
+    opening: Option<Opening>,
     /// The corridor that made the leader stop the swarm, m: what its
     /// beacons report from then on.
     gap_at_failure: Option<f64>,
@@ -98,6 +103,7 @@ impl LeaderFollower {
             avoiding: false,
             sees_obstacle: false,
             gap: None,
+            opening: None,
             gap_at_failure: None,
             narrow_scans: 0,
             ghosts: Ghosts::new(s.dt),
@@ -287,7 +293,16 @@ impl LeaderFollower {
                 self.rejoin = None;
             }
         }
-        self.rejoin.unwrap_or(*goal)
+        let target = self.rejoin.unwrap_or(*goal);
+        // Through a gap ahead by its middle, along its axis (beyond the
+        // thesis, whose leader flies its goal line: off the gap's centre
+        // line that grazes a jaw of a gap only a little wider than a
+        // vehicle needs).
+        let heading = (target - own.position).xy();
+        match self.opening.and_then(|o| o.through(&heading, GAP_AXIS_M)) {
+            Some(t) => Vector3::new(t.x, t.y, target.z),
+            None => target,
+        }
     }
 
     /// Stops for good: the mission cannot be flown from here.
@@ -356,8 +371,9 @@ impl Method for LeaderFollower {
         let evidence = unexplained(&returns, &known, goal, self.spec.ignore_radius);
         self.sees_obstacle = !evidence.is_empty();
         let heading = goal.map(|g| (self.rejoin.unwrap_or(*g) - own.position).xy());
-        self.gap =
-            heading.and_then(|h| corridor_width(&evidence, &own.position.xy(), &h, self.lookahead));
+        self.opening =
+            heading.and_then(|h| opening(&evidence, &own.position.xy(), &h, self.lookahead));
+        self.gap = self.opening.as_ref().map(Opening::width);
         let narrow = self.gap.is_some_and(|g| g < self.needed);
         self.narrow_scans = if narrow { self.narrow_scans + 1 } else { 0 };
     }

@@ -57,20 +57,61 @@ pub fn unexplained(
         .collect()
 }
 
-/// Width of the free corridor along `heading` from `origin`, from obstacle
-/// points up to `lookahead` ahead (beyond the thesis: the formation is chosen from the
-/// measured gap): the nearest point left of the path line plus the nearest
-/// right of it. `None`: nothing ahead. One side only: that side's distance
-/// counts twice (the corridor is at most symmetric about the path).
-pub fn corridor_width(
+/// What the obstacle points ahead leave free along a path.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Opening {
+    /// Obstacles on both sides of the path: the nearest pair of points
+    /// across it, one left of the path line and one right of it.
+    Gap {
+        left: Vector2<f64>,
+        right: Vector2<f64>,
+    },
+    /// Obstacles on one side only, nearest this far from the path line.
+    OneSide { lateral: f64 },
+}
+
+impl Opening {
+    /// Width free for the swarm, m. A gap: the distance between its jaws,
+    /// whatever the heading (the corridor across the path would shrink by
+    /// the cosine of the angle it crosses the gap at). One side only: that
+    /// side's distance counts twice (the corridor is at most symmetric
+    /// about the path).
+    pub fn width(&self) -> f64 {
+        match self {
+            Opening::Gap { left, right } => (left - right).norm(),
+            Opening::OneSide { lateral } => 2.0 * lateral,
+        }
+    }
+
+    /// Where to fly through a gap, `beyond` past its narrowest point along
+    /// its axis (the normal to its jaws, the way `heading` goes): through
+    /// the middle, whoever is off its centre line.
+    pub fn through(&self, heading: &Vector2<f64>, beyond: f64) -> Option<Vector2<f64>> {
+        let Opening::Gap { left, right } = self else {
+            return None;
+        };
+        let across = (left - right).try_normalize(1e-12)?;
+        let mut axis = Vector2::new(across.y, -across.x);
+        if axis.dot(heading) < 0.0 {
+            axis = -axis;
+        }
+        Some(0.5 * (left + right) + beyond * axis)
+    }
+}
+
+/// The opening along `heading` from `origin`, from obstacle points up to
+/// `lookahead` ahead (beyond the thesis: the formation is chosen from the
+/// measured gap). `None`: nothing ahead.
+pub fn opening(
     points: &[Vector2<f64>],
     origin: &Vector2<f64>,
     heading: &Vector2<f64>,
     lookahead: f64,
-) -> Option<f64> {
+) -> Option<Opening> {
     let h = heading.try_normalize(1e-12)?;
     let left_normal = Vector2::new(-h.y, h.x);
-    let (mut left, mut right) = (f64::INFINITY, f64::INFINITY);
+    // (lateral distance from the path line, point), each side.
+    let (mut left, mut right) = (Vec::new(), Vec::new());
     for q in points {
         let d = q - origin;
         let along = d.dot(&h);
@@ -79,16 +120,46 @@ pub fn corridor_width(
         }
         let lateral = d.dot(&left_normal);
         if lateral >= 0.0 {
-            left = left.min(lateral);
+            left.push((lateral, *q));
         } else {
-            right = right.min(-lateral);
+            right.push((-lateral, *q));
         }
     }
-    match (left.is_finite(), right.is_finite()) {
-        (true, true) => Some(left + right),
-        (true, false) => Some(2.0 * left),
-        (false, true) => Some(2.0 * right),
-        (false, false) => None,
+    let by_lateral = |a: &(f64, Vector2<f64>), b: &(f64, Vector2<f64>)| a.0.total_cmp(&b.0);
+    left.sort_by(by_lateral);
+    right.sort_by(by_lateral);
+    match (left.first(), right.first()) {
+        (None, None) => None,
+        (Some(&(lateral, _)), None) | (None, Some(&(lateral, _))) => {
+            Some(Opening::OneSide { lateral })
+        }
+        (Some(_), Some(_)) => Some(nearest_pair(&left, &right)),
+    }
+}
+
+/// The nearest pair across the path line. Two points on opposite sides are
+/// at least the sum of their lateral distances apart, so with both sides
+/// sorted by lateral distance the search stops as soon as that sum passes
+/// the best pair found.
+fn nearest_pair(left: &[(f64, Vector2<f64>)], right: &[(f64, Vector2<f64>)]) -> Opening {
+    let (mut best, mut pair) = (f64::INFINITY, (left[0].1, right[0].1));
+    for &(l, p) in left {
+        if l + right[0].0 >= best {
+            break;
+        }
+        for &(r, q) in right {
+            if l + r >= best {
+                break;
+            }
+            let d = (p - q).norm();
+            if d < best {
+                (best, pair) = (d, (p, q));
+            }
+        }
+    }
+    Opening::Gap {
+        left: pair.0,
+        right: pair.1,
     }
 }
 
@@ -159,11 +230,15 @@ mod tests {
                 ]
             })
             .collect();
-        let w = corridor_width(&pts, &Vector2::new(-1.0, -0.15), &Vector2::x(), 4.0).unwrap();
-        assert!((w - 1.0).abs() < 1e-9, "{w}");
+        let o = opening(&pts, &Vector2::new(-1.0, -0.15), &Vector2::x(), 4.0).unwrap();
+        assert!((o.width() - 1.0).abs() < 1e-9, "{o:?}");
         // Behind us or beyond the look-ahead does not count.
-        assert!(corridor_width(&pts, &Vector2::new(3.0, -0.15), &Vector2::x(), 4.0).is_none());
-        assert!(corridor_width(&pts, &Vector2::new(-3.0, -0.15), &Vector2::x(), 4.0).is_none());
+        assert!(opening(&pts, &Vector2::new(3.0, -0.15), &Vector2::x(), 4.0).is_none());
+        assert!(opening(&pts, &Vector2::new(-3.0, -0.15), &Vector2::x(), 4.0).is_none());
+        // One wall only: twice its distance.
+        let left: Vec<_> = pts.iter().copied().filter(|p| p.y > 0.0).collect();
+        let o = opening(&left, &Vector2::new(-1.0, -0.15), &Vector2::x(), 4.0).unwrap();
+        assert!((o.width() - 1.0).abs() < 1e-9, "{o:?}");
     }
 
     #[test]
@@ -176,5 +251,128 @@ mod tests {
         );
         let goal = Vector3::new(2.2, 0.0, 2.0);
         assert!(unexplained(&pts, &[], Some(&goal), 1.0).is_empty());
+    }
+
+    /// A box seen from above: centre, half extents, yaw.
+    struct Block {
+        centre: Vector2<f64>,
+        half: Vector2<f64>,
+        yaw: f64,
+    }
+
+    impl Block {
+        /// Range along the unit ray `d` from `o` to the box (slabs in the
+        /// box's frame), if it hits.
+        fn cast(&self, o: &Vector2<f64>, d: &Vector2<f64>) -> Option<f64> {
+            let (s, c) = self.yaw.sin_cos();
+            let local = |v: Vector2<f64>| Vector2::new(c * v.x + s * v.y, -s * v.x + c * v.y);
+            let (lo, ld) = (local(o - self.centre), local(*d));
+            let (mut t0, mut t1) = (0.0f64, f64::INFINITY);
+            for i in 0..2 {
+                let (a, b) = (
+                    (-self.half[i] - lo[i]) / ld[i],
+                    (self.half[i] - lo[i]) / ld[i],
+                );
+                t0 = t0.max(a.min(b));
+                t1 = t1.min(a.max(b));
+            }
+            (t0 <= t1).then_some(t0)
+        }
+    }
+
+    /// Two 2 m deep boxes leaving a gap `width` wide, its mouth centred on
+    /// the origin, its axis along `yaw`.
+    fn gap(width: f64, yaw: f64) -> [Block; 2] {
+        let axis = Vector2::new(yaw.cos(), yaw.sin());
+        let across = Vector2::new(-axis.y, axis.x);
+        let block = |side: f64| Block {
+            centre: axis * 1.0 + across * side * (width / 2.0 + 2.0),
+            half: Vector2::new(1.0, 2.0),
+            yaw,
+        };
+        [block(1.0), block(-1.0)]
+    }
+
+    /// The default LiDAR's scan of `blocks` from `p` with yaw `yaw`, cast
+    /// with the mount's own geometry.
+    fn synthetic(blocks: &[Block], p: &Vector3<f64>, yaw: f64) -> Box<LidarScan> {
+        let spec = LidarSpec::default();
+        let mut s = Box::<LidarScan>::default();
+        s.beams = spec.beams;
+        s.max_range = spec.max_range as f32;
+        let fov = spec.fov_deg.to_radians();
+        for sc in 0..2 {
+            let (sign, facing) = if sc == 0 { (1.0, 0.0) } else { (-1.0, PI) };
+            let o = p.xy() + sign * spec.offset * Vector2::new(yaw.cos(), yaw.sin());
+            let first = yaw + facing - fov / 2.0;
+            for k in 0..spec.beams as usize {
+                let a = first + k as f64 * fov / spec.beams as f64;
+                let d = Vector2::new(a.cos(), a.sin());
+                let hit = blocks
+                    .iter()
+                    .filter_map(|b| b.cast(&o, &d))
+                    .fold(f64::INFINITY, f64::min);
+                s.ranges[sc][k] = hit.min(spec.max_range) as f32;
+            }
+        }
+        s
+    }
+
+    #[test]
+    fn a_gap_is_measured_within_one_beam_spacing_at_any_heading() {
+        let m = Mount::new(&LidarSpec::default());
+        let spacing = LidarSpec::default().fov_deg.to_radians() / 684.0;
+        for width in [0.40, 0.45, 0.7, 1.0, 2.0, 3.0] {
+            for yaw_deg in [-40.0f64, -15.0, 0.0, 25.0, 45.0] {
+                let yaw = yaw_deg.to_radians();
+                let blocks = gap(width, yaw);
+                let axis = Vector2::new(yaw.cos(), yaw.sin());
+                let across = Vector2::new(-axis.y, axis.x);
+                for offset in [-0.4, 0.0, 0.3] {
+                    for distance in [0.8, 1.5, 2.5] {
+                        // Off the centre line, flying for a goal on the axis
+                        // beyond the gap, nose not along the path.
+                        let at = -axis * distance + across * offset * width;
+                        let heading = axis * 4.0 - at;
+                        let p = Vector3::new(at.x, at.y, 2.0);
+                        let body_yaw = yaw + 0.3;
+                        let scan = synthetic(&blocks, &p, body_yaw);
+                        let pts = m.returns(&scan, &p, body_yaw);
+                        let o = opening(&pts, &at, &heading, 4.0).unwrap();
+                        let w = o.width();
+                        // The range it is measured at: to the farther of the
+                        // two points it is measured between (from the
+                        // scanner, up to its offset farther than the body).
+                        let Opening::Gap { left, right } = o else {
+                            panic!("one side only: {o:?}")
+                        };
+                        let range = (left - at).norm().max((right - at).norm())
+                            + LidarSpec::default().offset;
+                        let error = (w - width).abs();
+                        assert!(
+                            error <= spacing * range,
+                            "width {width}, yaw {yaw_deg}°, offset {offset}, {distance} m out: \
+                             measured {w:.4}, one beam is {:.4} m there",
+                            spacing * range
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn through_a_gap_is_its_middle_along_its_axis() {
+        let o = Opening::Gap {
+            left: Vector2::new(1.0, 1.0),
+            right: Vector2::new(1.0, -0.5),
+        };
+        let t = o.through(&Vector2::new(1.0, 0.3), 1.0).unwrap();
+        assert!((t - Vector2::new(2.0, 0.25)).norm() < 1e-12, "{t}");
+        assert!(
+            Opening::OneSide { lateral: 1.0 }
+                .through(&Vector2::x(), 1.0)
+                .is_none()
+        );
     }
 }
