@@ -204,6 +204,7 @@ mod tests {
             rows,
             events: vec![],
             dt: 0.1,
+            gone: Default::default(),
         }
     }
 

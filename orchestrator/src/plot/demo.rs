@@ -39,10 +39,12 @@ pub fn synthetic_run(vehicles: usize, steps: u64, virtual_leader: bool) -> PlotI
             Obstacle {
                 min: [15.0, -9.0, 0.0],
                 max: [23.0, -1.5, 6.0],
+                yaw_deg: 0.0,
             },
             Obstacle {
                 min: [47.0, 1.5, 0.0],
                 max: [55.0, 9.0, 6.0],
+                yaw_deg: 0.0,
             },
         ],
         goals: vec![[70.0, 0.0, 2.0]],
@@ -50,6 +52,11 @@ pub fn synthetic_run(vehicles: usize, steps: u64, virtual_leader: bool) -> PlotI
         rows,
         events,
         dt: DT,
+        gone: sim
+            .lost
+            .map(|(id, at)| (id as u32, at))
+            .into_iter()
+            .collect(),
     }
 }
 

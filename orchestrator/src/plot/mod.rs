@@ -35,11 +35,43 @@ pub use trace::read_trace_csv;
 
 use crate::trace::TraceRow;
 
-/// Axis-aligned box obstacle, metres.
+/// Box obstacle, metres: as the scenario gives it, corners before the yaw
+/// and the yaw about the vertical axis through its centre.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Obstacle {
     pub min: [f64; 3],
     pub max: [f64; 3],
+    pub yaw_deg: f64,
+}
+
+impl Obstacle {
+    fn centre(&self) -> [f64; 3] {
+        std::array::from_fn(|i| 0.5 * (self.min[i] + self.max[i]))
+    }
+
+    /// `p` in the box's own frame (its corners at `min` and `max`).
+    pub fn to_local(&self, p: &[f64; 3]) -> [f64; 3] {
+        let c = self.centre();
+        let (s, k) = self.yaw_deg.to_radians().sin_cos();
+        let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+        [c[0] + k * dx + s * dy, c[1] - s * dx + k * dy, p[2]]
+    }
+
+    /// The footprint's four corners in x–y, in order round the box.
+    pub fn corners_xy(&self) -> [(f64, f64); 4] {
+        let c = self.centre();
+        let (s, k) = self.yaw_deg.to_radians().sin_cos();
+        let local = [
+            (self.min[0], self.min[1]),
+            (self.max[0], self.min[1]),
+            (self.max[0], self.max[1]),
+            (self.min[0], self.max[1]),
+        ];
+        local.map(|(x, y)| {
+            let (dx, dy) = (x - c[0], y - c[1]);
+            (c[0] + k * dx - s * dy, c[1] + s * dx + k * dy)
+        })
+    }
 }
 
 /// Role of a vehicle at one step.
@@ -89,6 +121,17 @@ pub struct PlotInput {
     pub rows: Vec<Sample>,
     pub events: Vec<EventLabel>,
     pub dt: f64,
+    /// Vehicles that stopped flying (lost, or crashed): id -> the first
+    /// step they no longer fly at. The trace keeps their rows (a body
+    /// stays where it stopped), the swarm's outline leaves them out.
+    pub gone: std::collections::BTreeMap<u32, u64>,
+}
+
+impl PlotInput {
+    /// Whether vehicle `id` still flies at `step`.
+    pub fn flies(&self, id: u32, step: u64) -> bool {
+        self.gone.get(&id).is_none_or(|&from| step < from)
+    }
 }
 
 #[derive(Debug, thiserror::Error)]

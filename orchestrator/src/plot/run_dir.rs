@@ -2,6 +2,7 @@
 //! `scenario.toml` for obstacles, goals, radius, Δt and who is a leader,
 //! `summary.json` (if there) for the outcome and the events.
 
+use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
@@ -46,6 +47,7 @@ pub fn load(dir: &Path) -> Result<PlotInput> {
         goals: scenario.goal_list().to_vec(),
         collision_radius: scenario.collision_radius,
         rows,
+        gone: summary.as_ref().map(gone).unwrap_or_default(),
         events,
         dt: scenario.dt,
     })
@@ -80,24 +82,34 @@ pub fn roles(scenario: &Scenario) -> impl Fn(u32, u32) -> Role + use<> {
     }
 }
 
-/// The box's x–y bounding box (exact for `yaw_deg = 0`, which every bundled
-/// scenario uses; a yawed box is drawn as the box around its footprint).
+/// The box as the scenario gives it, yaw and all.
 fn footprint(o: &scenario::ObstacleSpec) -> Obstacle {
-    if o.yaw_deg == 0.0 {
-        return Obstacle {
-            min: o.min,
-            max: o.max,
-        };
-    }
-    let c = o.center();
-    let h = o.half_extents();
-    let (s, k) = o.yaw_deg.to_radians().sin_cos();
-    let hx = (h[0] * k).abs() + (h[1] * s).abs();
-    let hy = (h[0] * s).abs() + (h[1] * k).abs();
     Obstacle {
-        min: [c[0] - hx, c[1] - hy, o.min[2]],
-        max: [c[0] + hx, c[1] + hy, o.max[2]],
+        min: o.min,
+        max: o.max,
+        yaw_deg: o.yaw_deg,
     }
+}
+
+/// Who stopped flying, from `summary.json`'s events: a lost agent from the
+/// step it was lost at, a vehicle that hit something from that step (the
+/// world stops a crashed body where it hit).
+fn gone(summary: &Value) -> BTreeMap<u32, u64> {
+    let mut out = BTreeMap::new();
+    for e in summary["events"].as_array().into_iter().flatten() {
+        let (Some(step), Ok(known)) = (e["step"].as_u64(), RunEvent::deserialize(e)) else {
+            continue;
+        };
+        let id = match known.kind {
+            EventKind::AgentLost { id } => id,
+            EventKind::Collision { vehicle, .. } => vehicle,
+            _ => continue,
+        };
+        out.entry(id)
+            .and_modify(|s: &mut u64| *s = (*s).min(step))
+            .or_insert(step);
+    }
+    out
 }
 
 /// `summary.json`'s events with a short label each (`los`: the run's

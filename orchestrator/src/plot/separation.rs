@@ -154,6 +154,7 @@ fn min_clearance(pos: &[[f64; 3]], obstacles: &[Obstacle]) -> f64 {
 
 /// Distance from `p` to the box surface; negative inside the box.
 pub(crate) fn signed_distance(p: &[f64; 3], b: &Obstacle) -> f64 {
+    let p = b.to_local(p);
     let mut outside = 0.0;
     let mut inside = f64::INFINITY;
     for ((&v, &a), &c) in p.iter().zip(&b.min).zip(&b.max) {
@@ -196,11 +197,16 @@ mod tests {
         let b = Obstacle {
             min: [0.0, 0.0, 0.0],
             max: [2.0, 2.0, 2.0],
+            yaw_deg: 0.0,
         };
         assert!((signed_distance(&[3.0, 1.0, 1.0], &b) - 1.0).abs() < 1e-12);
         assert!((signed_distance(&[3.0, 3.0, 1.0], &b) - 2f64.sqrt()).abs() < 1e-12);
         assert!((signed_distance(&[1.5, 1.0, 1.0], &b) + 0.5).abs() < 1e-12);
         assert_eq!(signed_distance(&[2.0, 1.0, 1.0], &b), 0.0);
+        // Yawed by 45° about its centre (1, 1): a corner now points along +x,
+        // at 1 + √2.
+        let b = Obstacle { yaw_deg: 45.0, ..b };
+        assert!((signed_distance(&[3.0, 1.0, 1.0], &b) - (2.0 - 2f64.sqrt())).abs() < 1e-12);
     }
 
     #[test]

@@ -90,8 +90,7 @@ fn data_extent(p: &Prepared) -> (Span, Span) {
         .for_each(|r| add(r.pos()[0], r.pos()[1]));
     p.input.goals.iter().for_each(|g| add(g[0], g[1]));
     for o in &p.input.obstacles {
-        add(o.min[0], o.min[1]);
-        add(o.max[0], o.max[1]);
+        o.corners_xy().into_iter().for_each(|(x, y)| add(x, y));
     }
     let pad = 0.05 * (b[1] - b[0]).max(b[3] - b[2]).max(1.0);
     let x = frame::padded(b[0] - pad, b[1] + pad, 0.0);
@@ -153,17 +152,18 @@ fn to_px(chart: &Chart, plot: &Area, x: f64, y: f64) -> (i32, i32) {
     (cx - px, cy - py)
 }
 
+/// Every box as its footprint, turned by its yaw.
 fn obstacles(chart: &mut Chart, p: &Prepared) -> Result<(), PlotError> {
-    let rect = |o: &crate::plot::Obstacle| [(o.min[0], o.min[1]), (o.max[0], o.max[1])];
     let obs = &p.input.obstacles;
     chart.draw_series(
         obs.iter()
-            .map(|o| Rectangle::new(rect(o), style::OBSTACLE_FILL.filled())),
+            .map(|o| Polygon::new(o.corners_xy().to_vec(), style::OBSTACLE_FILL.filled())),
     )?;
-    chart.draw_series(
-        obs.iter()
-            .map(|o| Rectangle::new(rect(o), style::OBSTACLE_EDGE.stroke_width(2))),
-    )?;
+    chart.draw_series(obs.iter().map(|o| {
+        let mut edge = o.corners_xy().to_vec();
+        edge.push(edge[0]);
+        PathElement::new(edge, style::OBSTACLE_EDGE.stroke_width(2))
+    }))?;
     Ok(())
 }
 
@@ -335,6 +335,7 @@ fn hulls(
         let vehicles: Vec<&&Sample> = rows
             .iter()
             .filter(|r| r.role != Role::VirtualLeader && xy(r).is_some())
+            .filter(|r| p.input.flies(r.id, snap.step))
             .collect();
         let pts: Vec<(i32, i32)> = vehicles
             .iter()

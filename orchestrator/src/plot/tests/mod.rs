@@ -3,4 +3,5 @@
 mod bench;
 mod render;
 mod run_dir;
+mod top;
 mod trace;
