@@ -8,6 +8,7 @@ pub mod bench;
 pub mod cleanup;
 pub mod figure;
 pub mod flight_record;
+pub mod r#gen;
 pub mod ground;
 pub mod inject;
 pub mod launch;

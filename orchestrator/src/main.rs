@@ -7,7 +7,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use orchestrator::{bench, plot, profile, registry, up};
+use orchestrator::{bench, r#gen, plot, profile, registry, up};
 use shared::signal::Termination;
 
 #[derive(Parser)]
@@ -30,7 +30,8 @@ enum Cmd {
         #[arg(long, default_value = "BENCHMARKS.md")]
         out: PathBuf,
         /// Print the generated grid scenario of this many vehicles (the
-        /// bench's `grid-N` swarm) to stdout instead of benchmarking.
+        /// bench's `grid-N` swarm) to stdout instead of benchmarking; the
+        /// same as `gen grid N`.
         #[arg(long, value_name = "N")]
         print_grid: Option<usize>,
         /// Run only these parts (repeatable; default: all).
@@ -59,6 +60,8 @@ enum Cmd {
     },
     /// Check a scenario file without flying it.
     Check { scenario: PathBuf },
+    /// Write a generated scenario (standard output, or `-o FILE`).
+    Gen(r#gen::GenArgs),
 }
 
 fn main() -> ExitCode {
@@ -90,7 +93,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             print_grid: Some(n),
             ..
         } => {
-            print!("{}", bench::generated_swarm(n));
+            print!("{}", r#gen::grid::scenario(n));
             Ok(ExitCode::SUCCESS)
         }
         Cmd::Bench { out, only, .. } => {
@@ -110,6 +113,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Cmd::Check { scenario } => check(&scenario),
+        Cmd::Gen(args) => {
+            r#gen::run(&args)?;
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 

@@ -1,4 +1,4 @@
-//! Any N: the generated grid swarm of `orchestrator bench` (a leader and its
+//! Any N: the generated grid swarm of `orchestrator gen grid` (a leader and its
 //! followers in a grid, each agent hearing only its 8 nearest) flies to its
 //! goal in lock-step on fixed attributes and the leader's relayed state.
 //! Most followers never hear the leader; they must still hold their slots.
@@ -10,7 +10,7 @@ const N: usize = 25;
 
 #[test]
 fn a_grid_swarm_on_eight_neighbours_each_flies_in_formation() {
-    let out = orchestrator(&["bench", "--print-grid", &N.to_string()]);
+    let out = orchestrator(&["gen", "grid", &N.to_string()]);
     assert!(
         out.status.success(),
         "{}",
