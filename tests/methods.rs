@@ -15,3 +15,6 @@ mod los;
 
 #[path = "methods/own_method.rs"]
 mod own_method;
+
+#[path = "methods/containment_generated.rs"]
+mod containment_generated;

@@ -65,6 +65,7 @@ fn lockstep_table(exe: &Path, work: &Path) -> Result<String> {
         std::fs::write(&p, generated_swarm(n))?;
         cases.push((format!("grid-{n} (k = 8)"), p));
     }
+    cases.extend(crate::r#gen::bench_containment(work)?);
     for (name, path) in cases {
         let n = Scenario::load(&path)?.vehicles.len();
         let f = fly(
@@ -314,8 +315,9 @@ pub fn run(out: &Path, parts: &[Part]) -> Result<()> {
 }
 
 const LOCKSTEP_TEXT: &str = "## Lock-step throughput\n\nEvery agent a process; the world steps only when all have answered. \
-    `grid-N`: a leader and N − 1 followers in a grid (`orchestrator bench --print-grid N` prints it), \
-    communication graph = 8 nearest, followers without LiDAR.\n\n";
+    `grid-N`: a leader and N − 1 followers in a grid (`orchestrator gen grid N` prints it), \
+    communication graph = 8 nearest, followers without LiDAR. `containment L + F (gen)`: \
+    `orchestrator gen containment --leaders L --followers F`, through the gap sized for it.\n\n";
 const REALTIME_TEXT: &str = "\n## Real time\n\nThe same generated swarms at dt = 50 ms against the wall clock, 100 steps each.\n\n";
 const LIDAR_TEXT: &str = "\n## LiDAR\n\nOne thread, 2 × 684 beams a scan, the scanning vehicle and its neighbours \
     (in their start layout) marching 10 m through the scene: its boxes and the other vehicles. \
