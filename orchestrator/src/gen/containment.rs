@@ -3,13 +3,13 @@
 //! rests each follower at a point of its own strictly inside the hull.
 //!
 //! The rest points lie on a grid whose columns (along the heading) are
-//! [`COLUMN_M`] apart, more than two radii plus the separation margin, and
-//! whose rows (across it) are [`ROW_M`] apart: two followers in different
+//! `COLUMN_M` apart, more than two radii plus the separation margin, and
+//! whose rows (across it) are `ROW_M` apart: two followers in different
 //! columns never come closer than that however far the swarm narrows, two
-//! in one column only when it narrows below `2r + margin` / [`ROW_M`] of
+//! in one column only when it narrows below `2r + margin` / `ROW_M` of
 //! its width. Each follower hears the three leaders of the fan triangle
 //! (from the front-right leader) its rest point lies in, with weights its
-//! barycentric coordinates times [`FOLLOWER_GAIN`]: at rest it sits at
+//! barycentric coordinates times `FOLLOWER_GAIN`: at rest it sits at
 //! their weighted mean (eq. 5.10), and as the polygon narrows, so do the
 //! rest points, affinely.
 
@@ -41,7 +41,7 @@ pub struct Request {
     pub leaders: u16,
     pub followers: u16,
     /// `None`: no chokepoint; `Some(None)`: one the swarm must narrow to
-    /// [`DEFAULT_SQUEEZE`] of its width to pass; `Some(Some(w))`: `w` m.
+    /// `DEFAULT_SQUEEZE` (0.6) of its width to pass; `Some(Some(w))`: `w` m.
     pub gap: Option<Option<f64>>,
     /// Turn at the first goal towards a second one, degrees.
     pub turn_deg: Option<f64>,
@@ -211,6 +211,27 @@ fn full_width(f: &Formation) -> f64 {
     hi - lo
 }
 
+/// Followers at their rest points, then leaders at their vertices, with V
+/// starting at (`x0`, 0).
+fn vehicles(out: &mut String, f: &Formation, x0: f64) {
+    for p in &f.rest {
+        let _ = write!(
+            out,
+            "[[vehicles]]\nposition = [{:.4}, {:.4}, 2.5]\nrole = \"follower\"\n",
+            x0 + p.x,
+            p.y
+        );
+    }
+    for s in f.polygon.slots() {
+        let _ = write!(
+            out,
+            "[[vehicles]]\nposition = [{:.4}, {:.4}, 2.5]\n",
+            x0 + s.at.x,
+            s.at.y
+        );
+    }
+}
+
 /// The scenario `r` describes, as TOML.
 pub fn scenario(r: &Request) -> String {
     let f = formation(r.leaders, r.followers);
@@ -258,22 +279,7 @@ pub fn scenario(r: &Request) -> String {
         "]\n\n[containment.polygon]\nshape = \"regular\"\nsides = {l}\ncircumradius = {:.2}\nlead = {LEAD_M}\n\n",
         f.circumradius
     );
-    for p in &f.rest {
-        let _ = write!(
-            out,
-            "[[vehicles]]\nposition = [{:.4}, {:.4}, 2.5]\nrole = \"follower\"\n",
-            start[0] + p.x,
-            p.y
-        );
-    }
-    for s in f.polygon.slots() {
-        let _ = write!(
-            out,
-            "[[vehicles]]\nposition = [{:.4}, {:.4}, 2.5]\n",
-            start[0] + s.at.x,
-            s.at.y
-        );
-    }
+    vehicles(&mut out, &f, start[0]);
     out
 }
 
