@@ -7,7 +7,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use orchestrator::{bench, plot, profile, registry, replay, up};
+use orchestrator::{bench, r#gen, plot, profile, registry, replay, up};
 use shared::signal::Termination;
 
 #[derive(Parser)]
@@ -30,7 +30,8 @@ enum Cmd {
         #[arg(long, default_value = "BENCHMARKS.md")]
         out: PathBuf,
         /// Print the generated grid scenario of this many vehicles (the
-        /// bench's `grid-N` swarm) to stdout instead of benchmarking.
+        /// bench's `grid-N` swarm) to stdout instead of benchmarking; the
+        /// same as `gen grid N`.
         #[arg(long, value_name = "N")]
         print_grid: Option<usize>,
         /// Run only these parts (repeatable; default: all).
@@ -62,6 +63,8 @@ enum Cmd {
     /// Serve a finished run to Foxglove (WebSocket) with play, pause and
     /// seek: its flight.mcap, or its trace.csv when it has none.
     Replay(replay::ReplayArgs),
+    /// Write a generated scenario (standard output, or `-o FILE`).
+    Gen(r#gen::GenArgs),
 }
 
 fn main() -> ExitCode {
@@ -93,7 +96,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             print_grid: Some(n),
             ..
         } => {
-            print!("{}", bench::generated_swarm(n));
+            print!("{}", r#gen::grid::scenario(n));
             Ok(ExitCode::SUCCESS)
         }
         Cmd::Bench { out, only, .. } => {
@@ -114,6 +117,10 @@ fn run(cli: Cli) -> Result<ExitCode> {
         }
         Cmd::Check { scenario } => check(&scenario),
         Cmd::Replay(args) => replay::run(&args),
+        Cmd::Gen(args) => {
+            r#gen::run(&args)?;
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 
