@@ -69,6 +69,18 @@ pub enum SpeedLaw {
     ListingAbs,
 }
 
+/// Shortest control period, s: 1 kHz, the fastest loop a companion
+/// computer closes over a LiDAR and a radio; below it the wall clock cannot
+/// keep the period (and `1e-300` is a zero `Duration`).
+pub const MIN_DT: f64 = 1e-3;
+/// Longest control period, s: a vehicle commanded once a second flies
+/// blind between commands; beyond it times overflow (`dt = 1e308` has no
+/// `Duration`).
+pub const MAX_DT: f64 = 1.0;
+/// Fastest speed a scenario may ask of a vehicle, m/s: racing quadrotors
+/// reach about 40 m/s; nothing this project flies comes near.
+pub const MAX_SPEED: f64 = 40.0;
+
 fn default_max_steps() -> u64 {
     4000
 }
@@ -547,5 +559,7 @@ fn distance(a: &[f64; 3], b: &[f64; 3]) -> f64 {
     (0..3).map(|i| (a[i] - b[i]).powi(2)).sum::<f64>().sqrt()
 }
 
+#[cfg(test)]
+mod fuzz_tests;
 #[cfg(test)]
 mod tests;

@@ -4,7 +4,8 @@
 use toml::Spanned;
 
 use super::{
-    EnvironmentSpec, Finding, FormationSpec, Graph, MethodKind, Scenario, VehicleSpec, distance,
+    EnvironmentSpec, Finding, FormationSpec, Graph, MAX_DT, MAX_SPEED, MIN_DT, MethodKind,
+    Scenario, VehicleSpec, distance,
 };
 
 impl Scenario {
@@ -31,9 +32,51 @@ impl Scenario {
         Ok(())
     }
 
-    fn validate_rates(&self) -> Result<(), Finding> {
+    /// Times and speeds a vehicle can fly: a period a companion computer
+    /// keeps (and a `Duration` holds), a speed a multirotor reaches, and
+    /// an LOS leader that cannot step over its goal.
+    fn validate_flyable(&self) -> Result<(), Finding> {
         positive("dt", self.dt)?;
         positive("speed", self.speed)?;
+        if !(MIN_DT..=MAX_DT).contains(&self.dt) {
+            return Err(finding(
+                "dt",
+                None,
+                format!(
+                    "{} s is no control period a vehicle flies: it must lie in \
+                     [{MIN_DT}, {MAX_DT}] s (1 kHz to 1 Hz)",
+                    self.dt
+                ),
+            ));
+        }
+        if self.speed > MAX_SPEED {
+            return Err(finding(
+                "speed",
+                None,
+                format!(
+                    "{} m/s is beyond any vehicle (at most {MAX_SPEED} m/s, a racing quadrotor's)",
+                    self.speed
+                ),
+            ));
+        }
+        let stride = self.speed * self.dt;
+        let sphere = 2.0 * self.los.goal_tolerance;
+        if self.method == MethodKind::Los && stride > sphere {
+            return Err(finding(
+                "speed",
+                None,
+                format!(
+                    "the leader flies {stride:.3} m a period (speed x dt), more than the \
+                     {sphere:.3} m across its goal sphere (2 x los.goal_tolerance): it would \
+                     step over every goal and never arrive"
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    fn validate_rates(&self) -> Result<(), Finding> {
+        self.validate_flyable()?;
         positive("collision_radius", self.collision_radius)?;
         positive("lidar.max_range", self.lidar.max_range)?;
         positive("lidar.fov_deg", self.lidar.fov_deg)?;
