@@ -105,14 +105,14 @@ fn junk() -> impl Strategy<Value = Junk> {
 fn mutation() -> impl Strategy<Value = Mutation> {
     let at = any::<usize>();
     prop_oneof![
-        6 => (at.clone(), junk()).prop_map(|(at, with)| Mutation::Replace { at, with }),
-        2 => at.clone().prop_map(|at| Mutation::Remove { at }),
-        1 => (at.clone(), prop_oneof![1usize..4, Just(300), Just(2000)])
+        6 => (at, junk()).prop_map(|(at, with)| Mutation::Replace { at, with }),
+        2 => at.prop_map(|at| Mutation::Remove { at }),
+        1 => (at, prop_oneof![1usize..4, Just(300), Just(2000)])
             .prop_map(|(at, times)| Mutation::Repeat { at, times }),
-        1 => at.clone().prop_map(|at| Mutation::UnknownKey { at }),
+        1 => at.prop_map(|at| Mutation::UnknownKey { at }),
         1 => any::<usize>().prop_map(|vehicle| Mutation::ObstacleOnVehicle { vehicle }),
-        1 => at.clone().prop_map(|line| Mutation::DropLine { line }),
-        1 => at.clone().prop_map(|line| Mutation::DoubleLine { line }),
+        1 => at.prop_map(|line| Mutation::DropLine { line }),
+        1 => at.prop_map(|line| Mutation::DoubleLine { line }),
         1 => at.prop_map(|line| Mutation::DuplicateSection { line }),
     ]
 }
