@@ -72,6 +72,8 @@ fn main() -> Result<()> {
         agent = id,
         ?ending,
         discarded_beacons = pilot.neighbours.discarded,
+        discarded_states = pilot.unfit.states,
+        discarded_scans = pilot.unfit.scans,
         "agent done"
     );
     // Close the ports and the node cleanly before exiting: a node left

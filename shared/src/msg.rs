@@ -102,7 +102,8 @@ impl Default for LidarScan {
 impl LidarScan {
     /// The valid beams of scanner `s`.
     pub fn scanner(&self, s: usize) -> &[f32] {
-        &self.ranges[s][..self.beams as usize]
+        // An unfit count (more than the message holds) never indexes past it.
+        &self.ranges[s][..(self.beams as usize).min(MAX_BEAMS)]
     }
 }
 
@@ -490,26 +491,72 @@ pub fn all_finite(xs: &[f64]) -> bool {
     xs.iter().all(|x| x.is_finite())
 }
 
+/// Largest coordinate, velocity or reference a fit message carries (m,
+/// m/s): a thousand kilometres is beyond any flight, while `1e300` is
+/// finite and would overflow the laws' squares.
+pub const MAX_MAGNITUDE: f64 = 1e6;
+/// Largest velocity setpoint the world flies, m/s: far beyond any vehicle
+/// (the scenario's speeds stop at 40 m/s), so no law's command is cut.
+pub const MAX_COMMAND_SPEED: f64 = 1e3;
+
+/// Whether every number in `xs` is finite and within `bound`.
+fn all_within(xs: &[f64], bound: f64) -> bool {
+    xs.iter().all(|x| x.is_finite() && x.abs() <= bound)
+}
+
 impl Beacon {
-    /// Whether the beacon is fit to act on: finite numbers, an attribute in
-    /// range (0 = not assigned yet).
+    /// Whether the beacon is fit to act on: finite numbers of a flight's
+    /// size, an attribute in range (0 = not assigned yet), only flags that
+    /// are defined.
     pub fn is_sane(&self, max_attribute: u32) -> bool {
-        all_finite(&self.position)
-            && all_finite(&self.velocity)
-            && all_finite(&self.reference)
-            && all_finite(&self.reference_velocity)
+        all_within(&self.position, MAX_MAGNITUDE)
+            && all_within(&self.velocity, MAX_MAGNITUDE)
+            && all_within(&self.reference, MAX_MAGNITUDE)
+            && all_within(&self.reference_velocity, MAX_MAGNITUDE)
             && self.tracking_error.is_finite()
             && self.reference_heading.is_finite()
             && self.scale.is_finite()
             && !self.gap_m.is_nan()
             && self.attribute <= max_attribute
+            && BeaconFlags::from_bits(self.flags.bits()).is_some()
     }
 }
 
 impl Command {
-    /// Whether the command is fit to fly: finite numbers only.
+    /// Whether the command is fit to fly: finite, within
+    /// [`MAX_COMMAND_SPEED`] on every axis.
     pub fn is_sane(&self) -> bool {
-        all_finite(&self.velocity)
+        all_within(&self.velocity, MAX_COMMAND_SPEED)
+    }
+}
+
+impl VehicleState {
+    /// Whether the world's state is fit for vehicle `id` to act on: its
+    /// own, of a flight's size, with only defined flags.
+    pub fn is_sane(&self, id: u32) -> bool {
+        self.id == id
+            && self.t.is_finite()
+            && all_within(&self.position, MAX_MAGNITUDE)
+            && all_within(&self.velocity, MAX_MAGNITUDE)
+            && all_finite(&self.attitude)
+            && all_finite(&self.body_rates)
+            && VehicleFlags::from_bits(self.flags.bits()).is_some()
+    }
+}
+
+impl LidarScan {
+    /// Whether the scan is fit for vehicle `id`: its own, no more beams
+    /// than the message holds, a positive range, no NaN return.
+    pub fn is_sane(&self, id: u32) -> bool {
+        let beams = self.beams as usize;
+        self.id == id
+            && (1..=MAX_BEAMS).contains(&beams)
+            && self.max_range.is_finite()
+            && self.max_range > 0.0
+            && self
+                .ranges
+                .iter()
+                .all(|r| r[..beams].iter().all(|x| !x.is_nan()))
     }
 }
 

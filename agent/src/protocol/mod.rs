@@ -4,6 +4,9 @@
 //! waits return an [`Event`], and time only through a [`Clock`], so its
 //! unit tests fly it on a fake link and a fake clock.
 
+pub mod fitness;
+#[cfg(test)]
+mod fuzz_tests;
 mod lockstep;
 mod realtime;
 #[cfg(test)]
@@ -117,6 +120,8 @@ pub struct Pilot<'a> {
     /// someone unconfirmed.
     looked: Instant,
     unsure: bool,
+    /// The vehicle's states and scans discarded as unfit.
+    pub unfit: fitness::Unfit,
 }
 
 type Flow<T> = Result<T, Ending>;
@@ -145,6 +150,7 @@ impl<'a> Pilot<'a> {
             looked: clock.now(),
             clock,
             unsure: false,
+            unfit: fitness::Unfit::default(),
         }
     }
 
@@ -268,7 +274,7 @@ impl<'a> Pilot<'a> {
             self.take_beacons();
         }
         let scan = if scan_ok && scanning {
-            self.link.last_scan()
+            self.unfit.scan(self.cfg.id, self.link.last_scan())
         } else {
             None
         };
@@ -333,7 +339,10 @@ impl<'a> Pilot<'a> {
         let mut looked = silent_since;
         loop {
             self.check_control()?;
-            if let Some(s) = self.link.state()
+            if let Some(s) = self
+                .link
+                .state()
+                .and_then(|s| self.unfit.state(self.cfg.id, s))
                 && last.is_none_or(|l| s.stamp.step > l)
             {
                 if let Some(p) = &mut self.profile {

@@ -41,11 +41,16 @@ impl Neighbours {
     /// Takes in beacon `b` that came on neighbour `from`'s channel while we
     /// are at step `now`. Unfit ones are counted and never acted on.
     pub fn accept(&mut self, from: u32, b: Beacon, now: u64) {
-        if !self.expected.contains(&from) {
+        // A stranger's channel, another's id, or flags never defined:
+        // nothing in it is believed, not even a `DROPPED` slot or a sign-off.
+        let stranger = !self.expected.contains(&from);
+        if stranger || b.id != from || BeaconFlags::from_bits(b.flags.bits()).is_none() {
+            self.discarded += 1;
+            tracing::warn!(from, id = b.id, "discarded a beacon not of its channel");
             return;
         }
         // Whatever step it carries: the sender will say nothing more.
-        if b.flags.contains(BeaconFlags::SIGNING_OFF) && b.id == from {
+        if b.flags.contains(BeaconFlags::SIGNING_OFF) {
             if self.mark_lost(from) {
                 tracing::warn!(
                     neighbour = from,
@@ -68,7 +73,7 @@ impl Neighbours {
             .latest
             .get(&from)
             .is_none_or(|old| step >= old.stamp.step);
-        if b.id != from || step > now || !newer || !b.is_sane(self.max_attribute) {
+        if step > now || !newer || !b.is_sane(self.max_attribute) {
             self.discarded += 1;
             tracing::warn!(from, step, now, "discarded an unfit beacon");
             return;
@@ -234,7 +239,7 @@ mod tests {
         let mut out_of_range = beacon(1, 3);
         out_of_range.attribute = 5;
         n.accept(1, out_of_range, 3);
-        assert_eq!(n.discarded, 5);
+        assert_eq!(n.discarded, 6, "the stranger's too");
         assert_eq!(n.get(1).unwrap().stamp.step, 3);
         assert!(n.get(2).is_none());
     }

@@ -11,6 +11,9 @@ use crate::clock::ManualClock;
 use crate::ports::{Arrival, Ports, Waited};
 use crate::sim::Sim;
 
+/// Makes the forged commands of (step, vehicle).
+pub type Forger = Box<dyn FnMut(u64, usize) -> Vec<Arrival>>;
+
 /// How one scripted agent answers the state of step k.
 pub struct ScriptedAgent {
     /// The velocity setpoints it sends for step k (several: the last one is
@@ -54,6 +57,9 @@ pub struct FakePorts {
     pub telemetry: Vec<Sent>,
     /// How many waits the stepper made.
     pub waits: usize,
+    /// Messages nobody fit sends, put in flight on (step, vehicle) before
+    /// that vehicle's own answers (a neighbour's garbage, a forger's).
+    pub forged: Option<Forger>,
     /// Commands on their way: (waits left, arrival).
     in_flight: VecDeque<(usize, Arrival)>,
     step: u64,
@@ -67,6 +73,7 @@ impl FakePorts {
             stop_after,
             telemetry: Vec::new(),
             waits: 0,
+            forged: None,
             in_flight: VecDeque::new(),
             step: 0,
         }
@@ -92,6 +99,11 @@ impl Ports for FakePorts {
         self.step = sim.step;
         if self.dead(i as u32) {
             return;
+        }
+        if let Some(forge) = &mut self.forged {
+            for a in forge(sim.step, i) {
+                self.in_flight.push_back((0, a));
+            }
         }
         let agent = &mut self.agents[i];
         for velocity in (agent.answer)(sim.step) {

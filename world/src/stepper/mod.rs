@@ -20,6 +20,8 @@ use crate::sim::Sim;
 #[cfg(test)]
 mod fake;
 #[cfg(test)]
+mod fuzz_tests;
+#[cfg(test)]
 mod tests;
 
 use shared::ipc::WAIT_SLICE as SLICE;
@@ -143,7 +145,10 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
             // A command for a step that has not begun, from a vehicle it
             // does not name, or with non-finite numbers is never flown.
             let wrong_id = a.command.id as usize != a.index;
-            if !a.command.is_sane() || a.command.stamp.step > step || wrong_id {
+            let stale = self.sim.vehicles[a.index]
+                .last_command
+                .is_some_and(|(s, _)| a.command.stamp.step < s.step);
+            if !a.command.is_sane() || a.command.stamp.step > step || wrong_id || stale {
                 self.bad_commands += 1;
                 tracing::warn!(agent = a.index, step, "discarded an unfit command");
                 continue;
