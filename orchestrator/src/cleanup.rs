@@ -1,8 +1,17 @@
 //! Leftovers of runs whose orchestrator died (SIGKILL, power loss): their
 //! children died with them (PR_SET_PDEATHSIG), but iceoryx2 resources stay
-//! until someone removes them. `up` does, before it starts.
+//! until someone removes them. `up` does, before it starts, and so does
+//! `orchestrator clean`; a run that ends removes its own on the way out
+//! ([`finished_run`]).
+//!
+//! iceoryx2 keeps three kinds: files named after the run's prefix in
+//! `/dev/shm` (`global_mgmt`, segments) and `/tmp/iceoryx2/services`, and
+//! one directory per node under `/tmp/iceoryx2/nodes/<node id>/` whose
+//! files (`<prefix>...node`, `.service_tag`, `.port_tag`) carry the prefix.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+
+const IOX_ROOT: &str = "/tmp/iceoryx2";
 
 /// The prefix of the run `name` belongs to, if its orchestrator is dead.
 fn dead_prefix(name: &str) -> Option<String> {
@@ -22,37 +31,82 @@ fn entries(dir: &Path) -> Vec<String> {
         .unwrap_or_default()
 }
 
+/// Directories whose entries are named after a run's prefix.
+fn flat_dirs() -> [PathBuf; 2] {
+    [
+        Path::new(IOX_ROOT).join("services"),
+        Path::new("/dev/shm").to_path_buf(),
+    ]
+}
+
+/// Every node directory with the names of the files inside it.
+fn node_dirs() -> Vec<(PathBuf, Vec<String>)> {
+    let nodes = Path::new(IOX_ROOT).join("nodes");
+    entries(&nodes)
+        .into_iter()
+        .map(|id| {
+            let dir = nodes.join(id);
+            let names = entries(&dir);
+            (dir, names)
+        })
+        .collect()
+}
+
+/// Removes every resource of the run with `prefix` (its orchestrator must
+/// be gone, or be this process at its end).
+fn remove_run(prefix: &str) {
+    // iceoryx2's own cleanup first: it knows every resource of a node.
+    if let Ok(cfg) = shared::ipc::run_config(prefix) {
+        let _ = shared::ipc::node_liveness(&cfg, shared::ipc::Cleanup::Remove);
+    }
+    for d in flat_dirs() {
+        for name in entries(&d).into_iter().filter(|n| n.starts_with(prefix)) {
+            let p = d.join(&name);
+            let _ = std::fs::remove_file(&p).or_else(|_| std::fs::remove_dir_all(&p));
+        }
+    }
+    for (dir, names) in node_dirs() {
+        // A node directory is the run's if its files are; a directory
+        // mixing runs (never seen) keeps the other run's files.
+        for name in names.iter().filter(|n| n.starts_with(prefix)) {
+            let _ = std::fs::remove_file(dir.join(name));
+        }
+        if !names.is_empty() && entries(&dir).is_empty() {
+            let _ = std::fs::remove_dir(&dir);
+        }
+    }
+}
+
 /// Removes what runs of dead orchestrators left behind; returns how many
 /// runs it cleaned.
 pub fn stale_runs() -> usize {
-    let root = Path::new("/tmp/iceoryx2");
-    let dirs = [
-        root.join("nodes"),
-        root.join("services"),
-        Path::new("/dev/shm").to_path_buf(),
-    ];
-    let mut prefixes: Vec<String> = dirs
+    let nodes = node_dirs().into_iter().flat_map(|(_, names)| names);
+    let mut prefixes: Vec<String> = flat_dirs()
         .iter()
         .flat_map(|d| entries(d))
+        .chain(nodes)
         .filter_map(|n| dead_prefix(&n))
         .collect();
     prefixes.sort();
     prefixes.dedup();
     for prefix in &prefixes {
-        // iceoryx2's own cleanup first: it knows every resource of a node.
-        if let Ok(cfg) = shared::ipc::run_config(prefix) {
-            let _ = shared::ipc::node_liveness(&cfg, shared::ipc::Cleanup::Remove);
-        }
-        for d in &dirs {
-            for name in entries(d)
-                .into_iter()
-                .filter(|n| n.starts_with(prefix.as_str()))
-            {
-                let p = d.join(&name);
-                let _ = std::fs::remove_file(&p).or_else(|_| std::fs::remove_dir_all(&p));
-            }
-        }
+        remove_run(prefix);
         tracing::info!(prefix, "cleaned up a dead run");
     }
     prefixes.len()
+}
+
+/// Removes what this orchestrator's run (and its latency baseline) left,
+/// once every child is reaped: a finished run leaves nothing behind.
+pub fn finished_run() {
+    let pid = std::process::id();
+    // The baseline's prefix extends the run's: removing the run's covers it.
+    remove_run(&shared::run::prefix(pid));
+}
+
+/// `orchestrator clean`: [`stale_runs`], said aloud.
+pub fn clean() -> usize {
+    let n = stale_runs();
+    println!("cleaned {n} dead run(s)");
+    n
 }

@@ -13,6 +13,7 @@ pub mod inject;
 pub mod launch;
 pub mod plot;
 pub mod profile;
+pub mod rebuild;
 pub mod recorder;
 pub mod registry;
 pub mod summary;

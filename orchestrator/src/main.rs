@@ -59,6 +59,12 @@ enum Cmd {
     },
     /// Check a scenario file without flying it.
     Check { scenario: PathBuf },
+    /// Remove what runs whose orchestrator is dead (e.g. after `kill -9`)
+    /// left in /dev/shm and /tmp/iceoryx2.
+    Clean,
+    /// Rebuild summary.json of a run directory from what was written
+    /// (trace.csv), e.g. after its orchestrator was killed.
+    Summary { run_dir: PathBuf },
 }
 
 fn main() -> ExitCode {
@@ -110,13 +116,26 @@ fn run(cli: Cli) -> Result<ExitCode> {
             Ok(ExitCode::SUCCESS)
         }
         Cmd::Check { scenario } => check(&scenario),
+        Cmd::Clean => {
+            orchestrator::cleanup::clean();
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::Summary { run_dir } => {
+            let s = orchestrator::rebuild::rebuild(&run_dir)?;
+            println!("{}: {}", run_dir.join("summary.json").display(), s.outcome);
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 
 /// `orchestrator up`: flies the scenario and prints the summary.
 fn fly(args: up::UpArgs) -> Result<ExitCode> {
     let term = Termination::install()?;
-    let s = up::up(args, term)?;
+    let s = up::up(args, term);
+    // Every child is reaped: nothing of this run stays in /dev/shm or
+    // /tmp/iceoryx2, however it ended.
+    orchestrator::cleanup::finished_run();
+    let s = s?;
     print!("{s}");
     Ok(if s.outcome.is_completed() {
         ExitCode::SUCCESS

@@ -151,6 +151,9 @@ impl Recorder {
         for r in &frame.records {
             self.row(k, frame.header.t, r)?;
         }
+        // Out with every step: after a kill -9 of the orchestrator the
+        // trace holds every step up to it (`orchestrator summary`).
+        self.trace.flush()?;
         self.note_losses(k, &frame.records);
         self.note_collisions(k, &frame.records);
         self.note_decisions(k, &previous, &frame.records);
@@ -412,7 +415,9 @@ impl Recorder {
         match (verdict, self.collision_note()) {
             (v, None) => v.clone(),
             (Outcome::Completed, Some(c)) => Outcome::Failed(c),
-            (Outcome::Failed(why), Some(c)) => Outcome::Failed(format!("{why}; {c}")),
+            (Outcome::Failed(why) | Outcome::Interrupted(why), Some(c)) => {
+                Outcome::Failed(format!("{why}; {c}"))
+            }
         }
     }
 

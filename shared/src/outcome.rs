@@ -3,8 +3,8 @@
 
 use serde::{Deserialize, Serialize};
 
-/// The run's outcome. On file it is one string, `completed` or
-/// `failed: <reason>`, exactly as [`std::fmt::Display`] writes it and
+/// The run's outcome. On file it is one string, `completed`,
+/// `failed: <reason>` or `interrupted: <what is known>`, exactly as [`std::fmt::Display`] writes it and
 /// [`std::str::FromStr`] reads it back.
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(into = "String", try_from = "String")]
@@ -13,6 +13,9 @@ pub enum Outcome {
     Completed,
     /// The run failed, for the reason given.
     Failed(String),
+    /// The orchestrator died before a verdict; what its files held was
+    /// summarised afterwards (`orchestrator summary`).
+    Interrupted(String),
 }
 
 impl Outcome {
@@ -26,21 +29,27 @@ impl std::fmt::Display for Outcome {
         match self {
             Self::Completed => f.write_str("completed"),
             Self::Failed(why) => write!(f, "failed: {why}"),
+            Self::Interrupted(what) => write!(f, "interrupted: {what}"),
         }
     }
 }
 
 /// A string that is neither `completed` nor `failed: <reason>`.
 #[derive(Debug, thiserror::Error)]
-#[error("outcome {0:?} is neither \"completed\" nor \"failed: <reason>\"")]
+#[error("outcome {0:?} is none of \"completed\", \"failed: <reason>\", \"interrupted: <what>\"")]
 pub struct BadOutcome(String);
 
 impl std::str::FromStr for Outcome {
     type Err = BadOutcome;
 
     fn from_str(s: &str) -> Result<Self, BadOutcome> {
+        if s == "completed" {
+            return Ok(Self::Completed);
+        }
+        if let Some(what) = s.strip_prefix("interrupted: ") {
+            return Ok(Self::Interrupted(what.to_string()));
+        }
         match s.strip_prefix("failed: ") {
-            _ if s == "completed" => Ok(Self::Completed),
             Some(why) => Ok(Self::Failed(why.to_string())),
             None => Err(BadOutcome(s.to_string())),
         }
@@ -72,6 +81,10 @@ mod tests {
             (
                 Outcome::Failed("world lost (crashed)".into()),
                 "failed: world lost (crashed)",
+            ),
+            (
+                Outcome::Interrupted("trace.csv ends at step 41".into()),
+                "interrupted: trace.csv ends at step 41",
             ),
         ] {
             assert_eq!(o.to_string(), s);

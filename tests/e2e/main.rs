@@ -14,6 +14,7 @@ mod flight_record;
 mod leader_loss;
 mod los_chokepoint;
 mod los_follow;
+mod nothing_lost;
 mod profile;
 mod quadrotor;
 mod scale;
