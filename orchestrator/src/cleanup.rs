@@ -110,3 +110,21 @@ pub fn clean() -> usize {
     println!("cleaned {n} dead run(s)");
     n
 }
+
+/// The files of the run with `prefix` still in /dev/shm or /tmp/iceoryx2
+/// (node directories' files too).
+pub fn files_of(prefix: &str) -> Vec<String> {
+    let nodes = node_dirs()
+        .into_iter()
+        .flat_map(|(dir, names)| names.into_iter().map(move |n| dir.join(n)));
+    flat_dirs()
+        .into_iter()
+        .flat_map(|d| entries(&d).into_iter().map(move |n| d.join(n)))
+        .chain(nodes)
+        .filter(|p| {
+            p.file_name()
+                .is_some_and(|n| n.to_string_lossy().starts_with(prefix))
+        })
+        .map(|p| p.display().to_string())
+        .collect()
+}

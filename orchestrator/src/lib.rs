@@ -16,6 +16,8 @@ pub mod profile;
 pub mod rebuild;
 pub mod recorder;
 pub mod registry;
+pub mod soak;
+pub mod soak_scenario;
 pub mod summary;
 pub mod trace;
 pub mod up;

@@ -65,6 +65,9 @@ enum Cmd {
     /// Rebuild summary.json of a run directory from what was written
     /// (trace.csv), e.g. after its orchestrator was killed.
     Summary { run_dir: PathBuf },
+    /// Fly random scenarios of both methods under seeded random faults;
+    /// print outcomes by fault kind; exit 0 only if every run ended as allowed.
+    Soak(orchestrator::soak::SoakArgs),
 }
 
 fn main() -> ExitCode {
@@ -120,6 +123,11 @@ fn run(cli: Cli) -> Result<ExitCode> {
             orchestrator::cleanup::clean();
             Ok(ExitCode::SUCCESS)
         }
+        Cmd::Soak(args) => Ok(if orchestrator::soak::run(&args)? {
+            ExitCode::SUCCESS
+        } else {
+            ExitCode::FAILURE
+        }),
         Cmd::Summary { run_dir } => {
             let s = orchestrator::rebuild::rebuild(&run_dir)?;
             println!("{}: {}", run_dir.join("summary.json").display(), s.outcome);

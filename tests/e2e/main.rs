@@ -18,3 +18,4 @@ mod nothing_lost;
 mod profile;
 mod quadrotor;
 mod scale;
+mod soak;
