@@ -26,6 +26,12 @@ pub struct Topic {
     pub limits: Limits,
 }
 
+/// Publishers of a service one process owns (the agent its beacon and
+/// commands, the world its vehicle's state and scan): exactly that one, so
+/// a stranger opening it to publish is refused by iceoryx2 itself
+/// (subscribers keep room for tools such as `iox2 service hz`).
+pub const SOLE_PUBLISHER: usize = 1;
+
 /// How far (in steps) the world may run ahead of the recorder in lock-step.
 /// The recorder's subscriber buffers hold twice that, so nothing is lost.
 pub const RECORDER_WINDOW: u64 = 8;
@@ -46,7 +52,7 @@ impl Topics {
         Topic {
             name,
             limits: Limits {
-                publishers: 2,
+                publishers: SOLE_PUBLISHER,
                 subscribers: 3,
                 nodes: 4,
                 buffer: 4,
@@ -79,7 +85,7 @@ impl Topics {
         Topic {
             name: format!("swarmpass/agent/{id}/beacon"),
             limits: Limits {
-                publishers: 2,
+                publishers: SOLE_PUBLISHER,
                 subscribers: n + 2,
                 nodes: n + 3,
                 buffer: RECORDER_BUFFER,

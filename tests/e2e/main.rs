@@ -19,3 +19,4 @@ mod profile;
 mod quadrotor;
 mod scale;
 mod soak;
+mod stranger;
