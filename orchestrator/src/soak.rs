@@ -107,7 +107,7 @@ impl Dice {
 
 /// One drawn run.
 #[derive(Debug, Clone)]
-struct Plan {
+struct SoakRun {
     base: &'static str,
     vehicles: usize,
     gap_m: Option<f64>,
@@ -120,7 +120,7 @@ struct Plan {
 
 /// How one run ended, as the table counts it.
 #[derive(Debug, Clone)]
-struct Ending {
+struct RunEnd {
     outcome: String,
     allowed: bool,
 }
@@ -131,7 +131,7 @@ pub fn run(args: &SoakArgs) -> Result<bool> {
     let root = args.out.join(format!("soak-{}", args.seed));
     std::fs::create_dir_all(&root).with_context(|| format!("creating {}", root.display()))?;
     let mut dice = Dice(args.seed);
-    let mut table: BTreeMap<Fault, Vec<Ending>> = BTreeMap::new();
+    let mut table: BTreeMap<Fault, Vec<RunEnd>> = BTreeMap::new();
     for r in 0..args.runs {
         let (plan, text) = draw(&mut dice, args.max_steps)?;
         let dir = root.join(format!("{r:04}-{}", plan.base));
@@ -165,11 +165,11 @@ pub fn run(args: &SoakArgs) -> Result<bool> {
 
 /// Draws a plan until its scenario passes `check` (a draw the checks
 /// refuse is no run, just a redraw).
-fn draw(dice: &mut Dice, cap: Option<u64>) -> Result<(Plan, String)> {
+fn draw(dice: &mut Dice, cap: Option<u64>) -> Result<(SoakRun, String)> {
     for _ in 0..50 {
         let (base, lo, hi) = BASES[dice.below(BASES.len() as u64) as usize];
         let los = base.starts_with("los");
-        let mut plan = Plan {
+        let mut plan = SoakRun {
             base,
             vehicles: if los { 2 + dice.below(4) as usize } else { 8 },
             gap_m: (hi > 0.0).then(|| dice.uniform(lo, hi)),
@@ -193,7 +193,7 @@ fn draw(dice: &mut Dice, cap: Option<u64>) -> Result<(Plan, String)> {
     anyhow::bail!("50 draws in a row were refused by the scenario checks")
 }
 
-fn plan_spec(p: &Plan) -> crate::soak_scenario::Variant {
+fn plan_spec(p: &SoakRun) -> crate::soak_scenario::Variant {
     crate::soak_scenario::Variant {
         base: p.base,
         vehicles: p.vehicles,
@@ -203,7 +203,7 @@ fn plan_spec(p: &Plan) -> crate::soak_scenario::Variant {
 }
 
 /// The `[[faults]]` entry of an in-scenario fault (none for the others).
-fn fault_toml(p: &Plan, dice: &mut Dice) -> String {
+fn fault_toml(p: &SoakRun, dice: &mut Dice) -> String {
     let extra = match p.fault {
         Fault::Kill => "kind = \"kill\"".to_string(),
         Fault::Stall => format!("kind = \"stall\"\nms = {}", 100 + dice.below(1400)),
@@ -227,7 +227,7 @@ fn fault_toml(p: &Plan, dice: &mut Dice) -> String {
 
 /// Flies one run as a child `up`, injects the process faults the scenario
 /// cannot hold, and judges how it ended.
-fn fly(args: &SoakArgs, plan: &Plan, text: &str, dir: &Path) -> Result<Ending> {
+fn fly(args: &SoakArgs, plan: &SoakRun, text: &str, dir: &Path) -> Result<RunEnd> {
     let _ = std::fs::remove_dir_all(dir);
     let file = dir.with_extension("toml");
     std::fs::write(&file, text).with_context(|| format!("writing {}", file.display()))?;
@@ -249,10 +249,10 @@ fn fly(args: &SoakArgs, plan: &Plan, text: &str, dir: &Path) -> Result<Ending> {
     if !left.is_empty() {
         outcome.push_str(&format!(" [left behind: {}]", left.join(", ")));
     }
-    Ok(Ending { outcome, allowed })
+    Ok(RunEnd { outcome, allowed })
 }
 
-fn spawn_up(args: &SoakArgs, plan: &Plan, file: &Path, dir: &Path) -> Result<Child> {
+fn spawn_up(args: &SoakArgs, plan: &SoakRun, file: &Path, dir: &Path) -> Result<Child> {
     let exe = std::env::current_exe().context("finding the orchestrator's own executable")?;
     let mut cmd = Command::new(exe);
     cmd.arg("up").arg(file).arg("--out").arg(dir);
@@ -271,7 +271,7 @@ fn spawn_up(args: &SoakArgs, plan: &Plan, file: &Path, dir: &Path) -> Result<Chi
 
 /// Waits for the child within the run's bound, killing the world or the
 /// orchestrator once the trace reaches the fault's step; whether it hung.
-fn watch(child: &mut Child, plan: &Plan, dir: &Path) -> Result<bool> {
+fn watch(child: &mut Child, plan: &SoakRun, dir: &Path) -> Result<bool> {
     let bound = bound(plan, dir);
     let started = Instant::now();
     let mut fired = false;
@@ -300,7 +300,7 @@ fn watch(child: &mut Child, plan: &Plan, dir: &Path) -> Result<bool> {
 
 /// How long a run may take: its steps at the wall clock's pace in real
 /// time, else two minutes (lock-step runs take seconds), plus start-up.
-fn bound(plan: &Plan, dir: &Path) -> Duration {
+fn bound(plan: &SoakRun, dir: &Path) -> Duration {
     let flight = std::fs::read_to_string(dir.with_extension("toml"))
         .ok()
         .and_then(|t| Scenario::parse(&t, "soak").ok())
@@ -388,12 +388,12 @@ fn processes_mentioning(needle: &str) -> Vec<u32> {
         .collect()
 }
 
-fn print_table(table: &BTreeMap<Fault, Vec<Ending>>) {
+fn print_table(table: &BTreeMap<Fault, Vec<RunEnd>>) {
     println!(
         "\n| fault | runs | completed | failed (named) | interrupted | not allowed |\n|---|---|---|---|---|---|"
     );
     for (fault, endings) in table {
-        let count = |p: &dyn Fn(&Ending) -> bool| endings.iter().filter(|e| p(e)).count();
+        let count = |p: &dyn Fn(&RunEnd) -> bool| endings.iter().filter(|e| p(e)).count();
         println!(
             "| {} | {} | {} | {} | {} | {} |",
             fault.name(),

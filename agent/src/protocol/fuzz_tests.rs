@@ -110,7 +110,7 @@ fn fit_scan(step: u64) -> Box<LidarScan> {
 
 /// One way a beacon is unfit.
 #[derive(Debug, Clone, Copy)]
-enum Flaw {
+enum BeaconFlaw {
     /// `value` in field `field` (position, velocity, reference, ...).
     Number {
         field: usize,
@@ -140,7 +140,7 @@ enum Flaw {
     },
 }
 
-fn flaw() -> impl Strategy<Value = Flaw> {
+fn flaw() -> impl Strategy<Value = BeaconFlaw> {
     let value = prop_oneof![
         Just(f64::NAN),
         Just(f64::INFINITY),
@@ -149,40 +149,40 @@ fn flaw() -> impl Strategy<Value = Flaw> {
         Just(-2e6)
     ];
     prop_oneof![
-        3 => (0usize..8, value).prop_map(|(field, value)| Flaw::Number { field, value }),
+        3 => (0usize..8, value).prop_map(|(field, value)| BeaconFlaw::Number { field, value }),
         1 => prop_oneof![Just(0u32), Just(1), 3u32..100, Just(u32::MAX)]
-            .prop_map(|id| Flaw::WrongId { id }),
-        1 => prop_oneof![1u64..4, Just(u64::MAX - STEPS)].prop_map(|ahead| Flaw::Future { ahead }),
-        1 => Just(Flaw::Stale),
-        1 => (10u32..32).prop_map(|b| Flaw::UndefinedFlags { bits: 1 << b }),
+            .prop_map(|id| BeaconFlaw::WrongId { id }),
+        1 => prop_oneof![1u64..4, Just(u64::MAX - STEPS)].prop_map(|ahead| BeaconFlaw::Future { ahead }),
+        1 => Just(BeaconFlaw::Stale),
+        1 => (10u32..32).prop_map(|b| BeaconFlaw::UndefinedFlags { bits: 1 << b }),
         1 => prop_oneof![Just(MAX_ATTRIBUTE + 1), Just(u32::MAX)]
-            .prop_map(|value| Flaw::Attribute { value }),
-        1 => any::<bool>().prop_map(|sign_off| Flaw::ForgedFlag { sign_off }),
-        1 => prop_oneof![Just(0u32), 3u32..50].prop_map(|from| Flaw::Stranger { from }),
+            .prop_map(|value| BeaconFlaw::Attribute { value }),
+        1 => any::<bool>().prop_map(|sign_off| BeaconFlaw::ForgedFlag { sign_off }),
+        1 => prop_oneof![Just(0u32), 3u32..50].prop_map(|from| BeaconFlaw::Stranger { from }),
     ]
 }
 
 /// The unfit beacon `flaw` makes of neighbour 2's step-`step` beacon, and
 /// the channel it arrives on.
-fn forged(flaw: Flaw, step: u64) -> Incoming {
+fn forged(flaw: BeaconFlaw, step: u64) -> Incoming {
     let mut b = fit_beacon(2, step);
     let mut channel = 2;
     match flaw {
-        Flaw::Number { field, value } => match field {
+        BeaconFlaw::Number { field, value } => match field {
             0..=2 => b.position[field] = value,
             3..=5 => b.velocity[field - 3] = value,
             6 => b.reference[1] = value,
             _ => b.reference_velocity[2] = value,
         },
-        Flaw::WrongId { id } => b.id = if id == 2 { 1 } else { id },
-        Flaw::Future { ahead } => b.stamp.step = step + ahead,
+        BeaconFlaw::WrongId { id } => b.id = if id == 2 { 1 } else { id },
+        BeaconFlaw::Future { ahead } => b.stamp.step = step + ahead,
         // Step k−1's is the newest taken (a repeat of it is not unfit);
         // before step 2 nothing is older: a step not begun instead.
-        Flaw::Stale if step < 2 => b.stamp.step = step + 1,
-        Flaw::Stale => b.stamp.step = step - 2,
-        Flaw::UndefinedFlags { bits } => b.flags = BeaconFlags::from_bits_retain(bits),
-        Flaw::Attribute { value } => b.attribute = value,
-        Flaw::ForgedFlag { sign_off } => {
+        BeaconFlaw::Stale if step < 2 => b.stamp.step = step + 1,
+        BeaconFlaw::Stale => b.stamp.step = step - 2,
+        BeaconFlaw::UndefinedFlags { bits } => b.flags = BeaconFlags::from_bits_retain(bits),
+        BeaconFlaw::Attribute { value } => b.attribute = value,
+        BeaconFlaw::ForgedFlag { sign_off } => {
             b.id = 1;
             b.flags = if sign_off {
                 BeaconFlags::SIGNING_OFF
@@ -190,14 +190,14 @@ fn forged(flaw: Flaw, step: u64) -> Incoming {
                 BeaconFlags::DROPPED
             };
         }
-        Flaw::Stranger { from } => channel = from,
+        BeaconFlaw::Stranger { from } => channel = from,
     }
     Incoming::Beacon(channel, b)
 }
 
 /// Steps `0..STEPS` with neighbours 1 and 2, each step's batches at once:
 /// `junk` (if any) lands with neighbour 2's beacon, just before it.
-fn scripted(clock: &FakeClock, junk: &[Flaw]) -> FakeLink {
+fn scripted(clock: &FakeClock, junk: &[BeaconFlaw]) -> FakeLink {
     let mut link = FakeLink::new(clock.clone());
     link.deliver(vec![
         Incoming::Mission(Box::new(Mission::new(&[[10.0, 0.0, 2.0]]))),

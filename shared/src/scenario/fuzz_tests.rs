@@ -132,24 +132,24 @@ impl Junk {
 
 /// Every node's path from the root, in document order.
 #[derive(Debug, Clone)]
-enum Step {
+enum PathStep {
     Key(String),
     Index(usize),
 }
 
-fn paths(v: &toml::Value, here: &mut Vec<Step>, out: &mut Vec<Vec<Step>>) {
+fn paths(v: &toml::Value, here: &mut Vec<PathStep>, out: &mut Vec<Vec<PathStep>>) {
     out.push(here.clone());
     match v {
         toml::Value::Table(t) => {
             for (k, child) in t {
-                here.push(Step::Key(k.clone()));
+                here.push(PathStep::Key(k.clone()));
                 paths(child, here, out);
                 here.pop();
             }
         }
         toml::Value::Array(a) => {
             for (i, child) in a.iter().enumerate() {
-                here.push(Step::Index(i));
+                here.push(PathStep::Index(i));
                 paths(child, here, out);
                 here.pop();
             }
@@ -158,10 +158,10 @@ fn paths(v: &toml::Value, here: &mut Vec<Step>, out: &mut Vec<Vec<Step>>) {
     }
 }
 
-fn node<'a>(root: &'a mut toml::Value, path: &[Step]) -> &'a mut toml::Value {
+fn node<'a>(root: &'a mut toml::Value, path: &[PathStep]) -> &'a mut toml::Value {
     path.iter().fold(root, |v, s| match (s, v) {
-        (Step::Key(k), toml::Value::Table(t)) => t.get_mut(k).expect("path exists"),
-        (Step::Index(i), toml::Value::Array(a)) => &mut a[*i],
+        (PathStep::Key(k), toml::Value::Table(t)) => t.get_mut(k).expect("path exists"),
+        (PathStep::Index(i), toml::Value::Array(a)) => &mut a[*i],
         _ => unreachable!("paths follow the document"),
     })
 }
@@ -169,8 +169,8 @@ fn node<'a>(root: &'a mut toml::Value, path: &[Step]) -> &'a mut toml::Value {
 /// The parent of the node at `path` and the step into it.
 fn parent<'a>(
     root: &'a mut toml::Value,
-    path: &'a [Step],
-) -> Option<(&'a mut toml::Value, &'a Step)> {
+    path: &'a [PathStep],
+) -> Option<(&'a mut toml::Value, &'a PathStep)> {
     let (last, up) = path.split_last()?;
     Some((node(root, up), last))
 }
@@ -193,8 +193,8 @@ fn mutate_tree(text: &str, m: &Mutation) -> String {
         Mutation::Remove { at } => {
             let p = pick(*at);
             match parent(&mut root, &p) {
-                Some((toml::Value::Table(t), Step::Key(k))) => drop(t.remove(k)),
-                Some((toml::Value::Array(a), Step::Index(i))) => drop(a.remove(*i)),
+                Some((toml::Value::Table(t), PathStep::Key(k))) => drop(t.remove(k)),
+                Some((toml::Value::Array(a), PathStep::Index(i))) => drop(a.remove(*i)),
                 _ => {}
             }
         }

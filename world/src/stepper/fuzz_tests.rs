@@ -37,7 +37,7 @@ const STEPS: usize = 12;
 
 /// One way a command is unfit.
 #[derive(Debug, Clone, Copy)]
-enum Flaw {
+enum CommandFlaw {
     /// `value` on `axis` (NaN, ±inf, beyond any vehicle).
     Velocity { axis: usize, value: f64 },
     /// Claims to be vehicle `id` (never its channel's).
@@ -48,7 +48,7 @@ enum Flaw {
     Stale,
 }
 
-fn flaw() -> impl Strategy<Value = Flaw> {
+fn flaw() -> impl Strategy<Value = CommandFlaw> {
     let value = prop_oneof![
         Just(f64::NAN),
         Just(f64::INFINITY),
@@ -58,15 +58,16 @@ fn flaw() -> impl Strategy<Value = Flaw> {
         (1e3f64..1e308).prop_map(|x| x * 1.000_001),
     ];
     prop_oneof![
-        (0usize..3, value).prop_map(|(axis, value)| Flaw::Velocity { axis, value }),
-        prop_oneof![Just(0u32), 2u32..10, Just(u32::MAX)].prop_map(|id| Flaw::WrongId { id }),
-        prop_oneof![1u64..5, Just(u64::MAX / 2)].prop_map(|ahead| Flaw::Future { ahead }),
-        Just(Flaw::Stale),
+        (0usize..3, value).prop_map(|(axis, value)| CommandFlaw::Velocity { axis, value }),
+        prop_oneof![Just(0u32), 2u32..10, Just(u32::MAX)]
+            .prop_map(|id| CommandFlaw::WrongId { id }),
+        prop_oneof![1u64..5, Just(u64::MAX / 2)].prop_map(|ahead| CommandFlaw::Future { ahead }),
+        Just(CommandFlaw::Stale),
     ]
 }
 
 /// The unfit command `flaw` makes on vehicle `channel`'s channel at `step`.
-fn forged(flaw: Flaw, step: u64, channel: usize) -> Command {
+fn forged(flaw: CommandFlaw, step: u64, channel: usize) -> Command {
     let mut c = Command {
         stamp: Stamp { step, sent_ns: 0 },
         id: channel as u32,
@@ -74,17 +75,17 @@ fn forged(flaw: Flaw, step: u64, channel: usize) -> Command {
         ..Default::default()
     };
     match flaw {
-        Flaw::Velocity { axis, value } => c.velocity[axis] = value,
-        Flaw::WrongId { id } => c.id = if id as usize == channel { 7 } else { id },
-        Flaw::Future { ahead } => c.stamp.step = step + ahead,
+        CommandFlaw::Velocity { axis, value } => c.velocity[axis] = value,
+        CommandFlaw::WrongId { id } => c.id = if id as usize == channel { 7 } else { id },
+        CommandFlaw::Future { ahead } => c.stamp.step = step + ahead,
         // Step 0 has nothing before it: a step not begun instead.
-        Flaw::Stale if step < 2 => c.stamp.step = step + 1,
-        Flaw::Stale => c.stamp.step = step - 2,
+        CommandFlaw::Stale if step < 2 => c.stamp.step = step + 1,
+        CommandFlaw::Stale => c.stamp.step = step - 2,
     }
     c
 }
 
-fn fly(forge: Option<Vec<Flaw>>) -> (Vec<Sent>, u64) {
+fn fly(forge: Option<Vec<CommandFlaw>>) -> (Vec<Sent>, u64) {
     let scenario = Scenario::parse(PAIR, "fuzz.toml").expect("the pair parses");
     let sim = Sim::new(&scenario).expect("the pair builds");
     let clock = ManualClock::default();
