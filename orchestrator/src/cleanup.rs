@@ -31,9 +31,11 @@ fn entries(dir: &Path) -> Vec<String> {
         .unwrap_or_default()
 }
 
-/// Directories whose entries are named after a run's prefix.
-fn flat_dirs() -> [PathBuf; 2] {
+/// Directories whose entries are named after a run's prefix (`nodes`
+/// holds such files, beside the node directories).
+fn flat_dirs() -> [PathBuf; 3] {
     [
+        Path::new(IOX_ROOT).join("nodes"),
         Path::new(IOX_ROOT).join("services"),
         Path::new("/dev/shm").to_path_buf(),
     ]
@@ -44,6 +46,7 @@ fn node_dirs() -> Vec<(PathBuf, Vec<String>)> {
     let nodes = Path::new(IOX_ROOT).join("nodes");
     entries(&nodes)
         .into_iter()
+        .filter(|id| nodes.join(id).is_dir())
         .map(|id| {
             let dir = nodes.join(id);
             let names = entries(&dir);

@@ -9,24 +9,10 @@ use std::time::{Duration, Instant};
 use crate::harness::{orchestrator, processes_mentioning, spawn_up, up};
 use orchestrator::trace;
 
-/// Names under /dev/shm and /tmp/iceoryx2 (node directories' files too)
-/// that belong to the run with `prefix`.
+/// Files under /dev/shm and /tmp/iceoryx2 (node directories' too) that
+/// belong to the run with `prefix`.
 fn leftovers(prefix: &str) -> Vec<String> {
-    let list = |d: &str| -> Vec<std::path::PathBuf> {
-        std::fs::read_dir(d)
-            .map(|r| r.flatten().map(|e| e.path()).collect())
-            .unwrap_or_default()
-    };
-    let nodes = list("/tmp/iceoryx2/nodes")
-        .into_iter()
-        .flat_map(|d| list(&d.to_string_lossy()));
-    list("/dev/shm")
-        .into_iter()
-        .chain(list("/tmp/iceoryx2/services"))
-        .chain(nodes)
-        .map(|p| p.display().to_string())
-        .filter(|p| p.rsplit('/').next().is_some_and(|n| n.starts_with(prefix)))
-        .collect()
+    orchestrator::cleanup::files_of(prefix)
 }
 
 #[test]
