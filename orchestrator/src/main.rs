@@ -65,6 +65,15 @@ enum Cmd {
     Replay(replay::ReplayArgs),
     /// Write a generated scenario (standard output, or `-o FILE`).
     Gen(r#gen::GenArgs),
+    /// Remove what runs whose orchestrator is dead (e.g. after `kill -9`)
+    /// left in /dev/shm and /tmp/iceoryx2.
+    Clean,
+    /// Rebuild summary.json of a run directory from what was written
+    /// (trace.csv), e.g. after its orchestrator was killed.
+    Summary { run_dir: PathBuf },
+    /// Fly random scenarios of both methods under seeded random faults;
+    /// print outcomes by fault kind; exit 0 only if every run ended as allowed.
+    Soak(orchestrator::soak::SoakArgs),
 }
 
 fn main() -> ExitCode {
@@ -121,13 +130,31 @@ fn run(cli: Cli) -> Result<ExitCode> {
             r#gen::run(&args)?;
             Ok(ExitCode::SUCCESS)
         }
+        Cmd::Clean => {
+            orchestrator::cleanup::clean();
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::Soak(args) => Ok(if orchestrator::soak::run(&args)? {
+            ExitCode::SUCCESS
+        } else {
+            ExitCode::FAILURE
+        }),
+        Cmd::Summary { run_dir } => {
+            let s = orchestrator::rebuild::rebuild(&run_dir)?;
+            println!("{}: {}", run_dir.join("summary.json").display(), s.outcome);
+            Ok(ExitCode::SUCCESS)
+        }
     }
 }
 
 /// `orchestrator up`: flies the scenario and prints the summary.
 fn fly(args: up::UpArgs) -> Result<ExitCode> {
     let term = Termination::install()?;
-    let s = up::up(args, term)?;
+    let s = up::up(args, term);
+    // Every child is reaped: nothing of this run stays in /dev/shm or
+    // /tmp/iceoryx2, however it ended.
+    orchestrator::cleanup::finished_run();
+    let s = s?;
     print!("{s}");
     Ok(if s.outcome.is_completed() {
         ExitCode::SUCCESS

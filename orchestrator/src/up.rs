@@ -112,7 +112,6 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
         profile: args.profile,
         graph: &graph,
     };
-    let prefix_of_run = prefix.clone();
     let mut run = plan.spawn(scenario, ground, prefix, term)?;
     let result = run.fly(started, &mut flight);
     run.ground.publish_control(RunCommand::Stop);
@@ -133,10 +132,6 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
     {
         eprintln!("warning: no figures: {e:#}");
     }
-    // Every process of the run is gone with `run`: its iceoryx2 files and
-    // step board go too.
-    drop(run);
-    let _ = std::fs::remove_dir_all(shared::ipc::run_root(&prefix_of_run));
     Ok(summary)
 }
 

@@ -11,6 +11,9 @@ use crate::clock::ManualClock;
 use crate::ports::{Arrival, Ports, Waited};
 use crate::sim::Sim;
 
+/// Makes the forged commands of (step, vehicle).
+pub type Forger = Box<dyn FnMut(u64, usize) -> Vec<Arrival>>;
+
 /// How one scripted agent answers the state of step k.
 pub struct ScriptedAgent {
     /// The velocity setpoints it sends for step k (several: the last one is
@@ -56,6 +59,9 @@ pub struct FakePorts {
     pub waits: usize,
     /// Each [`Ports::expect_commands`]: the commands needed.
     pub expected: Vec<u32>,
+    /// Messages nobody fit sends, put in flight on (step, vehicle) before
+    /// that vehicle's own answers (a neighbour's garbage, a forger's).
+    pub forged: Option<Forger>,
     /// Commands on their way: (waits left, arrival).
     in_flight: VecDeque<(usize, Arrival)>,
     step: u64,
@@ -70,6 +76,7 @@ impl FakePorts {
             telemetry: Vec::new(),
             waits: 0,
             expected: Vec::new(),
+            forged: None,
             in_flight: VecDeque::new(),
             step: 0,
         }
@@ -95,6 +102,11 @@ impl Ports for FakePorts {
         self.step = sim.step;
         if self.dead(i as u32) {
             return;
+        }
+        if let Some(forge) = &mut self.forged {
+            for a in forge(sim.step, i) {
+                self.in_flight.push_back((0, a));
+            }
         }
         let agent = &mut self.agents[i];
         for velocity in (agent.answer)(sim.step) {
