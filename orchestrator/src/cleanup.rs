@@ -89,7 +89,7 @@ fn remove_run(prefix: &str) {
 /// runs it cleaned.
 pub fn stale_runs() -> usize {
     let nodes = node_dirs().into_iter().flat_map(|(_, names)| names);
-    let roots = entries(Path::new(shared::ipc::RUNS_ROOT))
+    let roots = entries(&shared::ipc::runs_root())
         .into_iter()
         .filter_map(|pid| pid.parse::<u32>().ok())
         .map(shared::run::prefix);

@@ -57,11 +57,28 @@ fn service_err(topic: &Topic, e: impl std::fmt::Debug) -> IpcError {
 pub fn run_root(prefix: &str) -> std::path::PathBuf {
     let name = crate::run::orchestrator_of(prefix)
         .map_or_else(|| prefix.to_string(), |pid| pid.to_string());
-    Path::new(RUNS_ROOT).join(name)
+    runs_root().join(name)
 }
 
-/// Where every run's [`run_root`] is.
-pub const RUNS_ROOT: &str = "/dev/shm/swarmpass";
+/// Where every run's [`run_root`] is: one directory per user, so that no
+/// user's runs can be read or touched by another (the orchestrator creates
+/// it owner-only, see [`make_private_dir`]).
+pub fn runs_root() -> std::path::PathBuf {
+    // SAFETY: getuid has no preconditions and cannot fail.
+    let uid = unsafe { libc::getuid() };
+    Path::new("/dev/shm").join(format!("swarmpass-{uid}"))
+}
+
+/// Creates `dir` (and its parents) readable, writable and searchable by
+/// its owner only.
+pub fn make_private_dir(dir: &Path) -> std::io::Result<()> {
+    use std::os::unix::fs::{DirBuilderExt, PermissionsExt};
+    std::fs::DirBuilder::new()
+        .recursive(true)
+        .mode(0o700)
+        .create(dir)?;
+    std::fs::set_permissions(dir, std::fs::Permissions::from_mode(0o700))
+}
 
 /// The iceoryx2 configuration of one run: its own prefix and root, small
 /// expired-connection buffers (iceoryx2's default of 128 costs ~485 KiB a

@@ -16,6 +16,7 @@
 //! See ARCHITECTURE.md, "Step protocol".
 
 use std::fs::{File, OpenOptions};
+use std::os::unix::fs::OpenOptionsExt;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU64, Ordering, fence};
 
@@ -72,14 +73,17 @@ impl StepBoard {
             path: path.display().to_string(),
             reason,
         };
-        if let Some(dir) = path.parent() {
-            std::fs::create_dir_all(dir).map_err(|e| err(e.to_string()))?;
+        // The run's root, and what iceoryx2 puts in it, is the owner's only.
+        for dir in [crate::ipc::runs_root(), crate::ipc::run_root(prefix)] {
+            crate::ipc::make_private_dir(&dir)
+                .map_err(|e| err(format!("{}: {e}", dir.display())))?;
         }
         let file = OpenOptions::new()
             .read(true)
             .write(true)
             .create(true)
             .truncate(true)
+            .mode(0o600)
             .open(&path)
             .map_err(|e| err(e.to_string()))?;
         file.set_len(Self::bytes(vehicles) as u64)

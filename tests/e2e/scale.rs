@@ -6,7 +6,8 @@
 use crate::harness::{orchestrator, run_dir, up};
 use shared::outcome::Outcome;
 
-const N: usize = 25;
+/// Issue 13's floor for CI: a swarm of 64 processes on two cores.
+const N: usize = 64;
 
 #[test]
 fn a_grid_swarm_on_eight_neighbours_each_flies_in_formation() {
@@ -23,7 +24,7 @@ fn a_grid_swarm_on_eight_neighbours_each_flies_in_formation() {
     let run = up(file.to_str().unwrap(), "grid", &[]);
     assert_eq!(run.outcome(), Outcome::Completed, "{}", run.stderr());
     assert_eq!(run.summary["collisions"].as_array().unwrap().len(), 0);
-    // Four rows deep: the back rows are two hops or more from the leader.
+    // Eight rows deep: the back rows are many hops from the leader.
     let leader = run.of(0);
     let last = leader.last().unwrap().step;
     assert!(last > 100, "{last}");
