@@ -35,9 +35,11 @@ fn a_grid_swarm_on_eight_neighbours_each_flies_in_formation() {
         })
         .collect();
     assert!(far.len() >= 4, "{far:?}");
-    // Every follower, relayed or not, keeps its slot within 0.06 m (one
-    // step of the leader's 1 m/s flight) from step 10 on, and all of them
-    // moved with the leader.
+    // Every follower, relayed or not, keeps its slot within 0.15 m (three
+    // steps of the leader's 1 m/s flight: the leader's state reaches the
+    // back rows over up to eight relays) from step 10 on, ends on it, and
+    // all of them moved with the leader.
+    let last_step = leader.last().unwrap().step;
     for id in 1..N as u32 {
         let rows = run.of(id);
         let worst = rows
@@ -45,7 +47,13 @@ fn a_grid_swarm_on_eight_neighbours_each_flies_in_formation() {
             .filter(|r| r.step >= 10)
             .map(|r| r.tracking_error)
             .fold(0.0, f64::max);
-        assert!(worst < 0.06, "vehicle {id}: tracking error {worst:.3} m");
+        assert!(worst < 0.15, "vehicle {id}: tracking error {worst:.3} m");
+        let end = rows.iter().find(|r| r.step == last_step).unwrap();
+        assert!(
+            end.tracking_error < 0.01,
+            "vehicle {id} ends {:.3} m off its slot",
+            end.tracking_error
+        );
         let moved = rows.last().unwrap().x - rows[0].x;
         assert!(
             moved > 0.8 * (leader.last().unwrap().x - leader[0].x),
