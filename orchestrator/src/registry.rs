@@ -1,7 +1,8 @@
 //! Which runs are flying on this machine: one JSON file per run under
-//! `/tmp/swarmpass/runs/`, written by its orchestrator, read by `ls` and
+//! `/tmp/swarmpass-<uid>/runs/` (owner-only), written by its orchestrator, read by `ls` and
 //! `kill`. A file whose orchestrator is dead is stale and removed.
 
+use std::os::unix::fs::OpenOptionsExt;
 use std::path::PathBuf;
 
 use anyhow::{Context, Result, bail};
@@ -28,8 +29,11 @@ pub struct RunEntry {
     pub agents: Vec<AgentEntry>,
 }
 
+/// This user's runs: another user's are neither listed nor readable.
 fn dir() -> PathBuf {
-    PathBuf::from("/tmp/swarmpass/runs")
+    // SAFETY: getuid has no preconditions and cannot fail.
+    let uid = unsafe { libc::getuid() };
+    PathBuf::from(format!("/tmp/swarmpass-{uid}/runs"))
 }
 
 fn path_of(prefix: &str) -> PathBuf {
@@ -44,9 +48,19 @@ fn alive(pid: u32) -> bool {
 impl RunEntry {
     /// Writes (or rewrites) this run's file atomically.
     pub fn publish(&self) -> Result<()> {
-        std::fs::create_dir_all(dir())?;
-        let tmp = dir().join(format!(".{}.tmp", self.prefix));
-        std::fs::write(&tmp, serde_json::to_vec_pretty(self)?)?;
+        let d = dir();
+        if let Some(parent) = d.parent() {
+            shared::ipc::make_private_dir(parent)?;
+        }
+        shared::ipc::make_private_dir(&d)?;
+        let tmp = d.join(format!(".{}.tmp", self.prefix));
+        let mut file = std::fs::OpenOptions::new()
+            .write(true)
+            .create(true)
+            .truncate(true)
+            .mode(0o600)
+            .open(&tmp)?;
+        std::io::Write::write_all(&mut file, &serde_json::to_vec_pretty(self)?)?;
         std::fs::rename(&tmp, path_of(&self.prefix))?;
         Ok(())
     }
