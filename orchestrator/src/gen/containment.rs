@@ -47,9 +47,9 @@ pub struct Request {
     pub turn_deg: Option<f64>,
 }
 
-/// The derived formation: the polygon and one rest point per follower
+/// The derived plan: the polygon and one rest point per follower
 /// (local: forward, left of V).
-struct Formation {
+struct PolygonPlan {
     polygon: Polygon,
     circumradius: f64,
     rest: Vec<Vector2<f64>>,
@@ -104,7 +104,7 @@ fn rest_points(vertices: &[Vector2<f64>]) -> Vec<Vector2<f64>> {
 
 /// The smallest regular polygon (in 0.05 m steps of circumradius, at least
 /// 1.5 m) whose grid holds `followers` rest points.
-fn formation(leaders: u16, followers: u16) -> Formation {
+fn formation(leaders: u16, followers: u16) -> PolygonPlan {
     let mut circumradius: f64 = 1.5;
     loop {
         let polygon = Polygon::regular(usize::from(leaders), circumradius, LEAD_M)
@@ -113,7 +113,7 @@ fn formation(leaders: u16, followers: u16) -> Formation {
         let mut rest = rest_points(&vertices);
         if rest.len() >= usize::from(followers) {
             rest.truncate(usize::from(followers));
-            return Formation {
+            return PolygonPlan {
                 polygon,
                 circumradius,
                 rest,
@@ -145,7 +145,7 @@ fn barycentric(vertices: &[Vector2<f64>], p: &Vector2<f64>) -> Vec<(usize, f64)>
 /// The leaders' edges: every leader hears its two ring neighbours (0.2 the
 /// one nearer the front, 0.1 the other); the front pair hears V (0.2) and
 /// each other (0.1), as `containment-hexagon.toml` does by hand.
-fn leader_edges(out: &mut String, f: &Formation, followers: u16) {
+fn leader_edges(out: &mut String, f: &PolygonPlan, followers: u16) {
     let slots = f.polygon.slots();
     let n = slots.len();
     let label = |k: usize| format!("L{}", usize::from(followers) + 1 + k);
@@ -178,7 +178,7 @@ fn leader_edges(out: &mut String, f: &Formation, followers: u16) {
 }
 
 /// The followers' edges: barycentric weights on their fan triangle.
-fn follower_edges(out: &mut String, f: &Formation, followers: u16) {
+fn follower_edges(out: &mut String, f: &PolygonPlan, followers: u16) {
     let vertices: Vec<Vector2<f64>> = f.polygon.slots().iter().map(|s| s.at).collect();
     for (i, p) in f.rest.iter().enumerate() {
         for (k, l) in barycentric(&vertices, p) {
@@ -206,14 +206,14 @@ fn gap_boxes(width: f64) -> String {
 }
 
 /// The full width of the leaders' polygon, m.
-fn full_width(f: &Formation) -> f64 {
+fn full_width(f: &PolygonPlan) -> f64 {
     let (lo, hi) = f.polygon.lateral_range();
     hi - lo
 }
 
 /// Followers at their rest points, then leaders at their vertices, with V
 /// starting at (`x0`, 0).
-fn vehicles(out: &mut String, f: &Formation, x0: f64) {
+fn vehicles(out: &mut String, f: &PolygonPlan, x0: f64) {
     for p in &f.rest {
         let _ = write!(
             out,
@@ -288,14 +288,14 @@ mod tests {
     use super::*;
     use shared::scenario::Scenario;
 
-    fn vertices(f: &Formation) -> Vec<Vector2<f64>> {
+    fn vertices(f: &PolygonPlan) -> Vec<Vector2<f64>> {
         f.polygon.slots().iter().map(|s| s.at).collect()
     }
 
     /// Smallest centre distance between any two bodies, the polygon
     /// narrowed to `scale` of its width (the rest points follow it,
     /// affinely).
-    fn min_separation(f: &Formation, scale: f64) -> f64 {
+    fn min_separation(f: &PolygonPlan, scale: f64) -> f64 {
         let squeeze = |p: &Vector2<f64>| Vector2::new(p.x, scale * p.y);
         let bodies: Vec<Vector2<f64>> = vertices(f).iter().chain(&f.rest).map(squeeze).collect();
         let mut best = f64::INFINITY;

@@ -28,7 +28,7 @@ pub enum Generated {
         followers: u16,
         /// The gap's width, m, or `none` for no chokepoint.
         #[arg(long, value_parser = parse_gap)]
-        gap: Option<Gap>,
+        gap: Option<GapArg>,
         /// Turn by this many degrees at the first goal towards a second.
         #[arg(long, allow_hyphen_values = true)]
         turn: Option<f64>,
@@ -37,17 +37,17 @@ pub enum Generated {
 
 /// `--gap W` or `--gap none`.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Gap {
+pub enum GapArg {
     None,
     Width(f64),
 }
 
-fn parse_gap(s: &str) -> Result<Gap, String> {
+fn parse_gap(s: &str) -> Result<GapArg, String> {
     if s == "none" {
-        return Ok(Gap::None);
+        return Ok(GapArg::None);
     }
     match s.parse::<f64>() {
-        Ok(w) if w.is_finite() && w > 0.0 => Ok(Gap::Width(w)),
+        Ok(w) if w.is_finite() && w > 0.0 => Ok(GapArg::Width(w)),
         _ => Err(format!(
             "`{s}` is neither a width in metres (> 0) nor `none`"
         )),
@@ -78,8 +78,8 @@ pub fn scenario(what: &Generated) -> String {
             followers: *followers,
             gap: match gap {
                 None => Some(None),
-                Some(Gap::None) => None,
-                Some(Gap::Width(w)) => Some(Some(*w)),
+                Some(GapArg::None) => None,
+                Some(GapArg::Width(w)) => Some(Some(*w)),
             },
             turn_deg: *turn,
         }),
