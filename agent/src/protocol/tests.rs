@@ -182,10 +182,10 @@ fn lockstep_observes_step_k_minus_1_and_decides_on_every_step_k_beacon() {
     assert!(f.lost.is_empty());
 }
 
-#[test]
-fn lockstep_a_neighbour_whose_death_is_signalled_is_lost_at_once() {
-    let clock = FakeClock::new();
-    let mut link = started_link(&clock);
+/// A link on which neighbour 1 answers steps 0 and 1 and neighbour 2's
+/// death in step 0 is signalled, all 10 ms in; then a stop.
+fn neighbour_2_dies_in_step_0(clock: &FakeClock) -> FakeLink {
+    let mut link = started_link(clock);
     for batch in [
         vec![beacon(1, 0)],
         vec![Incoming::Dies(2)],
@@ -195,6 +195,13 @@ fn lockstep_a_neighbour_whose_death_is_signalled_is_lost_at_once() {
     ] {
         link.schedule(ms(10), batch);
     }
+    link
+}
+
+#[test]
+fn lockstep_a_neighbour_whose_death_is_signalled_is_lost_at_once() {
+    let clock = FakeClock::new();
+    let mut link = neighbour_2_dies_in_step_0(&clock);
     let f = fly(config(ClockMode::Lockstep, &[1, 2]), &mut link, &clock);
     assert_eq!(f.ending, Ending::Stopped);
     assert_eq!(f.lost, vec![2]);
@@ -214,16 +221,7 @@ fn lockstep_a_neighbour_whose_death_is_signalled_is_lost_at_once() {
 #[test]
 fn lockstep_tells_the_link_how_many_beacons_each_step_needs() {
     let clock = FakeClock::new();
-    let mut link = started_link(&clock);
-    for batch in [
-        vec![beacon(1, 0)],
-        vec![Incoming::Dies(2)],
-        vec![state(1)],
-        vec![beacon(1, 1)],
-        vec![Incoming::Control(RunCommand::Stop)],
-    ] {
-        link.schedule(ms(10), batch);
-    }
+    let mut link = neighbour_2_dies_in_step_0(&clock);
     let f = fly(config(ClockMode::Lockstep, &[1, 2]), &mut link, &clock);
     assert_eq!(f.lost, vec![2]);
     assert_eq!(

@@ -10,28 +10,11 @@ use shared::scenario::{ClockMode, Scenario};
 use shared::signal::Termination;
 
 use super::fake::{FakePorts, Forger, ScriptedAgent, Sent};
+use super::tests::TWO_VEHICLES;
 use super::{Exit, Stepper, StepperConfig};
 use crate::clock::ManualClock;
 use crate::ports::Arrival;
 use crate::sim::Sim;
-
-const PAIR: &str = r#"
-name = "fuzz"
-method = "los"
-dt = 0.05
-speed = 1.0
-goals = [[5.0, 0.0, 2.0]]
-
-[[formations]]
-name = "spread"
-slots = [{ attribute = 2, distance = 1.0, yaw_deg = 180.0 }]
-
-[[vehicles]]
-position = [0.0, 0.0, 2.0]
-
-[[vehicles]]
-position = [-1.0, 0.0, 2.0]
-"#;
 
 const STEPS: usize = 12;
 
@@ -86,7 +69,7 @@ fn forged(flaw: CommandFlaw, step: u64, channel: usize) -> Command {
 }
 
 fn fly(forge: Option<Vec<CommandFlaw>>) -> (Vec<Sent>, u64) {
-    let scenario = Scenario::parse(PAIR, "fuzz.toml").expect("the pair parses");
+    let scenario = Scenario::parse(TWO_VEHICLES, "fuzz.toml").expect("the pair parses");
     let sim = Sim::new(&scenario).expect("the pair builds");
     let clock = ManualClock::default();
     let agents = vec![

@@ -8,7 +8,9 @@ use super::{Exit, Stepper, StepperConfig};
 use crate::clock::{ManualClock, WorldClock};
 use crate::sim::Sim;
 
-const TWO_VEHICLES: &str = r#"
+/// Two vehicles, a leader and its follower 1 m behind (also the fuzz
+/// tests' swarm).
+pub(super) const TWO_VEHICLES: &str = r#"
 name = "stepper"
 method = "los"
 dt = 0.05
