@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 
 use agent::clock::WallClock;
-use agent::link::iox::IoxLink;
+use agent::link::iox::{IoxLink, Ringing};
 use agent::protocol::{Ending, Pilot, PilotConfig};
 use anyhow::{Context, Result, bail};
 use clap::Parser;
@@ -72,7 +72,7 @@ fn graph_row(args: &Args, scenario: &Scenario) -> (Vec<u32>, usize) {
 }
 
 /// This vehicle's settings and its link: its row of the graph, the run's
-/// topics and, in lock-step, the step board.
+/// topics and whom it rings (the step board: ARCHITECTURE.md).
 fn connect(args: &Args, scenario: &Scenario, clock: ClockMode) -> Result<(PilotConfig, IoxLink)> {
     let (id, n) = (args.id, scenario.vehicles.len());
     let cfg = shared::ipc::load_config(&args.iox_config)?;
@@ -85,16 +85,19 @@ fn connect(args: &Args, scenario: &Scenario, clock: ClockMode) -> Result<(PilotC
         ..PilotConfig::new(scenario, id, clock, neighbours)
     };
     let topics = Topics::new(n, degree.max(pilot_cfg.neighbours.len()));
-    let board = (clock == ClockMode::Lockstep)
-        .then(|| StepBoard::open(&cfg.global.prefix.to_string(), n))
-        .transpose()?;
+    let board = || StepBoard::open(&cfg.global.prefix.to_string(), n);
+    let ringing = match (clock, pilot_cfg.beacon_round) {
+        (ClockMode::Lockstep, _) => Ringing::Lockstep(board()?),
+        (ClockMode::Realtime, Some(_)) => Ringing::BeaconRound(board()?),
+        (ClockMode::Realtime, None) => Ringing::Silent,
+    };
     let link = IoxLink::open(
         cfg,
         &topics,
         id,
         &pilot_cfg.neighbours,
         pilot_cfg.has_lidar,
-        board,
+        ringing,
     )
     .with_context(|| format!("agent {id}: opening topics"))?;
     Ok((pilot_cfg, link))

@@ -6,6 +6,7 @@
 
 pub mod bench;
 pub mod cleanup;
+pub mod death_watch;
 pub mod figure;
 pub mod flight_record;
 pub mod r#gen;
@@ -13,6 +14,7 @@ pub mod ground;
 pub mod inject;
 pub mod launch;
 pub mod plot;
+pub mod preflight;
 pub mod profile;
 pub mod rebuild;
 pub mod recorder;

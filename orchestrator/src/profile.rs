@@ -4,9 +4,11 @@
 //!
 //! Hops: `state` (world -> agent, measured by the agent), `beacon`
 //! (agent -> neighbour, by the neighbour), `command` (agent -> world, from
-//! the world's receipt time in telemetry), `end_to_end` (state published ->
-//! that step's command received by the world) and `compute` (the agent's own
-//! observe + decide time per step).
+//! the world's receipt time in telemetry; in real time the world takes
+//! commands at its tick, without being woken for each, so there this is
+//! mostly the wait for the tick), `end_to_end` (state published -> that
+//! step's command sent by the agent: what the swarm adds to a control
+//! period) and `compute` (the agent's own observe + decide time per step).
 
 use std::io::Read;
 use std::path::Path;
@@ -76,7 +78,7 @@ impl Latency {
             self.command
                 .saturating_record(received.saturating_sub(r.command_sent_ns).max(1));
             self.end_to_end
-                .saturating_record(received.saturating_sub(r.state_sent_ns).max(1));
+                .saturating_record(r.command_sent_ns.saturating_sub(r.state_sent_ns).max(1));
         }
     }
 
@@ -84,7 +86,7 @@ impl Latency {
     /// `latency.json` beside it; returns the report.
     pub fn write(
         &self,
-        baseline: &Histogram<u64>,
+        baselines: &Baselines,
         agent_files: &[std::path::PathBuf],
         out: &Path,
     ) -> Result<Report> {
@@ -96,7 +98,8 @@ impl Latency {
             compute.add(&c)?;
         }
         let report = Report {
-            baseline: Stats::from(baseline),
+            baseline: Stats::from(&baselines.back_to_back),
+            baseline_paced: Stats::from(&baselines.paced),
             hops: Hops {
                 state: Stats::from(&state),
                 beacon: Stats::from(&beacon),
@@ -121,7 +124,10 @@ pub struct Hops {
 
 #[derive(Debug, Serialize)]
 pub struct Report {
+    /// Back-to-back ping-pong, one way ([`Baselines::back_to_back`]).
     pub baseline: Stats,
+    /// Paced at `dt`, one way to an idle peer ([`Baselines::paced`]).
+    pub baseline_paced: Stats,
     pub hops: Hops,
 }
 
@@ -135,6 +141,7 @@ impl Report {
         );
         let rows = [
             ("baseline", &self.baseline),
+            ("paced", &self.baseline_paced),
             ("state", &self.hops.state),
             ("beacon", &self.hops.beacon),
             ("command", &self.hops.command),
@@ -203,18 +210,56 @@ fn baseline_topics() -> [Topic; 4] {
     })
 }
 
-/// The baseline: a raw iceoryx2 ping-pong with a second process (this
-/// binary as `ping-peer`), one 16-byte stamp each way, both waking on an
-/// inbox event exactly as the swarm does. Returns the one-way latency of
-/// the peer -> us direction.
-pub fn baseline(prefix: &str) -> Result<Histogram<u64>> {
+/// Paced round trips: at a 20 Hz `dt`, 5 s of pings.
+const PACED_TRIPS: usize = 100;
+
+/// The floors a run's hops are read against, measured by a raw iceoryx2
+/// ping-pong with a second process (this binary as `ping-peer`), one
+/// 16-byte stamp each way, both waking on an inbox event exactly as the
+/// swarm does.
+pub struct Baselines {
+    /// Back to back: the peer -> us one-way latency while both are busy.
+    pub back_to_back: Histogram<u64>,
+    /// Paced at the scenario's `dt`, so the peer's CPU idles between pings
+    /// as an agent's does between states: us -> peer one-way (the ping's
+    /// send to the peer's reply, both stamped on this machine's clock).
+    pub paced: Histogram<u64>,
+}
+
+/// Measures both [`Baselines`] under the iceoryx2 prefix `prefix`, the
+/// paced one at `dt`.
+pub fn baselines(prefix: &str, dt: Duration) -> Result<Baselines> {
     let cfg = ipc::run_config(prefix)?;
     let node = ipc::node(&cfg, "baseline-ping")?;
     let [ping, pong, ping_inbox, pong_inbox] = baseline_topics();
-    let tx = ipc::publisher::<Stamp>(&node, &ping)?;
-    let rx = ipc::subscriber::<Stamp>(&node, &pong, 4)?;
-    let inbox = Inbox::open(&node, &ping_inbox)?;
-    let peer_bell = Doorbell::open(&node, &pong_inbox)?;
+    let mut pinger = Pinger {
+        tx: ipc::publisher::<Stamp>(&node, &ping)?,
+        rx: ipc::subscriber::<Stamp>(&node, &pong, 4)?,
+        inbox: Inbox::open(&node, &ping_inbox)?,
+        peer_bell: Doorbell::open(&node, &pong_inbox)?,
+        peer: spawn_peer(prefix)?,
+    };
+    let mut back_to_back = histogram();
+    for k in 0..ROUND_TRIPS as u64 {
+        let (_, reply) = pinger.round_trip(k)?;
+        let now = shared::clock::monotonic_ns();
+        back_to_back.saturating_record(now.saturating_sub(reply.sent_ns).max(1));
+    }
+    let mut paced = histogram();
+    for k in 0..PACED_TRIPS as u64 {
+        std::thread::sleep(dt);
+        let (sent, reply) = pinger.round_trip(ROUND_TRIPS as u64 + k)?;
+        paced.saturating_record(reply.sent_ns.saturating_sub(sent).max(1));
+    }
+    let _ = pinger.peer.kill();
+    let _ = pinger.peer.wait();
+    Ok(Baselines {
+        back_to_back,
+        paced,
+    })
+}
+
+fn spawn_peer(prefix: &str) -> Result<std::process::Child> {
     let exe = std::env::current_exe()?;
     let mut peer = Command::new(exe)
         .args(["ping-peer", "--prefix", prefix])
@@ -228,28 +273,39 @@ pub fn baseline(prefix: &str) -> Result<Histogram<u64>> {
         .take()
         .context("peer stdout")?
         .read_exact(&mut ready)?;
-    let mut h = histogram();
-    for k in 0..ROUND_TRIPS as u64 {
-        tx.send_copy(Stamp::now(k))
-            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
-        peer_bell.ring(Wake::Beacon);
-        let reply = loop {
-            if let Ok(Some(s)) = rx.receive() {
-                break *s;
-            }
-            if inbox.wait(Duration::from_secs(2)).is_empty() && peer.try_wait()?.is_some() {
-                bail!("the baseline peer died");
-            }
-        };
-        let now = shared::clock::monotonic_ns();
-        h.saturating_record(now.saturating_sub(reply.sent_ns).max(1));
-    }
-    let _ = peer.kill();
-    let _ = peer.wait();
-    Ok(h)
+    Ok(peer)
 }
 
-/// The peer side of [`baseline`]: answers every ping at once.
+struct Pinger {
+    tx: iceoryx2::port::publisher::Publisher<ipc::Svc, Stamp, ()>,
+    rx: iceoryx2::port::subscriber::Subscriber<ipc::Svc, Stamp, ()>,
+    inbox: Inbox,
+    peer_bell: Doorbell,
+    peer: std::process::Child,
+}
+
+impl Pinger {
+    /// Sends ping `k`; returns when it was sent and the peer's reply.
+    fn round_trip(&mut self, k: u64) -> Result<(u64, Stamp)> {
+        let ping = Stamp::now(k);
+        self.tx
+            .send_copy(ping)
+            .map_err(|e| anyhow::anyhow!("{e:?}"))?;
+        self.peer_bell.ring(Wake::Beacon);
+        loop {
+            if let Ok(Some(s)) = self.rx.receive() {
+                return Ok((ping.sent_ns, *s));
+            }
+            if self.inbox.wait(Duration::from_secs(2)).is_empty() && self.peer.try_wait()?.is_some()
+            {
+                bail!("the baseline peer died");
+            }
+        }
+    }
+}
+
+/// The peer side of [`baselines`]: answers every ping at once, until no
+/// ping has come for a while (or it is killed).
 pub fn ping_peer(prefix: &str) -> Result<()> {
     use std::io::Write;
     let cfg = ipc::run_config(prefix)?;
@@ -261,12 +317,15 @@ pub fn ping_peer(prefix: &str) -> Result<()> {
     let bell = Doorbell::open(&node, &ping_inbox)?;
     std::io::stdout().write_all(b"r")?;
     std::io::stdout().flush()?;
-    for _ in 0..ROUND_TRIPS {
-        let ping = loop {
-            if let Ok(Some(s)) = rx.receive() {
-                break *s;
-            }
-            inbox.wait(Duration::from_secs(2));
+    let mut silent = 0;
+    while silent < 5 {
+        let Ok(Some(ping)) = rx.receive() else {
+            silent = if inbox.wait(Duration::from_secs(2)).is_empty() {
+                silent + 1
+            } else {
+                0
+            };
+            continue;
         };
         tx.send_copy(Stamp::now(ping.step))
             .map_err(|e| anyhow::anyhow!("{e:?}"))?;

@@ -311,9 +311,18 @@ impl Recorder {
                 .map(|r| r.command_sent_ns)
                 .filter(|&ns| ns != 0),
         });
+        let replanned_command_sent_ns = records
+            .iter()
+            .filter(|r| changes.contains_key(&r.id) && r.command_sent_ns != 0)
+            .map(|r| r.command_sent_ns)
+            .min();
         self.events.push(RunEvent {
             step: k,
-            kind: EventKind::AttributeChange { changes, takeover },
+            kind: EventKind::AttributeChange {
+                changes,
+                takeover,
+                replanned_command_sent_ns,
+            },
         });
     }
 
@@ -634,7 +643,10 @@ mod tests {
     fn containment_attribute_change_claims_no_leader() {
         // Attribute 1 is a follower there, not the leader.
         let e = swap(MethodKind::Containment);
-        let EventKind::AttributeChange { changes, takeover } = &e.kind else {
+        let EventKind::AttributeChange {
+            changes, takeover, ..
+        } = &e.kind
+        else {
             panic!("{e:?}");
         };
         assert_eq!(changes.get(&0), Some(&[1, 2]));

@@ -80,6 +80,11 @@ pub enum EventKind {
         /// `leader` key, which reads back as `None`).
         #[serde(flatten, deserialize_with = "takeover_if_leader_key")]
         takeover: Option<Takeover>,
+        /// When the first vehicle whose attribute changed sent its command
+        /// under the new assignment (CLOCK_MONOTONIC ns): the end of a
+        /// take-over after a loss, for either method.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        replanned_command_sent_ns: Option<u64>,
     },
     FormationChange {
         from: String,
@@ -204,6 +209,7 @@ mod tests {
                         leader: Some(4),
                         leader_command_sent_ns: None,
                     }),
+                    replanned_command_sent_ns: Some(77),
                 },
             },
             RunEvent {
@@ -214,6 +220,7 @@ mod tests {
                         leader: None,
                         leader_command_sent_ns: None,
                     }),
+                    replanned_command_sent_ns: None,
                 },
             },
             RunEvent {
@@ -221,6 +228,7 @@ mod tests {
                 kind: EventKind::AttributeChange {
                     changes,
                     takeover: None,
+                    replanned_command_sent_ns: Some(5),
                 },
             },
             RunEvent {

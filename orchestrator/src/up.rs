@@ -5,12 +5,14 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
+use iceoryx2::config::Config;
 use shared::msg::{Mission, RunCommand, WORLD_ID};
 use shared::scenario::{ClockMode, NeighbourGraph, Scenario};
 use shared::signal::Termination;
 use shared::step_board::StepBoard;
 use shared::topic::Topics;
 
+use crate::death_watch::{DeathWatch, Mourners, Whom};
 use crate::flight_record::FlightRecord;
 use crate::ground::Ground;
 use crate::inject::Injector;
@@ -60,6 +62,11 @@ struct LiveRun {
     ground: Ground,
     /// The world first, then agent 0, 1, ...
     procs: Vec<Proc>,
+    /// The run's iceoryx2 config and topics, for the death watch.
+    iox: Config,
+    topics: Topics,
+    /// Each agent's neighbours, whom the death watch rings at its death.
+    neighbours: Vec<Vec<u32>>,
     /// World-side latency histograms, when profiling.
     latency: Option<Latency>,
     /// Wall time from spawning to the start command, s.
@@ -81,13 +88,13 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
         .clone()
         .unwrap_or_else(|| default_run_dir(&scenario.name));
     let scenario_copy = prepare_run_dir(&dir, &args.scenario)?;
-    crate::cleanup::stale_runs();
+    prepare_machine(scenario.vehicles.len())?;
     let pid = std::process::id();
     let prefix = shared::run::prefix(pid);
     // The machine's own floor, measured seconds before the swarm.
-    let baseline = args
+    let baselines = args
         .profile
-        .then(|| crate::profile::baseline(&shared::run::baseline_prefix(pid)))
+        .then(|| measure_baselines(pid, scenario.dt))
         .transpose()?;
     let cfg = shared::ipc::run_config(&prefix)?;
     let cfg_path = shared::ipc::write_config(&cfg, &dir)?;
@@ -95,7 +102,7 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
     let topics = Topics::new(scenario.vehicles.len(), graph.max_degree());
     // Before anyone starts: the world and the agents map it.
     let board = StepBoard::create(&prefix, scenario.vehicles.len())?;
-    let mut ground = Ground::open(cfg, topics, board)?;
+    let mut ground = Ground::open(cfg.clone(), topics, board)?;
     let live = args.live.options(args.clock.unwrap_or(scenario.clock));
     if args.record || live.is_some() {
         let n = scenario.vehicles.len() as u32;
@@ -108,6 +115,8 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
         dir: &dir,
         scenario: &scenario_copy,
         iox_config: &cfg_path,
+        iox: &cfg,
+        topics,
         clock: args.clock.unwrap_or(scenario.clock),
         profile: args.profile,
         graph: &graph,
@@ -117,8 +126,8 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
     run.ground.publish_control(RunCommand::Stop);
     launch::reap_all(&mut run.procs, Duration::from_secs(3));
     let (recorder, verdict) = result?;
-    if let Some(baseline) = &baseline {
-        run.report_latency(baseline)?;
+    if let Some(baselines) = &baselines {
+        run.report_latency(baselines)?;
     }
     let summary = run.summarise(&recorder, verdict, started.elapsed().as_secs_f64());
     std::fs::write(
@@ -133,6 +142,19 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
         eprintln!("warning: no figures: {e:#}");
     }
     Ok(summary)
+}
+
+/// Removes what dead runs left, then checks the machine can hold a swarm
+/// of `vehicles` (`orchestrator::preflight`).
+fn prepare_machine(vehicles: usize) -> Result<()> {
+    crate::cleanup::stale_runs();
+    crate::preflight::check(vehicles, &shared::ipc::runs_root())
+}
+
+/// The profiling floors, under a prefix of their own, paced at `dt` s.
+fn measure_baselines(pid: u32, dt: f64) -> Result<crate::profile::Baselines> {
+    let prefix = shared::run::baseline_prefix(pid);
+    crate::profile::baselines(&prefix, Duration::from_secs_f64(dt))
 }
 
 /// Creates the run directory with its `logs/` and a copy of the scenario
@@ -157,6 +179,8 @@ struct Launch<'a> {
     /// The scenario as flown (the run directory's copy).
     scenario: &'a Path,
     iox_config: &'a Path,
+    iox: &'a Config,
+    topics: Topics,
     clock: ClockMode,
     profile: bool,
     /// Who hears whom: each agent is given its row.
@@ -233,6 +257,9 @@ impl Launch<'_> {
             prefix,
             ground,
             procs: vec![world],
+            iox: self.iox.clone(),
+            topics: self.topics,
+            neighbours: self.graph.rows().to_vec(),
             latency: self.profile.then(Latency::default),
             startup_s: 0.0,
             wakeups: None,
@@ -257,8 +284,8 @@ impl Launch<'_> {
 
 impl LiveRun {
     /// Writes latency.json from the world's and the agents' histograms
-    /// beside the `baseline` ping-pong, and prints its table.
-    fn report_latency(&self, baseline: &hdrhistogram::Histogram<u64>) -> Result<()> {
+    /// beside the ping-pong `baselines`, and prints its table.
+    fn report_latency(&self, baselines: &crate::profile::Baselines) -> Result<()> {
         let Some(latency) = &self.latency else {
             return Ok(());
         };
@@ -266,7 +293,7 @@ impl LiveRun {
             .map(|i| self.dir.join(format!("profile/agent-{i}.hdr")))
             .filter(|f| f.exists())
             .collect();
-        let report = latency.write(baseline, &files, &self.dir.join("latency.json"))?;
+        let report = latency.write(baselines, &files, &self.dir.join("latency.json"))?;
         print!("{}", report.table());
         Ok(())
     }
@@ -330,6 +357,9 @@ impl LiveRun {
 
     fn fly(&mut self, started: Instant, flight: &mut FlightRecord) -> Result<(Recorder, Outcome)> {
         self.await_ready()?;
+        // From here on a death is announced at once (a process that died
+        // before it was ready failed the start already).
+        let _watch = self.death_watch()?;
         let goals = self.scenario.goal_list();
         let mut rec = self.recorder(goals.len() as u32)?;
         self.ground.publish_mission(Mission::new(goals))?;
@@ -371,6 +401,20 @@ impl LiveRun {
         entry.withdraw();
         rec.flush()?;
         Ok((rec, verdict))
+    }
+
+    fn death_watch(&self) -> Result<DeathWatch> {
+        let mut pids = vec![(Whom::World, self.procs[0].pid())];
+        pids.extend(
+            (0..)
+                .zip(self.agents())
+                .map(|(i, p)| (Whom::Agent(i), p.pid())),
+        );
+        let mourners = Mourners {
+            topics: self.topics,
+            neighbours: self.neighbours.clone(),
+        };
+        DeathWatch::start(self.iox.clone(), mourners, &pids)
     }
 
     /// The processes' context-switch counters now, the world's first.

@@ -164,18 +164,29 @@ fn pubsub<T>(node: &Node<Svc>, topic: &Topic) -> Result<PubSubFactory<T>, IpcErr
 where
     T: std::fmt::Debug + ZeroCopySend + 'static,
 {
+    pubsub_builder::<T>(node, topic)?
+        .open_or_create()
+        .map_err(|e| service_err(topic, e))
+}
+
+fn pubsub_builder<T>(
+    node: &Node<Svc>,
+    topic: &Topic,
+) -> Result<iceoryx2::service::builder::publish_subscribe::Builder<T, (), Svc>, IpcError>
+where
+    T: std::fmt::Debug + ZeroCopySend + 'static,
+{
     let name = ServiceName::new(&topic.name).map_err(|e| service_err(topic, e))?;
     let l: Limits = topic.limits;
-    node.service_builder(&name)
+    Ok(node
+        .service_builder(&name)
         .publish_subscribe::<T>()
         .max_publishers(l.publishers)
         .max_subscribers(l.subscribers)
         .max_nodes(l.nodes)
         .subscriber_max_buffer_size(l.buffer)
         .history_size(l.history)
-        .enable_safe_overflow(true)
-        .open_or_create()
-        .map_err(|e| service_err(topic, e))
+        .enable_safe_overflow(true))
 }
 
 /// A publisher on `topic`.
@@ -207,6 +218,55 @@ where
         .buffer_size(buffer.min(topic.limits.buffer))
         .create()
         .map_err(|e| service_err(topic, e))
+}
+
+/// A subscriber that also knows whether its topic still has a publisher:
+/// once iceoryx2 has cleaned up a dead process, its publishers are gone from
+/// the service, so a reader learns of the death from shared memory, without
+/// listing every node of the run.
+pub struct Feed<T: std::fmt::Debug + ZeroCopySend + 'static> {
+    service: PubSubFactory<T>,
+    pub subscriber: iceoryx2::port::subscriber::Subscriber<Svc, T, ()>,
+}
+
+impl<T: std::fmt::Debug + ZeroCopySend + 'static> Feed<T> {
+    /// A subscriber on `topic` with a buffer of `buffer` samples.
+    pub fn open(node: &Node<Svc>, topic: &Topic, buffer: usize) -> Result<Self, IpcError> {
+        let service = pubsub::<T>(node, topic)?;
+        let subscriber = service
+            .subscriber_builder()
+            .buffer_size(buffer.min(topic.limits.buffer))
+            .create()
+            .map_err(|e| service_err(topic, e))?;
+        Ok(Self {
+            service,
+            subscriber,
+        })
+    }
+
+    /// Whether nobody publishes on the topic any more: its publisher closed
+    /// its node, or died and was cleaned up. (Before its publisher first
+    /// came, too: ask only once the run has started.)
+    pub fn orphaned(&self) -> bool {
+        self.service.dynamic_config().number_of_publishers() == 0
+    }
+}
+
+/// Removes what dead processes left in `topic`'s service (and everywhere
+/// else their nodes reached), which rings `PEER_DIED` in every inbox they
+/// could ring. Cheaper than [`node_liveness`]'s clean-up, which reads every
+/// node of the run: this reads only the nodes of one small service. Returns
+/// how many dead nodes were removed.
+pub fn clean_up_after<T>(node: &Node<Svc>, topic: &Topic) -> Result<u64, IpcError>
+where
+    T: std::fmt::Debug + ZeroCopySend + 'static,
+{
+    use iceoryx2::service::port_factory::PortFactory as _;
+    // Open, never create: a service already gone has nothing left to clean.
+    let service = pubsub_builder::<T>(node, topic)?
+        .open()
+        .map_err(|e| service_err(topic, e))?;
+    Ok(service.try_cleanup_dead_nodes().cleanups)
 }
 
 type SliceFactory<T, H> =
@@ -355,6 +415,31 @@ impl Inbox {
         // An interrupted wait (a signal) is a spurious wake-up: the caller
         // re-checks everything anyway.
         let _ = self.listener.timed_wait(|a| woke.insert(a.id), timeout);
+        woke
+    }
+
+    /// Like [`Inbox::wait`], but returns on time: a listener's own timed
+    /// wait oversleeps by several milliseconds whatever the timeout (a
+    /// socket timeout in jiffies), which is a large share of a real-time
+    /// period; a wait set's (epoll) is accurate to tens of microseconds.
+    pub fn wait_precisely(&self, timeout: Duration) -> Wakes {
+        let mut woke = Wakes::default();
+        let waited = WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Svc>()
+            .ok()
+            .and_then(|set| {
+                let guard = set.attach_notification(&self.listener).ok()?;
+                let _ =
+                    set.wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, timeout);
+                drop(guard);
+                Some(())
+            });
+        if waited.is_none() {
+            // No wait set: the coarse wait still serves.
+            return self.wait(timeout);
+        }
+        let _ = self.listener.try_wait(|a| woke.insert(a.id));
         woke
     }
 }

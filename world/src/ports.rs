@@ -9,7 +9,7 @@ use std::time::Duration;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use shared::ipc::{self, Doorbell, Inbox, IpcError, Obituaries, Svc, Wake};
+use shared::ipc::{self, Doorbell, Feed, Inbox, IpcError, Obituaries, Svc, Wake, Wakes};
 use shared::msg::{
     Command, LidarScan, Progress, Ready, RunCommand, RunControl, Stamp, TelemetryHeader,
     VehicleRecord, VehicleState, WORLD_ID,
@@ -47,6 +47,11 @@ pub trait Ports {
     fn publish_telemetry(&mut self, sim: &Sim, contacts: u32, bad_commands: u32);
     /// Blocks until something arrives or `timeout` passes.
     fn wait(&mut self, timeout: Duration) -> Waited;
+    /// Like [`Ports::wait`], but ends on time (real time's tick): a coarse
+    /// wait may oversleep by a share of the period.
+    fn wait_precisely(&mut self, timeout: Duration) -> Waited {
+        self.wait(timeout)
+    }
     /// Which of `agents` (ids) are confirmed gone: dead or cleaned up.
     fn gone(&mut self, agents: &[u32]) -> Vec<u32>;
     /// Lock-step: the world needs `need` commands of the step it is about
@@ -64,7 +69,7 @@ pub struct IoxPorts {
     inbox: Inbox,
     states: Vec<Publisher<Svc, VehicleState, ()>>,
     scans: Vec<Option<Publisher<Svc, LidarScan, ()>>>,
-    commands: Vec<Subscriber<Svc, Command, ()>>,
+    commands: Vec<Feed<Command>>,
     agents: Vec<Doorbell>,
     orchestrator: Doorbell,
     telemetry: Publisher<Svc, [VehicleRecord], TelemetryHeader>,
@@ -109,7 +114,7 @@ impl IoxPorts {
             } else {
                 None
             });
-            commands.push(ipc::subscriber(&node, &t.command(v.id), 4)?);
+            commands.push(Feed::open(&node, &t.command(v.id), 4)?);
             agents.push(Doorbell::open(&node, &t.agent_inbox(v.id))?);
         }
         Ok(Self {
@@ -189,8 +194,8 @@ impl Ports for IoxPorts {
     }
 
     fn drain_commands(&mut self, out: &mut Vec<Arrival>) {
-        for (index, sub) in self.commands.iter().enumerate() {
-            while let Ok(Some(s)) = sub.receive() {
+        for (index, feed) in self.commands.iter().enumerate() {
+            while let Ok(Some(s)) = feed.subscriber.receive() {
                 out.push(Arrival {
                     index,
                     command: *s,
@@ -223,14 +228,11 @@ impl Ports for IoxPorts {
     }
 
     fn wait(&mut self, timeout: Duration) -> Waited {
-        let woke = self.inbox.wait(timeout);
-        if woke.contains(Wake::PeerDied) {
-            Waited::PeerDied
-        } else if woke.is_empty() {
-            Waited::TimedOut
-        } else {
-            Waited::Arrived
-        }
+        waited(self.inbox.wait(timeout))
+    }
+
+    fn wait_precisely(&mut self, timeout: Duration) -> Waited {
+        waited(self.inbox.wait_precisely(timeout))
     }
 
     fn expect_commands(&mut self, need: u32) {
@@ -245,10 +247,20 @@ impl Ports for IoxPorts {
         }
     }
 
-    /// Lists the nodes (removing what the dead left, which rings
-    /// `PeerDied` in the dead node's neighbours' inboxes); a node must be
-    /// missing from two listings in a row to count as gone.
+    /// An agent whose command topic lost its publisher is gone for certain
+    /// (it closed its node, or died and was cleaned up). Otherwise lists the
+    /// nodes (removing what the dead left, which rings `PeerDied` in the dead
+    /// node's neighbours' inboxes); a node must be missing from two listings
+    /// in a row to count as gone.
     fn gone(&mut self, agents: &[u32]) -> Vec<u32> {
+        let orphaned: Vec<u32> = agents
+            .iter()
+            .copied()
+            .filter(|&id| self.commands.get(id as usize).is_some_and(Feed::orphaned))
+            .collect();
+        if !orphaned.is_empty() {
+            return orphaned;
+        }
         let names: Vec<String> = agents.iter().map(|&id| node_name::agent(id)).collect();
         let gone = self.obituaries.confirm(&self.cfg, &names);
         agents
@@ -257,5 +269,15 @@ impl Ports for IoxPorts {
             .filter(|(_, name)| gone.contains(name))
             .map(|(&id, _)| id)
             .collect()
+    }
+}
+
+fn waited(woke: Wakes) -> Waited {
+    if woke.contains(Wake::PeerDied) {
+        Waited::PeerDied
+    } else if woke.is_empty() {
+        Waited::TimedOut
+    } else {
+        Waited::Arrived
     }
 }

@@ -3,7 +3,7 @@
 //! flies the step protocol against it in one thread, and reads back what the
 //! agent sent. Time passes only in [`Link::wait`]: a wait that nothing
 //! scripted ends moves the clock by its whole timeout, so real-time rules
-//! (beacon round, lateness, silence) run exactly, without sleeping.
+//! (lateness, silence, signalled deaths) run exactly, without sleeping.
 
 use std::collections::{BTreeSet, VecDeque};
 use std::time::{Duration, Instant};

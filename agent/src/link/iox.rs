@@ -6,7 +6,7 @@ use std::time::Duration;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use shared::ipc::{self, Doorbell, Inbox, IpcError, Svc, Wake, Wakes};
+use shared::ipc::{self, Doorbell, Feed, Inbox, IpcError, Svc, Wake, Wakes};
 use shared::msg::{
     Beacon, BeaconFlags, Command, LidarScan, Mission, Ready, RunCommand, RunControl, Stamp,
     VehicleState,
@@ -16,11 +16,26 @@ use shared::topic::{Topics, node_name};
 
 use super::{Event, Health, Link};
 
+/// Whom an agent's beacons and commands wake ([`StepBoard`]: only the
+/// arrival that completes what its owner waits for rings).
+pub enum Ringing {
+    /// Lock-step: the last neighbour beacon of a step wakes each neighbour,
+    /// the last command of a step wakes the world.
+    Lockstep(StepBoard),
+    /// Real time with a beacon round: the last beacon of a step wakes a
+    /// neighbour waiting out its round; commands wake no one (the world
+    /// takes the newest at its tick).
+    BeaconRound(StepBoard),
+    /// Real time on the freshest beacons: nothing rings; the world's tick
+    /// wakes each agent once a step.
+    Silent,
+}
+
 pub struct IoxLink {
     cfg: Config,
     id: u32,
     inbox: Inbox,
-    state: Subscriber<Svc, VehicleState, ()>,
+    state: Feed<VehicleState>,
     scan: Option<Subscriber<Svc, LidarScan, ()>>,
     scan_buf: Box<LidarScan>,
     has_scan: bool,
@@ -28,31 +43,29 @@ pub struct IoxLink {
     world: Doorbell,
     beacon: Publisher<Svc, Beacon, ()>,
     neighbours: Vec<Doorbell>,
-    beacons: Vec<Subscriber<Svc, Beacon, ()>>,
+    beacons: Vec<Feed<Beacon>>,
     neighbour_ids: Vec<u32>,
     obituaries: ipc::Obituaries,
     mission: Subscriber<Svc, Mission, ()>,
     control: Subscriber<Svc, RunControl, ()>,
     ready: Publisher<Svc, Ready, ()>,
     orchestrator: Doorbell,
-    /// Lock-step only: who rings whom ([`StepBoard`]). Without it (real
-    /// time) every beacon rings every neighbour and every command the world.
-    board: Option<StepBoard>,
+    ringing: Ringing,
     // Dropped last: every port above belongs to it.
     _node: Node<Svc>,
 }
 
 impl IoxLink {
     /// Opens agent `id`'s ports among the run's topics `t`, hearing
-    /// `neighbours`; `lidar`: whether its vehicle has a scanner; `board`:
-    /// the run's step board, in lock-step.
+    /// `neighbours`; `lidar`: whether its vehicle has a scanner; `ringing`:
+    /// whom its beacons and commands wake.
     pub fn open(
         cfg: Config,
         t: &Topics,
         id: u32,
         neighbours: &[u32],
         lidar: bool,
-        board: Option<StepBoard>,
+        ringing: Ringing,
     ) -> Result<Self, IpcError> {
         let node = ipc::node(&cfg, &node_name::agent(id))?;
         let mut bells = Vec::with_capacity(neighbours.len());
@@ -60,11 +73,11 @@ impl IoxLink {
         for &j in neighbours {
             // We wake j when our beacon is out, and hear j's beacon.
             bells.push(Doorbell::open(&node, &t.agent_inbox(j))?);
-            beacons.push(ipc::subscriber(&node, &t.beacon(j), 4)?);
+            beacons.push(Feed::open(&node, &t.beacon(j), 4)?);
         }
         Ok(Self {
             inbox: Inbox::open(&node, &t.agent_inbox(id))?,
-            state: ipc::subscriber(&node, &t.state(id), 4)?,
+            state: Feed::open(&node, &t.state(id), 4)?,
             scan: if lidar {
                 Some(ipc::subscriber(&node, &t.scan(id), 4)?)
             } else {
@@ -83,11 +96,18 @@ impl IoxLink {
             control: ipc::subscriber(&node, &t.control(), 2)?,
             ready: ipc::publisher(&node, &t.ready())?,
             orchestrator: Doorbell::open(&node, &t.orchestrator_inbox())?,
-            board,
+            ringing,
             cfg,
             id,
             _node: node,
         })
+    }
+}
+
+impl IoxLink {
+    fn beacon_feed(&self, j: u32) -> Option<&Feed<Beacon>> {
+        let at = self.neighbour_ids.iter().position(|&n| n == j)?;
+        self.beacons.get(at)
     }
 }
 
@@ -101,7 +121,7 @@ fn newest<T: Copy + std::fmt::Debug + ZeroCopySend>(sub: &Subscriber<Svc, T, ()>
 
 impl Link for IoxLink {
     fn state(&mut self) -> Option<VehicleState> {
-        newest(&self.state)
+        newest(&self.state.subscriber)
     }
 
     fn poll_scan(&mut self) -> Option<u64> {
@@ -121,10 +141,11 @@ impl Link for IoxLink {
         if let Err(e) = self.command.send_copy(*c) {
             tracing::warn!(agent = self.id, "command not sent: {e:?}");
         }
-        let last = self
-            .board
-            .as_ref()
-            .is_none_or(|b| b.arrive(Seat::World, c.stamp.step));
+        let last = match &self.ringing {
+            Ringing::Lockstep(board) => board.arrive(Seat::World, c.stamp.step),
+            // The world takes the newest command at its tick.
+            Ringing::BeaconRound(_) | Ringing::Silent => false,
+        };
         if last {
             self.world.ring(Wake::Command);
         }
@@ -137,9 +158,12 @@ impl Link for IoxLink {
         // A sign-off is no step's beacon: everyone hears of it at once.
         let counted = !b.flags.contains(BeaconFlags::SIGNING_OFF);
         for (bell, &j) in self.neighbours.iter().zip(&self.neighbour_ids) {
-            let last = match &self.board {
-                Some(board) if counted => board.arrive(Seat::Agent(j), b.stamp.step),
-                _ => true,
+            let last = match &self.ringing {
+                _ if !counted => true,
+                Ringing::Lockstep(board) | Ringing::BeaconRound(board) => {
+                    board.arrive(Seat::Agent(j), b.stamp.step)
+                }
+                Ringing::Silent => false,
             };
             if last {
                 bell.ring(Wake::Beacon);
@@ -148,14 +172,14 @@ impl Link for IoxLink {
     }
 
     fn expect_beacons(&mut self, _step: u64, need: u32) {
-        if let Some(board) = &self.board {
+        if let Ringing::Lockstep(board) | Ringing::BeaconRound(board) = &self.ringing {
             board.expect(Seat::Agent(self.id), need);
         }
     }
 
     fn beacons(&mut self, out: &mut Vec<(u32, Beacon)>) {
         for (sub, from) in self.beacons.iter().zip(&self.neighbour_ids) {
-            while let Ok(Some(s)) = sub.receive() {
+            while let Ok(Some(s)) = sub.subscriber.receive() {
                 out.push((*from, *s));
             }
         }
@@ -186,6 +210,24 @@ impl Link for IoxLink {
     }
 
     fn health(&mut self, neighbours: &[u32]) -> Health {
+        // A neighbour whose beacon topic has lost its publisher is gone for
+        // certain (it closed its node, or died and was cleaned up, which is
+        // what rang `PEER_DIED`): read from shared memory, no listing (a
+        // file read per node of the run) and no second look.
+        let orphaned: Vec<u32> = neighbours
+            .iter()
+            .copied()
+            .filter(|j| self.beacon_feed(*j).is_some_and(Feed::orphaned))
+            .collect();
+        // Likewise the world, once cleaned up after its death.
+        let vehicle_lost = self.state.orphaned();
+        if !orphaned.is_empty() || neighbours.is_empty() {
+            return Health {
+                dead_neighbours: orphaned,
+                vehicle_lost,
+                unsure: self.obituaries.has_suspects(),
+            };
+        }
         let mut names: Vec<String> = neighbours.iter().map(|j| node_name::agent(*j)).collect();
         names.push(node_name::WORLD.to_string());
         let gone = self.obituaries.confirm(&self.cfg, &names);
@@ -195,7 +237,7 @@ impl Link for IoxLink {
                 .filter(|j| gone.contains(&node_name::agent(**j)))
                 .copied()
                 .collect(),
-            vehicle_lost: gone.iter().any(|n| n == node_name::WORLD),
+            vehicle_lost: vehicle_lost || gone.iter().any(|n| n == node_name::WORLD),
             unsure: self.obituaries.has_suspects(),
         }
     }

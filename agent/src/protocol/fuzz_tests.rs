@@ -73,7 +73,8 @@ fn pilot_config(has_lidar: bool) -> PilotConfig {
         lost_after: Duration::from_millis(500),
         vehicle_timeout: Duration::from_secs(2),
         late_after: Duration::from_millis(100),
-        beacon_round: Duration::from_millis(12),
+        beacon_round: Some(Duration::from_millis(12)),
+        period: Duration::from_millis(50),
         channel: Channel::default(),
         profile: false,
     }

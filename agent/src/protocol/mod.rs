@@ -17,7 +17,7 @@ use std::time::{Duration, Instant};
 
 use nalgebra::Vector3;
 use shared::msg::{Beacon, BeaconFlags, Command, RunCommand, Stamp, VehicleFlags, VehicleState};
-use shared::scenario::{ClockMode, Scenario};
+use shared::scenario::{ClockMode, MethodKind, Scenario};
 use shared::signal::Termination;
 
 use crate::clock::Clock;
@@ -64,12 +64,18 @@ pub struct PilotConfig {
     pub lost_after: Duration,
     /// No state for this long (with the world's node gone) is a lost vehicle.
     pub vehicle_timeout: Duration,
+    /// Real time: how long after its own beacon an agent waits for its
+    /// neighbours' beacons of the step (woken by the last of them), or
+    /// `None` to decide at once on the freshest it holds, one wake-up a
+    /// step. Containment waits: its replicated virtual leader and its
+    /// judgement of the formation want the step's beacons, and without them
+    /// it converges too slowly to pass (the hexagon does not).
+    pub beacon_round: Option<Duration>,
+    /// The control period (the scenario's `dt`).
+    pub period: Duration,
     /// Real time: a neighbour not heard for this long is late (it missed a
     /// beacon), and worth a liveness check.
     pub late_after: Duration,
-    /// Real time: how long after its own beacon an agent waits for its
-    /// neighbours' beacons of the step before deciding on what it has.
-    pub beacon_round: Duration,
     /// What the radio actually sends (scheduled channel faults).
     pub channel: Channel,
     /// Whether to keep latency histograms.
@@ -91,8 +97,10 @@ impl PilotConfig {
             lost_after: Duration::from_millis(scenario.comms.lost_after_ms),
             vehicle_timeout: Duration::from_secs(2),
             // Late: a whole beacon period missed, beyond the step's own jitter.
+            beacon_round: (scenario.method == MethodKind::Containment)
+                .then(|| Duration::from_secs_f64(dt / 4.0).min(Duration::from_millis(20))),
+            period: Duration::from_secs_f64(dt),
             late_after: Duration::from_secs_f64(2.0 * dt).max(SLICE),
-            beacon_round: Duration::from_secs_f64(dt / 4.0).min(Duration::from_millis(20)),
             channel: Channel::new(scenario.channel_faults(id), mode),
             profile: false,
         }
@@ -117,6 +125,9 @@ pub struct Pilot<'a> {
     last_beacon: Option<Beacon>,
     /// A wait reported a signalled death not yet looked into.
     peer_died: bool,
+    /// Real time: when a signalled death was first heard of that no look
+    /// has found yet.
+    death_heard: Option<Instant>,
     /// When the agent last listed the nodes, and whether that listing left
     /// someone unconfirmed.
     looked: Instant,
@@ -148,6 +159,7 @@ impl<'a> Pilot<'a> {
             now: 0,
             last_beacon: None,
             peer_died: false,
+            death_heard: None,
             looked: clock.now(),
             clock,
             unsure: false,
@@ -155,11 +167,28 @@ impl<'a> Pilot<'a> {
         }
     }
 
-    /// Waits one slice, noting a signalled death for the next check.
+    /// Waits one slice (real time: a period at least, so that a tick is
+    /// what wakes it), noting a signalled death for the next check.
     fn wait(&mut self) -> Event {
-        let event = self.link.wait(SLICE);
-        self.peer_died |= event == Event::PeerDied;
+        let slice = match self.cfg.mode {
+            ClockMode::Lockstep => SLICE,
+            ClockMode::Realtime => SLICE.max(2 * self.cfg.period),
+        };
+        let event = self.link.wait(slice);
+        if event == Event::PeerDied {
+            self.peer_died = true;
+            self.death_heard.get_or_insert(self.clock.now());
+        }
         event
+    }
+
+    /// A signalled death no look found: looks again at the next step, for
+    /// [`SUSPECT_AFTER`] at most.
+    fn recheck_death(&mut self) {
+        match self.death_heard {
+            Some(t) if self.clock.since(t) < SUSPECT_AFTER => self.peer_died = true,
+            _ => self.death_heard = None,
+        }
     }
 
     /// Which of `suspects` are dead, if a listing is due: after a signalled
@@ -180,7 +209,7 @@ impl<'a> Pilot<'a> {
     /// Announces readiness, waits for the mission and the start, then flies
     /// until told to stop or the vehicle is gone.
     pub fn fly(&mut self) -> Ending {
-        if self.cfg.mode == ClockMode::Lockstep {
+        if self.cfg.mode == ClockMode::Lockstep || self.cfg.beacon_round.is_some() {
             // Nobody sends a beacon before every process is ready.
             self.expect_beacons(0);
         }

@@ -1,16 +1,26 @@
-//! Real time: after its own beacon an agent gives its neighbours one beacon
-//! round to be heard, then decides on what it has. A neighbour silent for
-//! `lost_after` is lost; one merely late is kept, and its node's liveness
-//! asked about.
+//! Real time: an agent is woken by its vehicle's state. Without a beacon
+//! round (LOS) it decides on the freshest beacon of each neighbour it holds
+//! then (sent a step ago, or this step by a neighbour that ran first), as on
+//! a radio nobody waits for: no beacon rings anyone, so a step costs one
+//! wake-up. With one (containment) it waits, after its own beacon, for its
+//! neighbours' beacons of the step, woken once by the last of them (the step
+//! board counts them), and decides on what it has when the round is over. A
+//! neighbour silent for `lost_after` is lost; one merely late is kept, and
+//! whether it still lives is read from shared memory; a signalled death is
+//! looked into at once.
 
 use super::Pilot;
 
 impl Pilot<'_> {
-    /// Takes in what arrives within the beacon round of `step` (ending early
-    /// once every living neighbour's beacon of `step` is in), then settles
-    /// who is lost.
+    /// Takes in the beacons that arrived (waiting out the beacon round for
+    /// the step's, if the method has one), then settles who is lost.
     pub(super) fn realtime_round(&mut self, step: u64) {
-        let until = self.clock.now() + self.cfg.beacon_round;
+        let Some(round) = self.cfg.beacon_round else {
+            self.take_beacons();
+            self.lose_the_silent(step);
+            return;
+        };
+        let until = self.clock.now() + round;
         loop {
             self.take_beacons();
             let missing = self.neighbours.missing(step);
@@ -18,14 +28,16 @@ impl Pilot<'_> {
             if missing.is_empty() || left.is_zero() {
                 break;
             }
-            // Whatever rang (or nothing), the loop reads the beacons again.
+            // The last beacon of the step rings; whatever rang (or
+            // nothing), the loop reads the beacons again.
             self.link.wait(left);
         }
         self.lose_the_silent(step);
+        self.expect_beacons(step + 1);
     }
 
-    /// Marks lost the neighbours silent for `lost_after`, and those late
-    /// whose node is dead.
+    /// Marks lost the neighbours silent for `lost_after`, and the dead among
+    /// those late or, after a signalled death, among all.
     fn lose_the_silent(&mut self, step: u64) {
         let silent: Vec<u32> = self
             .neighbours
@@ -37,19 +49,32 @@ impl Pilot<'_> {
             })
             .collect();
         self.mark_lost(&silent, step, "beacon silent");
-        // A neighbour that missed a beacon may be dead: iceoryx2 knows at
-        // once, without waiting for the silence timeout.
-        let late: Vec<u32> = self
+        // A neighbour that missed a beacon may be dead, and after a
+        // signalled death any may be: iceoryx2 knows at once, without
+        // waiting for the silence timeout.
+        let signalled = self.peer_died;
+        let suspects: Vec<u32> = self
             .neighbours
             .expected()
             .filter(|j| !self.neighbours.is_lost(*j))
             .filter(|j| {
-                self.heard_at
-                    .get(j)
-                    .is_some_and(|t| self.clock.since(*t) > self.cfg.late_after)
+                signalled
+                    || self
+                        .heard_at
+                        .get(j)
+                        .is_some_and(|t| self.clock.since(*t) > self.cfg.late_after)
             })
             .collect();
-        let dead = self.dead_among(&late);
+        let dead = self.dead_among(&suspects);
         self.mark_lost(&dead, step, "node dead");
+        if !dead.is_empty() {
+            self.death_heard = None;
+        }
+        if signalled && dead.is_empty() && !suspects.is_empty() {
+            // The death rang before its clean-up reached the beacon topic
+            // (or it was not a neighbour's): look again next step, for a
+            // little while.
+            self.recheck_death();
+        }
     }
 }

@@ -83,7 +83,8 @@ fn config(mode: ClockMode, neighbours: &[u32]) -> PilotConfig {
         lost_after: ms(500),
         vehicle_timeout: Duration::from_secs(2),
         late_after: 2 * DT,
-        beacon_round: DT / 4,
+        beacon_round: None,
+        period: DT,
         channel: Channel::default(),
         profile: false,
     }
@@ -260,21 +261,51 @@ fn lockstep_a_neighbour_that_dies_unsignalled_is_looked_into_after_a_second() {
     assert_eq!(sent[1], (later, 1));
 }
 
-#[test]
-fn realtime_decides_after_the_beacon_round_without_a_late_neighbour_and_keeps_it() {
-    let clock = FakeClock::new();
-    let mut link = started_link(&clock);
+/// Real time: both neighbours heard in step 0; in step 1 neighbour 2's
+/// beacon comes 30 ms after the state; then a stop.
+fn neighbour_2_late_in_step_1(clock: &FakeClock) -> FakeLink {
+    let mut link = started_link(clock);
     link.schedule(ms(5), vec![beacon(1, 0), beacon(2, 0)]);
     link.schedule(ms(50), vec![state(1)]);
     link.schedule(ms(52), vec![beacon(1, 1)]);
-    // Neighbour 2's step-1 beacon comes after agent 0 has decided step 1.
     link.schedule(ms(80), vec![beacon(2, 1)]);
     link.schedule(ms(100), vec![state(2)]);
     link.schedule(ms(101), vec![beacon(1, 2), beacon(2, 2)]);
     link.schedule(ms(150), vec![Incoming::Control(RunCommand::Stop)]);
+    link
+}
+
+#[test]
+fn realtime_decides_at_once_on_the_freshest_beacons_and_keeps_a_late_neighbour() {
+    let clock = FakeClock::new();
+    let mut link = neighbour_2_late_in_step_1(&clock);
     let f = fly(config(ClockMode::Realtime, &[1, 2]), &mut link, &clock);
     assert_eq!(f.ending, Ending::Stopped);
+    assert_eq!(
+        commands(&link),
+        vec![(ms(0), 0), (ms(50), 1), (ms(100), 2)],
+        "every step is answered as its state comes: nobody waits a beacon round"
+    );
+    assert_eq!(
+        f.method.decided,
+        vec![(1, vec![(1, 0), (2, 0)]), (2, vec![(1, 1), (2, 1)])],
+        "step 0 holds (nobody heard yet); then each step decides on what is in"
+    );
+    assert!(f.lost.is_empty(), "late is not lost");
+    assert!(link.health_checks.is_empty(), "no death was signalled");
+}
+
+#[test]
+fn realtime_with_a_beacon_round_decides_when_the_step_is_heard_or_the_round_is_over() {
+    let clock = FakeClock::new();
+    let mut link = neighbour_2_late_in_step_1(&clock);
     let round = DT / 4;
+    let cfg = PilotConfig {
+        beacon_round: Some(round),
+        ..config(ClockMode::Realtime, &[1, 2])
+    };
+    let f = fly(cfg, &mut link, &clock);
+    assert_eq!(f.ending, Ending::Stopped);
     assert_eq!(
         commands(&link),
         vec![(ms(5), 0), (ms(50) + round, 1), (ms(101), 2)],
@@ -287,6 +318,33 @@ fn realtime_decides_after_the_beacon_round_without_a_late_neighbour_and_keeps_it
         "the late beacon is taken in"
     );
     assert!(f.lost.is_empty(), "late is not lost");
+    assert_eq!(
+        link.expected,
+        vec![(0, 2), (1, 2), (2, 2), (3, 2)],
+        "each round tells the link the next step's count, so the last beacon rings"
+    );
+}
+
+#[test]
+fn realtime_a_signalled_death_is_lost_at_the_next_step_not_after_the_silence() {
+    let clock = FakeClock::new();
+    let mut link = started_link(&clock);
+    link.deliver(vec![beacon(1, 0), beacon(2, 0)]);
+    link.schedule(ms(50), vec![state(1), beacon(1, 1), beacon(2, 1)]);
+    link.schedule(ms(70), vec![Incoming::Dies(2)]);
+    link.schedule(ms(100), vec![state(2), beacon(1, 2)]);
+    link.schedule(ms(150), vec![Incoming::Control(RunCommand::Stop)]);
+    let f = fly(config(ClockMode::Realtime, &[1, 2]), &mut link, &clock);
+    assert_eq!(f.ending, Ending::Stopped);
+    assert_eq!(f.lost, vec![2]);
+    // The first look asks after the vehicle only (the death rang while the
+    // agent waited for its state), the second after every neighbour.
+    assert_eq!(
+        link.health_checks,
+        vec![vec![], vec![1, 2]],
+        "one look at the neighbours, at step 2, at every one not lost"
+    );
+    assert_eq!(f.method.decided.last().map(|d| d.0), Some(2));
 }
 
 #[test]

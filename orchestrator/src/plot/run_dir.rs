@@ -136,7 +136,9 @@ pub fn events(summary: &Value, los: bool) -> Vec<EventLabel> {
 fn label(kind: &EventKind, los: bool) -> String {
     match kind {
         EventKind::FormationChange { from, to, .. } => format!("{from} -> {to}"),
-        EventKind::AttributeChange { changes, takeover } => {
+        EventKind::AttributeChange {
+            changes, takeover, ..
+        } => {
             let n = changes.len();
             match takeover.as_ref().and_then(|t| t.leader) {
                 Some(l) if los => format!("leader → vehicle {l}, {n} re-numbered"),

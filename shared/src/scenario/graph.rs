@@ -61,6 +61,11 @@ impl NeighbourGraph {
 
     /// The most neighbours any vehicle has: what the per-vehicle topics are
     /// sized for.
+    /// Every vehicle's row, by id.
+    pub fn rows(&self) -> &[Vec<u32>] {
+        &self.rows
+    }
+
     pub fn max_degree(&self) -> usize {
         self.rows.iter().map(Vec::len).max().unwrap_or(0)
     }

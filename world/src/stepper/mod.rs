@@ -298,25 +298,33 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
         }
     }
 
+    /// Real time: every `dt` the world takes the newest command of each
+    /// vehicle, integrates and publishes the next states, waking each agent
+    /// once. Commands ring no one (the world would wake once per agent per
+    /// step); a death does, through iceoryx2's clean-up of the dead node.
     fn realtime(&mut self) -> Result<(), Exit> {
         let period = Duration::from_secs_f64(self.sim.dt);
         let mut next = self.clock.now();
-        let mut last_liveness = self.clock.now();
+        let mut looked = self.clock.now();
         loop {
             self.check_control()?;
             self.publish_sensors();
             next += period;
-            while let Some(left) = next.checked_sub(self.clock.now()) {
-                let woke = self.ports.wait(left);
-                self.take_commands();
+            while let Some(left) = next.checked_sub(self.clock.now()).filter(|d| !d.is_zero()) {
+                let woke = self.ports.wait_precisely(left);
                 self.check_control()?;
                 if woke == Waited::PeerDied {
                     self.drop_dead_agents()?;
                 }
             }
-            if self.clock.now().saturating_sub(last_liveness) > SLICE * 2 {
+            self.take_commands();
+            // An agent silent for a while may have died with nobody to
+            // clean it up and ring: listing costs a file read per node, so
+            // it is done only then, and once per slice at most.
+            let silent = self.silent_agents(period * 4);
+            if silent && self.clock.now().saturating_sub(looked) > SLICE {
                 self.drop_dead_agents()?;
-                last_liveness = self.clock.now();
+                looked = self.clock.now();
             }
             self.finish_step();
             // A world that fell behind does not try to catch up in a burst.
@@ -324,5 +332,21 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
                 next = self.clock.now();
             }
         }
+    }
+
+    /// Real time: whether a live vehicle's last command is older than `for_`
+    /// (by the steps it answered).
+    fn silent_agents(&self, for_: Duration) -> bool {
+        let steps = (for_.as_secs_f64() / self.sim.dt).ceil() as u64;
+        let step = self.sim.step;
+        self.sim
+            .vehicles
+            .iter()
+            .filter(|v| v.live && !v.crashed)
+            .any(|v| {
+                v.last_command
+                    .map_or(step, |(s, _)| step.saturating_sub(s.step))
+                    > steps
+            })
     }
 }

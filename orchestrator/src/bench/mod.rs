@@ -11,6 +11,8 @@ use anyhow::{Context, Result};
 use nalgebra::Vector3;
 use shared::scenario::Scenario;
 
+mod takeover;
+
 /// The bench's `grid-N` swarm, made by `orchestrator gen grid N`.
 pub use crate::r#gen::grid::scenario as generated_swarm;
 
@@ -114,6 +116,9 @@ struct RealtimeCase {
     missed: f64,
     /// End-to-end (state out to command out) p99, ms.
     p99_ms: f64,
+    /// End-to-end p50 and the paced one-way baseline hop's p50, µs.
+    p50_us: f64,
+    paced_us: f64,
     /// Voluntary context switches per agent-step.
     wakeups: Option<f64>,
 }
@@ -145,13 +150,17 @@ fn realtime_case(exe: &Path, work: &Path, n: usize) -> Result<RealtimeCase> {
     Ok(RealtimeCase {
         missed: ((rows - answered) / rows.max(1.0)).max(0.0),
         p99_ms: e2e["p99_us"].as_f64().unwrap_or(f64::INFINITY) / 1e3,
+        p50_us: e2e["p50_us"].as_f64().unwrap_or(f64::NAN),
+        paced_us: latency["baseline_paced"]["p50_us"]
+            .as_f64()
+            .unwrap_or(f64::NAN),
         wakeups: flight.wakeups.map(|(a, _)| a),
     })
 }
 
 fn realtime_table(exe: &Path, work: &Path) -> Result<String> {
     let mut t = String::from(
-        "| vehicles | missed steps | end-to-end p99 ms | wake-ups per agent-step | within budget |\n|---|---|---|---|---|\n",
+        "| vehicles | missed steps | end-to-end p50 µs | paced hop p50 µs | p50 / hop | end-to-end p99 ms | wake-ups per agent-step | within budget |\n|---|---|---|---|---|---|---|---|\n",
     );
     let (mut largest, mut largest_clean) = (0, 0);
     let (mut budget_holds, mut clean_holds) = (true, true);
@@ -160,8 +169,11 @@ fn realtime_table(exe: &Path, work: &Path) -> Result<String> {
         let ok = case.within_budget();
         let _ = writeln!(
             t,
-            "| {n} | {:.3} % | {:.2} | {} | {} |",
+            "| {n} | {:.3} % | {:.0} | {:.0} | {:.1} | {:.2} | {} | {} |",
             case.missed * 100.0,
+            case.p50_us,
+            case.paced_us,
+            case.p50_us / case.paced_us,
             case.p99_ms,
             case.wakeups.map_or("-".into(), |w| format!("{w:.2}")),
             if ok { "yes" } else { "no" }
@@ -313,6 +325,7 @@ pub enum Part {
     Realtime,
     Lidar,
     Memory,
+    Takeover,
 }
 
 /// Runs `parts` (all when empty) and writes them as `BENCHMARKS.md` at
@@ -340,6 +353,10 @@ pub fn run(out: &Path, parts: &[Part]) -> Result<()> {
         md.push_str(REALTIME_TEXT);
         md.push_str(&realtime_table(&exe, &work)?);
     }
+    if wanted(Part::Takeover) {
+        md.push_str(TAKEOVER_TEXT);
+        md.push_str(&takeover::table(&exe, &work)?);
+    }
     if wanted(Part::Lidar) {
         md.push_str(LIDAR_TEXT);
         md.push_str(&rays_table()?);
@@ -359,6 +376,9 @@ const LOCKSTEP_TEXT: &str = "## Lock-step throughput\n\nEvery agent a process; t
     communication graph = 8 nearest, followers without LiDAR. `containment L + F (gen)`: \
     `orchestrator gen containment --leaders L --followers F`, through the gap sized for it.\n\n";
 const REALTIME_TEXT: &str = "\n## Real time\n\nThe same generated swarms at dt = 50 ms against the wall clock, 100 steps each.\n\n";
+const TAKEOVER_TEXT: &str = "\n## Take-over in real time\n\nFrom `kill -9` of a leader (by the bench, \
+    once the run is past step 40, as `orchestrator kill` would) to the first command a survivor sends under \
+    the new assignment (`replanned_command_sent_ns` of the run's `attribute_change` event); dt = 50 ms.\n\n";
 const LIDAR_TEXT: &str = "\n## LiDAR\n\nOne thread, 2 × 684 beams a scan, the scanning vehicle and its neighbours \
     (in their start layout) marching 10 m through the scene: its boxes and the other vehicles. \
     The planar scanner (`world::lidar::Lidar::scan`) is what the world runs; the parry3d column \
