@@ -9,6 +9,7 @@ mod harness;
 
 mod bad_input;
 mod containment;
+mod containment_auto;
 mod containment_loss;
 mod faults;
 mod flight_record;

@@ -43,11 +43,15 @@ impl Scenario {
 
     /// Parses and validates scenario `text`; `file` names it in errors.
     pub fn parse(text: &str, file: &str) -> Result<Self, ScenarioError> {
-        let scenario: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
+        let mut scenario: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse {
             file: file.into(),
             message: e.to_string().trim_end().to_string(),
         })?;
-        if let Err(f) = scenario.validate() {
+        // `edges = "auto"` is derived once the rest of the file holds.
+        if let Err(f) = scenario
+            .validate()
+            .and_then(|()| crate::containment_spec::derive::derive_scenario_edges(&mut scenario))
+        {
             return Err(locate(text, file, f));
         }
         Ok(scenario)

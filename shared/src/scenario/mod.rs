@@ -8,6 +8,7 @@
 //! processes ask of a loaded scenario; `load` reads the file and attaches file
 //! and line to a finding, `validate` makes the whole-file checks.
 
+mod gaps;
 mod graph;
 mod load;
 mod validate;
