@@ -4,7 +4,7 @@
 //! every pair of bodies keeping two radii plus the separation margin at full
 //! width and down to the width the scenario's narrowest gap needs. The
 //! scenario loader, `orchestrator check` and `orchestrator gen containment`
-//! all derive through [`derive`].
+//! all derive through [`derive()`].
 //!
 //! The rest points lie on a grid whose columns (along the heading) are
 //! `d + SLACK_M` apart (`d` = 2r + margin) and whose rows (across it) are
