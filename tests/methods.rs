@@ -18,3 +18,6 @@ mod own_method;
 
 #[path = "methods/containment_generated.rs"]
 mod containment_generated;
+
+#[path = "methods/soak_gaps.rs"]
+mod soak_gaps;

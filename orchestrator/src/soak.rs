@@ -42,12 +42,19 @@ pub struct SoakArgs {
 }
 
 /// Bundled scenarios a run is drawn from, with the chokepoint width range.
-const BASES: [(&str, f64, f64); 5] = [
+/// A containment swarm passes no gap narrower than its smallest safe width
+/// plus a wall distance either side (1.67 m for the thesis rectangle, 1.80 m
+/// for the hexagon, `agent::containment::scaling::ScalingLimits`); a draw
+/// below it ends, rightly, with the swarm stuck before the gap, which tells
+/// the soak nothing, so the draws start a LiDAR beam spacing or more above
+/// it (a test in `tests/methods` holds them there). Gaps too narrow are
+/// flown by the methods tests.
+pub const BASES: [(&str, f64, f64); 5] = [
     ("los-follow", 0.0, 0.0),
     ("los-chokepoint", 0.8, 1.6),
-    ("containment", 1.6, 2.6),
-    ("containment-hexagon", 1.6, 2.6),
-    ("containment-turn", 1.6, 2.6),
+    ("containment", 1.8, 2.6),
+    ("containment-hexagon", 1.9, 2.6),
+    ("containment-turn", 1.8, 2.6),
 ];
 
 /// The fault a run is flown under.
