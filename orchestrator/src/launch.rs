@@ -73,10 +73,16 @@ pub fn spawn(name: &str, bin: &Path, args: &[String], log: &Path) -> Result<Proc
     let err = out.try_clone()?;
     let mut cmd = Command::new(bin);
     cmd.args(args).stdin(Stdio::null()).stdout(out).stderr(err);
-    // SAFETY: prctl is async-signal-safe; nothing else runs between fork and exec.
+    // SAFETY: prctl and close_range are async-signal-safe system calls;
+    // nothing else runs between fork and exec.
     unsafe {
         cmd.pre_exec(|| {
             libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+            // iceoryx2 opens its files without O_CLOEXEC: without this every
+            // agent inherited every port the orchestrator held when it was
+            // spawned (about 4 per vehicle already started): N² open files
+            // across the swarm, and start-up time growing with them.
+            libc::close_range(3, u32::MAX, libc::CLOSE_RANGE_CLOEXEC as i32);
             Ok(())
         });
     }
@@ -108,5 +114,38 @@ pub fn reap_all(procs: &mut [Proc], grace: Duration) {
     for p in procs.iter_mut().filter(|p| p.exit.is_none()) {
         let _ = p.child.kill();
         p.exit = p.child.wait().ok();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// iceoryx2 opens its files without `O_CLOEXEC`; a child must not get
+    /// them (each agent used to hold every port the orchestrator had open
+    /// when it was spawned).
+    #[test]
+    fn a_child_inherits_no_descriptor_but_its_output() {
+        let dir = std::env::temp_dir().join(format!("swarmpass-launch-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let held = dir.join("held");
+        std::fs::write(&held, b"").unwrap();
+        let path = std::ffi::CString::new(held.as_os_str().as_encoded_bytes()).unwrap();
+        // SAFETY: a NUL-terminated path; the descriptor is closed below.
+        let fd = unsafe { libc::open(path.as_ptr(), libc::O_RDONLY) };
+        assert!(fd >= 0, "{}", std::io::Error::last_os_error());
+        let log = dir.join("child.log");
+        let script = format!("[ -e /proc/self/fd/{fd} ] && echo inherited || echo clean");
+        let mut child = spawn("probe", Path::new("/bin/sh"), &["-c".into(), script], &log).unwrap();
+        child.child.wait().unwrap();
+        // SAFETY: our own descriptor, opened above.
+        unsafe { libc::close(fd) };
+        let said = std::fs::read_to_string(&log).unwrap();
+        let _ = std::fs::remove_dir_all(&dir);
+        assert_eq!(
+            said.trim(),
+            "clean",
+            "descriptor {fd} leaked into the child"
+        );
     }
 }

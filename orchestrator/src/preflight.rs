@@ -5,18 +5,22 @@
 //! The world and the orchestrator hold a few ports per vehicle, each a
 //! handful of file descriptors and memory maps; every agent is a process;
 //! every service a file on the run's tmpfs root. The per-vehicle figures
-//! below are measured on a 1024-vehicle grid (BENCHMARKS.md) with headroom.
+//! below are what `orchestrator bench` measures on a 1024-vehicle grid
+//! (BENCHMARKS.md, "1024 vehicles in lock-step"), with headroom.
 
 use std::path::Path;
 
 use anyhow::{Result, bail};
 
-/// File descriptors the world (or the orchestrator) holds per vehicle.
-const FDS_PER_VEHICLE: u64 = 16;
-/// Memory maps the world holds per vehicle.
-const MAPS_PER_VEHICLE: u64 = 10;
-/// Bytes of the run's tmpfs root per vehicle (services, their segments).
-const SHM_PER_VEHICLE: u64 = 2 << 20;
+/// File descriptors the world (or the orchestrator) holds per vehicle
+/// (measured 15.0 each).
+const FDS_PER_VEHICLE: u64 = 17;
+/// Memory maps the world (or the orchestrator) holds per vehicle
+/// (measured 8.1 and 9.1).
+const MAPS_PER_VEHICLE: u64 = 11;
+/// Bytes of tmpfs per vehicle: the run's segments and its iceoryx2 root
+/// (measured 127 KiB).
+const SHM_PER_VEHICLE: u64 = 256 << 10;
 /// Descriptors and maps a process needs whatever the swarm's size.
 const BASE: u64 = 1000;
 

@@ -23,6 +23,14 @@ use crate::topic::{Limits, Topic};
 /// late Ctrl-C is noticed.
 pub const WAIT_SLICE: Duration = Duration::from_millis(50);
 
+/// Lock-step: how long a peer may keep a process waiting before it asks
+/// whether the peer's process still lives, unless a death was signalled.
+/// Listing the run's nodes costs a file read per node, and a step of a
+/// large swarm on two cores legitimately takes longer than a
+/// [`WAIT_SLICE`] (about 120 ms at 1024 vehicles), so a slow step must not
+/// set every process listing them.
+pub const SUSPECT_AFTER: Duration = Duration::from_secs(1);
+
 /// The iceoryx2 service flavour of every swarmpass process.
 pub type Svc = ipc::Service;
 

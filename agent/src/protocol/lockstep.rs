@@ -6,8 +6,9 @@
 //!
 //! [`Link::expect_beacons`]: crate::link::Link::expect_beacons
 
-use super::{Flow, Pilot, SUSPECT_AFTER};
+use super::{Flow, Pilot};
 use crate::link::Event;
+use shared::ipc::SUSPECT_AFTER;
 
 impl Pilot<'_> {
     /// Waits for every living neighbour's beacon of `step`. Slow is not

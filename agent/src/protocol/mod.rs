@@ -27,13 +27,14 @@ use crate::profile::{self, Profile};
 use crate::radio::channel::Channel;
 use crate::radio::neighbours::Neighbours;
 
-use shared::ipc::WAIT_SLICE as SLICE;
+use shared::ipc::{SUSPECT_AFTER, WAIT_SLICE as SLICE};
 
-/// Lock-step: how long a neighbour may keep us waiting before we ask
-/// whether its process still lives, unless a death was signalled. Listing
-/// the run's nodes costs a file read per node, so a slow step (hundreds of
-/// agents on two cores) must not set every agent listing them.
-const SUSPECT_AFTER: Duration = Duration::from_secs(1);
+/// Lock-step: how long one wait blocks. Every event that matters in
+/// lock-step rings (a state, the step's last beacon, run control, a
+/// death), so the timeout only paces the liveness checks; at a
+/// [`WAIT_SLICE`](SLICE) an agent of a 1024-vehicle swarm, whose step takes
+/// about 120 ms, woke twice per step for nothing.
+const LOCKSTEP_WAIT: Duration = Duration::from_millis(250);
 
 /// How the agent's flight ended.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -171,7 +172,7 @@ impl<'a> Pilot<'a> {
     /// what wakes it), noting a signalled death for the next check.
     fn wait(&mut self) -> Event {
         let slice = match self.cfg.mode {
-            ClockMode::Lockstep => SLICE,
+            ClockMode::Lockstep => LOCKSTEP_WAIT,
             ClockMode::Realtime => SLICE.max(2 * self.cfg.period),
         };
         let event = self.link.wait(slice);

@@ -257,7 +257,11 @@ fn lockstep_a_neighbour_that_dies_unsignalled_is_looked_into_after_a_second() {
     assert_eq!(f.lost, vec![2]);
     let sent = commands(&link);
     assert_eq!(sent.len(), 2);
-    assert_eq!(sent[0].0, super::SUSPECT_AFTER, "it waited, then looked");
+    assert_eq!(
+        sent[0].0,
+        shared::ipc::SUSPECT_AFTER,
+        "it waited, then looked"
+    );
     assert_eq!(sent[1], (later, 1));
 }
 

@@ -11,6 +11,7 @@ use anyhow::{Context, Result};
 use nalgebra::Vector3;
 use shared::scenario::Scenario;
 
+mod scale;
 mod takeover;
 
 /// The bench's `grid-N` swarm, made by `orchestrator gen grid N`.
@@ -42,23 +43,29 @@ fn fly(exe: &Path, scenario: &Path, out: &Path, extra: &[&str]) -> Result<Flight
         .stdout(std::process::Stdio::null())
         .stderr(std::process::Stdio::null())
         .status()?;
-    let wall = started.elapsed().as_secs_f64();
-    let s: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(out.join("summary.json"))
-            .with_context(|| format!("{} ({status})", out.display()))?,
-    )?;
-    Ok(Flight {
-        steps: s["steps"].as_u64().unwrap_or(0) + 1,
-        wall_s: wall,
-        flight_s: s["flight_wall_time_s"].as_f64().unwrap_or(wall),
-        startup_s: s["startup_s"].as_f64().unwrap_or(f64::NAN),
-        wakeups: s["wakeups"]["agent_per_step"]
-            .as_f64()
-            .zip(s["wakeups"]["world_per_step"].as_f64()),
-        sim_s: s["sim_time_s"].as_f64().unwrap_or(0.0),
-        outcome: s["outcome"].as_str().unwrap_or("?").to_string(),
-        collisions: s["collisions"].as_array().map_or(0, Vec::len),
-    })
+    Flight::read(out, started.elapsed().as_secs_f64(), status)
+}
+
+impl Flight {
+    /// The run at `out` from its summary.json; `wall`: spawn to exit.
+    fn read(out: &Path, wall: f64, status: std::process::ExitStatus) -> Result<Self> {
+        let s: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.join("summary.json"))
+                .with_context(|| format!("{} ({status})", out.display()))?,
+        )?;
+        Ok(Flight {
+            steps: s["steps"].as_u64().unwrap_or(0) + 1,
+            wall_s: wall,
+            flight_s: s["flight_wall_time_s"].as_f64().unwrap_or(wall),
+            startup_s: s["startup_s"].as_f64().unwrap_or(f64::NAN),
+            wakeups: s["wakeups"]["agent_per_step"]
+                .as_f64()
+                .zip(s["wakeups"]["world_per_step"].as_f64()),
+            sim_s: s["sim_time_s"].as_f64().unwrap_or(0.0),
+            outcome: s["outcome"].as_str().unwrap_or("?").to_string(),
+            collisions: s["collisions"].as_array().map_or(0, Vec::len),
+        })
+    }
 }
 
 fn lockstep_table(exe: &Path, work: &Path) -> Result<String> {
@@ -326,6 +333,7 @@ pub enum Part {
     Lidar,
     Memory,
     Takeover,
+    Scale,
 }
 
 /// Runs `parts` (all when empty) and writes them as `BENCHMARKS.md` at
@@ -348,6 +356,10 @@ pub fn run(out: &Path, parts: &[Part]) -> Result<()> {
     if wanted(Part::Lockstep) {
         md.push_str(LOCKSTEP_TEXT);
         md.push_str(&lockstep_table(&exe, &work)?);
+    }
+    if wanted(Part::Scale) {
+        md.push_str(SCALE_TEXT);
+        md.push_str(&scale::table(&exe, &work)?);
     }
     if wanted(Part::Realtime) {
         md.push_str(REALTIME_TEXT);
@@ -375,6 +387,10 @@ const LOCKSTEP_TEXT: &str = "## Lock-step throughput\n\nEvery agent a process; t
     `grid-N`: a leader and N − 1 followers in a grid (`orchestrator gen grid N` prints it), \
     communication graph = 8 nearest, followers without LiDAR. `containment L + F (gen)`: \
     `orchestrator gen containment --leaders L --followers F`, through the gap sized for it.\n\n";
+const SCALE_TEXT: &str = "\n## 1024 vehicles in lock-step\n\n`grid-1024`, 1026 processes on this machine. \
+    The footprint is sampled once the run is past step 20, from `/proc/<pid>/smaps_rollup`, `/proc/<pid>/fd` \
+    and `/proc/<pid>/maps` of each process and the run's files on `/dev/shm`; `orchestrator::preflight` \
+    checks a swarm's size against the per-vehicle figures before a run starts.\n\n";
 const REALTIME_TEXT: &str = "\n## Real time\n\nThe same generated swarms at dt = 50 ms against the wall clock, 100 steps each.\n\n";
 const TAKEOVER_TEXT: &str = "\n## Take-over in real time\n\nFrom `kill -9` of a leader (by the bench, \
     once the run is past step 40, as `orchestrator kill` would) to the first command a survivor sends under \

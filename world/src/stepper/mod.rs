@@ -24,7 +24,7 @@ mod fuzz_tests;
 #[cfg(test)]
 mod tests;
 
-use shared::ipc::WAIT_SLICE as SLICE;
+use shared::ipc::{SUSPECT_AFTER, WAIT_SLICE as SLICE};
 
 /// Why the world stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -247,9 +247,11 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
             let woke = self.ports.wait(SLICE);
             self.check_control()?;
             // Listing the nodes reads a file per node: only a signalled
-            // death or a whole slice without every answer is worth it (a
-            // wait can also return early with nothing).
-            if woke == Waited::PeerDied || self.clock.now().saturating_sub(looked) >= SLICE {
+            // death, or a peer silent past SUSPECT_AFTER, is worth it (a
+            // large swarm's step is slower than a slice; a wait can also
+            // return early with nothing).
+            if woke == Waited::PeerDied || self.clock.now().saturating_sub(looked) >= SUSPECT_AFTER
+            {
                 looked = self.clock.now();
                 self.drop_dead_agents()?;
                 // Fewer to wait for: the loop re-reads the commands.
