@@ -57,6 +57,9 @@ pub struct FakePorts {
     pub telemetry: Vec<Sent>,
     /// How many waits the stepper made.
     pub waits: usize,
+    /// How many times the stepper asked who is gone (a node listing on
+    /// the real ports: a file read per node of the run).
+    pub listings: usize,
     /// Each [`Ports::expect_commands`]: the commands needed.
     pub expected: Vec<u32>,
     /// Messages nobody fit sends, put in flight on (step, vehicle) before
@@ -75,6 +78,7 @@ impl FakePorts {
             stop_after,
             telemetry: Vec::new(),
             waits: 0,
+            listings: 0,
             expected: Vec::new(),
             forged: None,
             in_flight: VecDeque::new(),
@@ -169,6 +173,7 @@ impl Ports for FakePorts {
     fn await_recorder(&mut self, _waiting: bool) {}
 
     fn gone(&mut self, agents: &[u32]) -> Vec<u32> {
+        self.listings += 1;
         agents.iter().copied().filter(|&id| self.dead(id)).collect()
     }
 }

@@ -322,9 +322,11 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
             self.take_commands();
             // An agent silent for a while may have died with nobody to
             // clean it up and ring: listing costs a file read per node, so
-            // it is done only then, and once per slice at most.
+            // it is done only then, and once per SUSPECT_AFTER at most. (At
+            // once per slice, a 256-vehicle world whose agents lagged under
+            // load spent its periods listing, 20 steps in 21 s.)
             let silent = self.silent_agents(period * 4);
-            if silent && self.clock.now().saturating_sub(looked) > SLICE {
+            if silent && self.clock.now().saturating_sub(looked) >= SUSPECT_AFTER {
                 self.drop_dead_agents()?;
                 looked = self.clock.now();
             }

@@ -159,6 +159,50 @@ fn realtime_does_not_wait_for_a_silent_agent() {
     assert!(sent.iter().all(|t| t.live == vec![true, true]));
 }
 
+/// Asking who is gone lists every node of the run; a world whose agents
+/// lag (hundreds of them on two cores) must not spend its periods doing it.
+#[test]
+fn a_silent_agent_is_looked_into_once_per_suspect_after_not_every_slice() {
+    let silent = || ScriptedAgent {
+        answer: Box::new(|_| vec![]),
+        delay_waits: 0,
+        dies_at: None,
+    };
+    // 3 s of real time: 60 periods.
+    let mut s = stepper(vec![ScriptedAgent::steady([1.0, 0.0, 0.0]), silent()], 60);
+    assert_eq!(s.run(ClockMode::Realtime), Exit::Stopped);
+    let most = (3.0 / shared::ipc::SUSPECT_AFTER.as_secs_f64()).ceil() as usize + 1;
+    assert!(
+        (1..=most).contains(&s.ports.listings),
+        "{} listings in 3 s",
+        s.ports.listings
+    );
+    // Lock-step: an agent that keeps the step waiting 3 s (60 slices).
+    let slow = ScriptedAgent {
+        delay_waits: 60,
+        ..ScriptedAgent::steady([0.0, 1.0, 0.0])
+    };
+    let mut s = stepper(vec![ScriptedAgent::steady([1.0, 0.0, 0.0]), slow], 1);
+    assert_eq!(s.run(ClockMode::Lockstep), Exit::Stopped);
+    assert!(
+        (1..=most).contains(&s.ports.listings),
+        "{} listings while one step waited 3 s",
+        s.ports.listings
+    );
+}
+
+#[test]
+fn realtime_drops_an_agent_that_died_unannounced() {
+    let dying = ScriptedAgent {
+        dies_at: Some(2),
+        ..ScriptedAgent::steady([0.0, 1.0, 0.0])
+    };
+    let mut s = stepper(vec![ScriptedAgent::steady([1.0, 0.0, 0.0]), dying], 60);
+    assert_eq!(s.run(ClockMode::Realtime), Exit::Stopped);
+    let last = s.ports.telemetry.last().unwrap();
+    assert_eq!(last.live, vec![true, false], "found by its silence");
+}
+
 #[test]
 fn a_stop_ends_the_run() {
     for clock in [ClockMode::Lockstep, ClockMode::Realtime] {
