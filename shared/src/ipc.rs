@@ -525,6 +525,19 @@ pub fn is_alive(liveness: &HashMap<String, Liveness>, name: &str) -> bool {
     liveness.get(name) == Some(&Liveness::Alive)
 }
 
+/// A peer whose process may be gone, as [`Obituaries::gone`] is asked
+/// about it.
+#[derive(Debug, Clone)]
+pub struct Suspect<K> {
+    /// How the caller names the peer.
+    pub key: K,
+    /// Its node's name.
+    pub node: String,
+    /// Whether the topic it publishes has lost its only publisher
+    /// ([`Feed::orphaned`]).
+    pub orphaned: bool,
+}
+
 /// Node liveness that must say "gone" twice in a row before it is believed:
 /// a node list read while the machine is loaded (or while a node is being
 /// cleaned up) can miss a living node once, and dropping a living agent or
@@ -549,6 +562,29 @@ impl Obituaries {
     /// Whether the last check saw someone gone who is not confirmed yet.
     pub fn has_suspects(&self) -> bool {
         !self.suspects.is_empty()
+    }
+
+    /// Which of `suspects` are gone. A topic whose only publisher is gone
+    /// belongs to a process that is gone for certain (it closed its node,
+    /// or died and was cleaned up, which is what rang `PEER_DIED`): read
+    /// from shared memory, with no listing and no second look. Only when
+    /// no suspect's topic is orphaned are the nodes listed ([`Self::confirm`]).
+    pub fn gone<K: Copy>(&mut self, cfg: &Config, suspects: &[Suspect<K>]) -> Vec<K> {
+        let orphaned: Vec<K> = suspects
+            .iter()
+            .filter(|s| s.orphaned)
+            .map(|s| s.key)
+            .collect();
+        if !orphaned.is_empty() {
+            return orphaned;
+        }
+        let names: Vec<String> = suspects.iter().map(|s| s.node.clone()).collect();
+        let gone = self.confirm(cfg, &names);
+        suspects
+            .iter()
+            .filter(|s| gone.contains(&s.node))
+            .map(|s| s.key)
+            .collect()
     }
 
     /// Which of `names` are gone, confirmed by this check and the last one.

@@ -9,7 +9,7 @@ use std::time::Duration;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use shared::ipc::{self, Doorbell, Feed, Inbox, IpcError, Obituaries, Svc, Wake, Wakes};
+use shared::ipc::{self, Doorbell, Feed, Inbox, IpcError, Obituaries, Suspect, Svc, Wake, Wakes};
 use shared::msg::{
     Command, LidarScan, Progress, Ready, RunCommand, RunControl, Stamp, TelemetryHeader,
     VehicleRecord, VehicleState, WORLD_ID,
@@ -253,22 +253,16 @@ impl Ports for IoxPorts {
     /// node's neighbours' inboxes); a node must be missing from two listings
     /// in a row to count as gone.
     fn gone(&mut self, agents: &[u32]) -> Vec<u32> {
-        let orphaned: Vec<u32> = agents
+        // An agent's command topic is the world's feed from it.
+        let suspects: Vec<Suspect<u32>> = agents
             .iter()
-            .copied()
-            .filter(|&id| self.commands.get(id as usize).is_some_and(Feed::orphaned))
+            .map(|&id| Suspect {
+                key: id,
+                node: node_name::agent(id),
+                orphaned: self.commands.get(id as usize).is_some_and(Feed::orphaned),
+            })
             .collect();
-        if !orphaned.is_empty() {
-            return orphaned;
-        }
-        let names: Vec<String> = agents.iter().map(|&id| node_name::agent(id)).collect();
-        let gone = self.obituaries.confirm(&self.cfg, &names);
-        agents
-            .iter()
-            .zip(&names)
-            .filter(|(_, name)| gone.contains(name))
-            .map(|(&id, _)| id)
-            .collect()
+        self.obituaries.gone(&self.cfg, &suspects)
     }
 }
 

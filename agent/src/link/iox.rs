@@ -6,7 +6,7 @@ use std::time::Duration;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use shared::ipc::{self, Doorbell, Feed, Inbox, IpcError, Svc, Wake, Wakes};
+use shared::ipc::{self, Doorbell, Feed, Inbox, IpcError, Suspect, Svc, Wake, Wakes};
 use shared::msg::{
     Beacon, BeaconFlags, Command, LidarScan, Mission, Ready, RunCommand, RunControl, Stamp,
     VehicleState,
@@ -210,34 +210,31 @@ impl Link for IoxLink {
     }
 
     fn health(&mut self, neighbours: &[u32]) -> Health {
-        // A neighbour whose beacon topic has lost its publisher is gone for
-        // certain (it closed its node, or died and was cleaned up, which is
-        // what rang `PEER_DIED`): read from shared memory, no listing (a
-        // file read per node of the run) and no second look.
-        let orphaned: Vec<u32> = neighbours
+        // A neighbour's beacon topic, and the world's state topic for this
+        // vehicle, are this agent's feeds from them.
+        let mut suspects: Vec<Suspect<Peer>> = neighbours
             .iter()
-            .copied()
-            .filter(|j| self.beacon_feed(*j).is_some_and(Feed::orphaned))
+            .map(|&j| Suspect {
+                key: Peer::Agent(j),
+                node: node_name::agent(j),
+                orphaned: self.beacon_feed(j).is_some_and(Feed::orphaned),
+            })
             .collect();
-        // Likewise the world, once cleaned up after its death.
-        let vehicle_lost = self.state.orphaned();
-        if !orphaned.is_empty() || neighbours.is_empty() {
-            return Health {
-                dead_neighbours: orphaned,
-                vehicle_lost,
-                unsure: self.obituaries.has_suspects(),
-            };
-        }
-        let mut names: Vec<String> = neighbours.iter().map(|j| node_name::agent(*j)).collect();
-        names.push(node_name::WORLD.to_string());
-        let gone = self.obituaries.confirm(&self.cfg, &names);
+        suspects.push(Suspect {
+            key: Peer::World,
+            node: node_name::WORLD.to_string(),
+            orphaned: self.state.orphaned(),
+        });
+        let gone = self.obituaries.gone(&self.cfg, &suspects);
         Health {
-            dead_neighbours: neighbours
+            dead_neighbours: gone
                 .iter()
-                .filter(|j| gone.contains(&node_name::agent(**j)))
-                .copied()
+                .filter_map(|p| match p {
+                    Peer::Agent(j) => Some(*j),
+                    Peer::World => None,
+                })
                 .collect(),
-            vehicle_lost: vehicle_lost || gone.iter().any(|n| n == node_name::WORLD),
+            vehicle_lost: gone.contains(&Peer::World),
             unsure: self.obituaries.has_suspects(),
         }
     }
@@ -245,6 +242,13 @@ impl Link for IoxLink {
     fn wait(&mut self, timeout: Duration) -> Event {
         event(self.inbox.wait(timeout))
     }
+}
+
+/// Whom [`IoxLink::health`] asks about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Peer {
+    Agent(u32),
+    World,
 }
 
 /// The [`Event`] a wait's doorbells make, in the order [`Event`] gives.
