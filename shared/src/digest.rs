@@ -21,6 +21,14 @@ pub fn assignment(pairs: impl IntoIterator<Item = (u32, u32)>) -> u64 {
         })
 }
 
+/// 64-bit FNV-1a of `bytes` (the build id of a binary, see
+/// [`crate::run::build_id`]).
+pub fn bytes(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(OFFSET_BASIS, |h, byte| {
+        (h ^ u64::from(*byte)).wrapping_mul(PRIME)
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

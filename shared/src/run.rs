@@ -24,6 +24,14 @@ pub fn orchestrator_of(name: &str) -> Option<u32> {
     rest.split('_').next()?.parse().ok()
 }
 
+/// The build of a host's swarm, as the join handshake compares it: the
+/// FNV-1a digest of its `agent` binary. Containment's lock-step agreement
+/// needs every agent to do the same floating-point operations; the same
+/// binary does.
+pub fn build_id(agent_binary: &std::path::Path) -> std::io::Result<u64> {
+    std::fs::read(agent_binary).map(|b| crate::digest::bytes(&b))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -9,10 +9,12 @@
 //! and line to a finding, `validate` makes the whole-file checks.
 
 mod graph;
+mod hosts;
 mod load;
 mod validate;
 
 pub use graph::NeighbourGraph;
+pub use hosts::{MAIN_HOST, NetworkSpec, RadioSpec};
 
 use serde::Deserialize;
 use toml::Spanned;
@@ -140,6 +142,9 @@ pub struct Scenario {
     /// Scheduled faults (kill, stall, beacon loss), see `shared::fault`.
     #[serde(default)]
     pub faults: Vec<Spanned<crate::fault::FaultSpec>>,
+    /// The links between hosts (`[[vehicles]] host`), see `hosts`.
+    #[serde(default)]
+    pub network: NetworkSpec,
 }
 
 /// What the world adds to the vehicles' own physics, optionally:
@@ -390,6 +395,9 @@ pub struct VehicleSpec {
     /// max_tilt_deg = 30.0 } }`. Errors name `vehicles[i].quadrotor.<field>`.
     #[serde(default)]
     pub quadrotor: Option<toml::Table>,
+    /// The host its agent flies on (`orchestrator join --host <name>`);
+    /// none: the main host, which runs `up`.
+    pub host: Option<String>,
 }
 
 /// A box obstacle: its centre, size and yaw.

@@ -20,6 +20,7 @@ impl Scenario {
         self.environment.validate()?;
         crate::containment_spec::validate_scenario(self)?;
         self.validate_faults()?;
+        self.validate_hosts()?;
         Ok(())
     }
 
