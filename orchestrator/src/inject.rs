@@ -24,13 +24,15 @@ impl Injector {
         }
     }
 
-    /// Injects the faults due at `step` into `agents` (indexed by id).
+    /// Injects the faults due at `step` into `agents` (found by name:
+    /// `agent-<id>`; a vehicle flying on another host has none here).
     pub fn at(&mut self, step: u64, agents: &mut [Proc], events: &mut Vec<RunEvent>) {
         let (due, later): (Vec<FaultSpec>, Vec<FaultSpec>) =
             self.pending.iter().partition(|f| f.at_step <= step);
         self.pending = later;
         for f in due {
-            let Some(p) = agents.get_mut(f.agent as usize) else {
+            let name = shared::topic::node_name::agent(f.agent);
+            let Some(p) = agents.iter_mut().find(|p| p.name == name) else {
                 continue;
             };
             let pid = p.pid() as i32;

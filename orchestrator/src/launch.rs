@@ -90,6 +90,32 @@ pub fn spawn(name: &str, bin: &Path, args: &[String], log: &Path) -> Result<Proc
     })
 }
 
+/// [`spawn`], with the child's standard output piped to this process (the
+/// bridge says on it when it is ready); its errors still go to `log`.
+pub fn spawn_piped(name: &str, bin: &Path, args: &[String], log: &Path) -> Result<Proc> {
+    let err = std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
+    let mut cmd = Command::new(bin);
+    cmd.args(args)
+        .stdin(Stdio::null())
+        .stdout(Stdio::piped())
+        .stderr(err);
+    // SAFETY: prctl is async-signal-safe; nothing else runs between fork and exec.
+    unsafe {
+        cmd.pre_exec(|| {
+            libc::prctl(libc::PR_SET_PDEATHSIG, libc::SIGKILL);
+            Ok(())
+        });
+    }
+    let child = cmd
+        .spawn()
+        .with_context(|| format!("starting {name} ({})", bin.display()))?;
+    Ok(Proc {
+        name: name.into(),
+        child,
+        exit: None,
+    })
+}
+
 /// Waits up to `grace` for every child to exit, then SIGTERM, then SIGKILL;
 /// every child is reaped on return.
 pub fn reap_all(procs: &mut [Proc], grace: Duration) {

@@ -71,6 +71,9 @@ enum Cmd {
     /// Rebuild summary.json of a run directory from what was written
     /// (trace.csv), e.g. after its orchestrator was killed.
     Summary { run_dir: PathBuf },
+    /// Fly this host's part of a swarm whose `up --listen` runs on another
+    /// machine: `join tcp/<ip>:<port> --host <name>`.
+    Join(orchestrator::join::JoinArgs),
     /// Fly random scenarios of both methods under seeded random faults;
     /// print outcomes by fault kind; exit 0 only if every run ended as allowed.
     Soak(orchestrator::soak::SoakArgs),
@@ -139,6 +142,12 @@ fn run(cli: Cli) -> Result<ExitCode> {
         } else {
             ExitCode::FAILURE
         }),
+        Cmd::Join(args) => {
+            let term = Termination::install()?;
+            let r = orchestrator::join::join(&args, term);
+            orchestrator::cleanup::finished_run();
+            r.map(|()| ExitCode::SUCCESS)
+        }
         Cmd::Summary { run_dir } => {
             let s = orchestrator::rebuild::rebuild(&run_dir)?;
             println!("{}: {}", run_dir.join("summary.json").display(), s.outcome);

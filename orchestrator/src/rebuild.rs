@@ -78,6 +78,7 @@ fn agents(n: usize, rows: &[TraceRow]) -> Vec<AgentSummary> {
         .map(|id| {
             let own: Vec<&TraceRow> = rows.iter().filter(|r| r.id == id).collect();
             AgentSummary {
+                host: shared::scenario::MAIN_HOST.to_string(),
                 id,
                 pid: 0,
                 final_attribute: own.last().map_or(0, |r| r.attribute),

@@ -46,6 +46,10 @@ pub struct Summary {
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct AgentSummary {
     pub id: u32,
+    /// The host its agent flew on (`main`: the one that ran `up`).
+    #[serde(default = "main_host")]
+    pub host: String,
+    /// Its process id on that host (0: another host's, see its log there).
     pub pid: u32,
     pub final_attribute: u32,
     pub max_tracking_error_m: f64,
@@ -101,6 +105,12 @@ pub enum EventKind {
         agent: u32,
         fault: String,
     },
+    /// Another host (or its bridge) fell silent beyond the lease: every
+    /// vehicle flying there is lost.
+    HostLost {
+        host: String,
+        vehicles: Vec<u32>,
+    },
 }
 
 /// Who leads after an LOS attribute change (attribute 1).
@@ -136,10 +146,24 @@ impl std::fmt::Display for Summary {
             metres(s.min_separation_m),
             metres(s.min_obstacle_clearance_m)
         )?;
+        for e in &s.events {
+            if let EventKind::HostLost { host, vehicles } = &e.kind {
+                writeln!(
+                    f,
+                    "  host {host} lost at step {}: vehicles {vehicles:?}",
+                    e.step
+                )?;
+            }
+        }
         for a in &s.agents {
+            let on = if a.host == shared::scenario::MAIN_HOST {
+                String::new()
+            } else {
+                format!(" on host {}", a.host)
+            };
             writeln!(
                 f,
-                "  agent {:>2} (pid {:>7}): attribute {:>2}  max tracking error {:.3} m  final {:.3} m  [{}]",
+                "  agent {:>2}{on} (pid {:>7}): attribute {:>2}  max tracking error {:.3} m  final {:.3} m  [{}]",
                 a.id,
                 a.pid,
                 a.final_attribute,
@@ -237,4 +261,8 @@ mod tests {
         let back: Vec<RunEvent> = serde_json::from_str(&text).unwrap();
         assert_eq!(back, events);
     }
+}
+
+fn main_host() -> String {
+    shared::scenario::MAIN_HOST.to_string()
 }

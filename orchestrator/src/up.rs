@@ -51,6 +51,8 @@ pub struct UpArgs {
     /// Profile per-hop latency against a raw iceoryx2 baseline into latency.json.
     #[arg(long)]
     pub profile: bool,
+    #[command(flatten)]
+    pub hosts: crate::hosts::HostArgs,
 }
 
 struct LiveRun {
@@ -69,11 +71,14 @@ struct LiveRun {
     /// Wall time from the start command to the verdict, s.
     flight_wall_s: f64,
     term: Termination,
+    /// How long other hosts may take to join.
+    join_timeout: Duration,
 }
 
 /// Runs a scenario to its end; the verdict is in the returned summary.
 pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
     let scenario = Scenario::load_with(&args.scenario, world::validate)?;
+    crate::hosts::check(&scenario, &args.hosts)?;
     let bins = launch::bin_dir(args.bin_dir.as_deref())?;
     launch::check_binaries(&bins)?;
     let dir = args
@@ -111,6 +116,7 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
         clock: args.clock.unwrap_or(scenario.clock),
         profile: args.profile,
         graph: &graph,
+        hosts: &args.hosts,
     };
     let mut run = plan.spawn(scenario, ground, prefix, term)?;
     let result = run.fly(started, &mut flight);
@@ -161,6 +167,8 @@ struct Launch<'a> {
     profile: bool,
     /// Who hears whom: each agent is given its row.
     graph: &'a NeighbourGraph,
+    /// Other hosts: the bridge's endpoint, how long to wait for them.
+    hosts: &'a crate::hosts::HostArgs,
 }
 
 impl Launch<'_> {
@@ -238,8 +246,24 @@ impl Launch<'_> {
             wakeups: None,
             flight_wall_s: 0.0,
             term,
+            join_timeout: self.hosts.join_timeout(),
         };
+        if let Some(listen) = &self.hosts.listen {
+            let plan = crate::hosts::ServePlan {
+                bins: self.bins,
+                dir: self.dir,
+                scenario: self.scenario,
+                iox_config: self.iox_config,
+                prefix: &run.prefix,
+                clock: self.clock,
+                listen,
+            };
+            run.procs.push(crate::hosts::spawn_bridge(&plan)?);
+        }
         for id in 0..run.scenario.vehicles.len() {
+            if run.scenario.host_of(id as u32) != shared::scenario::MAIN_HOST {
+                continue;
+            }
             let name = format!("agent-{id}");
             let log = self.dir.join(format!("logs/{name}.log"));
             match launch::spawn(&name, &self.bins.join("agent"), &self.agent_args(id), &log) {
@@ -262,7 +286,7 @@ impl LiveRun {
         let Some(latency) = &self.latency else {
             return Ok(());
         };
-        let files: Vec<PathBuf> = (0..self.agents().len())
+        let files: Vec<PathBuf> = (0..self.scenario.vehicles.len())
             .map(|i| self.dir.join(format!("profile/agent-{i}.hdr")))
             .filter(|f| f.exists())
             .collect();
@@ -275,8 +299,10 @@ impl LiveRun {
         &mut self.procs[0]
     }
 
-    fn agents(&self) -> &[Proc] {
-        &self.procs[1..]
+    /// Agent `id`'s process, if it flies on this host.
+    fn agent(&self, id: usize) -> Option<&Proc> {
+        let name = shared::topic::node_name::agent(id as u32);
+        self.procs.iter().find(|p| p.name == name)
     }
 
     /// The first process that exited, by name and how.
@@ -289,11 +315,16 @@ impl LiveRun {
     }
 
     fn await_ready(&mut self) -> Result<()> {
-        let n = self.agents().len();
+        let n = self.scenario.vehicles.len();
         let mut ready = vec![false; n];
         let mut world = false;
         let mut ids = Vec::new();
-        let until = Instant::now() + READY_TIMEOUT;
+        let timeout = if self.scenario.remote_hosts().is_empty() {
+            READY_TIMEOUT
+        } else {
+            READY_TIMEOUT.max(self.join_timeout)
+        };
+        let until = Instant::now() + timeout;
         while !(world && ready.iter().all(|r| *r)) {
             if self.term.requested() {
                 bail!("interrupted before the swarm was ready");
@@ -305,14 +336,13 @@ impl LiveRun {
                 );
             }
             if Instant::now() > until {
-                let missing: Vec<String> = ready
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, r)| !**r)
-                    .map(|(i, _)| format!("agent-{i}"))
-                    .chain((!world).then(|| "world".to_string()))
-                    .collect();
-                bail!("not ready after {READY_TIMEOUT:?}: {}", missing.join(", "));
+                let agents: Vec<u32> = (0..n as u32).filter(|&i| !ready[i as usize]).collect();
+                let missing: Vec<String> =
+                    crate::hosts::missing(&self.scenario, &self.dir, &agents)
+                        .into_iter()
+                        .chain((!world).then(|| "world".to_string()))
+                        .collect();
+                bail!("not ready after {timeout:?}: {}", missing.join("; "));
             }
             self.ground.wait(SLICE);
             ids.clear();
@@ -363,6 +393,9 @@ impl LiveRun {
             if registry_tick.elapsed() > Duration::from_millis(250) {
                 registry_tick = Instant::now();
                 self.publish_entry(&entry, &rec);
+                if let Some(why) = self.watch_hosts(&mut rec) {
+                    break Outcome::Failed(why);
+                }
             }
         };
         self.flight_wall_s = flying.elapsed().as_secs_f64();
@@ -371,6 +404,34 @@ impl LiveRun {
         entry.withdraw();
         rec.flush()?;
         Ok((rec, verdict))
+    }
+
+    /// Records hosts the bridge found lost; why the run cannot go on, if
+    /// the bridge itself is gone.
+    fn watch_hosts(&mut self, rec: &mut Recorder) -> Option<String> {
+        let bridge = self.procs.iter_mut().find(|p| p.name == "bridge")?;
+        if bridge.poll().is_some() {
+            return Some(format!(
+                "bridge lost ({}); see logs/bridge.log",
+                bridge.describe_exit()
+            ));
+        }
+        for host in crate::hosts::lost(&self.dir) {
+            let known = rec.events.iter().any(
+                |e| matches!(&e.kind, crate::summary::EventKind::HostLost { host: h, .. } if *h == host),
+            );
+            if !known {
+                eprintln!("host {host} lost at step {}", rec.last_step);
+                rec.events.push(crate::summary::RunEvent {
+                    step: rec.last_step,
+                    kind: crate::summary::EventKind::HostLost {
+                        vehicles: self.scenario.vehicles_on(&host),
+                        host,
+                    },
+                });
+            }
+        }
+        None
     }
 
     /// The processes' context-switch counters now, the world's first.
@@ -388,7 +449,7 @@ impl LiveRun {
         Recorder::new(
             &self.dir,
             self.scenario.method,
-            self.agents().len(),
+            self.scenario.vehicles.len(),
             formations,
             self.scenario.max_steps,
             goals,
@@ -415,7 +476,7 @@ impl LiveRun {
                 l.frame(&frame.records);
             }
             rec.frame(frame)?;
-            injector.at(step, &mut self.procs[1..], &mut rec.events);
+            injector.at(step, &mut self.procs, &mut rec.events);
             // Once the verdict is in, the world is held where it is.
             if rec.verdict.is_none() {
                 self.ground.publish_progress(step);
@@ -445,11 +506,13 @@ impl LiveRun {
     fn publish_entry(&self, entry: &RunEntry, rec: &Recorder) {
         let mut e = entry.clone();
         e.step = rec.last_step;
-        e.agents = (0..self.agents().len())
-            .map(|i| AgentEntry {
-                id: i as u32,
-                pid: self.agents()[i].pid(),
-                attribute: rec.agent_stats(i).0,
+        e.agents = (0..self.scenario.vehicles.len())
+            .filter_map(|i| {
+                Some(AgentEntry {
+                    id: i as u32,
+                    pid: self.agent(i)?.pid(),
+                    attribute: rec.agent_stats(i).0,
+                })
             })
             .collect();
         if let Err(err) = e.publish() {
@@ -458,19 +521,21 @@ impl LiveRun {
     }
 
     fn summarise(&mut self, rec: &Recorder, verdict: Outcome, wall: f64) -> Summary {
-        let agents = self
-            .agents()
-            .iter()
-            .enumerate()
-            .map(|(i, p)| {
+        let agents = (0..self.scenario.vehicles.len())
+            .map(|i| {
                 let (attr, max_e, final_e) = rec.agent_stats(i);
+                let host = self.scenario.host_of(i as u32).to_string();
                 AgentSummary {
                     id: i as u32,
-                    pid: p.pid(),
+                    pid: self.agent(i).map_or(0, Proc::pid),
                     final_attribute: attr,
                     max_tracking_error_m: max_e,
                     final_tracking_error_m: final_e,
-                    exit: p.describe_exit(),
+                    exit: self.agent(i).map_or_else(
+                        || format!("on host {host} (see its run directory there)"),
+                        Proc::describe_exit,
+                    ),
+                    host,
                 }
             })
             .collect();

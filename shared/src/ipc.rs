@@ -348,6 +348,19 @@ impl Inbox {
         Ok(Self { listener })
     }
 
+    /// What rang since the last look, without blocking (the bridge, which
+    /// waits on several inboxes at once through [`Inbox::listener`]).
+    pub fn take(&self) -> Wakes {
+        let mut woke = Wakes::default();
+        let _ = self.listener.try_wait(|a| woke.insert(a.id));
+        woke
+    }
+
+    /// The listener, to attach to a waitset.
+    pub fn listener(&self) -> &Listener<Svc> {
+        &self.listener
+    }
+
     /// Blocks until something arrives or `timeout` passes; returns what
     /// rang (nothing on timeout).
     pub fn wait(&self, timeout: Duration) -> Wakes {

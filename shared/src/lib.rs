@@ -6,6 +6,7 @@
 pub mod clock;
 /// The `[containment]` table and its checks (thesis ch. 5-6).
 pub mod containment_spec;
+pub mod delivery;
 pub mod digest;
 pub mod exit;
 /// Scheduled faults: kill, stall, beacon loss.

@@ -158,6 +158,14 @@ impl StepBoard {
         )
     }
 
+    /// The arrivals counted at `seat`: the step they belong to (its low 32
+    /// bits) and how many. The bridge, which owns the seats of the processes
+    /// it stands in for, sets their need from it ([`StepBoard::expect`]).
+    pub fn arrivals(&self, seat: Seat) -> (u32, u32) {
+        let word = self.word(seat, Field::Arrived).load(Ordering::SeqCst);
+        ((word >> 32) as u32, word as u32)
+    }
+
     /// The world says it blocks on the recorder (`true`) or no longer does.
     /// After setting it, the world re-reads the recorder's progress before
     /// it blocks; the recorder publishes before it reads this (both fenced),

@@ -194,6 +194,9 @@ impl Topics {
 pub mod node_name {
     pub const WORLD: &str = "world";
     pub const ORCHESTRATOR: &str = "orchestrator";
+    /// A host's bridge (its own nodes; it also stands in for remote
+    /// processes under their names).
+    pub const BRIDGE: &str = "bridge";
 
     pub fn agent(id: u32) -> String {
         format!("agent-{id}")

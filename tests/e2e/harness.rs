@@ -39,6 +39,7 @@ pub fn bin_dir() -> &'static Path {
             ("orchestrator", env!("CARGO_BIN_EXE_e2e-orchestrator")),
             ("world", env!("CARGO_BIN_EXE_e2e-world")),
             ("agent", env!("CARGO_BIN_EXE_e2e-agent")),
+            ("bridge", env!("CARGO_BIN_EXE_e2e-bridge")),
         ] {
             std::os::unix::fs::symlink(exe, dir.join(name)).unwrap();
         }
@@ -202,6 +203,11 @@ pub fn spawn_up(scenario: &str, name: &str, extra: &[&str]) -> (std::process::Ch
         .spawn()
         .expect("starting the orchestrator");
     (child, dir)
+}
+
+/// The run a finished `orchestrator up` (started elsewhere) left in `dir`.
+pub fn load_run(dir: PathBuf, output: Output) -> Run {
+    Run::load(dir, output)
 }
 
 /// Waits for a background `up` and reads its run directory.

@@ -16,6 +16,7 @@ mod leader_loss;
 mod live;
 mod los_chokepoint;
 mod los_follow;
+mod multi_host;
 mod nothing_lost;
 mod profile;
 mod quadrotor;

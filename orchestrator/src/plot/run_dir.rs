@@ -150,6 +150,9 @@ fn label(kind: &EventKind, los: bool) -> String {
         }
         EventKind::Collision { vehicle, with } => format!("vehicle {vehicle} hit vehicle {with}"),
         EventKind::Fault { agent, fault } => format!("fault: agent {agent}, fault {fault}"),
+        EventKind::HostLost { host, vehicles } => {
+            format!("host {host} lost: vehicles {vehicles:?}")
+        }
     }
 }
 

@@ -1,0 +1,293 @@
+//! The bridge's two sides at work: the inbound side (this thread) takes the
+//! frames of every other host in stream order and publishes them here; the
+//! outbound side (a thread of its own: iceoryx2 ports stay in the thread
+//! that made them) waits on the stood-in processes' inboxes and sends what
+//! local processes published for remote ones. Both also watch for losses:
+//! local agents gone (node liveness) are announced to the other hosts; a
+//! remote host whose liveliness token lapses loses all its agents here.
+
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, anyhow, bail};
+use iceoryx2::prelude::*;
+use shared::ipc::{Obituaries, Svc, WAIT_SLICE, Wake};
+use shared::msg::RunCommand;
+use shared::scenario::{ClockMode, MAIN_HOST};
+use shared::signal::Termination;
+use shared::step_board::StepBoard;
+use shared::topic::node_name;
+use shared::wire::{self, Frame};
+use zenoh::Wait;
+use zenoh::handlers::FifoChannel;
+use zenoh::sample::SampleKind;
+
+use crate::inbound::Inbound;
+use crate::net::{self, Streams};
+use crate::outbound::{Inboxes, Taps};
+use crate::plan::Plan;
+
+/// Everything both sides share.
+pub struct Relay<'a> {
+    pub plan: &'a Plan,
+    pub run: String,
+    pub session: zenoh::Session,
+    pub streams: Streams,
+    pub cfg: Config,
+    pub prefix: String,
+    pub clock: ClockMode,
+    pub term: Termination,
+    /// The main host: where each lost host is recorded
+    /// (`<run dir>/hosts/<host>.lost`).
+    pub hosts_dir: Option<PathBuf>,
+    pub stop: AtomicBool,
+}
+
+impl Relay<'_> {
+    fn board(&self) -> Result<Option<StepBoard>> {
+        Ok(match self.clock {
+            ClockMode::Lockstep => Some(StepBoard::open(&self.prefix, self.plan.hosts.len())?),
+            ClockMode::Realtime => None,
+        })
+    }
+
+    /// Runs both sides until the run stops (or this process is told to);
+    /// `ready` is called once every port exists.
+    pub fn run(&self, ready: impl FnOnce() -> Result<()>) -> Result<()> {
+        let mut inbound = Inbound::open(&self.cfg, self.plan, self.board()?)?;
+        let step = inbound.step.clone();
+        let (tx, rx) = mpsc::channel::<Result<()>>();
+        std::thread::scope(|s| -> Result<()> {
+            let out = s.spawn(move || {
+                let r = self.outbound(step, &tx);
+                if r.is_err() {
+                    self.stop.store(true, Ordering::SeqCst);
+                }
+                let _ = tx.send(r.as_ref().map(|_| ()).map_err(|e| anyhow!("{e:#}")));
+                r
+            });
+            let opened = rx.recv().map_err(|_| anyhow!("the outbound side died"))?;
+            let result = opened
+                .and_then(|()| ready())
+                .and_then(|()| self.inbound(&mut inbound));
+            self.stop.store(true, Ordering::SeqCst);
+            let out = out
+                .join()
+                .map_err(|_| anyhow!("the outbound side panicked"))?;
+            result.and(out)
+        })
+    }
+
+    fn inbound(&self, inbound: &mut Inbound) -> Result<()> {
+        let me = &self.plan.me;
+        let sub = self
+            .session
+            .declare_subscriber(format!("sp/{}/d/{me}/*", self.run))
+            .with(FifoChannel::new(65536))
+            .wait()
+            .map_err(|e| anyhow!("zenoh subscriber: {e}"))?;
+        let (lost_tx, lost_rx) = mpsc::channel::<String>();
+        let _live = self
+            .session
+            .liveliness()
+            .declare_subscriber(net::alive_key(&self.run, "*"))
+            .callback(move |s| {
+                if s.kind() == SampleKind::Delete
+                    && let Some(host) = s.key_expr().as_str().rsplit('/').next()
+                {
+                    let _ = lost_tx.send(host.to_string());
+                }
+            })
+            .wait()
+            .map_err(|e| anyhow!("zenoh liveliness subscriber: {e}"))?;
+        let mut next_seq: BTreeMap<String, u64> = BTreeMap::new();
+        let mut lost: BTreeSet<String> = BTreeSet::new();
+        while !self.term.requested() && !self.stop.load(Ordering::SeqCst) {
+            let sample = sub
+                .recv_timeout(WAIT_SLICE)
+                .map_err(|e| anyhow!("zenoh subscriber: {e}"))?;
+            if let Some(sample) = sample {
+                let key = sample.key_expr().as_str().to_string();
+                let from = key.rsplit('/').next().unwrap_or("").to_string();
+                let bytes = sample.payload().to_bytes();
+                self.take(inbound, &from, &bytes, &mut next_seq)?;
+            }
+            while let Ok(host) = lost_rx.try_recv() {
+                if host != *me && lost.insert(host.clone()) {
+                    self.host_lost(inbound, &host);
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// One frame from host `from`.
+    fn take(
+        &self,
+        inbound: &mut Inbound,
+        from: &str,
+        bytes: &[u8],
+        next_seq: &mut BTreeMap<String, u64>,
+    ) -> Result<()> {
+        let e = wire::decode(bytes).with_context(|| format!("a frame from host {from}"))?;
+        let expected = next_seq.entry(from.to_string()).or_insert(0);
+        if e.seq != *expected {
+            let msg = format!("host {from}: frame {} came, {} was next", e.seq, *expected);
+            if self.clock == ClockMode::Lockstep {
+                bail!("{msg}: lock-step cannot go on without it");
+            }
+            tracing::warn!("{msg}");
+        }
+        *expected = e.seq + 1;
+        inbound.deliver(&e.frame);
+        match &e.frame {
+            // The main host relays beacons between two other hosts.
+            Frame::Beacon(b) if self.plan.is_main() => {
+                for host in self.plan.neighbour_hosts(b.id, &[MAIN_HOST, from]) {
+                    self.streams.send(&host, &e.frame);
+                }
+            }
+            Frame::Lost(j) if self.plan.is_main() => {
+                for host in self.plan.neighbour_hosts(*j, &[MAIN_HOST, from]) {
+                    self.streams.send(&host, &e.frame);
+                }
+            }
+            Frame::Control(c) if c.command() == Some(RunCommand::Stop) => {
+                self.stop.store(true, Ordering::SeqCst);
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    fn host_lost(&self, inbound: &mut Inbound, host: &str) {
+        tracing::warn!(host, "host lost: its bridge's lease lapsed");
+        if host == MAIN_HOST {
+            inbound.lose_main();
+            self.stop.store(true, Ordering::SeqCst);
+            return;
+        }
+        if let Some(dir) = &self.hosts_dir {
+            let _ = std::fs::write(dir.join(format!("{host}.lost")), "");
+        }
+        for j in self.plan.vehicles().filter(|&j| self.plan.host(j) == host) {
+            // The main host tells the others, as if the host had said so.
+            if self.plan.is_main() {
+                for other in self.plan.neighbour_hosts(j, &[MAIN_HOST, host]) {
+                    self.streams.send(&other, &Frame::Lost(j));
+                }
+            }
+        }
+        inbound.lose_host(self.plan, host);
+    }
+
+    fn outbound(
+        &self,
+        step: std::sync::Arc<std::sync::atomic::AtomicU64>,
+        opened: &mpsc::Sender<Result<()>>,
+    ) -> Result<()> {
+        let node = crate::outbound::node(&self.cfg)?;
+        let inboxes = Inboxes::open(&node, self.plan)?;
+        let mut taps = Taps::open(&node, self.plan, self.board()?, step)?;
+        let ws = WaitSetBuilder::new()
+            .signal_handling_mode(SignalHandlingMode::Disabled)
+            .create::<Svc>()
+            .map_err(|e| anyhow!("waitset: {e:?}"))?;
+        let _guards = inboxes
+            .0
+            .iter()
+            .map(|(_, i)| ws.attach_notification(i.listener()))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| anyhow!("waitset: {e:?}"))?;
+        let _ = opened.send(Ok(()));
+        let mut watch = Watch::new(self.plan);
+        while !self.term.requested() && !self.stop.load(Ordering::SeqCst) {
+            ws.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, WAIT_SLICE)
+                .map_err(|e| anyhow!("waitset: {e:?}"))?;
+            let mut rung = inboxes.take();
+            let peer_died = rung.iter().any(|(_, w)| w.contains(Wake::PeerDied));
+            loop {
+                taps.expect_next();
+                let before = taps.step.load(Ordering::SeqCst);
+                for o in taps.gather(&rung) {
+                    let stop = matches!(&o.frame, Frame::Control(c) if c.command() == Some(RunCommand::Stop));
+                    for host in &o.to {
+                        self.streams.send(host, &o.frame);
+                    }
+                    if stop {
+                        self.stop.store(true, Ordering::SeqCst);
+                    }
+                }
+                if taps.step.load(Ordering::SeqCst) == before {
+                    break;
+                }
+                // A new step: count its arrivals, and take what came meanwhile.
+                rung = inboxes.take();
+            }
+            if peer_died || watch.due() {
+                for (j, to) in watch.gone(&self.cfg, self.plan) {
+                    for host in to {
+                        self.streams.send(&host, &Frame::Lost(j));
+                    }
+                }
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Liveness of this host's own agents, announced to the hosts that hear
+/// them when they go.
+struct Watch {
+    alive: BTreeSet<u32>,
+    obituaries: Obituaries,
+    last: Instant,
+}
+
+/// How often the bridge lists its host's nodes when nothing rang.
+const WATCH_EVERY: Duration = Duration::from_millis(100);
+
+impl Watch {
+    fn new(plan: &Plan) -> Self {
+        Self {
+            alive: plan.local().into_iter().collect(),
+            // On the main host the world removes what the dead left; on a
+            // joined one nobody else would.
+            obituaries: if plan.is_main() {
+                Obituaries::default()
+            } else {
+                Obituaries::removing_the_dead()
+            },
+            last: Instant::now(),
+        }
+    }
+
+    fn due(&self) -> bool {
+        self.last.elapsed() >= WATCH_EVERY
+    }
+
+    /// Local agents confirmed gone since the last look, each with the
+    /// hosts to tell.
+    fn gone(&mut self, cfg: &Config, plan: &Plan) -> Vec<(u32, Vec<String>)> {
+        self.last = Instant::now();
+        let ids: Vec<u32> = self.alive.iter().copied().collect();
+        let names: Vec<String> = ids.iter().map(|&i| node_name::agent(i)).collect();
+        let gone = self.obituaries.confirm(cfg, &names);
+        ids.into_iter()
+            .filter(|&i| gone.contains(&node_name::agent(i)))
+            .map(|i| {
+                self.alive.remove(&i);
+                let to = if plan.is_main() {
+                    plan.neighbour_hosts(i, &[MAIN_HOST])
+                } else {
+                    vec![MAIN_HOST.to_string()]
+                };
+                tracing::info!(agent = i, "local agent gone; telling {to:?}");
+                (i, to)
+            })
+            .collect()
+    }
+}

@@ -1,0 +1,154 @@
+//! A swarm across hosts, the orchestrator's part: `up --listen` starts the
+//! main host's bridge and waits for the hosts the scenario names; what the
+//! bridge records of them (`<run dir>/hosts/<host>.joined`, `.lost`) is
+//! read back here. The bridge itself (Zenoh) is its own binary, so Zenoh
+//! stays out of this crate (ARCHITECTURE.md, "Hosts").
+
+use std::path::{Path, PathBuf};
+use std::time::Duration;
+
+use anyhow::{Result, bail};
+use shared::scenario::{ClockMode, Scenario};
+
+use crate::launch::{self, Proc};
+
+/// `up`'s options for a swarm across hosts.
+#[derive(Debug, Clone, clap::Args)]
+pub struct HostArgs {
+    /// Zenoh endpoint the other hosts join (`orchestrator join`), e.g.
+    /// tcp/10.0.0.1:7447; needed when the scenario puts vehicles on other
+    /// hosts (`[[vehicles]] host`).
+    #[arg(long, value_name = "ENDPOINT")]
+    pub listen: Option<String>,
+    /// How long `up` waits for every host to join, s.
+    #[arg(long, default_value_t = 120, value_name = "S")]
+    pub join_timeout: u64,
+}
+
+impl HostArgs {
+    pub fn join_timeout(&self) -> Duration {
+        Duration::from_secs(self.join_timeout)
+    }
+}
+
+/// Refuses a scenario with remote hosts but nothing to join, and the reverse.
+pub fn check(scenario: &Scenario, args: &HostArgs) -> Result<()> {
+    let remote = scenario.remote_hosts();
+    match (&args.listen, remote.is_empty()) {
+        (None, false) => bail!(
+            "{} puts vehicles on host(s) {}: give `--listen tcp/<ip>:<port>` for them to join",
+            scenario.name,
+            remote.join(", ")
+        ),
+        (Some(_), true) => bail!(
+            "--listen, but {} puts every vehicle on the main host (`[[vehicles]] host`)",
+            scenario.name
+        ),
+        _ => Ok(()),
+    }
+}
+
+/// Where the bridge records the hosts.
+pub fn hosts_dir(run_dir: &Path) -> PathBuf {
+    run_dir.join("hosts")
+}
+
+pub fn has_joined(run_dir: &Path, host: &str) -> bool {
+    hosts_dir(run_dir).join(format!("{host}.joined")).exists()
+}
+
+/// The hosts the bridge found lost, sorted.
+pub fn lost(run_dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(hosts_dir(run_dir))
+        .map(|d| {
+            d.flatten()
+                .filter_map(|e| {
+                    let name = e.file_name().to_string_lossy().into_owned();
+                    name.strip_suffix(".lost").map(str::to_string)
+                })
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+/// The build id of the swarm in `bins` (its agent binary), as the bridges
+/// compare it, in hexadecimal.
+pub fn build_id(bins: &Path) -> Result<String> {
+    let agent = bins.join("agent");
+    let id = shared::run::build_id(&agent)
+        .map_err(|e| anyhow::anyhow!("reading {}: {e}", agent.display()))?;
+    Ok(format!("{id:016x}"))
+}
+
+/// What the main host's bridge is started with.
+pub struct ServePlan<'a> {
+    pub bins: &'a Path,
+    pub dir: &'a Path,
+    pub scenario: &'a Path,
+    pub iox_config: &'a Path,
+    pub prefix: &'a str,
+    pub clock: ClockMode,
+    pub listen: &'a str,
+}
+
+/// Starts the main host's bridge (`bridge serve`).
+pub fn spawn_bridge(p: &ServePlan) -> Result<Proc> {
+    let clock = match p.clock {
+        ClockMode::Lockstep => "lockstep",
+        ClockMode::Realtime => "realtime",
+    };
+    let args: Vec<String> = vec![
+        "serve".into(),
+        "--listen".into(),
+        p.listen.into(),
+        "--scenario".into(),
+        p.scenario.display().to_string(),
+        "--iox-config".into(),
+        p.iox_config.display().to_string(),
+        "--prefix".into(),
+        p.prefix.into(),
+        "--clock".into(),
+        clock.into(),
+        "--build-id".into(),
+        build_id(p.bins)?,
+        "--dir".into(),
+        p.dir.display().to_string(),
+    ];
+    launch::spawn(
+        "bridge",
+        &p.bins.join("bridge"),
+        &args,
+        &p.dir.join("logs/bridge.log"),
+    )
+}
+
+/// Why the swarm is not ready yet, naming the hosts that never joined.
+pub fn missing(scenario: &Scenario, run_dir: &Path, agents_missing: &[u32]) -> Vec<String> {
+    let mut out = Vec::new();
+    for host in scenario.remote_hosts() {
+        if !has_joined(run_dir, &host) {
+            let ids: Vec<String> = scenario
+                .vehicles_on(&host)
+                .iter()
+                .map(u32::to_string)
+                .collect();
+            out.push(format!(
+                "host {host} has not joined (`orchestrator join ... --host {host}`; vehicles {} fly there)",
+                ids.join(", ")
+            ));
+        }
+    }
+    let unjoined: Vec<String> = out.clone();
+    for &i in agents_missing {
+        let host = scenario.host_of(i);
+        if unjoined
+            .iter()
+            .all(|m| !m.starts_with(&format!("host {host} ")))
+        {
+            out.push(format!("agent-{i} (host {host})"));
+        }
+    }
+    out
+}

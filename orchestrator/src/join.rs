@@ -1,0 +1,196 @@
+//! `orchestrator join <endpoint> --host <name>`: flies this host's part of a
+//! swarm whose `up` runs on another machine. It starts this host's bridge,
+//! which joins the main host (wire version and build checked there) and
+//! receives the scenario; then this host's agents, under an iceoryx2 prefix
+//! and step board of this host's own; and waits until they are done.
+
+use std::io::BufRead;
+use std::path::{Path, PathBuf};
+use std::sync::mpsc;
+use std::time::Duration;
+
+use anyhow::{Context, Result, bail};
+use shared::ipc::WAIT_SLICE;
+use shared::scenario::{NeighbourGraph, Scenario};
+use shared::signal::Termination;
+
+use crate::launch::{self, Proc};
+
+/// `orchestrator join`'s arguments.
+#[derive(Debug, clap::Args)]
+pub struct JoinArgs {
+    /// The main host's endpoint, as its `up --listen` gives it
+    /// (tcp/<ip>:<port>).
+    pub endpoint: String,
+    /// This host's name: the scenario's `[[vehicles]] host`.
+    #[arg(long)]
+    pub host: String,
+    /// Join a run of another build (containment then may disagree).
+    #[arg(long)]
+    pub allow_mixed_builds: bool,
+    /// This host's run directory (default: `runs/join-<host>-<timestamp>`).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Where the `agent` and `bridge` binaries are (default: beside this one).
+    #[arg(long)]
+    pub bin_dir: Option<PathBuf>,
+    /// Claim another wire version (to test the main host's refusal).
+    #[arg(long, hide = true)]
+    pub wire_version: Option<u16>,
+}
+
+/// Joins, flies this host's agents to the end; Ok once they all exited.
+pub fn join(args: &JoinArgs, term: Termination) -> Result<()> {
+    let bins = launch::bin_dir(args.bin_dir.as_deref())?;
+    for name in ["agent", "bridge"] {
+        if !bins.join(name).is_file() {
+            bail!("the `{name}` binary is missing from {}", bins.display());
+        }
+    }
+    let dir = args.out.clone().unwrap_or_else(|| {
+        let stamp = chrono::Local::now().format("%Y%m%d-%H%M%S%.3f");
+        Path::new("runs").join(format!("join-{}-{stamp}", args.host))
+    });
+    std::fs::create_dir_all(dir.join("logs"))
+        .with_context(|| format!("creating {}", dir.display()))?;
+    crate::cleanup::stale_runs();
+    let prefix = shared::run::prefix(std::process::id());
+    let cfg = shared::ipc::run_config(&prefix)?;
+    let cfg_path = shared::ipc::write_config(&cfg, &dir)?;
+    let mut procs = vec![spawn_bridge(args, &bins, &dir, &prefix, &cfg_path)?];
+    let clock = match await_bridge(&mut procs[0], &term) {
+        Ok(clock) => clock,
+        Err(e) => {
+            launch::reap_all(&mut procs, Duration::from_secs(1));
+            return Err(e);
+        }
+    };
+    let scenario = Scenario::load(&dir.join("scenario.toml"))?;
+    let graph = NeighbourGraph::of(&scenario);
+    let common = [
+        "--scenario".to_string(),
+        dir.join("scenario.toml").display().to_string(),
+        "--iox-config".into(),
+        cfg_path.display().to_string(),
+        "--clock".into(),
+        clock.clone(),
+    ];
+    for id in scenario.vehicles_on(&args.host) {
+        let row: Vec<String> = graph.neighbours(id).iter().map(u32::to_string).collect();
+        let mut a = common.to_vec();
+        a.extend([
+            "--id".into(),
+            id.to_string(),
+            format!("--neighbours={}", row.join(",")),
+            "--max-degree".into(),
+            graph.max_degree().to_string(),
+        ]);
+        let name = format!("agent-{id}");
+        let log = dir.join(format!("logs/{name}.log"));
+        match launch::spawn(&name, &bins.join("agent"), &a, &log) {
+            Ok(p) => procs.push(p),
+            Err(e) => {
+                launch::reap_all(&mut procs, Duration::from_secs(1));
+                return Err(e);
+            }
+        }
+    }
+    eprintln!(
+        "joined as host {}: agents {:?} flying ({})",
+        args.host,
+        scenario.vehicles_on(&args.host),
+        dir.display()
+    );
+    fly(&mut procs, &term);
+    Ok(())
+}
+
+fn spawn_bridge(
+    args: &JoinArgs,
+    bins: &Path,
+    dir: &Path,
+    prefix: &str,
+    cfg_path: &Path,
+) -> Result<Proc> {
+    let mut a: Vec<String> = vec![
+        "join".into(),
+        "--connect".into(),
+        args.endpoint.clone(),
+        "--host".into(),
+        args.host.clone(),
+        "--iox-config".into(),
+        cfg_path.display().to_string(),
+        "--prefix".into(),
+        prefix.into(),
+        "--build-id".into(),
+        crate::hosts::build_id(bins)?,
+        "--dir".into(),
+        dir.display().to_string(),
+    ];
+    if args.allow_mixed_builds {
+        a.push("--allow-mixed-builds".into());
+    }
+    if let Some(v) = args.wire_version {
+        a.extend(["--wire-version".into(), v.to_string()]);
+    }
+    launch::spawn_piped(
+        "bridge",
+        &bins.join("bridge"),
+        &a,
+        &dir.join("logs/bridge.log"),
+    )
+}
+
+/// Waits for the bridge's first line: `ready <clock>`, or why it was refused.
+fn await_bridge(bridge: &mut Proc, term: &Termination) -> Result<String> {
+    let stdout = bridge.child.stdout.take().context("the bridge's output")?;
+    let (tx, rx) = mpsc::channel();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stdout)
+            .lines()
+            .map_while(Result::ok)
+        {
+            if tx.send(line).is_err() {
+                break;
+            }
+        }
+    });
+    loop {
+        if term.requested() {
+            bail!("interrupted before the main host answered");
+        }
+        match rx.recv_timeout(WAIT_SLICE) {
+            Ok(line) => {
+                if let Some(clock) = line.strip_prefix("ready ") {
+                    return Ok(clock.to_string());
+                }
+                if let Some(why) = line.strip_prefix("refused: ") {
+                    bail!("the main host refused this host: {why}");
+                }
+            }
+            Err(mpsc::RecvTimeoutError::Timeout) => {}
+            Err(mpsc::RecvTimeoutError::Disconnected) => {
+                let _ = bridge.child.wait().map(|s| bridge.exit = Some(s));
+                bail!(
+                    "the bridge exited ({}) before joining; see its log",
+                    bridge.describe_exit()
+                );
+            }
+        }
+    }
+}
+
+/// Until every agent has exited (or Ctrl-C), then the bridge.
+fn fly(procs: &mut [Proc], term: &Termination) {
+    while !term.requested() {
+        let agents_left = procs[1..].iter_mut().any(|p| p.poll().is_none());
+        if !agents_left || procs[0].poll().is_some() {
+            break;
+        }
+        std::thread::sleep(WAIT_SLICE);
+    }
+    launch::reap_all(procs, Duration::from_secs(3));
+    for p in procs.iter() {
+        eprintln!("{}: {}", p.name, p.describe_exit());
+    }
+}

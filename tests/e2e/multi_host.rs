@@ -1,0 +1,243 @@
+//! A swarm across two hosts (issue 14), each host a Linux network namespace
+//! of its own joined by a veth pair, the non-main host's processes in a
+//! mount namespace with private tmpfs on /dev/shm and /tmp: only the veth
+//! carries what crosses hosts. Needs root; without it (or without network
+//! namespaces) each test says why and passes without flying.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::atomic::{AtomicU32, Ordering};
+use std::time::{Duration, Instant};
+
+use crate::harness::{self, Run};
+
+/// Two namespaced hosts, `main` and `b`, removed on drop.
+struct Hosts {
+    main: String,
+    b: String,
+    /// The main host's address on the veth.
+    main_ip: String,
+}
+
+static NEXT: AtomicU32 = AtomicU32::new(0);
+
+fn ip(args: &[&str]) -> Result<(), String> {
+    let out = Command::new("ip")
+        .args(args)
+        .output()
+        .map_err(|e| format!("ip: {e}"))?;
+    if out.status.success() {
+        Ok(())
+    } else {
+        Err(format!(
+            "ip {}: {}",
+            args.join(" "),
+            String::from_utf8_lossy(&out.stderr).trim()
+        ))
+    }
+}
+
+impl Hosts {
+    /// Two fresh namespaces, or why there cannot be any here.
+    fn create() -> Result<Self, String> {
+        // SAFETY: geteuid has no preconditions.
+        if unsafe { libc::geteuid() } != 0 {
+            return Err("not root: network namespaces need CAP_SYS_ADMIN".into());
+        }
+        let n = NEXT.fetch_add(1, Ordering::SeqCst);
+        let tag = format!("{}{}", std::process::id() % 100_000, n);
+        let subnet = 10 + (std::process::id() + n * 7) % 200;
+        let h = Self {
+            main: format!("spm{tag}"),
+            b: format!("spb{tag}"),
+            main_ip: format!("10.214.{subnet}.1"),
+        };
+        let (va, vb) = (format!("va{tag}"), format!("vb{tag}"));
+        let b_ip = format!("10.214.{subnet}.2/24");
+        let main_cidr = format!("{}/24", h.main_ip);
+        ip(&["netns", "add", &h.main])?;
+        ip(&["netns", "add", &h.b])?;
+        for step in [
+            vec!["link", "add", &va, "type", "veth", "peer", "name", &vb],
+            vec!["link", "set", &va, "netns", &h.main],
+            vec!["link", "set", &vb, "netns", &h.b],
+            vec!["-n", &h.main, "addr", "add", &main_cidr, "dev", &va],
+            vec!["-n", &h.b, "addr", "add", &b_ip, "dev", &vb],
+            vec!["-n", &h.main, "link", "set", &va, "up"],
+            vec!["-n", &h.b, "link", "set", &vb, "up"],
+            vec!["-n", &h.main, "link", "set", "lo", "up"],
+            vec!["-n", &h.b, "link", "set", "lo", "up"],
+        ] {
+            ip(&step)?;
+        }
+        Ok(h)
+    }
+
+    fn endpoint(&self) -> String {
+        format!("tcp/{}:7447", self.main_ip)
+    }
+
+    /// `orchestrator up` on the main host, in the background.
+    fn up(&self, scenario: &str, dir: &Path, extra: &[&str]) -> Child {
+        let bins = harness::bin_dir();
+        let mut cmd = Command::new("ip");
+        cmd.args(["netns", "exec", &self.main])
+            .arg(bins.join("orchestrator"))
+            .args(["up", scenario, "--out"])
+            .arg(dir)
+            .arg("--bin-dir")
+            .arg(bins)
+            .args(["--listen", &self.endpoint(), "--join-timeout", "60"])
+            .args(extra);
+        spawn(cmd)
+    }
+
+    /// `orchestrator join` on host b, with /dev/shm and /tmp of its own.
+    fn join(&self, host: &str, dir: &Path, extra: &[&str]) -> Child {
+        let bins = harness::bin_dir();
+        let join = format!(
+            "mount -t tmpfs tmpfs /dev/shm && mount -t tmpfs tmpfs /tmp && exec {} join {} --host {host} --out {} --bin-dir {} {}",
+            bins.join("orchestrator").display(),
+            self.endpoint(),
+            dir.display(),
+            bins.display(),
+            extra.join(" ")
+        );
+        let mut cmd = Command::new("ip");
+        cmd.args(["netns", "exec", &self.b, "unshare", "-m", "sh", "-c", &join]);
+        spawn(cmd)
+    }
+}
+
+impl Drop for Hosts {
+    fn drop(&mut self) {
+        // Deleting a namespace deletes its end of the veth, and so the pair.
+        let _ = ip(&["netns", "del", &self.main]);
+        let _ = ip(&["netns", "del", &self.b]);
+    }
+}
+
+fn spawn(mut cmd: Command) -> Child {
+    cmd.current_dir(harness::root())
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("starting a host")
+}
+
+/// Two hosts, or `None` after saying why the test cannot fly here.
+fn hosts_or_skip(test: &str) -> Option<Hosts> {
+    match Hosts::create() {
+        Ok(h) => Some(h),
+        Err(why) => {
+            eprintln!("{test}: skipped, {why}");
+            None
+        }
+    }
+}
+
+/// A copy of `scenario` with the vehicles `on_b` (indices) flying on host b.
+fn split(scenario: &str, name: &str, on_b: &[usize]) -> String {
+    let text = std::fs::read_to_string(harness::root().join(scenario)).unwrap();
+    let mut out = String::new();
+    let mut index = 0;
+    for line in text.lines() {
+        out.push_str(line);
+        out.push('\n');
+        if line.trim() == "[[vehicles]]" {
+            if on_b.contains(&index) {
+                out.push_str("host = \"b\"\n");
+            }
+            index += 1;
+        }
+    }
+    let dir = harness::run_dir(&format!("{name}-scenario"));
+    std::fs::create_dir_all(&dir).unwrap();
+    let file = dir.join(Path::new(scenario).file_name().unwrap());
+    std::fs::write(&file, out).unwrap();
+    file.display().to_string()
+}
+
+/// Waits for `child` at most `limit`, killing it past that.
+fn wait(mut child: Child, limit: Duration, what: &str) -> Output {
+    let until = Instant::now() + limit;
+    while child.try_wait().unwrap().is_none() {
+        if Instant::now() > until {
+            let _ = child.kill();
+            let out = child.wait_with_output().unwrap();
+            panic!(
+                "{what} still running after {limit:?}\nstderr:\n{}",
+                String::from_utf8_lossy(&out.stderr)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    child.wait_with_output().unwrap()
+}
+
+/// Flies `scenario` split over two hosts; returns the main host's run and
+/// the joined host's output.
+fn fly_split(hosts: &Hosts, scenario: &str, name: &str) -> (Run, Output) {
+    let dir = harness::run_dir(name);
+    let b_dir: PathBuf = harness::run_dir(&format!("{name}-b"));
+    let main = hosts.up(scenario, &dir, &[]);
+    let b = hosts.join("b", &b_dir, &[]);
+    let main = wait(main, Duration::from_secs(240), "up");
+    let b = wait(b, Duration::from_secs(30), "join");
+    (harness::load_run(dir, main), b)
+}
+
+fn assert_same_trace(single: &Run, split: &Run, b: &Output) {
+    let a = std::fs::read(single.dir.join("trace.csv")).unwrap();
+    let s = std::fs::read(split.dir.join("trace.csv")).unwrap();
+    assert!(
+        a == s,
+        "trace.csv differs across hosts ({} vs {} bytes); split run: {}\nstderr:\n{}\njoined host:\n{}",
+        a.len(),
+        s.len(),
+        split.outcome(),
+        split.stderr(),
+        String::from_utf8_lossy(&b.stderr)
+    );
+}
+
+fn exactly_as_on_one_host(scenario: &str, name: &str, on_b: &[usize]) {
+    let Some(hosts) = hosts_or_skip(name) else {
+        return;
+    };
+    let file = split(scenario, name, on_b);
+    let (split_run, b) = fly_split(&hosts, &file, name);
+    assert!(
+        b.status.success(),
+        "join failed:\n{}",
+        String::from_utf8_lossy(&b.stderr)
+    );
+    let single = harness::up(scenario, &format!("{name}-single"), &[]);
+    assert!(single.outcome().is_completed(), "{}", single.stderr());
+    assert_same_trace(&single, &split_run, &b);
+    let hosts_of: Vec<&str> = split_run.summary["agents"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a["host"].as_str().unwrap())
+        .collect();
+    let expected: Vec<&str> = (0..hosts_of.len())
+        .map(|i| if on_b.contains(&i) { "b" } else { "main" })
+        .collect();
+    assert_eq!(hosts_of, expected, "summary.json: each agent's host");
+}
+
+#[test]
+fn los_chokepoint_split_three_and_two_flies_exactly_as_on_one_host() {
+    exactly_as_on_one_host("scenarios/los-chokepoint.toml", "mh-los", &[3, 4]);
+}
+
+#[test]
+fn containment_split_four_and_four_flies_exactly_as_on_one_host() {
+    exactly_as_on_one_host(
+        "scenarios/containment.toml",
+        "mh-containment",
+        &[1, 3, 5, 7],
+    );
+}
