@@ -34,7 +34,6 @@ pub fn config(listen: Option<&str>, connect: Option<&str>, lease_ms: u64) -> Res
     set(&mut c, "listen/endpoints", &list(listen))?;
     set(&mut c, "connect/endpoints", &list(connect))?;
     set(&mut c, "scouting/multicast/enabled", "false")?;
-    set(&mut c, "scouting/gossip/enabled", "false")?;
     // The silent side's lease counts: every host sets the scenario's.
     set(&mut c, "transport/link/tx/lease", &lease_ms.to_string())?;
     set(&mut c, "transport/link/tx/keep_alive", "4")?;
