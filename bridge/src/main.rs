@@ -152,11 +152,10 @@ fn serve(a: &ServeArgs) -> Result<()> {
         .wait()
         .map_err(|e| anyhow::anyhow!("liveliness token: {e}"))?;
     let mut streams = Streams::default();
+    let radio = radio(&scenario, a.clock);
     for host in plan.peers() {
-        streams.0.push((
-            host.clone(),
-            Stream::declare(&session, &a.prefix, MAIN_HOST, &host)?,
-        ));
+        let stream = Stream::declare(&session, &a.prefix, (MAIN_HOST, &host), radio)?;
+        streams.0.push((host.clone(), stream));
     }
     let relay = Relay {
         plan: &plan,
@@ -171,8 +170,22 @@ fn serve(a: &ServeArgs) -> Result<()> {
         stop: AtomicBool::new(false),
     };
     relay.run(|| Ok(()))?;
+    relay.streams.report();
     linger(session);
     Ok(())
+}
+
+/// The scenario's bad radio between hosts, in real time (lock-step must
+/// lose nothing and wait for everything: delay would only slow it).
+fn radio(scenario: &Scenario, clock: ClockMode) -> Option<shared::scenario::RadioSpec> {
+    let r = scenario.network.radio?;
+    if clock == ClockMode::Lockstep {
+        tracing::warn!(
+            "[network] radio applies in real time only; lock-step flies the link as it is"
+        );
+        return None;
+    }
+    Some(r)
 }
 
 /// Lets the last frames out before the session closes (closing does not
@@ -249,7 +262,7 @@ fn fly_joined(
         .wait()
         .map_err(|e| anyhow::anyhow!("liveliness token: {e}"))?;
     let mut streams = Streams::default();
-    let main = Stream::declare(&session, run, &a.host, MAIN_HOST)?;
+    let main = Stream::declare(&session, run, (&a.host, MAIN_HOST), radio(scenario, clock))?;
     streams.0.push((MAIN_HOST.to_string(), main.clone()));
     let relay = Relay {
         plan: &plan,
@@ -270,6 +283,7 @@ fn fly_joined(
         say(&format!("ready {}", clock_name(clock)));
         Ok(())
     })?;
+    relay.streams.report();
     linger(session);
     Ok(())
 }

@@ -8,10 +8,11 @@
 //! | `sp/<run>/d/<dst>/<src>` | frames from host `src` to host `dst`, one FIFO stream |
 //! | `sp/<run>/alive/<host>` | liveliness token of each host's bridge |
 
-use std::sync::{Arc, Mutex};
+use std::sync::{Arc, Mutex, mpsc};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, anyhow, bail};
+use shared::scenario::RadioSpec;
 use shared::wire::{self, Frame};
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::{Config, Session, Wait};
@@ -63,15 +64,96 @@ pub fn alive_key(run: &str, host: &str) -> String {
 /// one FIFO), numbered frames. Shared by the bridge's threads.
 pub struct Stream {
     to: String,
-    publisher: zenoh::pubsub::Publisher<'static>,
+    publisher: Arc<zenoh::pubsub::Publisher<'static>>,
     seq: u64,
     matched: bool,
+    radio: Option<Radio>,
 }
 
 pub type SharedStream = Arc<Mutex<Stream>>;
 
+/// A bad radio on one stream (real time only): each frame waits its
+/// seeded delay in a queue of its own thread, never overtaking the one
+/// before; beacons are lost with the scenario's probability.
+struct Radio {
+    spec: RadioSpec,
+    /// Identifies the stream in the draws.
+    stream: u64,
+    drawn: u64,
+    last_release: Instant,
+    queue: mpsc::Sender<(Instant, Vec<u8>)>,
+    dropped: u64,
+}
+
+impl Radio {
+    fn new(
+        spec: RadioSpec,
+        from: &str,
+        to: &str,
+        publisher: Arc<zenoh::pubsub::Publisher<'static>>,
+    ) -> Self {
+        let (queue, rx) = mpsc::channel::<(Instant, Vec<u8>)>();
+        std::thread::spawn(move || {
+            for (release, bytes) in rx {
+                let now = Instant::now();
+                if release > now {
+                    std::thread::sleep(release - now);
+                }
+                if let Err(e) = publisher.put(bytes).wait() {
+                    tracing::warn!("delayed frame not sent: {e}");
+                }
+            }
+        });
+        Self {
+            spec,
+            stream: shared::digest::bytes(format!("{from}->{to}").as_bytes()),
+            drawn: 0,
+            last_release: Instant::now(),
+            queue,
+            dropped: 0,
+        }
+    }
+
+    /// The next draw in [0, 1).
+    fn draw(&mut self) -> f64 {
+        self.drawn += 1;
+        let mut x = self.spec.seed
+            ^ self.stream.rotate_left(17)
+            ^ self.drawn.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+        // splitmix64's finaliser.
+        x = (x ^ (x >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        x = (x ^ (x >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        x ^= x >> 31;
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// Whether `frame` is lost on the way.
+    fn loses(&mut self, frame: &Frame) -> bool {
+        let lost = matches!(frame, Frame::Beacon(_)) && self.draw() < self.spec.loss;
+        self.dropped += u64::from(lost);
+        lost
+    }
+
+    fn send(&mut self, bytes: Vec<u8>) -> Result<()> {
+        let jitter = (2.0 * self.draw() - 1.0) * self.spec.jitter_ms;
+        let delay = Duration::from_secs_f64((self.spec.delay_ms + jitter).max(0.0) / 1e3);
+        let release = (Instant::now() + delay).max(self.last_release);
+        self.last_release = release;
+        self.queue
+            .send((release, bytes))
+            .map_err(|_| anyhow!("the radio's queue is gone"))
+    }
+}
+
 impl Stream {
-    pub fn declare(session: &Session, run: &str, me: &str, to: &str) -> Result<SharedStream> {
+    /// The stream from `me` to `to`; `radio`: how bad the link between
+    /// them is made.
+    pub fn declare(
+        session: &Session,
+        run: &str,
+        (me, to): (&str, &str),
+        radio: Option<RadioSpec>,
+    ) -> Result<SharedStream> {
         let publisher = session
             .declare_publisher(data_key(run, to, me))
             // Lock-step must lose nothing: a slow peer slows the sender.
@@ -80,8 +162,10 @@ impl Stream {
             .express(true)
             .wait()
             .map_err(|e| anyhow!("zenoh publisher to host {to}: {e}"))?;
+        let publisher = Arc::new(publisher);
         Ok(Arc::new(Mutex::new(Self {
             to: to.to_string(),
+            radio: radio.map(|r| Radio::new(r, me, to, publisher.clone())),
             publisher,
             seq: 0,
             matched: false,
@@ -109,16 +193,27 @@ impl Stream {
         Ok(())
     }
 
-    /// Sends `frame` as the next of the stream.
+    /// Sends `frame` as the next of the stream (unless the radio loses it).
     pub fn send(&mut self, frame: &Frame) -> Result<()> {
         self.await_peer(Duration::from_secs(10))?;
+        if self.radio.as_mut().is_some_and(|r| r.loses(frame)) {
+            return Ok(());
+        }
         let bytes = wire::encode(self.seq, frame);
         self.seq += 1;
+        if let Some(r) = &mut self.radio {
+            return r.send(bytes);
+        }
         self.publisher
             .put(bytes)
             .wait()
             .map_err(|e| anyhow!("sending to host {}: {e}", self.to))
             .context("zenoh put")
+    }
+
+    /// Beacons the radio lost so far.
+    pub fn dropped(&self) -> u64 {
+        self.radio.as_ref().map_or(0, |r| r.dropped)
     }
 }
 
@@ -143,6 +238,19 @@ impl Streams {
             .and_then(|mut s| s.send(frame));
         if let Err(e) = result {
             tracing::warn!(host, "frame {:?} not sent: {e:#}", frame.kind());
+        }
+    }
+}
+
+impl Streams {
+    /// Says what the radio lost on each stream (the bridge's log).
+    pub fn report(&self) {
+        for (host, s) in &self.0 {
+            if let Ok(s) = s.lock()
+                && s.radio.is_some()
+            {
+                tracing::info!(host, "the radio lost {} beacon(s) on the way", s.dropped());
+            }
         }
     }
 }

@@ -171,7 +171,9 @@ impl Relay<'_> {
             return;
         }
         if let Some(dir) = &self.hosts_dir {
-            let _ = std::fs::write(dir.join(format!("{host}.lost")), "");
+            // The step the world was at: the states last relayed.
+            let step = inbound.step.load(Ordering::SeqCst);
+            let _ = std::fs::write(dir.join(format!("{host}.lost")), step.to_string());
         }
         for j in self.plan.vehicles().filter(|&j| self.plan.host(j) == host) {
             // The main host tells the others, as if the host had said so.

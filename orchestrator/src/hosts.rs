@@ -11,6 +11,8 @@ use anyhow::{Result, bail};
 use shared::scenario::{ClockMode, Scenario};
 
 use crate::launch::{self, Proc};
+use crate::summary::{EventKind, RunEvent};
+use shared::outcome::Outcome;
 
 /// `up`'s options for a swarm across hosts.
 #[derive(Debug, Clone, clap::Args)]
@@ -57,14 +59,17 @@ pub fn has_joined(run_dir: &Path, host: &str) -> bool {
     hosts_dir(run_dir).join(format!("{host}.joined")).exists()
 }
 
-/// The hosts the bridge found lost, sorted.
-pub fn lost(run_dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(hosts_dir(run_dir))
+/// The hosts the bridge found lost, sorted, each with the step the world
+/// was at then (as far as the bridge knew).
+pub fn lost(run_dir: &Path) -> Vec<(String, Option<u64>)> {
+    let mut v: Vec<(String, Option<u64>)> = std::fs::read_dir(hosts_dir(run_dir))
         .map(|d| {
             d.flatten()
                 .filter_map(|e| {
                     let name = e.file_name().to_string_lossy().into_owned();
-                    name.strip_suffix(".lost").map(str::to_string)
+                    let host = name.strip_suffix(".lost")?.to_string();
+                    let step = std::fs::read_to_string(e.path()).ok()?.trim().parse().ok();
+                    Some((host, step))
                 })
                 .collect()
         })
@@ -124,31 +129,56 @@ pub fn spawn_bridge(p: &ServePlan) -> Result<Proc> {
     )
 }
 
-/// Why the swarm is not ready yet, naming the hosts that never joined.
-pub fn missing(scenario: &Scenario, run_dir: &Path, agents_missing: &[u32]) -> Vec<String> {
-    let mut out = Vec::new();
-    for host in scenario.remote_hosts() {
-        if !has_joined(run_dir, &host) {
+/// Fails naming every host of `scenario` that has not joined within
+/// `timeout`.
+pub fn all_joined(scenario: &Scenario, run_dir: &Path, timeout: Duration) -> Result<()> {
+    let missing: Vec<String> = scenario
+        .remote_hosts()
+        .into_iter()
+        .filter(|h| !has_joined(run_dir, h))
+        .map(|host| {
             let ids: Vec<String> = scenario
                 .vehicles_on(&host)
                 .iter()
                 .map(u32::to_string)
                 .collect();
-            out.push(format!(
-                "host {host} has not joined (`orchestrator join ... --host {host}`; vehicles {} fly there)",
+            format!(
+                "host {host} has not joined within {timeout:?} (run `orchestrator join <endpoint> \
+                 --host {host}` there; vehicles {} fly there)",
                 ids.join(", ")
-            ));
-        }
+            )
+        })
+        .collect();
+    if missing.is_empty() {
+        Ok(())
+    } else {
+        bail!("{}", missing.join("; "))
     }
-    let unjoined: Vec<String> = out.clone();
-    for &i in agents_missing {
-        let host = scenario.host_of(i);
-        if unjoined
-            .iter()
-            .all(|m| !m.starts_with(&format!("host {host} ")))
-        {
-            out.push(format!("agent-{i} (host {host})"));
+}
+
+/// The agents not ready yet, each with its host.
+pub fn missing(scenario: &Scenario, agents_missing: &[u32]) -> Vec<String> {
+    agents_missing
+        .iter()
+        .map(|&i| format!("agent-{i} (host {})", scenario.host_of(i)))
+        .collect()
+}
+
+/// A failed verdict says which hosts were lost before it.
+pub fn name_lost(verdict: Outcome, events: &[RunEvent]) -> Outcome {
+    let lost: Vec<String> = events
+        .iter()
+        .filter_map(|e| match &e.kind {
+            EventKind::HostLost { host, .. } => {
+                Some(format!("host {host} was lost at step {}", e.step))
+            }
+            _ => None,
+        })
+        .collect();
+    match verdict {
+        Outcome::Failed(why) if !lost.is_empty() => {
+            Outcome::Failed(format!("{why}; {}", lost.join(", ")))
         }
+        v => v,
     }
-    out
 }

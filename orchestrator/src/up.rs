@@ -319,12 +319,16 @@ impl LiveRun {
         let mut ready = vec![false; n];
         let mut world = false;
         let mut ids = Vec::new();
-        let timeout = if self.scenario.remote_hosts().is_empty() {
-            READY_TIMEOUT
-        } else {
-            READY_TIMEOUT.max(self.join_timeout)
-        };
-        let until = Instant::now() + timeout;
+        // Other hosts may take the join timeout to join, and then as long as
+        // this one to be ready.
+        let remote = !self.scenario.remote_hosts().is_empty();
+        let timeout = READY_TIMEOUT
+            + if remote {
+                self.join_timeout
+            } else {
+                Duration::ZERO
+            };
+        let (start, until) = (Instant::now(), Instant::now() + timeout);
         while !(world && ready.iter().all(|r| *r)) {
             if self.term.requested() {
                 bail!("interrupted before the swarm was ready");
@@ -335,13 +339,15 @@ impl LiveRun {
                     self.dir.display()
                 );
             }
+            if remote && start.elapsed() > self.join_timeout {
+                crate::hosts::all_joined(&self.scenario, &self.dir, self.join_timeout)?;
+            }
             if Instant::now() > until {
                 let agents: Vec<u32> = (0..n as u32).filter(|&i| !ready[i as usize]).collect();
-                let missing: Vec<String> =
-                    crate::hosts::missing(&self.scenario, &self.dir, &agents)
-                        .into_iter()
-                        .chain((!world).then(|| "world".to_string()))
-                        .collect();
+                let missing: Vec<String> = crate::hosts::missing(&self.scenario, &agents)
+                    .into_iter()
+                    .chain((!world).then(|| "world".to_string()))
+                    .collect();
                 bail!("not ready after {timeout:?}: {}", missing.join("; "));
             }
             self.ground.wait(SLICE);
@@ -398,6 +404,11 @@ impl LiveRun {
                 }
             }
         };
+        // A host lost just before the verdict is still named.
+        let verdict = match self.watch_hosts(&mut rec) {
+            Some(why) if verdict.is_completed() => Outcome::Failed(why),
+            _ => crate::hosts::name_lost(verdict, &rec.events),
+        };
         self.flight_wall_s = flying.elapsed().as_secs_f64();
         self.wakeups = switches.since(&self.switches(), rec.last_step + 1);
         progress.finish();
@@ -416,14 +427,15 @@ impl LiveRun {
                 bridge.describe_exit()
             ));
         }
-        for host in crate::hosts::lost(&self.dir) {
+        for (host, step) in crate::hosts::lost(&self.dir) {
             let known = rec.events.iter().any(
                 |e| matches!(&e.kind, crate::summary::EventKind::HostLost { host: h, .. } if *h == host),
             );
             if !known {
-                eprintln!("host {host} lost at step {}", rec.last_step);
+                let step = step.unwrap_or(rec.last_step);
+                eprintln!("host {host} lost at step {step}");
                 rec.events.push(crate::summary::RunEvent {
-                    step: rec.last_step,
+                    step,
                     kind: crate::summary::EventKind::HostLost {
                         vehicles: self.scenario.vehicles_on(&host),
                         host,

@@ -87,8 +87,11 @@ impl Hosts {
             .arg(dir)
             .arg("--bin-dir")
             .arg(bins)
-            .args(["--listen", &self.endpoint(), "--join-timeout", "60"])
+            .args(["--listen", &self.endpoint()])
             .args(extra);
+        if !extra.contains(&"--join-timeout") {
+            cmd.args(["--join-timeout", "60"]);
+        }
         spawn(cmd)
     }
 
@@ -145,7 +148,7 @@ fn split(scenario: &str, name: &str, on_b: &[usize]) -> String {
     for line in text.lines() {
         out.push_str(line);
         out.push('\n');
-        if line.trim() == "[[vehicles]]" {
+        if line.trim_start().starts_with("[[vehicles]]") {
             if on_b.contains(&index) {
                 out.push_str("host = \"b\"\n");
             }
@@ -240,4 +243,158 @@ fn containment_split_four_and_four_flies_exactly_as_on_one_host() {
         "mh-containment",
         &[1, 3, 5, 7],
     );
+}
+
+/// A join output's error text.
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+#[test]
+fn bad_peers_are_refused_and_the_run_flies_on() {
+    let Some(hosts) = hosts_or_skip("bad_peers") else {
+        return;
+    };
+    let name = "mh-bad-peers";
+    let file = split("scenarios/los-chokepoint.toml", name, &[3, 4]);
+    let dir = harness::run_dir(name);
+    let main = hosts.up(&file, &dir, &[]);
+    let stranger = hosts.join("c", &harness::run_dir(&format!("{name}-c")), &[]);
+    let stranger = wait(stranger, Duration::from_secs(60), "join --host c");
+    assert!(!stranger.status.success(), "host c joined");
+    assert!(
+        stderr(&stranger).contains("the scenario has no host \"c\""),
+        "{}",
+        stderr(&stranger)
+    );
+    let old = hosts.join(
+        "b",
+        &harness::run_dir(&format!("{name}-v")),
+        &["--wire-version", "7"],
+    );
+    let old = wait(old, Duration::from_secs(60), "join --wire-version 7");
+    assert!(!old.status.success(), "a peer of wire version 7 joined");
+    assert!(
+        stderr(&old).contains("speaks wire version 7, this run speaks 1"),
+        "{}",
+        stderr(&old)
+    );
+    // Neither disturbed the run: host b still joins and the swarm flies.
+    let b = hosts.join("b", &harness::run_dir(&format!("{name}-b")), &[]);
+    let main = wait(main, Duration::from_secs(240), "up");
+    let b = wait(b, Duration::from_secs(30), "join");
+    let run = harness::load_run(dir, main);
+    assert!(
+        run.outcome().is_completed(),
+        "{}\n{}",
+        run.outcome(),
+        run.stderr()
+    );
+    assert!(b.status.success(), "{}", stderr(&b));
+}
+
+#[test]
+fn a_host_missing_is_named_when_up_gives_up() {
+    let Some(hosts) = hosts_or_skip("missing_host") else {
+        return;
+    };
+    let name = "mh-missing";
+    let file = split("scenarios/los-follow.toml", name, &[4]);
+    let dir = harness::run_dir(name);
+    let main = hosts.up(&file, &dir, &["--join-timeout", "2"]);
+    let out = wait(main, Duration::from_secs(60), "up");
+    assert!(!out.status.success());
+    let err = stderr(&out);
+    assert!(err.contains("host b has not joined"), "{err}");
+    assert!(err.contains("vehicles 4 fly there"), "{err}");
+}
+
+#[test]
+fn a_host_lost_mid_flight_is_named_and_its_vehicles_lost() {
+    let Some(hosts) = hosts_or_skip("lost_host") else {
+        return;
+    };
+    let name = "mh-lost";
+    let file = split("scenarios/los-chokepoint.toml", name, &[3, 4]);
+    let dir = harness::run_dir(name);
+    let b_dir = harness::run_dir(&format!("{name}-b"));
+    let main = hosts.up(&file, &dir, &[]);
+    let mut b = hosts.join("b", &b_dir, &[]);
+    // Mid-flight: once the recorder has written steps.
+    let trace = dir.join("trace.csv");
+    let until = Instant::now() + Duration::from_secs(120);
+    while std::fs::read(&trace).map_or(0, |t| t.len()) < 20_000 {
+        assert!(Instant::now() < until, "the split swarm never flew");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    // Every process of host b dies with its orchestrator (PR_SET_PDEATHSIG).
+    b.kill().unwrap();
+    let _ = b.wait();
+    let main = wait(main, Duration::from_secs(240), "up");
+    let run = harness::load_run(dir, main);
+    let lost = run.events("host_lost");
+    assert_eq!(
+        lost.len(),
+        1,
+        "{:?}\n{}",
+        run.summary["events"],
+        run.stderr()
+    );
+    assert_eq!(lost[0]["host"], "b");
+    let gone: Vec<u64> = run
+        .events("agent_lost")
+        .iter()
+        .map(|e| e["id"].as_u64().unwrap())
+        .collect();
+    assert!(
+        gone.contains(&3) && gone.contains(&4),
+        "agents lost: {gone:?}"
+    );
+    assert!(
+        run.outcome().is_completed() || format!("{}", run.outcome()).contains("host b"),
+        "{}",
+        run.outcome()
+    );
+    let mut left = harness::processes_mentioning(&b_dir.display().to_string());
+    left.extend(harness::processes_mentioning(
+        &run.dir.display().to_string(),
+    ));
+    assert!(left.is_empty(), "still running: {left:?}");
+}
+
+/// Flies `scenario` in real time with vehicles `on_b` on host b, over a
+/// radio of 20 ms +- 5 ms delay and 5 % beacon loss between the hosts.
+fn over_a_bad_radio(scenario: &str, name: &str, on_b: &[usize]) {
+    let Some(hosts) = hosts_or_skip(name) else {
+        return;
+    };
+    let file = split(scenario, name, on_b);
+    let radio =
+        "\n[network]\nradio = { delay_ms = 20.0, jitter_ms = 5.0, loss = 0.05, seed = 7 }\n";
+    let text = std::fs::read_to_string(&file).unwrap();
+    std::fs::write(&file, format!("{text}{radio}")).unwrap();
+    let dir = harness::run_dir(name);
+    let main = hosts.up(&file, &dir, &["--clock", "realtime"]);
+    let b = hosts.join("b", &harness::run_dir(&format!("{name}-b")), &[]);
+    let main = wait(main, Duration::from_secs(240), "up");
+    let b = wait(b, Duration::from_secs(30), "join");
+    let run = harness::load_run(dir, main);
+    assert!(
+        run.outcome().is_completed(),
+        "{}\n{}",
+        run.outcome(),
+        run.stderr()
+    );
+    assert_eq!(run.summary["collisions"].as_array().unwrap().len(), 0);
+    assert!(b.status.success(), "{}", stderr(&b));
+}
+
+#[test]
+fn los_follow_in_real_time_over_a_bad_radio_completes() {
+    over_a_bad_radio("scenarios/los-follow.toml", "mh-rt-follow", &[3, 4]);
+}
+
+#[test]
+fn los_chokepoint_in_real_time_over_a_bad_radio_completes() {
+    over_a_bad_radio("scenarios/los-chokepoint.toml", "mh-rt-chokepoint", &[3, 4]);
 }
