@@ -243,11 +243,11 @@ impl Taps {
     /// rang for, to `j`'s host.
     fn gather_sensors(&mut self, j: u32, out: &mut Vec<Outgoing>) {
         let to = vec![self.hosts[j as usize].clone()];
-        let Some(state) = self.states.get(&j).and_then(|s| newest(s)) else {
+        let Some(state) = self.states.get(&j).and_then(newest) else {
             return;
         };
         let at = state.stamp.sent_ns;
-        if let Some(scan) = self.scans.get(&j).and_then(|s| newest_scan(s))
+        if let Some(scan) = self.scans.get(&j).and_then(newest_scan)
             && scan.stamp.step == state.stamp.step
         {
             out.push(outgoing(to.clone(), Frame::Scan(scan), at, 0));

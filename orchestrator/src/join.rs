@@ -65,6 +65,37 @@ pub fn join(args: &JoinArgs, term: Termination) -> Result<()> {
             return Err(e);
         }
     };
+    let scenario = match spawn_agents(args, &bins, &dir, (&cfg_path, &clock), &mut procs) {
+        Ok(s) => s,
+        Err(e) => {
+            launch::reap_all(&mut procs, Duration::from_secs(1));
+            return Err(e);
+        }
+    };
+    eprintln!(
+        "joined as host {}: agents {:?} flying ({})",
+        args.host,
+        scenario.vehicles_on(&args.host),
+        dir.display()
+    );
+    let entry = registry_entry(args, &scenario, &dir, prefix, &procs);
+    if let Err(e) = entry.publish() {
+        tracing::warn!("run registry not written: {e:#}");
+    }
+    fly(&mut procs, &term);
+    entry.withdraw();
+    Ok(())
+}
+
+/// Starts this host's agents (their scenario is the one the main host
+/// sent); returns that scenario.
+fn spawn_agents(
+    args: &JoinArgs,
+    bins: &Path,
+    dir: &Path,
+    (cfg_path, clock): (&Path, &str),
+    procs: &mut Vec<Proc>,
+) -> Result<Scenario> {
     let scenario = Scenario::load(&dir.join("scenario.toml"))?;
     let graph = NeighbourGraph::of(&scenario);
     let common = [
@@ -73,7 +104,7 @@ pub fn join(args: &JoinArgs, term: Termination) -> Result<()> {
         "--iox-config".into(),
         cfg_path.display().to_string(),
         "--clock".into(),
-        clock.clone(),
+        clock.to_string(),
     ];
     for id in scenario.vehicles_on(&args.host) {
         let row: Vec<String> = graph.neighbours(id).iter().map(u32::to_string).collect();
@@ -87,22 +118,40 @@ pub fn join(args: &JoinArgs, term: Termination) -> Result<()> {
         ]);
         let name = format!("agent-{id}");
         let log = dir.join(format!("logs/{name}.log"));
-        match launch::spawn(&name, &bins.join("agent"), &a, &log) {
-            Ok(p) => procs.push(p),
-            Err(e) => {
-                launch::reap_all(&mut procs, Duration::from_secs(1));
-                return Err(e);
-            }
-        }
+        procs.push(launch::spawn(&name, &bins.join("agent"), &a, &log)?);
     }
-    eprintln!(
-        "joined as host {}: agents {:?} flying ({})",
-        args.host,
-        scenario.vehicles_on(&args.host),
-        dir.display()
-    );
-    fly(&mut procs, &term);
-    Ok(())
+    Ok(scenario)
+}
+
+/// This host's part of the run as `orchestrator ls` shows it here.
+fn registry_entry(
+    args: &JoinArgs,
+    scenario: &Scenario,
+    dir: &Path,
+    prefix: String,
+    procs: &[Proc],
+) -> crate::registry::RunEntry {
+    crate::registry::RunEntry {
+        run: format!("{} (host {})", scenario.name, args.host),
+        run_dir: dir.display().to_string(),
+        prefix,
+        scenario: scenario.name.clone(),
+        orchestrator_pid: std::process::id(),
+        // The world flies on the main host.
+        world_pid: 0,
+        step: 0,
+        agents: procs[1..]
+            .iter()
+            .filter_map(|p| {
+                let id = p.name.strip_prefix("agent-")?.parse().ok()?;
+                Some(crate::registry::AgentEntry {
+                    id,
+                    pid: p.pid(),
+                    attribute: 0,
+                })
+            })
+            .collect(),
+    }
 }
 
 fn spawn_bridge(

@@ -212,6 +212,10 @@ fn takeover_if_leader_key<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Take
     }))
 }
 
+fn main_host() -> String {
+    shared::scenario::MAIN_HOST.to_string()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -261,8 +265,4 @@ mod tests {
         let back: Vec<RunEvent> = serde_json::from_str(&text).unwrap();
         assert_eq!(back, events);
     }
-}
-
-fn main_host() -> String {
-    shared::scenario::MAIN_HOST.to_string()
 }
