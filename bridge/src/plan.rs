@@ -109,6 +109,7 @@ mod tests {
     fn scenario(hosts: &[Option<&str>]) -> Scenario {
         let mut text = String::from(
             "name = \"t\"\nmethod = \"los\"\ndt = 0.05\nspeed = 1.0\ngoals = [[5.0, 0.0, 2.0]]\n\
+             [[formations]]\nname = \"spread\"\nslots = [{ attribute = 2, distance = 1.0, yaw_deg = 180.0 }, { attribute = 3, distance = 2.0, yaw_deg = 180.0 }, { attribute = 4, distance = 3.0, yaw_deg = 180.0 }]\n\
              [comms]\ngraph = { k-nearest = 1 }\n",
         );
         for (i, h) in hosts.iter().enumerate() {
