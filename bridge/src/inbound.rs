@@ -148,6 +148,8 @@ impl Inbound {
                 }
             }
             Frame::Lost(j) => self.lose(*j),
+            // Kept by the relay, not published.
+            Frame::Log { .. } => {}
             Frame::Mission(_) | Frame::Control(_) => {
                 if let Some(o) = &self.orchestrator_stand_in {
                     o.deliver(frame);

@@ -284,6 +284,7 @@ fn fly_joined(
         Ok(())
     })?;
     relay.streams.report();
+    relay::send_logs(&relay.cfg, &plan, &a.dir, &relay.streams);
     linger(session);
     Ok(())
 }

@@ -105,7 +105,8 @@ impl Relay<'_> {
             .map_err(|e| anyhow!("zenoh liveliness subscriber: {e}"))?;
         let mut next_seq: BTreeMap<String, u64> = BTreeMap::new();
         let mut lost: BTreeSet<String> = BTreeSet::new();
-        while !self.term.requested() && !self.stop.load(Ordering::SeqCst) {
+        let mut logs = Logs::default();
+        while !self.term.requested() && !logs.finished(self, &lost) {
             let sample = sub
                 .recv_timeout(WAIT_SLICE)
                 .map_err(|e| anyhow!("zenoh subscriber: {e}"))?;
@@ -113,7 +114,11 @@ impl Relay<'_> {
                 let key = sample.key_expr().as_str().to_string();
                 let from = key.rsplit('/').next().unwrap_or("").to_string();
                 let bytes = sample.payload().to_bytes();
-                self.take(inbound, &from, &bytes, &mut next_seq)?;
+                if let Frame::Log { name, text } =
+                    self.take(inbound, &from, &bytes, &mut next_seq)?
+                {
+                    logs.keep(self.hosts_dir.as_deref(), &from, &name, &text);
+                }
             }
             while let Ok(host) = lost_rx.try_recv() {
                 if host != *me && lost.insert(host.clone()) {
@@ -124,14 +129,14 @@ impl Relay<'_> {
         Ok(())
     }
 
-    /// One frame from host `from`.
+    /// One frame from host `from`, published here; returns it.
     fn take(
         &self,
         inbound: &mut Inbound,
         from: &str,
         bytes: &[u8],
         next_seq: &mut BTreeMap<String, u64>,
-    ) -> Result<()> {
+    ) -> Result<Frame> {
         let e = wire::decode(bytes).with_context(|| format!("a frame from host {from}"))?;
         let expected = next_seq.entry(from.to_string()).or_insert(0);
         if e.seq != *expected {
@@ -160,7 +165,7 @@ impl Relay<'_> {
             }
             _ => {}
         }
-        Ok(())
+        Ok(e.frame)
     }
 
     fn host_lost(&self, inbound: &mut Inbound, host: &str) {
@@ -239,6 +244,88 @@ impl Relay<'_> {
         }
         Ok(())
     }
+}
+
+/// The main host, once the run stops: the joined hosts' logs, kept in
+/// `<run dir>/logs/<host>/` until every host sent its last (or a deadline).
+#[derive(Default)]
+struct Logs {
+    done: BTreeSet<String>,
+    stopped: Option<Instant>,
+}
+
+/// How long the main host's bridge waits for the other hosts' logs.
+const LOGS_WAIT: Duration = Duration::from_millis(2500);
+
+impl Logs {
+    fn keep(&mut self, hosts_dir: Option<&std::path::Path>, host: &str, name: &str, text: &[u8]) {
+        let Some(run_dir) = hosts_dir.and_then(std::path::Path::parent) else {
+            return;
+        };
+        if name.is_empty() {
+            self.done.insert(host.to_string());
+            return;
+        }
+        // A name, never a path: what a peer sends stays in its folder.
+        let file = std::path::Path::new(name).file_name().unwrap_or_default();
+        let dir = run_dir.join("logs").join(host);
+        if let Err(e) =
+            std::fs::create_dir_all(&dir).and_then(|()| std::fs::write(dir.join(file), text))
+        {
+            tracing::warn!(host, "log {name} not kept: {e}");
+        }
+    }
+
+    /// Whether the inbound side is done: at the stop on a joined host; on
+    /// the main one once every host still there sent its logs.
+    fn finished(&mut self, relay: &Relay, lost: &BTreeSet<String>) -> bool {
+        if !relay.stop.load(Ordering::SeqCst) {
+            return false;
+        }
+        if !relay.plan.is_main() {
+            return true;
+        }
+        let since = *self.stopped.get_or_insert_with(Instant::now);
+        let waiting = relay
+            .plan
+            .peers()
+            .into_iter()
+            .any(|h| !self.done.contains(&h) && !lost.contains(&h));
+        !waiting || since.elapsed() > LOGS_WAIT
+    }
+}
+
+/// A joined host, at the end: once its agents are gone, sends their logs
+/// and its own to the main host.
+pub fn send_logs(cfg: &Config, plan: &Plan, dir: &std::path::Path, streams: &Streams) {
+    let names: Vec<String> = plan.local().into_iter().map(node_name::agent).collect();
+    let until = Instant::now() + Duration::from_millis(1500);
+    while Instant::now() < until {
+        let nodes = shared::ipc::node_liveness(cfg, shared::ipc::Cleanup::Leave);
+        if names.iter().all(|n| !shared::ipc::is_alive(&nodes, n)) {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir.join("logs"))
+        .map(|d| d.flatten().map(|e| e.path()).collect())
+        .unwrap_or_default();
+    files.sort();
+    for f in files {
+        let (Some(name), Ok(mut text)) = (f.file_name(), std::fs::read(&f)) else {
+            continue;
+        };
+        text.truncate(wire::MAX_LOG_BYTES);
+        let name = name.to_string_lossy().into_owned();
+        streams.send(MAIN_HOST, &Frame::Log { name, text });
+    }
+    streams.send(
+        MAIN_HOST,
+        &Frame::Log {
+            name: String::new(),
+            text: Vec::new(),
+        },
+    );
 }
 
 /// Liveness of this host's own agents, announced to the hosts that hear

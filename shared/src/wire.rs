@@ -49,6 +49,8 @@ pub enum Kind {
     Ready = 7,
     /// The agent of the frame's id is gone from its host (dead or left).
     Lost = 8,
+    /// A joined host's log file, sent to the main host at the end.
+    Log = 9,
 }
 
 impl Kind {
@@ -62,6 +64,7 @@ impl Kind {
             6 => Self::Control,
             7 => Self::Ready,
             8 => Self::Lost,
+            9 => Self::Log,
             _ => return None,
         })
     }
@@ -107,7 +110,16 @@ pub enum Frame {
     Ready(Ready),
     /// Agent `.0` is gone from its host.
     Lost(u32),
+    /// A log file of the sending host: its name and contents (at most
+    /// [`MAX_LOG_BYTES`]; an empty name ends the host's logs).
+    Log {
+        name: String,
+        text: Vec<u8>,
+    },
 }
+
+/// The largest log file a host sends (its tail beyond is left out).
+pub const MAX_LOG_BYTES: usize = 8 << 20;
 
 impl Frame {
     pub fn kind(&self) -> Kind {
@@ -120,6 +132,7 @@ impl Frame {
             Self::Control(_) => Kind::Control,
             Self::Ready(_) => Kind::Ready,
             Self::Lost(_) => Kind::Lost,
+            Self::Log { .. } => Kind::Log,
         }
     }
 
@@ -132,7 +145,7 @@ impl Frame {
             Self::Command(c) => c.id,
             Self::Ready(r) => r.id,
             Self::Lost(id) => *id,
-            Self::Mission(_) | Self::Control(_) => crate::msg::WORLD_ID,
+            Self::Mission(_) | Self::Control(_) | Self::Log { .. } => crate::msg::WORLD_ID,
         }
     }
 }
@@ -417,6 +430,10 @@ fn body_len(kind: Kind, head: &[u8]) -> Result<usize, WireError> {
         Kind::Lost => 0,
         Kind::Scan => SCAN_HEAD + 4 * SCANNERS * count_at(20, MAX_BEAMS, "scan.beams")?,
         Kind::Mission => MISSION_HEAD + 24 * count_at(16, MAX_GOALS, "mission.goal_count")?,
+        Kind::Log => {
+            let name = count_at(0, 255, "log.name")?;
+            4 + name + 4 + count_at(4 + name, MAX_LOG_BYTES, "log.text")?
+        }
     })
 }
 
@@ -438,6 +455,13 @@ pub fn encode(seq: u64, frame: &Frame) -> Vec<u8> {
             body.u32(r.id);
         }
         Frame::Lost(_) => {}
+        Frame::Log { name, text } => {
+            let name: String = name.chars().take(64).collect();
+            body.text(&name);
+            let n = text.len().min(MAX_LOG_BYTES);
+            body.u32(n as u32);
+            body.0.extend_from_slice(&text[..n]);
+        }
     }
     let mut o = Out(Vec::with_capacity(HEADER_BYTES + body.0.len()));
     o.0.extend_from_slice(&MAGIC);
@@ -501,6 +525,14 @@ pub fn decode(bytes: &[u8]) -> Result<Envelope, WireError> {
             _pad: 0,
         }),
         Kind::Lost => Frame::Lost(id),
+        Kind::Log => {
+            let name = i.text("log.name")?;
+            let n = i.u32()? as usize;
+            Frame::Log {
+                name,
+                text: i.b[..n].to_vec(),
+            }
+        }
     };
     if frame.id() != id {
         return Err(WireError::Field {

@@ -229,6 +229,12 @@ fn exactly_as_on_one_host(scenario: &str, name: &str, on_b: &[usize]) {
         .map(|i| if on_b.contains(&i) { "b" } else { "main" })
         .collect();
     assert_eq!(hosts_of, expected, "summary.json: each agent's host");
+    // The joined host's logs end up in the main host's run directory.
+    for i in on_b {
+        let log = split_run.dir.join(format!("logs/b/agent-{i}.log"));
+        assert!(log.is_file(), "no {}", log.display());
+    }
+    assert!(split_run.dir.join("logs/b/bridge.log").is_file());
 }
 
 #[test]

@@ -67,6 +67,29 @@ fn a_lost_agent_is_a_bare_header() {
 }
 
 #[test]
+fn a_log_travels_whole_and_a_lying_length_is_refused() {
+    let log = Frame::Log {
+        name: "agent-3.log".into(),
+        text: b"step 1\nstep 2\n".to_vec(),
+    };
+    let bytes = encode(9, &log);
+    let Frame::Log { name, text } = decode(&bytes).unwrap().frame else {
+        panic!("kind changed")
+    };
+    assert_eq!(
+        (name.as_str(), text.as_slice()),
+        ("agent-3.log", b"step 1\nstep 2\n".as_slice())
+    );
+    let mut bad = bytes.clone();
+    let at = HEADER_BYTES + 4 + "agent-3.log".len();
+    bad[at] += 1;
+    assert!(matches!(
+        decode(&bad),
+        Err(WireError::Length { .. } | WireError::Short { .. })
+    ));
+}
+
+#[test]
 fn fixed_bodies_have_their_documented_sizes() {
     let sizes = [
         (Frame::Beacon(Beacon::default()), 200),
