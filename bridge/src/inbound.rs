@@ -16,7 +16,7 @@ use shared::ipc::{self, Doorbell, Svc, Wake};
 use shared::msg::{Beacon, Command, LidarScan, Mission, Ready, RunControl, VehicleState};
 use shared::step_board::StepBoard;
 use shared::topic::node_name;
-use shared::wire::Frame;
+use shared::wire::Packet;
 
 use crate::plan::Plan;
 
@@ -126,36 +126,36 @@ impl Inbound {
 
     /// Publishes `frame` from host `from` here, and rings as its sender
     /// would have.
-    pub fn deliver(&mut self, frame: &Frame) {
+    pub fn deliver(&mut self, frame: &Packet) {
         match frame {
-            Frame::Beacon(b) => {
+            Packet::Beacon(b) => {
                 if let Some(p) = self.proxies.get(&b.id) {
                     let _ = p.beacon.send_copy(*b);
                     let bells = p.neighbours.iter().map(|(i, bell)| (*i, bell));
                     delivery::after_beacon(self.board.as_ref(), b, bells);
                 }
             }
-            Frame::Command(c) => {
+            Packet::Command(c) => {
                 if let Some(m) = self.proxies.get(&c.id).and_then(|p| p.to_main.as_ref()) {
                     let _ = m.command.send_copy(*c);
                     delivery::after_command(self.board.as_ref(), c.stamp.step, &m.world);
                 }
             }
-            Frame::Ready(r) => {
+            Packet::Ready(r) => {
                 if let Some(m) = self.proxies.get(&r.id).and_then(|p| p.to_main.as_ref()) {
                     let _ = m.ready.send_copy(*r);
                     m.orchestrator.ring(Wake::Ready);
                 }
             }
-            Frame::Lost(j) => self.lose(*j),
+            Packet::Lost(j) => self.lose(*j),
             // Kept by the relay, not published.
-            Frame::Log { .. } => {}
-            Frame::Mission(_) | Frame::Control(_) => {
+            Packet::Log { .. } => {}
+            Packet::Mission(_) | Packet::Control(_) => {
                 if let Some(o) = &self.orchestrator_stand_in {
                     o.deliver(frame);
                 }
             }
-            Frame::State(_) | Frame::Scan(_) => {
+            Packet::State(_) | Packet::Scan(_) => {
                 if let Some(w) = &self.world_stand_in {
                     w.deliver(frame, &self.step);
                 }
@@ -250,9 +250,9 @@ impl WorldStandIn {
         })
     }
 
-    fn deliver(&self, frame: &Frame, step: &AtomicU64) {
+    fn deliver(&self, frame: &Packet, step: &AtomicU64) {
         match frame {
-            Frame::State(s) => {
+            Packet::State(s) => {
                 if s.stamp.step > step.load(Ordering::SeqCst) {
                     // Before anyone can answer this step: the outbound side
                     // counts its arrivals from now on.
@@ -265,7 +265,7 @@ impl WorldStandIn {
                     bell.ring(Wake::Sensor);
                 }
             }
-            Frame::Scan(s) => {
+            Packet::Scan(s) => {
                 if let Some(p) = self.scans.get(&s.id) {
                     let _ = p.send_copy(**s);
                 }
@@ -291,12 +291,12 @@ impl OrchestratorStandIn {
         })
     }
 
-    fn deliver(&self, frame: &Frame) {
+    fn deliver(&self, frame: &Packet) {
         match frame {
-            Frame::Mission(m) => {
+            Packet::Mission(m) => {
                 let _ = self.mission.send_copy(**m);
             }
-            Frame::Control(c) => {
+            Packet::Control(c) => {
                 let _ = self.control.send_copy(*c);
             }
             _ => return,

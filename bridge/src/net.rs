@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, anyhow, bail};
 use shared::scenario::RadioSpec;
-use shared::wire::{self, Frame};
+use shared::wire::{self, Packet};
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::{Config, Session, Wait};
 
@@ -128,8 +128,8 @@ impl Radio {
     }
 
     /// Whether `frame` is lost on the way.
-    fn loses(&mut self, frame: &Frame) -> bool {
-        let lost = matches!(frame, Frame::Beacon(_)) && self.draw() < self.spec.loss;
+    fn loses(&mut self, frame: &Packet) -> bool {
+        let lost = matches!(frame, Packet::Beacon(_)) && self.draw() < self.spec.loss;
         self.dropped += u64::from(lost);
         lost
     }
@@ -194,7 +194,7 @@ impl Stream {
     }
 
     /// Sends `frame` as the next of the stream (unless the radio loses it).
-    pub fn send(&mut self, frame: &Frame) -> Result<()> {
+    pub fn send(&mut self, frame: &Packet) -> Result<()> {
         self.await_peer(Duration::from_secs(10))?;
         if self.radio.as_mut().is_some_and(|r| r.loses(frame)) {
             return Ok(());
@@ -228,7 +228,7 @@ impl Streams {
 
     /// Sends `frame` to `host`; a peer gone is logged, not fatal: its loss
     /// is noticed by its liveliness token.
-    pub fn send(&self, host: &str, frame: &Frame) {
+    pub fn send(&self, host: &str, frame: &Packet) {
         let Some(stream) = self.to(host) else {
             return;
         };

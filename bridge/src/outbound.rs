@@ -16,7 +16,7 @@ use shared::ipc::{self, Inbox, Svc, Wake, Wakes};
 use shared::msg::{Beacon, Command, LidarScan, Mission, Ready, RunControl, VehicleState};
 use shared::step_board::{Seat, StepBoard};
 use shared::topic::node_name;
-use shared::wire::Frame;
+use shared::wire::Packet;
 
 use crate::plan::Plan;
 
@@ -58,7 +58,7 @@ impl Inboxes {
 /// A frame to send, where, and its place in publication order.
 pub struct Outgoing {
     pub to: Vec<String>,
-    pub frame: Frame,
+    pub frame: Packet,
     sent_ns: u64,
     /// Within one instant: a scan before the state it comes with.
     rank: u8,
@@ -201,14 +201,14 @@ impl Taps {
         let all = || self.peers.clone();
         if let Some(sub) = &self.control {
             while let Ok(Some(s)) = sub.receive() {
-                out.push(outgoing(all(), Frame::Control(*s), s.stamp.sent_ns, 0));
+                out.push(outgoing(all(), Packet::Control(*s), s.stamp.sent_ns, 0));
             }
         }
         if let Some(sub) = &self.mission {
             while let Ok(Some(s)) = sub.receive() {
                 out.push(outgoing(
                     all(),
-                    Frame::Mission(Box::new(*s)),
+                    Packet::Mission(Box::new(*s)),
                     s.stamp.sent_ns,
                     0,
                 ));
@@ -216,7 +216,7 @@ impl Taps {
         }
         if let Some(sub) = &self.ready {
             while let Ok(Some(s)) = sub.receive() {
-                out.push(outgoing(all(), Frame::Ready(*s), s.stamp.sent_ns, 0));
+                out.push(outgoing(all(), Packet::Ready(*s), s.stamp.sent_ns, 0));
             }
         }
     }
@@ -225,7 +225,7 @@ impl Taps {
         for sub in self.commands.values() {
             while let Ok(Some(s)) = sub.receive() {
                 let to = vec![shared::scenario::MAIN_HOST.to_string()];
-                out.push(outgoing(to, Frame::Command(*s), s.stamp.sent_ns, 0));
+                out.push(outgoing(to, Packet::Command(*s), s.stamp.sent_ns, 0));
             }
         }
     }
@@ -234,7 +234,7 @@ impl Taps {
         for (i, sub) in &self.beacons {
             while let Ok(Some(s)) = sub.receive() {
                 let to = self.beacon_hosts[i].clone();
-                out.push(outgoing(to, Frame::Beacon(*s), s.stamp.sent_ns, 0));
+                out.push(outgoing(to, Packet::Beacon(*s), s.stamp.sent_ns, 0));
             }
         }
     }
@@ -250,14 +250,14 @@ impl Taps {
         if let Some(scan) = self.scans.get(&j).and_then(newest_scan)
             && scan.stamp.step == state.stamp.step
         {
-            out.push(outgoing(to.clone(), Frame::Scan(scan), at, 0));
+            out.push(outgoing(to.clone(), Packet::Scan(scan), at, 0));
         }
         self.step.fetch_max(state.stamp.step, Ordering::SeqCst);
-        out.push(outgoing(to, Frame::State(state), at, 1));
+        out.push(outgoing(to, Packet::State(state), at, 1));
     }
 }
 
-fn outgoing(to: Vec<String>, frame: Frame, sent_ns: u64, rank: u8) -> Outgoing {
+fn outgoing(to: Vec<String>, frame: Packet, sent_ns: u64, rank: u8) -> Outgoing {
     Outgoing {
         to,
         frame,

@@ -20,7 +20,7 @@ use shared::scenario::{ClockMode, MAIN_HOST};
 use shared::signal::Termination;
 use shared::step_board::StepBoard;
 use shared::topic::node_name;
-use shared::wire::{self, Frame};
+use shared::wire::{self, Packet};
 use zenoh::Wait;
 use zenoh::handlers::FifoChannel;
 use zenoh::sample::SampleKind;
@@ -114,7 +114,7 @@ impl Relay<'_> {
                 let key = sample.key_expr().as_str().to_string();
                 let from = key.rsplit('/').next().unwrap_or("").to_string();
                 let bytes = sample.payload().to_bytes();
-                if let Frame::Log { name, text } =
+                if let Packet::Log { name, text } =
                     self.take(inbound, &from, &bytes, &mut next_seq)?
                 {
                     logs.keep(self.hosts_dir.as_deref(), &from, &name, &text);
@@ -136,7 +136,7 @@ impl Relay<'_> {
         from: &str,
         bytes: &[u8],
         next_seq: &mut BTreeMap<String, u64>,
-    ) -> Result<Frame> {
+    ) -> Result<Packet> {
         let e = wire::decode(bytes).with_context(|| format!("a frame from host {from}"))?;
         let expected = next_seq.entry(from.to_string()).or_insert(0);
         if e.seq != *expected {
@@ -150,17 +150,17 @@ impl Relay<'_> {
         inbound.deliver(&e.frame);
         match &e.frame {
             // The main host relays beacons between two other hosts.
-            Frame::Beacon(b) if self.plan.is_main() => {
+            Packet::Beacon(b) if self.plan.is_main() => {
                 for host in self.plan.neighbour_hosts(b.id, &[MAIN_HOST, from]) {
                     self.streams.send(&host, &e.frame);
                 }
             }
-            Frame::Lost(j) if self.plan.is_main() => {
+            Packet::Lost(j) if self.plan.is_main() => {
                 for host in self.plan.neighbour_hosts(*j, &[MAIN_HOST, from]) {
                     self.streams.send(&host, &e.frame);
                 }
             }
-            Frame::Control(c) if c.command() == Some(RunCommand::Stop) => {
+            Packet::Control(c) if c.command() == Some(RunCommand::Stop) => {
                 self.stop.store(true, Ordering::SeqCst);
             }
             _ => {}
@@ -184,7 +184,7 @@ impl Relay<'_> {
             // The main host tells the others, as if the host had said so.
             if self.plan.is_main() {
                 for other in self.plan.neighbour_hosts(j, &[MAIN_HOST, host]) {
-                    self.streams.send(&other, &Frame::Lost(j));
+                    self.streams.send(&other, &Packet::Lost(j));
                 }
             }
         }
@@ -220,7 +220,7 @@ impl Relay<'_> {
                 taps.expect_next();
                 let before = taps.step.load(Ordering::SeqCst);
                 for o in taps.gather(&rung) {
-                    let stop = matches!(&o.frame, Frame::Control(c) if c.command() == Some(RunCommand::Stop));
+                    let stop = matches!(&o.frame, Packet::Control(c) if c.command() == Some(RunCommand::Stop));
                     for host in &o.to {
                         self.streams.send(host, &o.frame);
                     }
@@ -237,7 +237,7 @@ impl Relay<'_> {
             if peer_died || watch.due() {
                 for (j, to) in watch.gone(&self.cfg, self.plan) {
                     for host in to {
-                        self.streams.send(&host, &Frame::Lost(j));
+                        self.streams.send(&host, &Packet::Lost(j));
                     }
                 }
             }
@@ -317,11 +317,11 @@ pub fn send_logs(cfg: &Config, plan: &Plan, dir: &std::path::Path, streams: &Str
         };
         text.truncate(wire::MAX_LOG_BYTES);
         let name = name.to_string_lossy().into_owned();
-        streams.send(MAIN_HOST, &Frame::Log { name, text });
+        streams.send(MAIN_HOST, &Packet::Log { name, text });
     }
     streams.send(
         MAIN_HOST,
-        &Frame::Log {
+        &Packet::Log {
             name: String::new(),
             text: Vec::new(),
         },

@@ -20,7 +20,7 @@ use crate::launch::{self, Proc};
 #[derive(Debug, clap::Args)]
 pub struct JoinArgs {
     /// The main host's endpoint, as its `up --listen` gives it
-    /// (tcp/<ip>:<port>).
+    /// (`tcp/<ip>:<port>`).
     pub endpoint: String,
     /// This host's name: the scenario's `[[vehicles]] host`.
     #[arg(long)]

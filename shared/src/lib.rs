@@ -20,5 +20,4 @@ pub mod scenario;
 pub mod signal;
 pub mod step_board;
 pub mod topic;
-/// The byte format between hosts (the bridge) and the join handshake.
 pub mod wire;

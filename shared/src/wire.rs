@@ -100,7 +100,7 @@ pub enum WireError {
 
 /// One message between hosts.
 #[derive(Debug, Clone)]
-pub enum Frame {
+pub enum Packet {
     Beacon(Beacon),
     State(VehicleState),
     Scan(Box<LidarScan>),
@@ -121,7 +121,7 @@ pub enum Frame {
 /// The largest log file a host sends (its tail beyond is left out).
 pub const MAX_LOG_BYTES: usize = 8 << 20;
 
-impl Frame {
+impl Packet {
     pub fn kind(&self) -> Kind {
         match self {
             Self::Beacon(_) => Kind::Beacon,
@@ -154,14 +154,14 @@ impl Frame {
 #[derive(Debug, Clone)]
 pub struct Envelope {
     pub seq: u64,
-    pub frame: Frame,
+    pub frame: Packet,
 }
 
 /// Little-endian writer.
 #[derive(Default)]
-struct Out(Vec<u8>);
+struct Writer(Vec<u8>);
 
-impl Out {
+impl Writer {
     fn u16(&mut self, v: u16) {
         self.0.extend_from_slice(&v.to_le_bytes());
     }
@@ -191,12 +191,12 @@ impl Out {
 }
 
 /// Little-endian reader over a body whose length was checked.
-struct In<'a> {
+struct Reader<'a> {
     b: &'a [u8],
     what: &'static str,
 }
 
-impl<'a> In<'a> {
+impl<'a> Reader<'a> {
     fn take<const N: usize>(&mut self) -> Result<[u8; N], WireError> {
         if self.b.len() < N {
             return Err(WireError::Short {
@@ -267,7 +267,7 @@ const READY_BODY: usize = 16 + 4;
 const SCAN_HEAD: usize = 16 + 4 + 4 + 4;
 const MISSION_HEAD: usize = 16 + 4;
 
-fn put_beacon(o: &mut Out, b: &Beacon) {
+fn put_beacon(o: &mut Writer, b: &Beacon) {
     o.stamp(b.stamp);
     for v in [b.id, b.attribute, b.formation, b.goal_index, b.flags.bits()] {
         o.u32(v);
@@ -288,7 +288,7 @@ fn put_beacon(o: &mut Out, b: &Beacon) {
     o.u32(b.discarded);
 }
 
-fn get_beacon(i: &mut In) -> Result<Beacon, WireError> {
+fn get_beacon(i: &mut Reader) -> Result<Beacon, WireError> {
     let stamp = i.stamp()?;
     let (id, attribute, formation, goal_index) = (i.u32()?, i.u32()?, i.u32()?, i.u32()?);
     // Undefined bits travel as they are: the receiver judges the beacon
@@ -319,7 +319,7 @@ fn get_beacon(i: &mut In) -> Result<Beacon, WireError> {
     })
 }
 
-fn put_state(o: &mut Out, s: &VehicleState) {
+fn put_state(o: &mut Writer, s: &VehicleState) {
     o.stamp(s.stamp);
     o.u32(s.id);
     o.u32(s.flags.bits());
@@ -330,7 +330,7 @@ fn put_state(o: &mut Out, s: &VehicleState) {
     o.f64s(&s.body_rates);
 }
 
-fn get_state(i: &mut In) -> Result<VehicleState, WireError> {
+fn get_state(i: &mut Reader) -> Result<VehicleState, WireError> {
     Ok(VehicleState {
         stamp: i.stamp()?,
         id: i.u32()?,
@@ -343,7 +343,7 @@ fn get_state(i: &mut In) -> Result<VehicleState, WireError> {
     })
 }
 
-fn put_scan(o: &mut Out, s: &LidarScan) {
+fn put_scan(o: &mut Writer, s: &LidarScan) {
     o.stamp(s.stamp);
     o.u32(s.id);
     let beams = (s.beams as usize).min(MAX_BEAMS);
@@ -354,7 +354,7 @@ fn put_scan(o: &mut Out, s: &LidarScan) {
     }
 }
 
-fn get_scan(i: &mut In) -> Result<Box<LidarScan>, WireError> {
+fn get_scan(i: &mut Reader) -> Result<Box<LidarScan>, WireError> {
     let mut s = Box::<LidarScan>::default();
     s.stamp = i.stamp()?;
     s.id = i.u32()?;
@@ -368,14 +368,14 @@ fn get_scan(i: &mut In) -> Result<Box<LidarScan>, WireError> {
     Ok(s)
 }
 
-fn put_command(o: &mut Out, c: &Command) {
+fn put_command(o: &mut Writer, c: &Command) {
     o.stamp(c.stamp);
     o.stamp(c.answers);
     o.u32(c.id);
     o.f64s(&c.velocity);
 }
 
-fn get_command(i: &mut In) -> Result<Command, WireError> {
+fn get_command(i: &mut Reader) -> Result<Command, WireError> {
     Ok(Command {
         stamp: i.stamp()?,
         answers: i.stamp()?,
@@ -385,14 +385,14 @@ fn get_command(i: &mut In) -> Result<Command, WireError> {
     })
 }
 
-fn put_mission(o: &mut Out, m: &Mission) {
+fn put_mission(o: &mut Writer, m: &Mission) {
     o.stamp(m.stamp);
     let n = (m.goal_count as usize).min(MAX_GOALS);
     o.u32(n as u32);
     m.goals[..n].iter().for_each(|g| o.f64s(g));
 }
 
-fn get_mission(i: &mut In) -> Result<Box<Mission>, WireError> {
+fn get_mission(i: &mut Reader) -> Result<Box<Mission>, WireError> {
     let mut m = Box::new(Mission::new(&[]));
     m.stamp = i.stamp()?;
     m.goal_count = i.u32()?;
@@ -438,24 +438,24 @@ fn body_len(kind: Kind, head: &[u8]) -> Result<usize, WireError> {
 }
 
 /// Encodes `frame` as sequence number `seq` of its stream.
-pub fn encode(seq: u64, frame: &Frame) -> Vec<u8> {
-    let mut body = Out::default();
+pub fn encode(seq: u64, frame: &Packet) -> Vec<u8> {
+    let mut body = Writer::default();
     match frame {
-        Frame::Beacon(b) => put_beacon(&mut body, b),
-        Frame::State(s) => put_state(&mut body, s),
-        Frame::Scan(s) => put_scan(&mut body, s),
-        Frame::Command(c) => put_command(&mut body, c),
-        Frame::Mission(m) => put_mission(&mut body, m),
-        Frame::Control(c) => {
+        Packet::Beacon(b) => put_beacon(&mut body, b),
+        Packet::State(s) => put_state(&mut body, s),
+        Packet::Scan(s) => put_scan(&mut body, s),
+        Packet::Command(c) => put_command(&mut body, c),
+        Packet::Mission(m) => put_mission(&mut body, m),
+        Packet::Control(c) => {
             body.stamp(c.stamp);
             body.u32(c.command);
         }
-        Frame::Ready(r) => {
+        Packet::Ready(r) => {
             body.stamp(r.stamp);
             body.u32(r.id);
         }
-        Frame::Lost(_) => {}
-        Frame::Log { name, text } => {
+        Packet::Lost(_) => {}
+        Packet::Log { name, text } => {
             let name: String = name.chars().take(64).collect();
             body.text(&name);
             let n = text.len().min(MAX_LOG_BYTES);
@@ -463,7 +463,7 @@ pub fn encode(seq: u64, frame: &Frame) -> Vec<u8> {
             body.0.extend_from_slice(&text[..n]);
         }
     }
-    let mut o = Out(Vec::with_capacity(HEADER_BYTES + body.0.len()));
+    let mut o = Writer(Vec::with_capacity(HEADER_BYTES + body.0.len()));
     o.0.extend_from_slice(&MAGIC);
     o.u16(VERSION);
     o.u16(frame.kind() as u16);
@@ -474,10 +474,44 @@ pub fn encode(seq: u64, frame: &Frame) -> Vec<u8> {
     o.0
 }
 
+/// The message in `body`, whose length fits `kind`.
+fn body_of(kind: Kind, id: u32, body: &[u8]) -> Result<Packet, WireError> {
+    let mut i = Reader {
+        b: body,
+        what: "frame body",
+    };
+    Ok(match kind {
+        Kind::Beacon => Packet::Beacon(get_beacon(&mut i)?),
+        Kind::State => Packet::State(get_state(&mut i)?),
+        Kind::Scan => Packet::Scan(get_scan(&mut i)?),
+        Kind::Command => Packet::Command(get_command(&mut i)?),
+        Kind::Mission => Packet::Mission(get_mission(&mut i)?),
+        Kind::Control => Packet::Control(RunControl {
+            stamp: i.stamp()?,
+            command: i.u32()?,
+            _pad: 0,
+        }),
+        Kind::Ready => Packet::Ready(Ready {
+            stamp: i.stamp()?,
+            id: i.u32()?,
+            _pad: 0,
+        }),
+        Kind::Lost => Packet::Lost(id),
+        Kind::Log => {
+            let name = i.text("log.name")?;
+            let n = i.u32()? as usize;
+            Packet::Log {
+                name,
+                text: i.b[..n].to_vec(),
+            }
+        }
+    })
+}
+
 /// Decodes one frame; refuses anything that is not exactly a frame of
 /// this wire version.
 pub fn decode(bytes: &[u8]) -> Result<Envelope, WireError> {
-    let mut h = In {
+    let mut h = Reader {
         b: bytes,
         what: "frame header",
     };
@@ -504,36 +538,7 @@ pub fn decode(bytes: &[u8]) -> Result<Envelope, WireError> {
             got: body.len(),
         });
     }
-    let mut i = In {
-        b: body,
-        what: "frame body",
-    };
-    let frame = match kind {
-        Kind::Beacon => Frame::Beacon(get_beacon(&mut i)?),
-        Kind::State => Frame::State(get_state(&mut i)?),
-        Kind::Scan => Frame::Scan(get_scan(&mut i)?),
-        Kind::Command => Frame::Command(get_command(&mut i)?),
-        Kind::Mission => Frame::Mission(get_mission(&mut i)?),
-        Kind::Control => Frame::Control(RunControl {
-            stamp: i.stamp()?,
-            command: i.u32()?,
-            _pad: 0,
-        }),
-        Kind::Ready => Frame::Ready(Ready {
-            stamp: i.stamp()?,
-            id: i.u32()?,
-            _pad: 0,
-        }),
-        Kind::Lost => Frame::Lost(id),
-        Kind::Log => {
-            let name = i.text("log.name")?;
-            let n = i.u32()? as usize;
-            Frame::Log {
-                name,
-                text: i.b[..n].to_vec(),
-            }
-        }
-    };
+    let frame = body_of(kind, id, body)?;
     if frame.id() != id {
         return Err(WireError::Field {
             field: "header.id",
@@ -574,7 +579,7 @@ pub enum JoinReply {
 
 impl JoinRequest {
     pub fn encode(&self) -> Vec<u8> {
-        let mut o = Out(JOIN_MAGIC.to_vec());
+        let mut o = Writer(JOIN_MAGIC.to_vec());
         o.u16(self.wire_version);
         o.u64(self.build_id);
         o.u32(u32::from(self.allow_mixed_builds));
@@ -599,7 +604,7 @@ impl JoinRequest {
 
 impl JoinReply {
     pub fn encode(&self) -> Vec<u8> {
-        let mut o = Out(JOIN_MAGIC.to_vec());
+        let mut o = Writer(JOIN_MAGIC.to_vec());
         match self {
             Self::Accepted {
                 run,
@@ -643,8 +648,8 @@ impl JoinReply {
     }
 }
 
-fn join_reader<'a>(bytes: &'a [u8], what: &'static str) -> Result<In<'a>, WireError> {
-    let mut i = In { b: bytes, what };
+fn join_reader<'a>(bytes: &'a [u8], what: &'static str) -> Result<Reader<'a>, WireError> {
+    let mut i = Reader { b: bytes, what };
     let magic: [u8; 4] = i.take()?;
     if magic != JOIN_MAGIC {
         return Err(WireError::Magic {
@@ -655,7 +660,7 @@ fn join_reader<'a>(bytes: &'a [u8], what: &'static str) -> Result<In<'a>, WireEr
     Ok(i)
 }
 
-fn trailing(i: &In) -> Result<(), WireError> {
+fn trailing(i: &Reader) -> Result<(), WireError> {
     if i.b.is_empty() {
         Ok(())
     } else {

@@ -43,11 +43,11 @@ fn a_command_has_these_bytes_on_the_wire() {
         "000000000000e0bf",
         "0000000000000000", // velocity
     );
-    let bytes = encode(42, &Frame::Command(command()));
+    let bytes = encode(42, &Packet::Command(command()));
     assert_eq!(hex(&bytes), golden);
     let back = decode(&bytes).unwrap();
     assert_eq!(back.seq, 42);
-    let Frame::Command(c) = back.frame else {
+    let Packet::Command(c) = back.frame else {
         panic!("not a command: {back:?}")
     };
     assert_eq!(
@@ -58,22 +58,22 @@ fn a_command_has_these_bytes_on_the_wire() {
 
 #[test]
 fn a_lost_agent_is_a_bare_header() {
-    let bytes = encode(1, &Frame::Lost(5));
+    let bytes = encode(1, &Packet::Lost(5));
     assert_eq!(
         hex(&bytes),
         "535750420100080001000000000000000500000000000000"
     );
-    assert!(matches!(decode(&bytes).unwrap().frame, Frame::Lost(5)));
+    assert!(matches!(decode(&bytes).unwrap().frame, Packet::Lost(5)));
 }
 
 #[test]
 fn a_log_travels_whole_and_a_lying_length_is_refused() {
-    let log = Frame::Log {
+    let log = Packet::Log {
         name: "agent-3.log".into(),
         text: b"step 1\nstep 2\n".to_vec(),
     };
     let bytes = encode(9, &log);
-    let Frame::Log { name, text } = decode(&bytes).unwrap().frame else {
+    let Packet::Log { name, text } = decode(&bytes).unwrap().frame else {
         panic!("kind changed")
     };
     assert_eq!(
@@ -92,10 +92,10 @@ fn a_log_travels_whole_and_a_lying_length_is_refused() {
 #[test]
 fn fixed_bodies_have_their_documented_sizes() {
     let sizes = [
-        (Frame::Beacon(Beacon::default()), 200),
-        (Frame::State(VehicleState::default()), 136),
-        (Frame::Command(Command::default()), 60),
-        (Frame::Control(RunControl::new(RunCommand::Start)), 20),
+        (Packet::Beacon(Beacon::default()), 200),
+        (Packet::State(VehicleState::default()), 136),
+        (Packet::Command(Command::default()), 60),
+        (Packet::Control(RunControl::new(RunCommand::Start)), 20),
     ];
     for (frame, body) in sizes {
         assert_eq!(
@@ -109,7 +109,7 @@ fn fixed_bodies_have_their_documented_sizes() {
 
 #[test]
 fn wrong_magic_version_kind_or_length_is_refused() {
-    let good = encode(3, &Frame::Command(command()));
+    let good = encode(3, &Packet::Command(command()));
     let mut bad = good.clone();
     bad[0] = b'X';
     assert!(matches!(decode(&bad), Err(WireError::Magic { .. })));
@@ -144,7 +144,7 @@ fn wrong_magic_version_kind_or_length_is_refused() {
 fn a_scan_with_more_beams_than_it_holds_is_refused() {
     let mut scan = Box::<LidarScan>::default();
     scan.beams = 4;
-    let mut bytes = encode(0, &Frame::Scan(scan));
+    let mut bytes = encode(0, &Packet::Scan(scan));
     bytes[HEADER_BYTES + 20..HEADER_BYTES + 24]
         .copy_from_slice(&(MAX_BEAMS as u32 + 1).to_le_bytes());
     assert!(matches!(
@@ -257,9 +257,9 @@ fn beacon_fields(b: &Beacon) -> (Stamp, [u32; 7], u64, Vec<u64>, [u64; 2], [u32;
 proptest! {
     #[test]
     fn beacons_round_trip_bit_for_bit(b in any_beacon(), seq in any::<u64>()) {
-        let e = decode(&encode(seq, &Frame::Beacon(b))).unwrap();
+        let e = decode(&encode(seq, &Packet::Beacon(b))).unwrap();
         prop_assert_eq!(e.seq, seq);
-        let Frame::Beacon(back) = e.frame else { panic!("kind changed") };
+        let Packet::Beacon(back) = e.frame else { panic!("kind changed") };
         prop_assert_eq!(beacon_fields(&back), beacon_fields(&b));
     }
 
@@ -270,14 +270,14 @@ proptest! {
     ) {
         let s = VehicleState { stamp, id, flags: VehicleFlags::from_bits_retain(flags), t,
             position: p, velocity: v, attitude: q, body_rates: p };
-        let Frame::State(back) = decode(&encode(1, &Frame::State(s))).unwrap().frame else {
+        let Packet::State(back) = decode(&encode(1, &Packet::State(s))).unwrap().frame else {
             panic!("kind changed")
         };
         prop_assert_eq!((back.stamp, back.id, back.flags.bits()), (stamp, id, flags));
         prop_assert_eq!(bits(&[[back.t].as_slice(), &back.position, &back.velocity, &back.attitude, &back.body_rates].concat()),
             bits(&[[t].as_slice(), &p, &v, &q, &p].concat()));
         let c = Command { stamp, answers: stamp, id, _pad: 0, velocity: v };
-        let Frame::Command(back) = decode(&encode(2, &Frame::Command(c))).unwrap().frame else {
+        let Packet::Command(back) = decode(&encode(2, &Packet::Command(c))).unwrap().frame else {
             panic!("kind changed")
         };
         prop_assert_eq!((back.stamp, back.answers, back.id, bits(&back.velocity)), (stamp, stamp, id, bits(&v)));
@@ -296,7 +296,7 @@ proptest! {
                 *r = (seed as f32) * 0.001 + (s * 7 + k) as f32;
             }
         }
-        let Frame::Scan(back) = decode(&encode(3, &Frame::Scan(scan.clone()))).unwrap().frame else {
+        let Packet::Scan(back) = decode(&encode(3, &Packet::Scan(scan.clone()))).unwrap().frame else {
             panic!("kind changed")
         };
         prop_assert_eq!((back.id, back.beams, back.max_range), (scan.id, scan.beams, scan.max_range));
@@ -304,7 +304,7 @@ proptest! {
             prop_assert_eq!(back.scanner(s), scan.scanner(s));
         }
         let m = Mission::new(&goals);
-        let Frame::Mission(back) = decode(&encode(4, &Frame::Mission(Box::new(m)))).unwrap().frame else {
+        let Packet::Mission(back) = decode(&encode(4, &Packet::Mission(Box::new(m)))).unwrap().frame else {
             panic!("kind changed")
         };
         prop_assert_eq!(back.goal_count, m.goal_count);
