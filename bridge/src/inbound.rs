@@ -64,6 +64,8 @@ pub struct Inbound {
     world_stand_in: Option<WorldStandIn>,
     orchestrator_stand_in: Option<OrchestratorStandIn>,
     board: Option<StepBoard>,
+    /// Whether a command counts on the board and rings the world (lock-step).
+    lockstep: bool,
     /// Newest step whose states this bridge published (a joined host).
     pub step: Arc<AtomicU64>,
     /// The real world's inbox (the main host), rung when an agent is lost.
@@ -72,7 +74,13 @@ pub struct Inbound {
 }
 
 impl Inbound {
-    pub fn open(cfg: &Config, plan: &Plan, board: Option<StepBoard>) -> Result<Self> {
+    /// `board`: where arrivals are counted (lock-step, or a real-time
+    /// beacon round), and whether the clock is lock-step.
+    pub fn open(
+        cfg: &Config,
+        plan: &Plan,
+        (board, lockstep): (Option<StepBoard>, bool),
+    ) -> Result<Self> {
         let t = &plan.topics;
         let own = ipc::node(cfg, &format!("{}-in", node_name::BRIDGE))?;
         let mut proxies = BTreeMap::new();
@@ -118,6 +126,7 @@ impl Inbound {
             world_stand_in,
             orchestrator_stand_in,
             board,
+            lockstep,
             step: Arc::new(AtomicU64::new(0)),
             world,
             _own: own,
@@ -138,7 +147,8 @@ impl Inbound {
             Packet::Command(c) => {
                 if let Some(m) = self.proxies.get(&c.id).and_then(|p| p.to_main.as_ref()) {
                     let _ = m.command.send_copy(*c);
-                    delivery::after_command(self.board.as_ref(), c.stamp.step, &m.world);
+                    let board = self.board.as_ref().filter(|_| self.lockstep);
+                    delivery::after_command(board, c.stamp.step, &m.world);
                 }
             }
             Packet::Ready(r) => {

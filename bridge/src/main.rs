@@ -250,10 +250,9 @@ fn fly_joined(
     term: Termination,
 ) -> Result<()> {
     let plan = Plan::new(scenario, &a.host);
-    if clock == ClockMode::Lockstep {
-        // This host's own board: its /dev/shm is its own.
-        shared::step_board::StepBoard::create(&a.prefix, scenario.vehicles.len())?;
-    }
+    // This host's own board: its /dev/shm is its own. Created in real time
+    // too, as the main host's: a beacon round counts on it.
+    shared::step_board::StepBoard::create(&a.prefix, scenario.vehicles.len())?;
     let cfg = net::config(None, Some(&a.connect), scenario.network.lease_ms)?;
     let session = net::open(cfg, &format!("connecting to {}", a.connect))?;
     let _token = session

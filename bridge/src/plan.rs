@@ -14,6 +14,9 @@ pub struct Plan {
     pub topics: Topics,
     /// Whether each vehicle carries the LiDAR.
     pub lidar: Vec<bool>,
+    /// Whether the method waits out a beacon round in real time
+    /// (containment), woken by the step board's count as in lock-step.
+    pub beacon_round: bool,
 }
 
 impl Plan {
@@ -25,6 +28,7 @@ impl Plan {
             hosts: (0..n).map(|i| scenario.host_of(i).to_string()).collect(),
             topics: Topics::new(n as usize, graph.max_degree()),
             lidar: (0..n).map(|i| scenario.has_lidar(i)).collect(),
+            beacon_round: scenario.method == shared::scenario::MethodKind::Containment,
             graph,
         }
     }

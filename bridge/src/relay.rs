@@ -30,6 +30,9 @@ use crate::net::{self, Streams};
 use crate::outbound::{Inboxes, Taps};
 use crate::plan::Plan;
 
+/// The outbound side's look-again period in real time.
+const REALTIME_SLICE: Duration = Duration::from_millis(1);
+
 /// Everything both sides share.
 pub struct Relay<'a> {
     pub plan: &'a Plan,
@@ -47,17 +50,33 @@ pub struct Relay<'a> {
 }
 
 impl Relay<'_> {
+    /// The step board, where this host's agents count arrivals: always in
+    /// lock-step, in real time for a beacon round's beacons only (the
+    /// agents' rule, `agent::link::iox::Ringing`).
     fn board(&self) -> Result<Option<StepBoard>> {
-        Ok(match self.clock {
-            ClockMode::Lockstep => Some(StepBoard::open(&self.prefix, self.plan.hosts.len())?),
-            ClockMode::Realtime => None,
-        })
+        let counted = self.clock == ClockMode::Lockstep || self.plan.beacon_round;
+        counted
+            .then(|| StepBoard::open(&self.prefix, self.plan.hosts.len()))
+            .transpose()
+            .map_err(Into::into)
+    }
+
+    /// How long the outbound side sleeps when nothing rings. In real time
+    /// nothing rings for a command (the world takes the newest at its tick),
+    /// nor for a beacon without a beacon round: the bridge looks often, so
+    /// that what a remote process needs leaves within a millisecond.
+    fn outbound_slice(&self) -> Duration {
+        match self.clock {
+            ClockMode::Lockstep => WAIT_SLICE,
+            ClockMode::Realtime => REALTIME_SLICE,
+        }
     }
 
     /// Runs both sides until the run stops (or this process is told to);
     /// `ready` is called once every port exists.
     pub fn run(&self, ready: impl FnOnce() -> Result<()>) -> Result<()> {
-        let mut inbound = Inbound::open(&self.cfg, self.plan, self.board()?)?;
+        let lockstep = self.clock == ClockMode::Lockstep;
+        let mut inbound = Inbound::open(&self.cfg, self.plan, (self.board()?, lockstep))?;
         let step = inbound.step.clone();
         let (tx, rx) = mpsc::channel::<Result<()>>();
         std::thread::scope(|s| -> Result<()> {
@@ -212,7 +231,8 @@ impl Relay<'_> {
         let _ = opened.send(Ok(()));
         let mut watch = Watch::new(self.plan);
         while !self.term.requested() && !self.stop.load(Ordering::SeqCst) {
-            ws.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, WAIT_SLICE)
+            let slice = self.outbound_slice();
+            ws.wait_and_process_once_with_timeout(|_| CallbackProgression::Continue, slice)
                 .map_err(|e| anyhow!("waitset: {e:?}"))?;
             let mut rung = inboxes.take();
             let peer_died = rung.iter().any(|(_, w)| w.contains(Wake::PeerDied));

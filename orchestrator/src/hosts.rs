@@ -78,6 +78,21 @@ pub fn lost(run_dir: &Path) -> Vec<(String, Option<u64>)> {
     v
 }
 
+/// The first host (by name) whose bridge said the run stops: it was told to
+/// end there (Ctrl-C or a signal), so the run ends everywhere.
+pub fn stopped_by(run_dir: &Path) -> Option<String> {
+    let mut hosts: Vec<String> = std::fs::read_dir(hosts_dir(run_dir))
+        .ok()?
+        .flatten()
+        .filter_map(|e| {
+            let name = e.file_name().to_string_lossy().into_owned();
+            Some(name.strip_suffix(".stopped")?.to_string())
+        })
+        .collect();
+    hosts.sort();
+    hosts.into_iter().next()
+}
+
 /// The build id of the swarm in `bins` (its agent binary), as the bridges
 /// compare it, in hexadecimal.
 pub fn build_id(bins: &Path) -> Result<String> {
