@@ -169,7 +169,9 @@ fn serve(a: &ServeArgs) -> Result<()> {
         hosts_dir: Some(hosts_dir),
         stop: AtomicBool::new(false),
     };
-    relay.run(|| Ok(()))?;
+    let ran = relay.run(|| Ok(()));
+    relay.tell_the_end();
+    ran?;
     relay.streams.report();
     linger(session);
     Ok(())
@@ -275,13 +277,15 @@ fn fly_joined(
         hosts_dir: None,
         stop: AtomicBool::new(false),
     };
-    relay.run(|| {
+    let ran = relay.run(|| {
         main.lock()
             .map_err(|_| anyhow::anyhow!("poisoned"))?
             .await_peer(Duration::from_secs(10))?;
         say(&format!("ready {}", clock_name(clock)));
         Ok(())
-    })?;
+    });
+    relay.tell_the_end();
+    ran?;
     relay.streams.report();
     relay::send_logs(&relay.cfg, &plan, &a.dir, &relay.streams);
     linger(session);

@@ -180,11 +180,40 @@ impl Relay<'_> {
                 }
             }
             Packet::Control(c) if c.command() == Some(RunCommand::Stop) => {
+                if self.plan.is_main() {
+                    self.stopped_by(from, &e.frame);
+                }
                 self.stop.store(true, Ordering::SeqCst);
             }
             _ => {}
         }
         Ok(e.frame)
+    }
+
+    /// The main host: host `from` was told to end (Ctrl-C or a signal
+    /// there) and sent `stop`: `up` reads `hosts/<from>.stopped` and ends
+    /// the run; the other hosts hear the stop at once.
+    fn stopped_by(&self, from: &str, stop: &Packet) {
+        tracing::warn!(host = from, "host {from} stops the run");
+        if let Some(dir) = &self.hosts_dir {
+            let _ = std::fs::write(dir.join(format!("{from}.stopped")), "");
+        }
+        for host in self.plan.peers().iter().filter(|h| *h != from) {
+            self.streams.send(host, stop);
+        }
+    }
+
+    /// This bridge was told to end (Ctrl-C or a signal here) while the run
+    /// went on: every other host hears the run stops, so that it ends
+    /// everywhere rather than losing this host's vehicles.
+    pub fn tell_the_end(&self) {
+        if !self.term.requested() {
+            return;
+        }
+        let stop = Packet::Control(shared::msg::RunControl::new(RunCommand::Stop));
+        for host in self.plan.peers() {
+            self.streams.send(&host, &stop);
+        }
     }
 
     fn host_lost(&self, inbound: &mut Inbound, host: &str) {

@@ -229,7 +229,9 @@ fn await_bridge(bridge: &mut Proc, term: &Termination) -> Result<String> {
     }
 }
 
-/// Until every agent has exited (or Ctrl-C), then the bridge.
+/// Until every agent has exited (or Ctrl-C), then the bridge. On Ctrl-C the
+/// bridge is told first: it tells the other hosts the run stops (so it ends
+/// everywhere), and its going tells this host's agents their vehicles are.
 fn fly(procs: &mut [Proc], term: &Termination) {
     while !term.requested() {
         let agents_left = procs[1..].iter_mut().any(|p| p.poll().is_none());
@@ -237,6 +239,11 @@ fn fly(procs: &mut [Proc], term: &Termination) {
             break;
         }
         std::thread::sleep(WAIT_SLICE);
+    }
+    if term.requested() && procs[0].poll().is_none() {
+        eprintln!("interrupted: stopping the run on every host");
+        // SAFETY: sending a signal to our own child's pid.
+        unsafe { libc::kill(procs[0].pid() as i32, libc::SIGTERM) };
     }
     launch::reap_all(procs, Duration::from_secs(3));
     for p in procs.iter() {

@@ -448,9 +448,13 @@ impl LiveRun {
     }
 
     /// Records hosts the bridge found lost; why the run cannot go on, if
-    /// the bridge itself is gone.
+    /// another host stopped it or the bridge itself is gone.
     fn watch_hosts(&mut self, rec: &mut Recorder) -> Option<String> {
         let bridge = self.procs.iter_mut().find(|p| p.name == "bridge")?;
+        // Before the bridge's exit: it leaves once such a stop is relayed.
+        if let Some(host) = crate::hosts::stopped_by(&self.dir) {
+            return Some(format!("interrupted on host {host}"));
+        }
         if bridge.poll().is_some() {
             return Some(format!(
                 "bridge lost ({}); see logs/bridge.log",

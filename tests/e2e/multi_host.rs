@@ -404,3 +404,59 @@ fn los_follow_in_real_time_over_a_bad_radio_completes() {
 fn los_chokepoint_in_real_time_over_a_bad_radio_completes() {
     over_a_bad_radio("scenarios/los-chokepoint.toml", "mh-rt-chokepoint", &[3, 4]);
 }
+
+/// Flies los-chokepoint split 3/2 and, mid-flight, sends Ctrl-C (SIGINT)
+/// to the orchestrator of host `on` (`main`: `up`, `b`: `join`); the run
+/// must end on both hosts, `up` naming the interruption, with nothing left
+/// running.
+fn interrupted_on(on: &str) {
+    let name = format!("mh-int-{on}");
+    let Some(hosts) = hosts_or_skip(&name) else {
+        return;
+    };
+    let file = split("scenarios/los-chokepoint.toml", &name, &[3, 4]);
+    let dir = harness::run_dir(&name);
+    let b_dir = harness::run_dir(&format!("{name}-b"));
+    let main = hosts.up(&file, &dir, &[]);
+    let b = hosts.join("b", &b_dir, &[]);
+    let trace = dir.join("trace.csv");
+    let until = Instant::now() + Duration::from_secs(120);
+    while std::fs::read(&trace).map_or(0, |t| t.len()) < 20_000 {
+        assert!(Instant::now() < until, "the split swarm never flew");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    let pid = if on == "main" { main.id() } else { b.id() };
+    // SAFETY: signalling a child of this test.
+    unsafe { libc::kill(pid as i32, libc::SIGINT) };
+    let main = wait(main, Duration::from_secs(30), "up");
+    let b = wait(b, Duration::from_secs(30), "join");
+    let run = harness::load_run(dir, main);
+    let outcome = format!("{}", run.outcome());
+    let expected = if on == "main" {
+        "interrupted".to_string()
+    } else {
+        format!("interrupted on host {on}")
+    };
+    assert!(outcome.contains(&expected), "{outcome}\n{}", run.stderr());
+    assert!(
+        run.events("host_lost").is_empty(),
+        "an interruption is no lost host: {:?}\njoined host:\n{}",
+        run.summary["events"],
+        stderr(&b)
+    );
+    let mut left = harness::processes_mentioning(&b_dir.display().to_string());
+    left.extend(harness::processes_mentioning(
+        &run.dir.display().to_string(),
+    ));
+    assert!(left.is_empty(), "still running: {left:?}");
+}
+
+#[test]
+fn ctrl_c_on_the_main_host_ends_the_run_on_both() {
+    interrupted_on("main");
+}
+
+#[test]
+fn ctrl_c_on_a_joined_host_ends_the_run_on_both() {
+    interrupted_on("b");
+}
