@@ -70,6 +70,9 @@ pub struct Inbound {
     pub step: Arc<AtomicU64>,
     /// The real world's inbox (the main host), rung when an agent is lost.
     world: Option<Doorbell>,
+    /// `up --profile` (the main host): each remote command's end-to-end,
+    /// state published -> command published here ([`crate::ping`]).
+    pub end_to_end: Option<hdrhistogram::Histogram<u64>>,
     _own: Node<Svc>,
 }
 
@@ -129,6 +132,7 @@ impl Inbound {
             lockstep,
             step: Arc::new(AtomicU64::new(0)),
             world,
+            end_to_end: None,
             _own: own,
         })
     }
@@ -147,6 +151,12 @@ impl Inbound {
             Packet::Command(c) => {
                 if let Some(m) = self.proxies.get(&c.id).and_then(|p| p.to_main.as_ref()) {
                     let _ = m.command.send_copy(*c);
+                    if let Some(h) = &mut self.end_to_end {
+                        // Both instants are this host's: the state's stamp
+                        // came back unchanged with the command.
+                        let took = shared::clock::monotonic_ns().saturating_sub(c.answers.sent_ns);
+                        h.saturating_record(took.max(1));
+                    }
                     let board = self.board.as_ref().filter(|_| self.lockstep);
                     delivery::after_command(board, c.stamp.step, &m.world);
                 }

@@ -8,6 +8,7 @@ mod handshake;
 mod inbound;
 mod net;
 mod outbound;
+mod ping;
 mod plan;
 mod relay;
 
@@ -65,6 +66,9 @@ struct ServeArgs {
     /// The run directory (`hosts/` is written there).
     #[arg(long)]
     dir: PathBuf,
+    /// Measure the remote hops into `<dir>/profile/` (`up --profile`).
+    #[arg(long)]
+    profile: bool,
 }
 
 #[derive(clap::Args)]
@@ -168,13 +172,35 @@ fn serve(a: &ServeArgs) -> Result<()> {
         term,
         hosts_dir: Some(hosts_dir),
         stop: AtomicBool::new(false),
+        profile: a.profile.then(|| a.dir.join("profile")),
     };
+    if let Some(dir) = &relay.profile {
+        ping_every_host(&session, &a.prefix, &plan.peers(), dir);
+    }
     let ran = relay.run(|| Ok(()));
     relay.tell_the_end();
     ran?;
     relay.streams.report();
     linger(session);
     Ok(())
+}
+
+/// The ping-pong baseline with each host, in a thread of its own: each
+/// starts once that host's bridge answers, while its agents start.
+fn ping_every_host(session: &zenoh::Session, run: &str, hosts: &[String], dir: &std::path::Path) {
+    for host in hosts {
+        let (session, run, host, dir) = (
+            session.clone(),
+            run.to_string(),
+            host.clone(),
+            dir.to_path_buf(),
+        );
+        std::thread::spawn(move || {
+            if let Err(e) = ping::measure(&session, &run, &host, &dir) {
+                tracing::warn!(host, "no Zenoh baseline: {e:#}");
+            }
+        });
+    }
 }
 
 /// The scenario's bad radio between hosts, in real time (lock-step must
@@ -276,7 +302,10 @@ fn fly_joined(
         term,
         hosts_dir: None,
         stop: AtomicBool::new(false),
+        profile: None,
     };
+    // Cheap, and answered only when the main host profiles.
+    let _pong = ping::answer(&session, run, &a.host)?;
     let ran = relay.run(|| {
         main.lock()
             .map_err(|_| anyhow::anyhow!("poisoned"))?

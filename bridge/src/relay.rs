@@ -47,6 +47,8 @@ pub struct Relay<'a> {
     /// (`<run dir>/hosts/<host>.lost`).
     pub hosts_dir: Option<PathBuf>,
     pub stop: AtomicBool,
+    /// `up --profile` (the main host): where the remote hops go.
+    pub profile: Option<PathBuf>,
 }
 
 impl Relay<'_> {
@@ -77,6 +79,7 @@ impl Relay<'_> {
     pub fn run(&self, ready: impl FnOnce() -> Result<()>) -> Result<()> {
         let lockstep = self.clock == ClockMode::Lockstep;
         let mut inbound = Inbound::open(&self.cfg, self.plan, (self.board()?, lockstep))?;
+        inbound.end_to_end = self.profile.as_ref().map(|_| crate::ping::histogram());
         let step = inbound.step.clone();
         let (tx, rx) = mpsc::channel::<Result<()>>();
         std::thread::scope(|s| -> Result<()> {
@@ -97,7 +100,11 @@ impl Relay<'_> {
                 .join()
                 .map_err(|_| anyhow!("the outbound side panicked"))?;
             result.and(out)
-        })
+        })?;
+        if let (Some(dir), Some(h)) = (&self.profile, &inbound.end_to_end) {
+            crate::ping::write(h, &dir.join("remote.hdr"))?;
+        }
+        Ok(())
     }
 
     fn inbound(&self, inbound: &mut Inbound) -> Result<()> {

@@ -111,6 +111,8 @@ pub struct ServePlan<'a> {
     pub prefix: &'a str,
     pub clock: ClockMode,
     pub listen: &'a str,
+    /// `up --profile`: the bridge measures the remote hops.
+    pub profile: bool,
 }
 
 /// Starts the main host's bridge (`bridge serve`).
@@ -119,7 +121,7 @@ pub fn spawn_bridge(p: &ServePlan) -> Result<Proc> {
         ClockMode::Lockstep => "lockstep",
         ClockMode::Realtime => "realtime",
     };
-    let args: Vec<String> = vec![
+    let mut args: Vec<String> = vec![
         "serve".into(),
         "--listen".into(),
         p.listen.into(),
@@ -136,6 +138,9 @@ pub fn spawn_bridge(p: &ServePlan) -> Result<Proc> {
         "--dir".into(),
         p.dir.display().to_string(),
     ];
+    if p.profile {
+        args.push("--profile".into());
+    }
     launch::spawn(
         "bridge",
         &p.bins.join("bridge"),

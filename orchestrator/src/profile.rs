@@ -9,6 +9,10 @@
 //! mostly the wait for the tick), `end_to_end` (state published -> that
 //! step's command sent by the agent: what the swarm adds to a control
 //! period) and `compute` (the agent's own observe + decide time per step).
+//! These count this host's vehicles only; across hosts the remote ones are
+//! `remote` ([`remote`]), beside a Zenoh ping-pong baseline.
+
+mod remote;
 
 use std::io::Read;
 use std::path::Path;
@@ -58,22 +62,34 @@ impl From<&Histogram<u64>> for Stats {
 pub struct Latency {
     command: Histogram<u64>,
     end_to_end: Histogram<u64>,
+    /// Vehicles flying on another host, left out: their commands' stamps
+    /// are another clock's.
+    others: Vec<u32>,
 }
 
 impl Default for Latency {
     fn default() -> Self {
-        Self {
-            command: histogram(),
-            end_to_end: histogram(),
-        }
+        Self::leaving_out(Vec::new())
     }
 }
 
 impl Latency {
+    /// Hops of every vehicle but `others` (those on other hosts).
+    pub fn leaving_out(others: Vec<u32>) -> Self {
+        Self {
+            command: histogram(),
+            end_to_end: histogram(),
+            others,
+        }
+    }
+
     /// Takes in one step's records: every command that answered the step.
     pub fn frame(&mut self, records: &[VehicleRecord]) {
         let answered = RecordFlags::LIVE | RecordFlags::ANSWERED;
-        for r in records.iter().filter(|r| r.flags & answered == answered) {
+        for r in records
+            .iter()
+            .filter(|r| r.flags & answered == answered && !self.others.contains(&r.id))
+        {
             let received = r.command_received_ns;
             self.command
                 .saturating_record(received.saturating_sub(r.command_sent_ns).max(1));
@@ -107,6 +123,7 @@ impl Latency {
                 end_to_end: Stats::from(&self.end_to_end),
                 compute: Stats::from(&compute),
             },
+            remote: remote::read_dir(&out.with_file_name("profile"))?,
         };
         std::fs::write(out, serde_json::to_string_pretty(&report)?)?;
         Ok(report)
@@ -129,6 +146,10 @@ pub struct Report {
     /// Paced at `dt`, one way to an idle peer ([`Baselines::paced`]).
     pub baseline_paced: Stats,
     pub hops: Hops,
+    /// Across hosts only: the remote vehicles' hops, measured on the main
+    /// host's clock ([`remote::Remote`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub remote: Option<remote::Remote>,
 }
 
 impl Report {
@@ -139,7 +160,7 @@ impl Report {
             "{:<11} {:>9} {:>9} {:>9} {:>9} {:>9} {:>10}  p50/baseline\n",
             "hop", "count", "p50 µs", "p90 µs", "p99 µs", "p99.9 µs", "max µs"
         );
-        let rows = [
+        let mut rows = vec![
             ("baseline", &self.baseline),
             ("paced", &self.baseline_paced),
             ("state", &self.hops.state),
@@ -148,6 +169,10 @@ impl Report {
             ("end_to_end", &self.hops.end_to_end),
             ("compute", &self.hops.compute),
         ];
+        if let Some(r) = &self.remote {
+            rows.push(("zenoh", &r.baseline_zenoh));
+            rows.push(("remote e2e", &r.end_to_end));
+        }
         for (name, s) in rows {
             out.push_str(&format!(
                 "{name:<11} {:>9} {:>9.1} {:>9.1} {:>9.1} {:>9.1} {:>10.1}  {:>6.1}x\n",

@@ -196,6 +196,13 @@ struct Launch<'a> {
 }
 
 impl Launch<'_> {
+    /// The vehicles of `scenario` flying on other hosts.
+    fn remote_vehicles(&self, scenario: &Scenario) -> Vec<u32> {
+        (0..scenario.vehicles.len() as u32)
+            .filter(|&i| scenario.host_of(i) != shared::scenario::MAIN_HOST)
+            .collect()
+    }
+
     /// The arguments every child takes, then `extra`.
     fn args(&self, extra: &[String]) -> Vec<String> {
         let clock = match self.clock {
@@ -259,6 +266,9 @@ impl Launch<'_> {
             &self.args(&world_extra),
             &log,
         )?;
+        let latency = self
+            .profile
+            .then(|| Latency::leaving_out(self.remote_vehicles(&scenario)));
         let mut run = LiveRun {
             scenario,
             dir: self.dir.to_path_buf(),
@@ -268,7 +278,7 @@ impl Launch<'_> {
             iox: self.iox.clone(),
             topics: self.topics,
             neighbours: self.graph.rows().to_vec(),
-            latency: self.profile.then(Latency::default),
+            latency,
             startup_s: 0.0,
             wakeups: None,
             flight_wall_s: 0.0,
@@ -284,6 +294,7 @@ impl Launch<'_> {
                 prefix: &run.prefix,
                 clock: self.clock,
                 listen,
+                profile: self.profile,
             };
             run.procs.push(crate::hosts::spawn_bridge(&plan)?);
         }

@@ -182,9 +182,14 @@ fn wait(mut child: Child, limit: Duration, what: &str) -> Output {
 /// Flies `scenario` split over two hosts; returns the main host's run and
 /// the joined host's output.
 fn fly_split(hosts: &Hosts, scenario: &str, name: &str) -> (Run, Output) {
+    fly_split_with(hosts, scenario, name, &[])
+}
+
+/// As [`fly_split`], `up` given `extra`.
+fn fly_split_with(hosts: &Hosts, scenario: &str, name: &str, extra: &[&str]) -> (Run, Output) {
     let dir = harness::run_dir(name);
     let b_dir: PathBuf = harness::run_dir(&format!("{name}-b"));
-    let main = hosts.up(scenario, &dir, &[]);
+    let main = hosts.up(scenario, &dir, extra);
     let b = hosts.join("b", &b_dir, &[]);
     let main = wait(main, Duration::from_secs(240), "up");
     let b = wait(b, Duration::from_secs(30), "join");
@@ -289,14 +294,18 @@ fn bad_peers_are_refused_and_the_run_flies_on() {
     let b = hosts.join("b", &harness::run_dir(&format!("{name}-b")), &[]);
     let main = wait(main, Duration::from_secs(240), "up");
     let b = wait(b, Duration::from_secs(30), "join");
-    let run = harness::load_run(dir, main);
+    assert_both_completed(&harness::load_run(dir, main), &b);
+}
+
+/// The main host's run completed and host b's `join` ended well.
+fn assert_both_completed(run: &Run, b: &Output) {
     assert!(
         run.outcome().is_completed(),
         "{}\n{}",
         run.outcome(),
         run.stderr()
     );
-    assert!(b.status.success(), "{}", stderr(&b));
+    assert!(b.status.success(), "{}", stderr(b));
 }
 
 #[test]
@@ -326,13 +335,7 @@ fn a_host_lost_mid_flight_is_named_and_its_vehicles_lost() {
     let b_dir = harness::run_dir(&format!("{name}-b"));
     let main = hosts.up(&file, &dir, &[]);
     let mut b = hosts.join("b", &b_dir, &[]);
-    // Mid-flight: once the recorder has written steps.
-    let trace = dir.join("trace.csv");
-    let until = Instant::now() + Duration::from_secs(120);
-    while std::fs::read(&trace).map_or(0, |t| t.len()) < 20_000 {
-        assert!(Instant::now() < until, "the split swarm never flew");
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    await_mid_flight(&dir);
     // Every process of host b dies with its orchestrator (PR_SET_PDEATHSIG).
     b.kill().unwrap();
     let _ = b.wait();
@@ -361,11 +364,7 @@ fn a_host_lost_mid_flight_is_named_and_its_vehicles_lost() {
         "{}",
         run.outcome()
     );
-    let mut left = harness::processes_mentioning(&b_dir.display().to_string());
-    left.extend(harness::processes_mentioning(
-        &run.dir.display().to_string(),
-    ));
-    assert!(left.is_empty(), "still running: {left:?}");
+    assert_nothing_left(&b_dir, &run.dir);
 }
 
 /// Flies `scenario` in real time with vehicles `on_b` on host b, over a
@@ -379,20 +378,9 @@ fn over_a_bad_radio(scenario: &str, name: &str, on_b: &[usize]) {
         "\n[network]\nradio = { delay_ms = 20.0, jitter_ms = 5.0, loss = 0.05, seed = 7 }\n";
     let text = std::fs::read_to_string(&file).unwrap();
     std::fs::write(&file, format!("{text}{radio}")).unwrap();
-    let dir = harness::run_dir(name);
-    let main = hosts.up(&file, &dir, &["--clock", "realtime"]);
-    let b = hosts.join("b", &harness::run_dir(&format!("{name}-b")), &[]);
-    let main = wait(main, Duration::from_secs(240), "up");
-    let b = wait(b, Duration::from_secs(30), "join");
-    let run = harness::load_run(dir, main);
-    assert!(
-        run.outcome().is_completed(),
-        "{}\n{}",
-        run.outcome(),
-        run.stderr()
-    );
+    let (run, b) = fly_split_with(&hosts, &file, name, &["--clock", "realtime"]);
+    assert_both_completed(&run, &b);
     assert_eq!(run.summary["collisions"].as_array().unwrap().len(), 0);
-    assert!(b.status.success(), "{}", stderr(&b));
 }
 
 #[test]
@@ -419,12 +407,7 @@ fn interrupted_on(on: &str) {
     let b_dir = harness::run_dir(&format!("{name}-b"));
     let main = hosts.up(&file, &dir, &[]);
     let b = hosts.join("b", &b_dir, &[]);
-    let trace = dir.join("trace.csv");
-    let until = Instant::now() + Duration::from_secs(120);
-    while std::fs::read(&trace).map_or(0, |t| t.len()) < 20_000 {
-        assert!(Instant::now() < until, "the split swarm never flew");
-        std::thread::sleep(Duration::from_millis(2));
-    }
+    await_mid_flight(&dir);
     let pid = if on == "main" { main.id() } else { b.id() };
     // SAFETY: signalling a child of this test.
     unsafe { libc::kill(pid as i32, libc::SIGINT) };
@@ -444,11 +427,7 @@ fn interrupted_on(on: &str) {
         run.summary["events"],
         stderr(&b)
     );
-    let mut left = harness::processes_mentioning(&b_dir.display().to_string());
-    left.extend(harness::processes_mentioning(
-        &run.dir.display().to_string(),
-    ));
-    assert!(left.is_empty(), "still running: {left:?}");
+    assert_nothing_left(&b_dir, &run.dir);
 }
 
 #[test]
@@ -459,4 +438,66 @@ fn ctrl_c_on_the_main_host_ends_the_run_on_both() {
 #[test]
 fn ctrl_c_on_a_joined_host_ends_the_run_on_both() {
     interrupted_on("b");
+}
+
+#[test]
+fn profile_across_hosts_reports_remote_hops_beside_a_zenoh_baseline() {
+    let name = "mh-profile";
+    let Some(hosts) = hosts_or_skip(name) else {
+        return;
+    };
+    let file = split("scenarios/los-follow.toml", name, &[3, 4]);
+    let (run, b) = fly_split_with(&hosts, &file, name, &["--profile"]);
+    assert_both_completed(&run, &b);
+    let latency: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.dir.join("latency.json")).unwrap())
+            .unwrap();
+    // As on one host (tests/e2e/profile.rs), but the local keys count only
+    // the main host's agents 0..3, each hearing its 2 local neighbours of 4:
+    // a remote stamp is another host's clock.
+    let steps = run.summary["steps"].as_u64().unwrap() + 2;
+    let expected = [
+        ("state", steps * 3),
+        ("beacon", steps * 3 * 2),
+        ("command", steps * 3),
+        ("end_to_end", steps * 3),
+        ("compute", steps * 3),
+    ];
+    for (hop, count) in expected {
+        let h = &latency["hops"][hop];
+        assert_eq!(h["count"].as_u64(), Some(count), "hop {hop}: {h}");
+    }
+    let remote = &latency["remote"];
+    assert_eq!(
+        remote["end_to_end"]["count"].as_u64(),
+        Some(steps * 2),
+        "{remote}"
+    );
+    assert_eq!(
+        remote["baseline_zenoh"]["count"].as_u64(),
+        Some(500),
+        "{remote}"
+    );
+    for key in ["end_to_end", "baseline_zenoh"] {
+        assert!(remote[key]["p50_us"].as_f64().unwrap() > 0.0, "{remote}");
+    }
+}
+
+/// Until the recorder has written steps: mid-flight.
+fn await_mid_flight(dir: &Path) {
+    let trace = dir.join("trace.csv");
+    let until = Instant::now() + Duration::from_secs(120);
+    while std::fs::read(&trace).map_or(0, |t| t.len()) < 20_000 {
+        assert!(Instant::now() < until, "the split swarm never flew");
+        std::thread::sleep(Duration::from_millis(2));
+    }
+}
+
+/// No process of either host's run is left.
+fn assert_nothing_left(b_dir: &Path, run_dir: &Path) {
+    let mut left = harness::processes_mentioning(&b_dir.display().to_string());
+    left.extend(harness::processes_mentioning(
+        &run_dir.display().to_string(),
+    ));
+    assert!(left.is_empty(), "still running: {left:?}");
 }

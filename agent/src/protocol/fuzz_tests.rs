@@ -77,6 +77,7 @@ fn pilot_config(has_lidar: bool) -> PilotConfig {
         period: Duration::from_millis(50),
         channel: Channel::default(),
         profile: false,
+        other_clocks: Vec::new(),
     }
 }
 

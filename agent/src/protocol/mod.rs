@@ -80,6 +80,9 @@ pub struct PilotConfig {
     pub channel: Channel,
     /// Whether to keep latency histograms.
     pub profile: bool,
+    /// Neighbours flying on another host: their stamps are another clock's,
+    /// so their beacons are left out of the beacon hop.
+    pub other_clocks: Vec<u32>,
 }
 
 impl PilotConfig {
@@ -103,6 +106,9 @@ impl PilotConfig {
             late_after: Duration::from_secs_f64(2.0 * dt).max(SLICE),
             channel: Channel::new(scenario.channel_faults(id), mode),
             profile: false,
+            other_clocks: (0..scenario.vehicles.len() as u32)
+                .filter(|&j| scenario.host_of(j) != scenario.host_of(id))
+                .collect(),
         }
     }
 }
@@ -430,7 +436,9 @@ impl<'a> Pilot<'a> {
         let now = self.clock.now();
         let now_ns = shared::clock::monotonic_ns();
         for (from, b) in self.inbound.drain(..) {
-            if let Some(p) = &mut self.profile {
+            if let Some(p) = &mut self.profile
+                && !self.cfg.other_clocks.contains(&from)
+            {
                 profile::record(&mut p.beacon, b.stamp.sent_ns, now_ns);
             }
             self.heard_at.insert(from, now);

@@ -87,6 +87,7 @@ fn config(mode: ClockMode, neighbours: &[u32]) -> PilotConfig {
         period: DT,
         channel: Channel::default(),
         profile: false,
+        other_clocks: Vec::new(),
     }
 }
 
