@@ -195,14 +195,14 @@ struct Launch<'a> {
     hosts: &'a crate::hosts::HostArgs,
 }
 
-impl Launch<'_> {
-    /// The vehicles of `scenario` flying on other hosts.
-    fn remote_vehicles(&self, scenario: &Scenario) -> Vec<u32> {
-        (0..scenario.vehicles.len() as u32)
-            .filter(|&i| scenario.host_of(i) != shared::scenario::MAIN_HOST)
-            .collect()
-    }
+/// The vehicles of `scenario` flying on other hosts.
+fn remote_vehicles(scenario: &Scenario) -> Vec<u32> {
+    (0..scenario.vehicles.len() as u32)
+        .filter(|&i| scenario.host_of(i) != shared::scenario::MAIN_HOST)
+        .collect()
+}
 
+impl Launch<'_> {
     /// The arguments every child takes, then `extra`.
     fn args(&self, extra: &[String]) -> Vec<String> {
         let clock = match self.clock {
@@ -242,6 +242,20 @@ impl Launch<'_> {
         self.args(&a)
     }
 
+    /// The main host's bridge, listening on `listen`.
+    fn spawn_bridge(&self, prefix: &str, listen: &str) -> Result<Proc> {
+        crate::hosts::spawn_bridge(&crate::hosts::ServePlan {
+            bins: self.bins,
+            dir: self.dir,
+            scenario: self.scenario,
+            iox_config: self.iox_config,
+            prefix,
+            clock: self.clock,
+            listen,
+            profile: self.profile,
+        })
+    }
+
     /// Starts the world, then every agent; on a failure stops and reaps
     /// what was started.
     fn spawn(
@@ -266,10 +280,11 @@ impl Launch<'_> {
             &self.args(&world_extra),
             &log,
         )?;
-        let latency = self
-            .profile
-            .then(|| Latency::leaving_out(self.remote_vehicles(&scenario)));
         let mut run = LiveRun {
+            // Before the scenario moves in.
+            latency: self
+                .profile
+                .then(|| Latency::leaving_out(remote_vehicles(&scenario))),
             scenario,
             dir: self.dir.to_path_buf(),
             prefix,
@@ -278,7 +293,6 @@ impl Launch<'_> {
             iox: self.iox.clone(),
             topics: self.topics,
             neighbours: self.graph.rows().to_vec(),
-            latency,
             startup_s: 0.0,
             wakeups: None,
             flight_wall_s: 0.0,
@@ -286,17 +300,7 @@ impl Launch<'_> {
             join_timeout: self.hosts.join_timeout(),
         };
         if let Some(listen) = &self.hosts.listen {
-            let plan = crate::hosts::ServePlan {
-                bins: self.bins,
-                dir: self.dir,
-                scenario: self.scenario,
-                iox_config: self.iox_config,
-                prefix: &run.prefix,
-                clock: self.clock,
-                listen,
-                profile: self.profile,
-            };
-            run.procs.push(crate::hosts::spawn_bridge(&plan)?);
+            run.procs.push(self.spawn_bridge(&run.prefix, listen)?);
         }
         for id in 0..run.scenario.vehicles.len() {
             if run.scenario.host_of(id as u32) != shared::scenario::MAIN_HOST {
