@@ -12,7 +12,7 @@
 //! These count this host's vehicles only; across hosts the remote ones are
 //! `remote` ([`remote`]), beside a Zenoh ping-pong baseline.
 
-mod remote;
+pub mod remote;
 
 use std::io::Read;
 use std::path::Path;

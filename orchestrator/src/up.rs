@@ -142,12 +142,18 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
     )?;
     flight.events(&summary.events);
     flight.finish(&summary.outcome)?;
-    if args.plot
-        && let Err(e) = crate::plot::run_dir::plot_run(&dir)
-    {
-        eprintln!("warning: no figures: {e:#}");
+    if args.plot {
+        plot_into(&dir);
     }
     Ok(summary)
+}
+
+/// Draws the figures into run directory `dir` (`up --plot`); a failure is
+/// a warning, the run stands.
+fn plot_into(dir: &Path) {
+    if let Err(e) = crate::plot::run_dir::plot_run(dir) {
+        eprintln!("warning: no figures: {e:#}");
+    }
 }
 
 /// Removes what dead runs left, then checks the machine can hold a swarm
