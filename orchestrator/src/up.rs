@@ -53,6 +53,8 @@ pub struct UpArgs {
     /// Profile per-hop latency against a raw iceoryx2 baseline into latency.json.
     #[arg(long)]
     pub profile: bool,
+    #[command(flatten)]
+    pub hosts: crate::hosts::HostArgs,
 }
 
 struct LiveRun {
@@ -76,11 +78,14 @@ struct LiveRun {
     /// Wall time from the start command to the verdict, s.
     flight_wall_s: f64,
     term: Termination,
+    /// How long other hosts may take to join.
+    join_timeout: Duration,
 }
 
 /// Runs a scenario to its end; the verdict is in the returned summary.
 pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
     let scenario = Scenario::load_with(&args.scenario, world::validate)?;
+    crate::hosts::check(&scenario, &args.hosts)?;
     let bins = launch::bin_dir(args.bin_dir.as_deref())?;
     launch::check_binaries(&bins)?;
     let dir = args
@@ -120,6 +125,7 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
         clock: args.clock.unwrap_or(scenario.clock),
         profile: args.profile,
         graph: &graph,
+        hosts: &args.hosts,
     };
     let mut run = plan.spawn(scenario, ground, prefix, term)?;
     let result = run.fly(started, &mut flight);
@@ -136,12 +142,18 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
     )?;
     flight.events(&summary.events);
     flight.finish(&summary.outcome)?;
-    if args.plot
-        && let Err(e) = crate::plot::run_dir::plot_run(&dir)
-    {
-        eprintln!("warning: no figures: {e:#}");
+    if args.plot {
+        plot_into(&dir);
     }
     Ok(summary)
+}
+
+/// Draws the figures into run directory `dir` (`up --plot`); a failure is
+/// a warning, the run stands.
+fn plot_into(dir: &Path) {
+    if let Err(e) = crate::plot::run_dir::plot_run(dir) {
+        eprintln!("warning: no figures: {e:#}");
+    }
 }
 
 /// Removes what dead runs left, then checks the machine can hold a swarm
@@ -185,6 +197,15 @@ struct Launch<'a> {
     profile: bool,
     /// Who hears whom: each agent is given its row.
     graph: &'a NeighbourGraph,
+    /// Other hosts: the bridge's endpoint, how long to wait for them.
+    hosts: &'a crate::hosts::HostArgs,
+}
+
+/// The vehicles of `scenario` flying on other hosts.
+fn remote_vehicles(scenario: &Scenario) -> Vec<u32> {
+    (0..scenario.vehicles.len() as u32)
+        .filter(|&i| scenario.host_of(i) != shared::scenario::MAIN_HOST)
+        .collect()
 }
 
 impl Launch<'_> {
@@ -227,6 +248,20 @@ impl Launch<'_> {
         self.args(&a)
     }
 
+    /// The main host's bridge, listening on `listen`.
+    fn spawn_bridge(&self, prefix: &str, listen: &str) -> Result<Proc> {
+        crate::hosts::spawn_bridge(&crate::hosts::ServePlan {
+            bins: self.bins,
+            dir: self.dir,
+            scenario: self.scenario,
+            iox_config: self.iox_config,
+            prefix,
+            clock: self.clock,
+            listen,
+            profile: self.profile,
+        })
+    }
+
     /// Starts the world, then every agent; on a failure stops and reaps
     /// what was started.
     fn spawn(
@@ -252,6 +287,10 @@ impl Launch<'_> {
             &log,
         )?;
         let mut run = LiveRun {
+            // Before the scenario moves in.
+            latency: self
+                .profile
+                .then(|| Latency::leaving_out(remote_vehicles(&scenario))),
             scenario,
             dir: self.dir.to_path_buf(),
             prefix,
@@ -260,13 +299,19 @@ impl Launch<'_> {
             iox: self.iox.clone(),
             topics: self.topics,
             neighbours: self.graph.rows().to_vec(),
-            latency: self.profile.then(Latency::default),
             startup_s: 0.0,
             wakeups: None,
             flight_wall_s: 0.0,
             term,
+            join_timeout: self.hosts.join_timeout(),
         };
+        if let Some(listen) = &self.hosts.listen {
+            run.procs.push(self.spawn_bridge(&run.prefix, listen)?);
+        }
         for id in 0..run.scenario.vehicles.len() {
+            if run.scenario.host_of(id as u32) != shared::scenario::MAIN_HOST {
+                continue;
+            }
             let name = format!("agent-{id}");
             let log = self.dir.join(format!("logs/{name}.log"));
             match launch::spawn(&name, &self.bins.join("agent"), &self.agent_args(id), &log) {
@@ -289,7 +334,7 @@ impl LiveRun {
         let Some(latency) = &self.latency else {
             return Ok(());
         };
-        let files: Vec<PathBuf> = (0..self.agents().len())
+        let files: Vec<PathBuf> = (0..self.scenario.vehicles.len())
             .map(|i| self.dir.join(format!("profile/agent-{i}.hdr")))
             .filter(|f| f.exists())
             .collect();
@@ -302,8 +347,10 @@ impl LiveRun {
         &mut self.procs[0]
     }
 
-    fn agents(&self) -> &[Proc] {
-        &self.procs[1..]
+    /// Agent `id`'s process, if it flies on this host.
+    fn agent(&self, id: usize) -> Option<&Proc> {
+        let name = shared::topic::node_name::agent(id as u32);
+        self.procs.iter().find(|p| p.name == name)
     }
 
     /// The first process that exited, by name and how.
@@ -316,11 +363,20 @@ impl LiveRun {
     }
 
     fn await_ready(&mut self) -> Result<()> {
-        let n = self.agents().len();
+        let n = self.scenario.vehicles.len();
         let mut ready = vec![false; n];
         let mut world = false;
         let mut ids = Vec::new();
-        let until = Instant::now() + READY_TIMEOUT;
+        // Other hosts may take the join timeout to join, and then as long as
+        // this one to be ready.
+        let remote = !self.scenario.remote_hosts().is_empty();
+        let timeout = READY_TIMEOUT
+            + if remote {
+                self.join_timeout
+            } else {
+                Duration::ZERO
+            };
+        let (start, until) = (Instant::now(), Instant::now() + timeout);
         while !(world && ready.iter().all(|r| *r)) {
             if self.term.requested() {
                 bail!("interrupted before the swarm was ready");
@@ -331,15 +387,16 @@ impl LiveRun {
                     self.dir.display()
                 );
             }
+            if remote && start.elapsed() > self.join_timeout {
+                crate::hosts::all_joined(&self.scenario, &self.dir, self.join_timeout)?;
+            }
             if Instant::now() > until {
-                let missing: Vec<String> = ready
-                    .iter()
-                    .enumerate()
-                    .filter(|(_, r)| !**r)
-                    .map(|(i, _)| format!("agent-{i}"))
+                let agents: Vec<u32> = (0..n as u32).filter(|&i| !ready[i as usize]).collect();
+                let missing: Vec<String> = crate::hosts::missing(&self.scenario, &agents)
+                    .into_iter()
                     .chain((!world).then(|| "world".to_string()))
                     .collect();
-                bail!("not ready after {READY_TIMEOUT:?}: {}", missing.join(", "));
+                bail!("not ready after {timeout:?}: {}", missing.join("; "));
             }
             self.ground.wait(SLICE);
             ids.clear();
@@ -393,7 +450,15 @@ impl LiveRun {
             if registry_tick.elapsed() > Duration::from_millis(250) {
                 registry_tick = Instant::now();
                 self.publish_entry(&entry, &rec);
+                if let Some(why) = self.watch_hosts(&mut rec) {
+                    break Outcome::Failed(why);
+                }
             }
+        };
+        // A host lost just before the verdict is still named.
+        let verdict = match self.watch_hosts(&mut rec) {
+            Some(why) if verdict.is_completed() => Outcome::Failed(why),
+            _ => crate::hosts::name_lost(verdict, &rec.events),
         };
         self.flight_wall_s = flying.elapsed().as_secs_f64();
         self.wakeups = switches.since(&self.switches(), rec.last_step + 1);
@@ -403,12 +468,45 @@ impl LiveRun {
         Ok((rec, verdict))
     }
 
+    /// Records hosts the bridge found lost; why the run cannot go on, if
+    /// another host stopped it or the bridge itself is gone.
+    fn watch_hosts(&mut self, rec: &mut Recorder) -> Option<String> {
+        let bridge = self.procs.iter_mut().find(|p| p.name == "bridge")?;
+        // Before the bridge's exit: it leaves once such a stop is relayed.
+        if let Some(host) = crate::hosts::stopped_by(&self.dir) {
+            return Some(format!("interrupted on host {host}"));
+        }
+        if bridge.poll().is_some() {
+            return Some(format!(
+                "bridge lost ({}); see logs/bridge.log",
+                bridge.describe_exit()
+            ));
+        }
+        for (host, step) in crate::hosts::lost(&self.dir) {
+            let known = rec.events.iter().any(
+                |e| matches!(&e.kind, crate::summary::EventKind::HostLost { host: h, .. } if *h == host),
+            );
+            if !known {
+                let step = step.unwrap_or(rec.last_step);
+                eprintln!("host {host} lost at step {step}");
+                rec.events.push(crate::summary::RunEvent {
+                    step,
+                    kind: crate::summary::EventKind::HostLost {
+                        vehicles: self.scenario.vehicles_on(&host),
+                        host,
+                    },
+                });
+            }
+        }
+        None
+    }
+
     fn death_watch(&self) -> Result<DeathWatch> {
+        // Only this host's agents: another host's are its orchestrator's.
         let mut pids = vec![(Whom::World, self.procs[0].pid())];
         pids.extend(
-            (0..)
-                .zip(self.agents())
-                .map(|(i, p)| (Whom::Agent(i), p.pid())),
+            (0..self.scenario.vehicles.len())
+                .filter_map(|i| Some((Whom::Agent(i as u32), self.agent(i)?.pid()))),
         );
         let mourners = Mourners {
             topics: self.topics,
@@ -432,7 +530,7 @@ impl LiveRun {
         Recorder::new(
             &self.dir,
             self.scenario.method,
-            self.agents().len(),
+            self.scenario.vehicles.len(),
             formations,
             self.scenario.max_steps,
             goals,
@@ -459,7 +557,7 @@ impl LiveRun {
                 l.frame(&frame.records);
             }
             rec.frame(frame)?;
-            injector.at(step, &mut self.procs[1..], &mut rec.events);
+            injector.at(step, &mut self.procs, &mut rec.events);
             // Once the verdict is in, the world is held where it is.
             if rec.verdict.is_none() {
                 self.ground.publish_progress(step);
@@ -489,11 +587,13 @@ impl LiveRun {
     fn publish_entry(&self, entry: &RunEntry, rec: &Recorder) {
         let mut e = entry.clone();
         e.step = rec.last_step;
-        e.agents = (0..self.agents().len())
-            .map(|i| AgentEntry {
-                id: i as u32,
-                pid: self.agents()[i].pid(),
-                attribute: rec.agent_stats(i).0,
+        e.agents = (0..self.scenario.vehicles.len())
+            .filter_map(|i| {
+                Some(AgentEntry {
+                    id: i as u32,
+                    pid: self.agent(i)?.pid(),
+                    attribute: rec.agent_stats(i).0,
+                })
             })
             .collect();
         if let Err(err) = e.publish() {
@@ -502,19 +602,21 @@ impl LiveRun {
     }
 
     fn summarise(&mut self, rec: &Recorder, verdict: Outcome, wall: f64) -> Summary {
-        let agents = self
-            .agents()
-            .iter()
-            .enumerate()
-            .map(|(i, p)| {
+        let agents = (0..self.scenario.vehicles.len())
+            .map(|i| {
                 let (attr, max_e, final_e) = rec.agent_stats(i);
+                let host = self.scenario.host_of(i as u32).to_string();
                 AgentSummary {
                     id: i as u32,
-                    pid: p.pid(),
+                    pid: self.agent(i).map_or(0, Proc::pid),
                     final_attribute: attr,
                     max_tracking_error_m: max_e,
                     final_tracking_error_m: final_e,
-                    exit: p.describe_exit(),
+                    exit: self.agent(i).map_or_else(
+                        || format!("on host {host} (see its run directory there)"),
+                        Proc::describe_exit,
+                    ),
+                    host,
                 }
             })
             .collect();
