@@ -99,7 +99,8 @@ impl Hosts {
     fn join(&self, host: &str, dir: &Path, extra: &[&str]) -> Child {
         let bins = harness::bin_dir();
         let join = format!(
-            "mount -t tmpfs tmpfs /dev/shm && mount -t tmpfs tmpfs /tmp && exec {} join {} --host {host} --out {} --bin-dir {} {}",
+            "mount -t tmpfs tmpfs /dev/shm && {} && exec {} join {} --host {host} --out {} --bin-dir {} {}",
+            private_tmp(),
             bins.join("orchestrator").display(),
             self.endpoint(),
             dir.display(),
@@ -110,6 +111,32 @@ impl Hosts {
         cmd.args(["netns", "exec", &self.b, "unshare", "-m", "sh", "-c", &join]);
         spawn(cmd)
     }
+}
+
+/// Shell commands giving host b a /tmp of its own. A checkout (or its
+/// target directory) under /tmp, as a CI clone may be, stays visible at
+/// the same path: the private tmpfs is staged in the new /dev/shm, the
+/// checkout bound into it, and the whole moved onto /tmp.
+fn private_tmp() -> String {
+    let exe = Path::new(env!("CARGO_BIN_EXE_e2e-orchestrator"));
+    let mut keep: Vec<PathBuf> = vec![harness::root()];
+    if let Some(target) = exe.parent().filter(|t| !t.starts_with(harness::root())) {
+        keep.push(target.to_path_buf());
+    }
+    let keep: Vec<&Path> = keep
+        .iter()
+        .filter_map(|k| k.strip_prefix("/tmp").ok())
+        .collect();
+    if keep.is_empty() {
+        return "mount -t tmpfs tmpfs /tmp".into();
+    }
+    let stage = "/dev/shm/.host-tmp";
+    let mut sh = format!("mkdir {stage} && mount -t tmpfs tmpfs {stage}");
+    for rel in keep {
+        let rel = rel.display();
+        sh += &format!(" && mkdir -p {stage}/{rel} && mount --bind /tmp/{rel} {stage}/{rel}");
+    }
+    sh + &format!(" && mount --move {stage} /tmp && rmdir {stage}")
 }
 
 impl Drop for Hosts {
