@@ -20,7 +20,7 @@ const SAMPLE_AT_STEP: u64 = 20;
 
 /// What the run's processes hold at one moment.
 #[derive(Default)]
-struct Footprint {
+struct SwarmFootprint {
     world_rss_kib: u64,
     orchestrator_rss_kib: u64,
     /// Proportional set size of every process of the run, summed: shared
@@ -58,7 +58,7 @@ pub(super) fn table(exe: &Path, work: &Path) -> Result<String> {
     Ok(render(&flight, &footprint))
 }
 
-fn render(f: &Flight, m: &Footprint) -> String {
+fn render(f: &Flight, m: &SwarmFootprint) -> String {
     let mib = |kib: u64| kib as f64 / 1024.0;
     let per = |x: usize| x as f64 / VEHICLES as f64;
     let rate = f.steps as f64 / f.flight_s;
@@ -97,7 +97,7 @@ fn render(f: &Flight, m: &Footprint) -> String {
 }
 
 /// Waits until the run is flying, then takes its footprint.
-fn sample_mid_flight(child: &mut Child) -> Result<Footprint> {
+fn sample_mid_flight(child: &mut Child) -> Result<SwarmFootprint> {
     loop {
         if let Some(status) = child.try_wait()? {
             anyhow::bail!("the grid-{VEHICLES} run ended ({status}) before step {SAMPLE_AT_STEP}");
@@ -113,7 +113,7 @@ fn sample_mid_flight(child: &mut Child) -> Result<Footprint> {
     }
 }
 
-fn footprint(run: &crate::registry::RunEntry) -> Result<Footprint> {
+fn footprint(run: &crate::registry::RunEntry) -> Result<SwarmFootprint> {
     let world = memory_kib(run.world_pid).context("world memory")?;
     let orchestrator = memory_kib(run.orchestrator_pid).context("orchestrator memory")?;
     let agents: u64 = run
@@ -122,7 +122,7 @@ fn footprint(run: &crate::registry::RunEntry) -> Result<Footprint> {
         .filter_map(|a| memory_kib(a.pid))
         .map(|(_, pss)| pss)
         .sum();
-    Ok(Footprint {
+    Ok(SwarmFootprint {
         world_rss_kib: world.0,
         orchestrator_rss_kib: orchestrator.0,
         pss_kib: world.1 + orchestrator.1 + agents,
