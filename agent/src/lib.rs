@@ -19,6 +19,7 @@
 //!   return a [`link::Event`]; [`link::iox`] over iceoryx2, [`link::fake`]
 //!   in memory for tests;
 //! * [`clock`]: the time the protocol reads, passed in (wall or fake);
+//! * [`failsafe`]: real time's guard against stale beacons and states;
 //! * [`radio`]: the latest beacon of each neighbour and who is lost
 //!   ([`radio::neighbours`]), the scheduled channel faults
 //!   ([`radio::channel`]);
@@ -26,6 +27,7 @@
 
 pub mod clock;
 pub mod containment;
+pub mod failsafe;
 pub mod link;
 pub mod los;
 pub mod method;

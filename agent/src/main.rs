@@ -41,6 +41,9 @@ struct Args {
     /// computed from the scenario when absent.
     #[arg(long)]
     max_degree: Option<usize>,
+    /// Real time: simulated seconds per wall-clock second (`up --time-scale`).
+    #[arg(long, default_value_t = 1.0)]
+    time_scale: f64,
 }
 
 /// Vehicle ids as the command line gives them: `3,5,8`, or empty for none.
@@ -80,9 +83,15 @@ fn connect(args: &Args, scenario: &Scenario, clock: ClockMode) -> Result<(PilotC
     if let Some(bad) = neighbours.iter().find(|&&j| j as usize >= n || j == id) {
         bail!("--neighbours: vehicle {bad} is not another vehicle of the scenario (0..{n})");
     }
+    if !(args.time_scale.is_finite() && args.time_scale > 0.0) {
+        bail!(
+            "--time-scale: must be a positive number, got {}",
+            args.time_scale
+        );
+    }
     let pilot_cfg = PilotConfig {
         profile: args.profile.is_some(),
-        ..PilotConfig::new(scenario, id, clock, neighbours)
+        ..PilotConfig::new(scenario, id, clock, neighbours).time_scaled(args.time_scale)
     };
     let topics = Topics::new(n, degree.max(pilot_cfg.neighbours.len()));
     let board = || StepBoard::open(&cfg.global.prefix.to_string(), n);
@@ -137,6 +146,7 @@ fn main() -> Result<()> {
         agent = id,
         ?ending,
         discarded_beacons = pilot.neighbours.discarded,
+        guarded_commands = pilot.guarded,
         discarded_states = pilot.unfit.states,
         discarded_scans = pilot.unfit.scans,
         "agent done"

@@ -5,6 +5,7 @@
 //! ARCHITECTURE.md.
 
 pub mod bench;
+pub mod capacity;
 pub mod cleanup;
 pub mod death_watch;
 pub mod figure;
@@ -16,8 +17,10 @@ pub mod inject;
 pub mod join;
 pub mod launch;
 pub mod plot;
+pub mod precedence;
 pub mod preflight;
 pub mod profile;
+pub mod real_time;
 pub mod rebuild;
 pub mod recorder;
 pub mod registry;

@@ -66,6 +66,7 @@ fn summarise(scenario: &Scenario, rows: &[TraceRow], torn: Option<String>, dir: 
         assignment_disagreements: 0,
         discarded_beacons: 0,
         discarded_commands: 0,
+        real_time: None,
         run_dir: dir.display().to_string(),
         prefix: String::new(),
         world_pid: 0,

@@ -423,7 +423,7 @@ impl Recorder {
     pub fn outcome(&self, verdict: &Outcome) -> Outcome {
         match (verdict, self.collision_note()) {
             (v, None) => v.clone(),
-            (Outcome::Completed, Some(c)) => Outcome::Failed(c),
+            (Outcome::Completed | Outcome::CompletedLate(_), Some(c)) => Outcome::Failed(c),
             (Outcome::Failed(why) | Outcome::Interrupted(why), Some(c)) => {
                 Outcome::Failed(format!("{why}; {c}"))
             }

@@ -38,6 +38,10 @@ pub struct Summary {
     pub discarded_beacons: u64,
     /// Commands the world discarded as unfit.
     pub discarded_commands: u64,
+    /// Real time: how late the ticks came and how old the commands flown
+    /// were (null in lock-step).
+    #[serde(default)]
+    pub real_time: Option<crate::real_time::RealTime>,
     pub run_dir: String,
     pub prefix: String,
     pub world_pid: u32,

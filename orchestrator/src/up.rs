@@ -18,6 +18,7 @@ use crate::ground::Ground;
 use crate::inject::Injector;
 use crate::launch::{self, Proc};
 use crate::profile::Latency;
+use crate::real_time::RealTime;
 use crate::recorder::Recorder;
 use crate::registry::{AgentEntry, RunEntry};
 use crate::summary::{AgentSummary, Summary};
@@ -55,6 +56,15 @@ pub struct UpArgs {
     pub profile: bool,
     #[command(flatten)]
     pub hosts: crate::hosts::HostArgs,
+    /// Real time: simulated seconds per wall-clock second (0.25: the world
+    /// ticks every 4 `dt`), so a large swarm flies asynchronously on a
+    /// small machine.
+    #[arg(long, default_value_t = 1.0)]
+    pub time_scale: f64,
+    /// Real time: fly even if this machine is estimated too slow for the
+    /// swarm (the verdict then says how late the ticks came).
+    #[arg(long)]
+    pub force: bool,
 }
 
 struct LiveRun {
@@ -77,6 +87,8 @@ struct LiveRun {
     wakeups: Option<Wakeups>,
     /// Wall time from the start command to the verdict, s.
     flight_wall_s: f64,
+    /// Real time: how the world kept its clock (None in lock-step).
+    real_time: Option<RealTime>,
     term: Termination,
     /// How long other hosts may take to join.
     join_timeout: Duration,
@@ -86,6 +98,8 @@ struct LiveRun {
 pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
     let scenario = Scenario::load_with(&args.scenario, world::validate)?;
     crate::hosts::check(&scenario, &args.hosts)?;
+    let clock = args.clock.unwrap_or(scenario.clock);
+    check_clock(&scenario, clock, &args)?;
     let bins = launch::bin_dir(args.bin_dir.as_deref())?;
     launch::check_binaries(&bins)?;
     let dir = args
@@ -122,7 +136,8 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
         iox_config: &cfg_path,
         iox: &cfg,
         topics,
-        clock: args.clock.unwrap_or(scenario.clock),
+        clock,
+        time_scale: args.time_scale,
         profile: args.profile,
         graph: &graph,
         hosts: &args.hosts,
@@ -153,6 +168,42 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
 fn plot_into(dir: &Path) {
     if let Err(e) = crate::plot::run_dir::plot_run(dir) {
         eprintln!("warning: no figures: {e:#}");
+    }
+}
+
+/// Refuses a time scale outside real time, and (unless forced) a real-time
+/// swarm this machine cannot keep (`orchestrator::capacity`).
+fn check_clock(scenario: &Scenario, clock: ClockMode, args: &UpArgs) -> Result<()> {
+    let scale = args.time_scale;
+    if !(scale.is_finite() && scale > 0.0) {
+        bail!("--time-scale: must be a positive number, got {scale}");
+    }
+    if clock == ClockMode::Lockstep {
+        if scale != 1.0 {
+            bail!("--time-scale: lock-step has no wall clock to scale (add --clock realtime)");
+        }
+        return Ok(());
+    }
+    if scale != 1.0 && !scenario.remote_hosts().is_empty() {
+        bail!("--time-scale: not yet across hosts (the joined hosts fly at 1.0)");
+    }
+    let estimate = crate::capacity::Estimate::measure()?;
+    let n = scenario.vehicles.len();
+    eprintln!(
+        "real time: this machine keeps about {} vehicles at dt = {} s on a time scale of {scale} \
+         (round trip {:.1} µs, {} cores); the scenario has {n}",
+        estimate.vehicles(scenario.dt, scale),
+        scenario.dt,
+        estimate.round_trip.as_secs_f64() * 1e6,
+        estimate.cores
+    );
+    match estimate.check(n, scenario.dt, scale) {
+        Ok(()) => Ok(()),
+        Err(e) if args.force => {
+            eprintln!("warning: {e:#}; flying anyway (--force)");
+            Ok(())
+        }
+        Err(e) => Err(e),
     }
 }
 
@@ -194,6 +245,8 @@ struct Launch<'a> {
     iox: &'a Config,
     topics: Topics,
     clock: ClockMode,
+    /// Real time: simulated seconds per wall-clock second.
+    time_scale: f64,
     profile: bool,
     /// Who hears whom: each agent is given its row.
     graph: &'a NeighbourGraph,
@@ -223,6 +276,9 @@ impl Launch<'_> {
             "--clock".into(),
             clock.into(),
         ];
+        if self.time_scale != 1.0 {
+            a.extend(["--time-scale".into(), self.time_scale.to_string()]);
+        }
         a.extend_from_slice(extra);
         a
     }
@@ -286,6 +342,12 @@ impl Launch<'_> {
             &self.args(&world_extra),
             &log,
         )?;
+        let precedence = (self.clock == ClockMode::Realtime).then(|| {
+            let p = crate::precedence::raise_world(world.pid());
+            tracing::info!(%p, "real time: the world keeps the clock");
+            eprintln!("real time: {p}");
+            p
+        });
         let mut run = LiveRun {
             // Before the scenario moves in.
             latency: self
@@ -302,6 +364,7 @@ impl Launch<'_> {
             startup_s: 0.0,
             wakeups: None,
             flight_wall_s: 0.0,
+            real_time: precedence.map(|_| RealTime::new(self.time_scale)),
             term,
             join_timeout: self.hosts.join_timeout(),
         };
@@ -315,13 +378,21 @@ impl Launch<'_> {
             let name = format!("agent-{id}");
             let log = self.dir.join(format!("logs/{name}.log"));
             match launch::spawn(&name, &self.bins.join("agent"), &self.agent_args(id), &log) {
-                Ok(p) => run.procs.push(p),
+                Ok(p) => {
+                    if let Some(pr) = precedence {
+                        crate::precedence::lower_agent(pr, p.pid());
+                    }
+                    run.procs.push(p);
+                }
                 Err(e) => {
                     run.ground.publish_control(RunCommand::Stop);
                     launch::reap_all(&mut run.procs, Duration::from_secs(3));
                     return Err(e);
                 }
             }
+        }
+        if let Some(pr) = precedence {
+            crate::precedence::raise_orchestrator(pr);
         }
         Ok(run)
     }
@@ -556,6 +627,9 @@ impl LiveRun {
             if let Some(l) = &mut self.latency {
                 l.frame(&frame.records);
             }
+            if let Some(rt) = &mut self.real_time {
+                rt.note(&frame.header, &frame.records, self.scenario.dt);
+            }
             rec.frame(frame)?;
             injector.at(step, &mut self.procs, &mut rec.events);
             // Once the verdict is in, the world is held where it is.
@@ -620,7 +694,10 @@ impl LiveRun {
                 }
             })
             .collect();
-        let outcome = rec.outcome(&verdict);
+        let outcome = match &self.real_time {
+            Some(rt) if !rt.kept() => rec.outcome(&verdict).late(&rt.describe()),
+            _ => rec.outcome(&verdict),
+        };
         Summary {
             scenario: self.scenario.name.clone(),
             outcome,
@@ -639,6 +716,7 @@ impl LiveRun {
             assignment_disagreements: rec.disagreements,
             discarded_beacons: rec.discarded_beacons(),
             discarded_commands: rec.bad_commands,
+            real_time: self.real_time.clone(),
             run_dir: self.dir.display().to_string(),
             prefix: self.prefix.clone(),
             world_pid: self.procs[0].pid(),

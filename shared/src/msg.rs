@@ -336,6 +336,9 @@ pub struct TelemetryHeader {
     /// Commands the world has discarded as unfit so far.
     pub bad_commands: u32,
     pub _pad: u32,
+    /// Real time: how much later than its schedule this tick came, ns (0
+    /// in lock-step, which keeps no schedule).
+    pub late_ns: u64,
 }
 
 /// World -> recorder: one vehicle at one step, with the command it flew.
@@ -347,7 +350,9 @@ pub struct VehicleRecord {
     pub flags: RecordFlags,
     /// What the vehicle touched this step, if anything.
     pub contact: ContactCode,
-    pub _pad: u32,
+    /// How many steps old the state was that the command flown from this
+    /// step on answers (0: this step's; always 0 in lock-step).
+    pub command_age: u32,
     pub position: [f64; 3],
     pub velocity: [f64; 3],
     pub attitude: [f64; 4],
@@ -377,6 +382,10 @@ bitflags::bitflags! {
         const CRASHED = 1 << 1;
         /// The agent answered this step (its command is fresh).
         const ANSWERED = 1 << 2;
+        /// Real time: the command was older than `[realtime]
+        /// command_timeout_s`, so the vehicle brakes and hovers instead
+        /// (the flight controller's offboard-loss failsafe).
+        const FAILSAFE = 1 << 3;
 }
 }
 

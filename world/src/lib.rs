@@ -6,6 +6,7 @@
 //! * [`lidar`]: the two planar scanners of every sensing vehicle;
 //! * [`section`]: the scene cut at a scanner's height, where beams are 2-D rays;
 //! * [`sim`]: every vehicle's state, pure;
+//! * [`failsafe`]: the flight controller's hold on a stale command (real time);
 //! * [`ports`]: what the stepper sends and receives (a trait), over iceoryx2;
 //! * [`clock`]: the time the stepper reads (the wall clock, or a manual one);
 //! * [`stepper`]: the lock-step and real-time clocks.
@@ -13,6 +14,7 @@
 pub mod clock;
 pub mod dynamics;
 pub mod environment;
+pub mod failsafe;
 pub mod lidar;
 pub mod ports;
 pub mod scene;

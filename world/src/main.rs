@@ -28,6 +28,10 @@ struct WorldArgs {
     /// Steps the world may run ahead of the recorder in lock-step.
     #[arg(long, default_value_t = shared::topic::RECORDER_WINDOW)]
     recorder_window: u64,
+    /// Real time: simulated seconds per wall-clock second (0.25: a tick
+    /// every 4 `dt`).
+    #[arg(long, default_value_t = 1.0)]
+    time_scale: f64,
 }
 
 fn main() -> Result<()> {
@@ -37,6 +41,12 @@ fn main() -> Result<()> {
         .with_writer(std::io::stderr)
         .init();
     let args = WorldArgs::parse();
+    if !(args.time_scale.is_finite() && args.time_scale > 0.0) {
+        anyhow::bail!(
+            "--time-scale: must be a positive number, got {}",
+            args.time_scale
+        );
+    }
     let term = Termination::install().context("installing signal handlers")?;
     let scenario = Scenario::load(&args.scenario)?;
     let cfg = shared::ipc::load_config(&args.iox_config)?;
@@ -59,6 +69,8 @@ fn main() -> Result<()> {
         scan_every: scenario.lidar.scan_every,
         sync_steps,
         window: args.recorder_window.min(shared::topic::RECORDER_WINDOW),
+        time_scale: args.time_scale,
+        command_timeout_steps: scenario.realtime.command_timeout_steps(scenario.dt),
     };
     let mut stepper = Stepper::new(sim, ports, MonotonicClock::new(), term, config);
     stepper.ports.announce_ready()?;
@@ -71,6 +83,9 @@ fn main() -> Result<()> {
         ?exit,
         step = stepper.sim.step,
         bad_commands = stepper.bad_commands,
+        ticks = stepper.lateness.ticks,
+        late_ticks = stepper.lateness.late_ticks,
+        worst_late_ms = stepper.lateness.worst.as_secs_f64() * 1e3,
         "world done"
     );
     if exit == Exit::Terminated {

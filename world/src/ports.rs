@@ -43,8 +43,9 @@ pub trait Ports {
     /// Every command that arrived since the last call, oldest first per
     /// agent.
     fn drain_commands(&mut self, out: &mut Vec<Arrival>);
-    /// Publishes the step's telemetry and wakes the recorder.
-    fn publish_telemetry(&mut self, sim: &Sim, contacts: u32, bad_commands: u32);
+    /// Publishes the step's telemetry (with how late the tick came, ns)
+    /// and wakes the recorder.
+    fn publish_telemetry(&mut self, sim: &Sim, contacts: u32, bad_commands: u32, late_ns: u64);
     /// Blocks until something arrives or `timeout` passes.
     fn wait(&mut self, timeout: Duration) -> Waited;
     /// Like [`Ports::wait`], but ends on time (real time's tick): a coarse
@@ -205,7 +206,7 @@ impl Ports for IoxPorts {
         }
     }
 
-    fn publish_telemetry(&mut self, sim: &Sim, contacts: u32, bad_commands: u32) {
+    fn publish_telemetry(&mut self, sim: &Sim, contacts: u32, bad_commands: u32, late_ns: u64) {
         let n = sim.vehicles.len();
         let Ok(sample) = self.telemetry.loan_slice_uninit(n) else {
             tracing::warn!(step = sim.step, "telemetry sample could not be loaned");
@@ -222,6 +223,7 @@ impl Ports for IoxPorts {
             contacts,
             bad_commands,
             _pad: 0,
+            late_ns,
         };
         let _ = sample.send();
         self.orchestrator.ring(Wake::Telemetry);

@@ -23,7 +23,18 @@ pub struct Vehicle {
     pub command: Vector3<f64>,
     /// Stamp of the last command received, with its arrival time.
     pub last_command: Option<(msg::Stamp, u64)>,
+    /// Real time: its command is too old and it holds
+    /// ([`crate::failsafe`]).
+    pub failsafe: bool,
     pub contact: Option<Contact>,
+}
+
+impl Vehicle {
+    /// How many steps old its command is at `step`
+    /// ([`crate::failsafe::command_age`]).
+    pub fn command_age(&self, step: u64) -> u64 {
+        crate::failsafe::command_age(step, self.last_command.map(|(s, _)| s.step))
+    }
 }
 
 impl Vehicle {
@@ -79,6 +90,7 @@ impl Sim {
                 crashed: false,
                 command: Vector3::zeros(),
                 last_command: None,
+                failsafe: false,
                 contact: None,
             })
             .collect();
@@ -204,6 +216,7 @@ impl Sim {
             (v.live, RecordFlags::LIVE),
             (v.crashed, RecordFlags::CRASHED),
             (answered, RecordFlags::ANSWERED),
+            (v.failsafe, RecordFlags::FAILSAFE),
         ]
         .iter()
         .filter(|(on, _)| *on)
@@ -212,7 +225,7 @@ impl Sim {
             id: v.id,
             flags,
             contact: v.contact.into(),
-            _pad: 0,
+            command_age: v.command_age(self.step).min(u32::MAX as u64) as u32,
             position: msg::a3(&p),
             velocity: msg::a3(&v.body.velocity()),
             attitude: [q.w, q.i, q.j, q.k],
@@ -227,6 +240,28 @@ impl Sim {
     }
 
     /// Integrates every vehicle in the scene over one control period, in
+    /// Real time: each live vehicle whose command is older than
+    /// `timeout_steps` brakes and hovers ([`crate::failsafe`]); one that
+    /// has a fresh command again flies it.
+    pub fn hold_stale_commands(&mut self, timeout_steps: u64) {
+        let step = self.step;
+        for v in self.vehicles.iter_mut().filter(|v| v.live && !v.crashed) {
+            let age = v.command_age(step);
+            let set = crate::failsafe::setpoint(v.command, age, timeout_steps);
+            let holding = set == crate::failsafe::Setpoint::Hold;
+            if holding && !v.failsafe {
+                tracing::warn!(
+                    vehicle = v.id,
+                    step,
+                    age,
+                    "command too old: braking to a hover"
+                );
+            }
+            v.failsafe = holding;
+            v.command = set.velocity();
+        }
+    }
+
     /// [`INTERACTION_PERIOD`] slices: each slice re-evaluates the downwash
     /// from where the vehicles are; the wind is held for the whole period.
     /// Then the gusts advance.

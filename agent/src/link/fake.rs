@@ -213,7 +213,6 @@ impl Link for FakeLink {
                 .copied()
                 .collect(),
             vehicle_lost: self.vehicle_lost,
-            unsure: false,
         }
     }
 

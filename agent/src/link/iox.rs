@@ -6,7 +6,7 @@ use std::time::Duration;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use shared::ipc::{self, Doorbell, Feed, Inbox, IpcError, Suspect, Svc, Wake, Wakes};
+use shared::ipc::{self, Doorbell, Feed, Inbox, IpcError, Svc, Wake, Wakes};
 use shared::msg::{
     Beacon, BeaconFlags, Command, LidarScan, Mission, Ready, RunCommand, RunControl, Stamp,
     VehicleState,
@@ -32,7 +32,6 @@ pub enum Ringing {
 }
 
 pub struct IoxLink {
-    cfg: Config,
     id: u32,
     inbox: Inbox,
     state: Feed<VehicleState>,
@@ -45,7 +44,6 @@ pub struct IoxLink {
     neighbours: Vec<Doorbell>,
     beacons: Vec<Feed<Beacon>>,
     neighbour_ids: Vec<u32>,
-    obituaries: ipc::Obituaries,
     mission: Subscriber<Svc, Mission, ()>,
     control: Subscriber<Svc, RunControl, ()>,
     ready: Publisher<Svc, Ready, ()>,
@@ -91,13 +89,11 @@ impl IoxLink {
             neighbours: bells,
             beacons,
             neighbour_ids: neighbours.to_vec(),
-            obituaries: ipc::Obituaries::default(),
             mission: ipc::subscriber(&node, &t.mission(), 2)?,
             control: ipc::subscriber(&node, &t.control(), 2)?,
             ready: ipc::publisher(&node, &t.ready())?,
             orchestrator: Doorbell::open(&node, &t.orchestrator_inbox())?,
             ringing,
-            cfg,
             id,
             _node: node,
         })
@@ -211,44 +207,25 @@ impl Link for IoxLink {
 
     fn health(&mut self, neighbours: &[u32]) -> Health {
         // A neighbour's beacon topic, and the world's state topic for this
-        // vehicle, are this agent's feeds from them.
-        let mut suspects: Vec<Suspect<Peer>> = neighbours
-            .iter()
-            .map(|&j| Suspect {
-                key: Peer::Agent(j),
-                node: node_name::agent(j),
-                orphaned: self.beacon_feed(j).is_some_and(Feed::orphaned),
-            })
-            .collect();
-        suspects.push(Suspect {
-            key: Peer::World,
-            node: node_name::WORLD.to_string(),
-            orphaned: self.state.orphaned(),
-        });
-        let gone = self.obituaries.gone(&self.cfg, &suspects);
+        // vehicle, are this agent's feeds from them: a feed with no
+        // publisher left belongs to a process that is gone (it closed its
+        // node, or died and was cleaned up: on the main host by the
+        // orchestrator's death watch, elsewhere by the host's bridge). Read
+        // from shared memory, one counter per feed; the agent never lists
+        // the run's nodes, which costs a file read per node.
         Health {
-            dead_neighbours: gone
+            dead_neighbours: neighbours
                 .iter()
-                .filter_map(|p| match p {
-                    Peer::Agent(j) => Some(*j),
-                    Peer::World => None,
-                })
+                .copied()
+                .filter(|&j| self.beacon_feed(j).is_some_and(Feed::orphaned))
                 .collect(),
-            vehicle_lost: gone.contains(&Peer::World),
-            unsure: self.obituaries.has_suspects(),
+            vehicle_lost: self.state.orphaned(),
         }
     }
 
     fn wait(&mut self, timeout: Duration) -> Event {
         event(self.inbox.wait(timeout))
     }
-}
-
-/// Whom [`IoxLink::health`] asks about.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum Peer {
-    Agent(u32),
-    World,
 }
 
 /// The [`Event`] a wait's doorbells make, in the order [`Event`] gives.

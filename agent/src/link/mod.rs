@@ -11,15 +11,14 @@ use std::time::Duration;
 
 use shared::msg::{Beacon, Command, LidarScan, Mission, RunCommand, VehicleState};
 
-/// Peers that are known to be gone.
+/// Peers that are known to be gone. Only a death makes a peer gone, never
+/// its silence: a slow machine makes every process late.
 #[derive(Debug, Default, Clone, PartialEq, Eq)]
 pub struct Health {
     /// Neighbours whose process is dead or gone.
     pub dead_neighbours: Vec<u32>,
-    /// The vehicle (world or hardware) no longer answers.
+    /// The vehicle (world or hardware) is gone.
     pub vehicle_lost: bool,
-    /// Some peer looked gone but is not confirmed yet: ask again soon.
-    pub unsure: bool,
 }
 
 /// What a [`Link::wait`] saw arrive: the step protocol's input, matched on
@@ -66,7 +65,8 @@ pub trait Link {
     fn control(&mut self) -> Option<RunCommand>;
     /// Says we are ready to fly.
     fn announce_ready(&mut self);
-    /// Which of `neighbours` are gone, and whether our vehicle is.
+    /// Which of `neighbours` are gone, and whether our vehicle is. Cheap
+    /// (O(1) per neighbour asked about): it may be asked every step.
     fn health(&mut self, neighbours: &[u32]) -> Health;
     /// Blocks until something arrives or `timeout` passes; says what came.
     fn wait(&mut self, timeout: Duration) -> Event;

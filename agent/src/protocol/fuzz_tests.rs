@@ -70,7 +70,12 @@ fn pilot_config(has_lidar: bool) -> PilotConfig {
         has_lidar,
         neighbours: vec![1, 2],
         max_attribute: MAX_ATTRIBUTE,
-        lost_after: Duration::from_millis(500),
+        staleness: crate::failsafe::Staleness {
+            after_steps: 10,
+            dt: 0.05,
+            command_timeout_s: 0.5,
+            keep_out_m: 0.8,
+        },
         vehicle_timeout: Duration::from_secs(2),
         late_after: Duration::from_millis(100),
         beacon_round: Some(Duration::from_millis(12)),

@@ -27,7 +27,7 @@ impl Pilot<'_> {
             }
             self.check_control()?;
             let stalled = match self.wait() {
-                Event::Timeout => self.unsure || self.clock.since(waiting_since) >= SUSPECT_AFTER,
+                Event::Timeout => self.clock.since(waiting_since) >= SUSPECT_AFTER,
                 // Read at the top of the loop.
                 Event::Beacon | Event::Sensor | Event::Control | Event::PeerDied => false,
             };

@@ -21,6 +21,7 @@ use shared::scenario::{ClockMode, MethodKind, Scenario};
 use shared::signal::Termination;
 
 use crate::clock::Clock;
+use crate::failsafe::{self, Guarded, Staleness};
 use crate::link::{Event, Link};
 use crate::method::{Method, Own};
 use crate::profile::{self, Profile};
@@ -61,10 +62,12 @@ pub struct PilotConfig {
     pub neighbours: Vec<u32>,
     /// The largest attribute number a sane beacon carries.
     pub max_attribute: u32,
-    /// Real time: a neighbour silent this long is lost.
-    pub lost_after: Duration,
-    /// No state for this long (with the world's node gone) is a lost vehicle.
+    /// No state for this long is worth asking whether the world is gone
+    /// (its state topic orphaned); a world that lives is only late.
     pub vehicle_timeout: Duration,
+    /// Real time: when a neighbour's beacon, or the agent's own state, is
+    /// too old to steer by (`[realtime]`).
+    pub staleness: Staleness,
     /// Real time: how long after its own beacon an agent waits for its
     /// neighbours' beacons of the step (woken by the last of them), or
     /// `None` to decide at once on the freshest it holds, one wake-up a
@@ -72,7 +75,8 @@ pub struct PilotConfig {
     /// judgement of the formation want the step's beacons, and without them
     /// it converges too slowly to pass (the hexagon does not).
     pub beacon_round: Option<Duration>,
-    /// The control period (the scenario's `dt`).
+    /// The control period on the wall clock: the scenario's `dt`, over the
+    /// time scale in real time.
     pub period: Duration,
     /// Real time: a neighbour not heard for this long is late (it missed a
     /// beacon), and worth a liveness check.
@@ -91,6 +95,7 @@ impl PilotConfig {
     /// `neighbours` (its row of [`shared::scenario::NeighbourGraph`]).
     pub fn new(scenario: &Scenario, id: u32, mode: ClockMode, neighbours: Vec<u32>) -> Self {
         let dt = scenario.dt;
+        let rt = &scenario.realtime;
         Self {
             id,
             mode,
@@ -98,18 +103,38 @@ impl PilotConfig {
             has_lidar: scenario.has_lidar(id),
             neighbours,
             max_attribute: scenario.vehicles.len() as u32,
-            lost_after: Duration::from_millis(scenario.comms.lost_after_ms),
             vehicle_timeout: Duration::from_secs(2),
-            // Late: a whole beacon period missed, beyond the step's own jitter.
+            staleness: Staleness {
+                after_steps: rt.stale_after_steps(dt),
+                dt,
+                command_timeout_s: rt.command_timeout_s,
+                // Two bodies and the LOS avoidance margin (eq. 3.15).
+                keep_out_m: 2.0 * scenario.collision_radius + 0.5,
+            },
             beacon_round: (scenario.method == MethodKind::Containment)
                 .then(|| Duration::from_secs_f64(dt / 4.0).min(Duration::from_millis(20))),
             period: Duration::from_secs_f64(dt),
+            // Late: a whole beacon period missed, beyond the step's own jitter.
             late_after: Duration::from_secs_f64(2.0 * dt).max(SLICE),
             channel: Channel::new(scenario.channel_faults(id), mode),
             profile: false,
             other_clocks: (0..scenario.vehicles.len() as u32)
                 .filter(|&j| scenario.host_of(j) != scenario.host_of(id))
                 .collect(),
+        }
+    }
+
+    /// The same on a wall clock that runs `scale` times as fast as the
+    /// simulated one (`up --time-scale`: 0.25 ticks every 4 `dt`): every
+    /// wall-clock wait stretches with the period.
+    pub fn time_scaled(self, scale: f64) -> Self {
+        let stretch = |d: Duration| d.div_f64(scale);
+        Self {
+            period: stretch(self.period),
+            beacon_round: self.beacon_round.map(stretch),
+            late_after: stretch(self.late_after),
+            vehicle_timeout: stretch(self.vehicle_timeout),
+            ..self
         }
     }
 }
@@ -135,10 +160,12 @@ pub struct Pilot<'a> {
     /// Real time: when a signalled death was first heard of that no look
     /// has found yet.
     death_heard: Option<Instant>,
-    /// When the agent last listed the nodes, and whether that listing left
-    /// someone unconfirmed.
+    /// When the agent last asked who is gone.
     looked: Instant,
-    unsure: bool,
+    /// Real time: decisions the stale-input guard changed (held or kept
+    /// clear), and the step it last said so in the log.
+    pub guarded: u64,
+    guard_logged: Option<u64>,
     /// The vehicle's states and scans discarded as unfit.
     pub unfit: fitness::Unfit,
 }
@@ -169,7 +196,8 @@ impl<'a> Pilot<'a> {
             death_heard: None,
             looked: clock.now(),
             clock,
-            unsure: false,
+            guarded: 0,
+            guard_logged: None,
             unfit: fitness::Unfit::default(),
         }
     }
@@ -198,19 +226,18 @@ impl<'a> Pilot<'a> {
         }
     }
 
-    /// Which of `suspects` are dead, if a listing is due: after a signalled
-    /// death, to confirm the last one, or once per [`SUSPECT_AFTER`] at
-    /// most (a listing reads a file per node of the run).
+    /// Which of `suspects` are dead, if a look is due: after a signalled
+    /// death, or once per [`SUSPECT_AFTER`]. A look reads one counter in
+    /// shared memory per suspect ([`Link::health`]): O(1) per neighbour,
+    /// whatever the swarm's size.
     fn dead_among(&mut self, suspects: &[u32]) -> Vec<u32> {
-        let due = self.peer_died || self.unsure || self.clock.since(self.looked) >= SUSPECT_AFTER;
+        let due = self.peer_died || self.clock.since(self.looked) >= SUSPECT_AFTER;
         if suspects.is_empty() || !due {
             return Vec::new();
         }
         self.peer_died = false;
         self.looked = self.clock.now();
-        let health = self.link.health(suspects);
-        self.unsure = health.unsure;
-        health.dead_neighbours
+        self.link.health(suspects).dead_neighbours
     }
 
     /// Announces readiness, waits for the mission and the start, then flies
@@ -338,10 +365,13 @@ impl<'a> Pilot<'a> {
         let decide_from = shared::clock::monotonic_ns();
         // Real time: hold until every neighbour has been heard once (or is
         // lost). Lock-step has waited for every one's slot already.
-        let v = if self.cfg.mode == ClockMode::Lockstep || self.neighbours.all_heard() {
-            self.method.decide(&own, &self.neighbours, &self.goals)
-        } else {
-            Vector3::zeros()
+        let v = match self.cfg.mode {
+            ClockMode::Lockstep => self.method.decide(&own, &self.neighbours, &self.goals),
+            ClockMode::Realtime if self.neighbours.all_heard() => {
+                let v = self.method.decide(&own, &self.neighbours, &self.goals);
+                self.guard(&own, v)
+            }
+            ClockMode::Realtime => Vector3::zeros(),
         };
         self.send_command(state, &v);
         if let Some(p) = &mut self.profile {
@@ -350,6 +380,27 @@ impl<'a> Pilot<'a> {
                 .saturating_record((observe_ns + now.saturating_sub(decide_from)).max(1));
         }
         Ok(())
+    }
+
+    /// Real time: the method's command `v`, unless stale inputs make it
+    /// unsafe ([`failsafe::guard`]).
+    fn guard(&mut self, own: &Own, v: Vector3<f64>) -> Vector3<f64> {
+        let g = failsafe::guard(
+            &own.position,
+            own.step,
+            &v,
+            self.neighbours.alive(),
+            &self.cfg.staleness,
+        );
+        if g != Guarded::AsDecided {
+            self.guarded += 1;
+            // Once per stretch of guarded steps, not every step.
+            if self.guard_logged.is_none_or(|s| s + 1 < own.step) {
+                tracing::warn!(agent = self.cfg.id, step = own.step, what = ?g, "stale inputs: guarding the command");
+            }
+            self.guard_logged = Some(own.step);
+        }
+        g.command(v)
     }
 
     /// Sends velocity `v` answering `state`, or a hover if `v` is not finite.
@@ -392,7 +443,8 @@ impl<'a> Pilot<'a> {
                 return Ok(s);
             }
             // The world's death reaches us as the orchestrator's stop, or
-            // as a signalled death; only a long silence makes us look.
+            // as a signalled death that orphans our state topic. A world
+            // that lives is late, never gone: we hold (no command) and wait.
             let look = match self.wait() {
                 Event::PeerDied => true,
                 Event::Timeout | Event::Sensor | Event::Beacon | Event::Control => {
@@ -402,14 +454,19 @@ impl<'a> Pilot<'a> {
             };
             if look {
                 looked = self.clock.now();
-                if self.link.health(&[]).vehicle_lost
-                    || self.clock.since(silent_since) > self.cfg.vehicle_timeout * 5
-                {
+                if self.link.health(&[]).vehicle_lost {
                     tracing::error!(
                         agent = self.cfg.id,
                         "no sensor data and the world is gone: holding, exiting"
                     );
                     return Err(Ending::VehicleLost);
+                }
+                if self.clock.since(silent_since) >= self.cfg.vehicle_timeout {
+                    tracing::warn!(
+                        agent = self.cfg.id,
+                        silent_s = self.clock.since(silent_since).as_secs_f64(),
+                        "no state from the world, which lives: waiting"
+                    );
                 }
             }
         }

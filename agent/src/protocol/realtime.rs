@@ -4,10 +4,13 @@
 //! a radio nobody waits for: no beacon rings anyone, so a step costs one
 //! wake-up. With one (containment) it waits, after its own beacon, for its
 //! neighbours' beacons of the step, woken once by the last of them (the step
-//! board counts them), and decides on what it has when the round is over. A
-//! neighbour silent for `lost_after` is lost; one merely late is kept, and
-//! whether it still lives is read from shared memory; a signalled death is
-//! looked into at once.
+//! board counts them), and decides on what it has when the round is over.
+//! Silence is lateness, never loss: a neighbour is lost only when its
+//! process is gone (its beacon topic orphaned, read from shared memory once
+//! a second for the late ones and at once after a signalled death). On a
+//! machine too slow for the swarm every process is late; declaring the late
+//! lost would re-plan the swarm around vehicles that still fly. Stale
+//! beacons are the failsafe's business ([`crate::failsafe`]).
 
 use super::Pilot;
 
@@ -36,22 +39,11 @@ impl Pilot<'_> {
         self.expect_beacons(step + 1);
     }
 
-    /// Marks lost the neighbours silent for `lost_after`, and the dead among
-    /// those late or, after a signalled death, among all.
+    /// Marks lost the dead among the neighbours that are late or, after a
+    /// signalled death, among all.
     fn lose_the_silent(&mut self, step: u64) {
-        let silent: Vec<u32> = self
-            .neighbours
-            .expected()
-            .filter(|j| {
-                self.heard_at
-                    .get(j)
-                    .is_none_or(|t| self.clock.since(*t) > self.cfg.lost_after)
-            })
-            .collect();
-        self.mark_lost(&silent, step, "beacon silent");
         // A neighbour that missed a beacon may be dead, and after a
-        // signalled death any may be: iceoryx2 knows at once, without
-        // waiting for the silence timeout.
+        // signalled death any may be: its orphaned topic says so at once.
         let signalled = self.peer_died;
         let suspects: Vec<u32> = self
             .neighbours
@@ -66,7 +58,7 @@ impl Pilot<'_> {
             })
             .collect();
         let dead = self.dead_among(&suspects);
-        self.mark_lost(&dead, step, "node dead");
+        self.mark_lost(&dead, step, "process gone");
         if !dead.is_empty() {
             self.death_heard = None;
         }

@@ -80,7 +80,12 @@ fn config(mode: ClockMode, neighbours: &[u32]) -> PilotConfig {
         has_lidar: false,
         neighbours: neighbours.to_vec(),
         max_attribute: 3,
-        lost_after: ms(500),
+        staleness: crate::failsafe::Staleness {
+            after_steps: 10,
+            dt: 0.05,
+            command_timeout_s: 0.5,
+            keep_out_m: 0.8,
+        },
         vehicle_timeout: Duration::from_secs(2),
         late_after: 2 * DT,
         beacon_round: None,
@@ -352,22 +357,86 @@ fn realtime_a_signalled_death_is_lost_at_the_next_step_not_after_the_silence() {
     assert_eq!(f.method.decided.last().map(|d| d.0), Some(2));
 }
 
-#[test]
-fn realtime_a_neighbour_silent_for_lost_after_is_lost_and_the_agent_goes_on() {
-    let clock = FakeClock::new();
-    let mut link = started_link(&clock);
-    link.deliver(vec![beacon(1, 0), beacon(2, 0)]);
+/// Neighbour `id`'s beacon of `step`, sent from `position`.
+fn beacon_at(id: u32, step: u64, position: [f64; 3]) -> Incoming {
+    let Incoming::Beacon(_, mut b) = beacon(id, step) else {
+        unreachable!()
+    };
+    b.position = position;
+    Incoming::Beacon(id, b)
+}
+
+/// Real time: neighbour 1 answers every step from far away; neighbour 2,
+/// heard once at step 0 from `at_2`, falls silent (a stalled process) for
+/// 12 steps; then a stop.
+fn neighbour_2_silent(clock: &FakeClock, at_2: [f64; 3]) -> FakeLink {
+    let mut link = started_link(clock);
+    link.deliver(vec![
+        beacon_at(1, 0, [0.0, 9.0, 0.0]),
+        beacon_at(2, 0, at_2),
+    ]);
     for step in 1..=12 {
         let t = DT * step as u32;
-        link.schedule(t, vec![state(step), beacon(1, step)]);
+        link.schedule(t, vec![state(step), beacon_at(1, step, [0.0, 9.0, 0.0])]);
     }
     link.schedule(ms(640), vec![Incoming::Control(RunCommand::Stop)]);
+    link
+}
+
+/// The x part of each command the agent sent, by the step it answered.
+fn command_x(link: &FakeLink) -> Vec<(u64, f64)> {
+    link.commands
+        .iter()
+        .map(|(_, c)| (c.answers.step, c.velocity[0]))
+        .collect()
+}
+
+#[test]
+fn realtime_a_silent_neighbour_is_late_never_lost() {
+    let clock = FakeClock::new();
+    let mut link = neighbour_2_silent(&clock, [0.0, -9.0, 0.0]);
     let f = fly(config(ClockMode::Realtime, &[1, 2]), &mut link, &clock);
     assert_eq!(f.ending, Ending::Stopped);
-    assert_eq!(f.lost, vec![2]);
+    assert!(f.lost.is_empty(), "600 ms of silence from a living process");
     assert_eq!(commands(&link).len(), 13, "no step is skipped");
     let (step, last) = f.method.decided.last().expect("decided");
-    assert_eq!((*step, last.as_slice()), (12, &[(1, 12)][..]));
+    assert_eq!((*step, last.as_slice()), (12, &[(1, 12), (2, 0)][..]));
+    // Far away, the stale neighbour changes nothing: +x all along.
+    assert!(command_x(&link)[1..].iter().all(|(_, x)| *x == 1.0));
+    assert!(
+        link.health_checks.iter().all(|asked| asked == &[2]),
+        "only the late one is looked into: {:?}",
+        link.health_checks
+    );
+}
+
+#[test]
+fn realtime_a_stale_neighbour_ahead_is_not_flown_into() {
+    let clock = FakeClock::new();
+    // Neighbour 2 last heard 0.5 m ahead (+x), where the method flies.
+    let mut link = neighbour_2_silent(&clock, [0.5, 0.0, 0.0]);
+    let f = fly(config(ClockMode::Realtime, &[1, 2]), &mut link, &clock);
+    assert!(f.lost.is_empty());
+    let x = command_x(&link);
+    // Stale past 10 steps (0.5 s): from step 11 on nothing closes on it.
+    assert!(x[1..=10].iter().all(|(_, x)| *x == 1.0), "{x:?}");
+    assert_eq!(&x[11..], &[(11, 0.0), (12, 0.0)]);
+}
+
+#[test]
+fn a_late_world_is_waited_for_never_given_up() {
+    let clock = FakeClock::new();
+    let mut link = started_link(&clock);
+    link.schedule(ms(1), vec![beacon(1, 0)]);
+    // Twenty seconds without a state: the world lives, only late.
+    link.schedule(Duration::from_secs(20), vec![state(1), beacon(1, 1)]);
+    link.schedule(
+        Duration::from_secs(20),
+        vec![Incoming::Control(RunCommand::Stop)],
+    );
+    let f = fly(config(ClockMode::Realtime, &[1]), &mut link, &clock);
+    assert_eq!(f.ending, Ending::Stopped);
+    assert_eq!(commands(&link).len(), 2, "it flew on once the state came");
 }
 
 #[test]

@@ -120,6 +120,9 @@ pub struct Scenario {
     pub lidar: LidarSpec,
     #[serde(default)]
     pub comms: CommsSpec,
+    /// Real time's failsafes: stale commands and stale beacons.
+    #[serde(default)]
+    pub realtime: RealtimeSpec,
     #[serde(default)]
     pub los: LosSpec,
     #[serde(default)]
@@ -247,16 +250,48 @@ impl Default for LidarSpec {
 #[serde(deny_unknown_fields, default)]
 pub struct CommsSpec {
     pub graph: Graph,
-    /// A neighbour whose beacon is missing this long is lost (real time), ms.
-    pub lost_after_ms: u64,
 }
 
 impl Default for CommsSpec {
     fn default() -> Self {
+        Self { graph: Graph::All }
+    }
+}
+
+/// How the wall clock's failures are flown (real time only: in lock-step
+/// nothing is ever late). A silent peer is late, never lost: a process is
+/// lost when it dies (docs/algorithms.md §8).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RealtimeSpec {
+    /// A vehicle whose newest command answers a state older than this
+    /// brakes to zero velocity and hovers until a fresh one comes, as a
+    /// flight controller does on offboard loss (PX4's `COM_OF_LOSS_T`), s.
+    pub command_timeout_s: f64,
+    /// An agent takes a neighbour's beacon (or its own state) older than
+    /// this for stale: it does not steer towards where that neighbour may
+    /// be, s.
+    pub stale_after_s: f64,
+}
+
+impl Default for RealtimeSpec {
+    fn default() -> Self {
         Self {
-            graph: Graph::All,
-            lost_after_ms: 500,
+            command_timeout_s: 0.5,
+            stale_after_s: 0.5,
         }
+    }
+}
+
+impl RealtimeSpec {
+    /// `stale_after_s` in control steps of `dt` (at least 1).
+    pub fn stale_after_steps(&self, dt: f64) -> u64 {
+        ((self.stale_after_s / dt).ceil() as u64).max(1)
+    }
+
+    /// `command_timeout_s` in control steps of `dt` (at least 1).
+    pub fn command_timeout_steps(&self, dt: f64) -> u64 {
+        ((self.command_timeout_s / dt).ceil() as u64).max(1)
     }
 }
 

@@ -18,6 +18,11 @@ impl Scenario {
         self.validate_formations()?;
         self.validate_graph()?;
         self.environment.validate()?;
+        positive(
+            "realtime.command_timeout_s",
+            self.realtime.command_timeout_s,
+        )?;
+        positive("realtime.stale_after_s", self.realtime.stale_after_s)?;
         crate::containment_spec::validate_scenario(self)?;
         self.validate_faults()?;
         self.validate_hosts()?;

@@ -46,6 +46,10 @@ pub struct Sent {
     /// Every vehicle's command at this step (what it flies to the next).
     pub commands: Vec<[f64; 3]>,
     pub live: Vec<bool>,
+    /// Which vehicles hold on a stale command.
+    pub failsafe: Vec<bool>,
+    /// How late the tick came, ns.
+    pub late_ns: u64,
 }
 
 pub struct FakePorts {
@@ -65,6 +69,9 @@ pub struct FakePorts {
     /// Messages nobody fit sends, put in flight on (step, vehicle) before
     /// that vehicle's own answers (a neighbour's garbage, a forger's).
     pub forged: Option<Forger>,
+    /// The world itself is held this long while publishing the states of
+    /// that step (descheduled on a loaded machine).
+    pub held_at: Option<(u64, Duration)>,
     /// Commands on their way: (waits left, arrival).
     in_flight: VecDeque<(usize, Arrival)>,
     step: u64,
@@ -81,6 +88,7 @@ impl FakePorts {
             listings: 0,
             expected: Vec::new(),
             forged: None,
+            held_at: None,
             in_flight: VecDeque::new(),
             step: 0,
         }
@@ -104,6 +112,12 @@ impl Ports for FakePorts {
 
     fn publish_sensors(&mut self, sim: &Sim, i: usize, _with_scan: bool) {
         self.step = sim.step;
+        if let Some((step, d)) = self.held_at
+            && step == sim.step
+            && i == 0
+        {
+            self.clock.advance(d);
+        }
         if self.dead(i as u32) {
             return;
         }
@@ -136,7 +150,7 @@ impl Ports for FakePorts {
         out.extend(due.into_iter().map(|(_, a)| a));
     }
 
-    fn publish_telemetry(&mut self, sim: &Sim, _contacts: u32, _bad_commands: u32) {
+    fn publish_telemetry(&mut self, sim: &Sim, _contacts: u32, _bad_commands: u32, late_ns: u64) {
         let v3 = |v: nalgebra::Vector3<f64>| [v.x, v.y, v.z];
         self.telemetry.push(Sent {
             step: sim.step,
@@ -147,6 +161,8 @@ impl Ports for FakePorts {
                 .collect(),
             commands: sim.vehicles.iter().map(|v| v3(v.command)).collect(),
             live: sim.vehicles.iter().map(|v| v.live).collect(),
+            failsafe: sim.vehicles.iter().map(|v| v.failsafe).collect(),
+            late_ns,
         });
     }
 

@@ -47,6 +47,12 @@ pub struct StepperConfig {
     /// How many steps the world may run ahead of the recorder (profiling
     /// sets 0, so a run stops at an exact step); at most [`RECORDER_WINDOW`].
     pub window: u64,
+    /// Real time: simulated seconds per wall-clock second (`up
+    /// --time-scale`; 0.25 ticks every 4 `dt`).
+    pub time_scale: f64,
+    /// Real time: a command older than this many steps is not flown
+    /// (`[realtime] command_timeout_s`, [`crate::failsafe`]).
+    pub command_timeout_steps: u64,
 }
 
 impl Default for StepperConfig {
@@ -55,8 +61,21 @@ impl Default for StepperConfig {
             scan_every: 1,
             sync_steps: BTreeSet::new(),
             window: RECORDER_WINDOW,
+            time_scale: 1.0,
+            command_timeout_steps: 10,
         }
     }
+}
+
+/// Real time: how the ticks kept their schedule.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Lateness {
+    /// Ticks flown.
+    pub ticks: u64,
+    /// Ticks later than one period behind their schedule.
+    pub late_ticks: u64,
+    /// The latest tick, behind its schedule.
+    pub worst: Duration,
 }
 
 pub struct Stepper<P: Ports, C: WorldClock> {
@@ -72,6 +91,12 @@ pub struct Stepper<P: Ports, C: WorldClock> {
     /// Newest telemetry step the recorder has received.
     recorded: Option<u64>,
     window: u64,
+    time_scale: f64,
+    command_timeout_steps: u64,
+    /// Real time: how late the current tick is.
+    late: Duration,
+    /// Real time: every tick's lateness, summed up.
+    pub lateness: Lateness,
 }
 
 impl<P: Ports, C: WorldClock> Stepper<P, C> {
@@ -87,6 +112,10 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
             sync_steps: config.sync_steps,
             recorded: None,
             window: config.window,
+            time_scale: config.time_scale,
+            command_timeout_steps: config.command_timeout_steps,
+            late: Duration::ZERO,
+            lateness: Lateness::default(),
         }
     }
 
@@ -212,8 +241,13 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
             .iter()
             .filter(|v| v.contact.is_some())
             .count();
-        self.ports
-            .publish_telemetry(&self.sim, contacts as u32, self.bad_commands as u32);
+        let late_ns = self.late.as_nanos().min(u64::MAX as u128) as u64;
+        self.ports.publish_telemetry(
+            &self.sim,
+            contacts as u32,
+            self.bad_commands as u32,
+            late_ns,
+        );
         self.sim.integrate();
     }
 
@@ -300,12 +334,14 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
         }
     }
 
-    /// Real time: every `dt` the world takes the newest command of each
-    /// vehicle, integrates and publishes the next states, waking each agent
-    /// once. Commands ring no one (the world would wake once per agent per
-    /// step); a death does, through iceoryx2's clean-up of the dead node.
+    /// Real time: every `dt` (over the time scale) the world takes the
+    /// newest command of each vehicle, holds those whose command is too old
+    /// ([`crate::failsafe`]), integrates and publishes the next states,
+    /// waking each agent once. Commands ring no one (the world would wake
+    /// once per agent per step); a death does, through iceoryx2's clean-up
+    /// of the dead node. Each tick records how late it came.
     fn realtime(&mut self) -> Result<(), Exit> {
-        let period = Duration::from_secs_f64(self.sim.dt);
+        let period = Duration::from_secs_f64(self.sim.dt / self.time_scale);
         let mut next = self.clock.now();
         let mut looked = self.clock.now();
         loop {
@@ -319,7 +355,9 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
                     self.drop_dead_agents()?;
                 }
             }
+            self.note_lateness(self.clock.now().saturating_sub(next), period);
             self.take_commands();
+            self.sim.hold_stale_commands(self.command_timeout_steps);
             // An agent silent for a while may have died with nobody to
             // clean it up and ring: listing costs a file read per node, so
             // it is done only then, and once per SUSPECT_AFTER at most. (At
@@ -335,6 +373,22 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
             if self.clock.now() > next + period {
                 next = self.clock.now();
             }
+        }
+    }
+
+    /// Real time: this tick came `late` behind its schedule.
+    fn note_lateness(&mut self, late: Duration, period: Duration) {
+        self.late = late;
+        let l = &mut self.lateness;
+        l.ticks += 1;
+        l.late_ticks += u64::from(late > period);
+        l.worst = l.worst.max(late);
+        if late > period {
+            tracing::warn!(
+                step = self.sim.step,
+                late_ms = late.as_secs_f64() * 1e3,
+                "tick late"
+            );
         }
     }
 

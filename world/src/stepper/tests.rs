@@ -31,12 +31,20 @@ position = [-1.0, 0.0, 2.0]
 const DT: f64 = 0.05;
 
 fn stepper(agents: Vec<ScriptedAgent>, stop_after: usize) -> Stepper<FakePorts, ManualClock> {
+    stepper_with(agents, stop_after, StepperConfig::default())
+}
+
+fn stepper_with(
+    agents: Vec<ScriptedAgent>,
+    stop_after: usize,
+    config: StepperConfig,
+) -> Stepper<FakePorts, ManualClock> {
     let scenario = Scenario::parse(TWO_VEHICLES, "stepper.toml").unwrap();
     let sim = Sim::new(&scenario).unwrap();
     let clock = ManualClock::default();
     let ports = FakePorts::new(agents, clock.clone(), stop_after);
     let term = Termination::install().unwrap();
-    Stepper::new(sim, ports, clock, term, StepperConfig::default())
+    Stepper::new(sim, ports, clock, term, config)
 }
 
 /// Answers only step 0, with `first` then `second` (the newer).
@@ -142,6 +150,71 @@ fn realtime_applies_the_latest_command_and_holds_it_when_none_arrives() {
     assert_eq!(sent[2].positions[0], [2.0 * DT * 2.0, 0.0, 2.0]);
     // Each tick waited out its period on the clock.
     assert!(s.clock.now().as_secs_f64() >= 3.0 * DT - 1e-9);
+}
+
+/// Offboard loss: a command that answers a state more than the timeout old
+/// is not flown; the vehicle brakes to a hover, the other flies on.
+#[test]
+fn realtime_a_stale_command_brakes_its_vehicle_to_a_hover() {
+    let config = StepperConfig {
+        command_timeout_steps: 4,
+        ..StepperConfig::default()
+    };
+    let a = ScriptedAgent::steady([1.0, 0.0, 0.0]);
+    let b = answers_step_0_only([0.0, 1.0, 0.0], [0.0, 2.0, 0.0]);
+    let mut s = stepper_with(vec![a, b], 8, config);
+    assert_eq!(s.run(ClockMode::Realtime), Exit::Stopped);
+    let sent = &s.ports.telemetry;
+    for t in &sent[..=4] {
+        assert_eq!(
+            t.commands[1],
+            [0.0, 2.0, 0.0],
+            "step {}: still young",
+            t.step
+        );
+        assert!(!t.failsafe[1]);
+    }
+    for t in &sent[5..] {
+        assert_eq!(t.commands[1], [0.0; 3], "step {}: held", t.step);
+        assert_eq!(t.failsafe, vec![false, true]);
+    }
+    let y = |k: usize| sent[k].positions[1][1];
+    assert_eq!(y(7), y(6), "it hovers where it braked");
+    assert_eq!(
+        sent[7].commands[0],
+        [1.0, 0.0, 0.0],
+        "the fresh one flies on"
+    );
+}
+
+/// The world's ticks are on time unless the world itself is held, and the
+/// tick it was held at says by how much.
+#[test]
+fn realtime_a_late_tick_is_recorded() {
+    let mut s = stepper(
+        vec![
+            ScriptedAgent::steady([1.0, 0.0, 0.0]),
+            ScriptedAgent::steady([0.0, 1.0, 0.0]),
+        ],
+        6,
+    );
+    // Held 0.2 s (4 periods) while publishing step 3's states.
+    s.ports.held_at = Some((3, std::time::Duration::from_millis(200)));
+    assert_eq!(s.run(ClockMode::Realtime), Exit::Stopped);
+    let late: Vec<u64> = s.ports.telemetry.iter().map(|t| t.late_ns).collect();
+    let period_ns = (DT * 1e9) as u64;
+    assert!(late[..3].iter().all(|&l| l < period_ns / 10), "{late:?}");
+    assert!(
+        late[3] >= 150_000_000,
+        "step 3 came 0.15 s late or more: {late:?}"
+    );
+    assert!(
+        late[4..].iter().all(|&l| l < period_ns / 10),
+        "no burst: {late:?}"
+    );
+    assert_eq!(s.lateness.ticks, 6);
+    assert_eq!(s.lateness.late_ticks, 1);
+    assert!(s.lateness.worst.as_secs_f64() >= 0.15);
 }
 
 #[test]
