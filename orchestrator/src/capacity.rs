@@ -25,6 +25,9 @@ use anyhow::{Result, bail};
 pub const ROUND_TRIPS_PER_VEHICLE_STEP: f64 = 16.0;
 /// Share of the cores a real-time swarm may use and still keep its ticks.
 pub const USABLE_SHARE: f64 = 0.5;
+/// Pins the calibration's round trip, µs (e.g. `SWARMPASS_ROUND_TRIP_US=18.7`
+/// estimates for a machine whose pipe round trip takes 18.7 µs).
+pub const ROUND_TRIP_ENV: &str = "SWARMPASS_ROUND_TRIP_US";
 /// Round trips the calibration makes.
 const CALIBRATION_TRIPS: u32 = 2000;
 
@@ -40,10 +43,18 @@ pub struct Estimate {
 }
 
 impl Estimate {
-    /// Measures this machine now.
+    /// Measures this machine now; [`ROUND_TRIP_ENV`] pins the round trip
+    /// instead (µs), to reproduce a verdict of another machine.
     pub fn measure() -> Result<Self> {
         let cores = std::thread::available_parallelism().map_or(1, usize::from);
-        Ok(Self::from(round_trip(CALIBRATION_TRIPS)?, cores))
+        let rt = match std::env::var(ROUND_TRIP_ENV) {
+            Ok(us) => match us.parse::<f64>() {
+                Ok(us) if us.is_finite() && us > 0.0 => Duration::from_secs_f64(us * 1e-6),
+                _ => bail!("{ROUND_TRIP_ENV}={us:?}: expected a positive number of microseconds"),
+            },
+            Err(_) => round_trip(CALIBRATION_TRIPS)?,
+        };
+        Ok(Self::from(rt, cores))
     }
 
     /// The estimate for a round trip of `round_trip` on `cores` cores.

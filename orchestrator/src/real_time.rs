@@ -1,22 +1,22 @@
 //! Whether a real-time run kept real time, from the world's telemetry: how
-//! late each tick came (`TelemetryHeader::late_ns`) and how old each
-//! vehicle's command was when the world flew it (`VehicleRecord::
-//! command_age`, and `RecordFlags::FAILSAFE` where it was too old and the
-//! vehicle held), and how fast simulated time went against the wall clock
+//! many ticks came late and how late (`TelemetryHeader::late_ticks`,
+//! `worst_late_ns`), how old the commands the world flew were and how many
+//! vehicle-steps held on a stale one (`oldest_command_age`,
+//! `held_vehicle_steps`), and how fast simulated time went against the wall clock
 //! (the frames' stamps: a world whose every tick takes longer than `dt` is
 //! never far behind its last tick, but runs slow). The verdict says so when
 //! real time was not kept (`Outcome::late`), and `summary.json` carries the
 //! figures.
 
 use serde::{Deserialize, Serialize};
-use shared::msg::{RecordFlags, TelemetryHeader, VehicleRecord};
+use shared::msg::TelemetryHeader;
 
 /// How a real-time run kept its clock (`summary.json`'s `real_time`).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct RealTime {
     /// Simulated seconds per wall-clock second (`up --time-scale`).
     pub time_scale: f64,
-    /// Ticks recorded.
+    /// Ticks flown, from the first recorded to the newest.
     pub ticks: u64,
     /// Ticks that came more than one period (`dt` over the time scale)
     /// behind their schedule.
@@ -52,27 +52,22 @@ impl RealTime {
     }
 
     /// Takes in one tick's telemetry, of a run whose control period is
-    /// `dt` simulated seconds.
-    pub fn note(&mut self, header: &TelemetryHeader, records: &[VehicleRecord], dt: f64) {
+    /// `dt` simulated seconds. The world counts the late ticks, the held
+    /// vehicle-steps and the oldest command itself, so every frame carries
+    /// the totals so far and a frame the recorder missed loses nothing.
+    pub fn note(&mut self, header: &TelemetryHeader, dt: f64) {
         self.note_span(header.stamp.step, header.stamp.sent_ns, dt);
-        let late_s = header.late_ns as f64 * 1e-9;
-        self.ticks += 1;
-        self.late_ticks += u64::from(late_s > dt / self.time_scale);
-        self.worst_late_s = self.worst_late_s.max(late_s);
-        let flying = records.iter().filter(|r| {
-            r.flags.contains(RecordFlags::LIVE) && !r.flags.contains(RecordFlags::CRASHED)
-        });
-        for r in flying {
-            if r.flags.contains(RecordFlags::FAILSAFE) {
-                self.held_vehicle_steps += 1;
-            } else {
-                self.oldest_command_s = self.oldest_command_s.max(r.command_age as f64 * dt);
-            }
-        }
+        self.late_ticks = self.late_ticks.max(header.late_ticks as u64);
+        self.worst_late_s = self.worst_late_s.max(header.worst_late_ns as f64 * 1e-9);
+        self.held_vehicle_steps = self.held_vehicle_steps.max(header.held_vehicle_steps);
+        self.oldest_command_s = self
+            .oldest_command_s
+            .max(header.oldest_command_age as f64 * dt);
     }
 
     fn note_span(&mut self, step: u64, sent_ns: u64, dt: f64) {
         let (first, last) = self.span.get_or_insert(((step, sent_ns), (step, sent_ns)));
+        self.ticks = step - first.0 + 1;
         self.unrecorded_ticks += step.saturating_sub(last.0 + 1);
         *last = (step, sent_ns);
         let wall_s = last.1.saturating_sub(first.1) as f64 * 1e-9;
@@ -114,42 +109,35 @@ impl RealTime {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use shared::msg::Stamp;
 
-    /// Step `k`'s telemetry, sent at k·50 ms plus `late_ms`.
-    fn tick(
+    /// Step `k`'s header, sent at `sent_ms`, with the world's totals.
+    fn header(
         k: u64,
-        late_ms: u64,
-        records: &[(u32, RecordFlags)],
-    ) -> (TelemetryHeader, Vec<VehicleRecord>) {
-        let header = TelemetryHeader {
-            stamp: shared::msg::Stamp {
+        sent_ms: u64,
+        late_ticks: u32,
+        worst_ms: u64,
+        held: u64,
+        oldest: u32,
+    ) -> TelemetryHeader {
+        TelemetryHeader {
+            stamp: Stamp {
                 step: k,
-                sent_ns: (k * 50 + late_ms) * 1_000_000,
+                sent_ns: sent_ms * 1_000_000,
             },
-            late_ns: late_ms * 1_000_000,
+            late_ticks,
+            worst_late_ns: worst_ms * 1_000_000,
+            held_vehicle_steps: held,
+            oldest_command_age: oldest,
             ..Default::default()
-        };
-        let records = records
-            .iter()
-            .map(|&(age, flags)| VehicleRecord {
-                command_age: age,
-                flags: flags | RecordFlags::LIVE,
-                ..Default::default()
-            })
-            .collect();
-        (header, records)
+        }
     }
 
     #[test]
     fn on_time_ticks_and_fresh_commands_keep_real_time() {
         let mut rt = RealTime::new(1.0);
         for k in 0..10 {
-            let (h, r) = tick(
-                k,
-                2,
-                &[(0, RecordFlags::empty()), (1, RecordFlags::empty())],
-            );
-            rt.note(&h, &r, 0.05);
+            rt.note(&header(k, k * 50 + 2, 0, 2, 0, 1), 0.05);
         }
         assert!(rt.kept());
         assert_eq!(rt.ticks, 10);
@@ -158,22 +146,18 @@ mod tests {
     }
 
     #[test]
-    fn late_ticks_and_held_vehicles_are_counted_and_said() {
+    fn late_ticks_and_held_vehicles_are_said_even_from_missed_frames() {
         let mut rt = RealTime::new(1.0);
-        for (k, late) in [(0, 0), (1, 80), (2, 0), (4, 2100)] {
-            let (h, r) = tick(
-                k,
-                late,
-                &[(3, RecordFlags::empty()), (12, RecordFlags::FAILSAFE)],
-            );
-            rt.note(&h, &r, 0.05);
-        }
+        rt.note(&header(0, 0, 0, 0, 0, 0), 0.05);
+        rt.note(&header(1, 130, 1, 80, 2, 3), 0.05);
+        // Step 2 never reached the recorder; step 3 carries its count.
+        rt.note(&header(3, 2250, 2, 2100, 4, 3), 0.05);
         assert!(!rt.kept());
-        assert_eq!((rt.late_ticks, rt.held_vehicle_steps), (2, 4));
-        assert_eq!(rt.unrecorded_ticks, 1, "step 3 never reached the recorder");
+        assert_eq!((rt.ticks, rt.late_ticks, rt.held_vehicle_steps), (4, 2, 4));
+        assert_eq!(rt.unrecorded_ticks, 1);
         assert_eq!(
             rt.describe(),
-            "simulated time ran at 0.09x the wall clock; 50 % of ticks late by more than dt \
+            "simulated time ran at 0.07x the wall clock; 50 % of ticks late by more than dt \
              (worst 2.10 s); oldest command flown 0.15 s; 4 vehicle-steps held on stale \
              commands; 1 ticks unrecorded"
         );
@@ -184,15 +168,7 @@ mod tests {
         // Every tick 40 ms behind the last: never a period late, but 0.56x.
         let mut rt = RealTime::new(1.0);
         for k in 0..20 {
-            let header = TelemetryHeader {
-                stamp: shared::msg::Stamp {
-                    step: k,
-                    sent_ns: k * 90_000_000,
-                },
-                late_ns: 40_000_000,
-                ..Default::default()
-            };
-            rt.note(&header, &[], 0.05);
+            rt.note(&header(k, k * 90, 0, 40, 0, 0), 0.05);
         }
         assert_eq!(rt.late_ticks, 0);
         assert!((rt.speed - 0.05 / 0.09).abs() < 1e-9);
@@ -200,19 +176,11 @@ mod tests {
     }
 
     #[test]
-    fn a_slower_time_scale_allows_longer_ticks() {
-        // At 0.25 a period is 0.2 s of wall time: 80 ms is on time.
+    fn a_slower_time_scale_keeps_its_own_pace() {
+        // At 0.25 a period is 0.2 s of wall time.
         let mut rt = RealTime::new(0.25);
         for k in 0..3 {
-            let header = TelemetryHeader {
-                stamp: shared::msg::Stamp {
-                    step: k,
-                    sent_ns: k * 200_000_000,
-                },
-                late_ns: 80_000_000,
-                ..Default::default()
-            };
-            rt.note(&header, &[], 0.05);
+            rt.note(&header(k, k * 200, 0, 80, 0, 0), 0.05);
         }
         assert!(rt.kept());
     }

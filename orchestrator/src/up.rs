@@ -628,7 +628,7 @@ impl LiveRun {
                 l.frame(&frame.records);
             }
             if let Some(rt) = &mut self.real_time {
-                rt.note(&frame.header, &frame.records, self.scenario.dt);
+                rt.note(&frame.header, self.scenario.dt);
             }
             rec.frame(frame)?;
             injector.at(step, &mut self.procs, &mut rec.events);

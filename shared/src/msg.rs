@@ -335,10 +335,19 @@ pub struct TelemetryHeader {
     pub contacts: u32,
     /// Commands the world has discarded as unfit so far.
     pub bad_commands: u32,
-    pub _pad: u32,
+    /// Real time, so far (this tick included; so a recorder that missed a
+    /// frame still has the whole count): ticks more than a period late.
+    pub late_ticks: u32,
     /// Real time: how much later than its schedule this tick came, ns (0
     /// in lock-step, which keeps no schedule).
     pub late_ns: u64,
+    /// Real time, so far: the latest tick, ns behind its schedule.
+    pub worst_late_ns: u64,
+    /// Real time, so far: vehicle-steps held on a stale command.
+    pub held_vehicle_steps: u64,
+    /// Real time, so far: the oldest command a vehicle flew, in steps.
+    pub oldest_command_age: u32,
+    pub _pad: u32,
 }
 
 /// World -> recorder: one vehicle at one step, with the command it flew.

@@ -19,6 +19,7 @@ mod los_chokepoint;
 mod los_follow;
 mod multi_host;
 mod nothing_lost;
+mod overload;
 mod profile;
 mod quadrotor;
 mod scale;

@@ -18,6 +18,7 @@ use shared::step_board::{Seat, StepBoard};
 use shared::topic::{Topics, node_name};
 
 use crate::sim::Sim;
+use crate::stepper::Lateness;
 
 /// What a wait on the world's inbox brought, as far as the stepper cares.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -43,9 +44,9 @@ pub trait Ports {
     /// Every command that arrived since the last call, oldest first per
     /// agent.
     fn drain_commands(&mut self, out: &mut Vec<Arrival>);
-    /// Publishes the step's telemetry (with how late the tick came, ns)
-    /// and wakes the recorder.
-    fn publish_telemetry(&mut self, sim: &Sim, contacts: u32, bad_commands: u32, late_ns: u64);
+    /// Publishes the step's telemetry (with how the ticks kept time so
+    /// far) and wakes the recorder.
+    fn publish_telemetry(&mut self, sim: &Sim, contacts: u32, bad_commands: u32, late: &Lateness);
     /// Blocks until something arrives or `timeout` passes.
     fn wait(&mut self, timeout: Duration) -> Waited;
     /// Like [`Ports::wait`], but ends on time (real time's tick): a coarse
@@ -206,7 +207,9 @@ impl Ports for IoxPorts {
         }
     }
 
-    fn publish_telemetry(&mut self, sim: &Sim, contacts: u32, bad_commands: u32, late_ns: u64) {
+    fn publish_telemetry(&mut self, sim: &Sim, contacts: u32, bad_commands: u32, late: &Lateness) {
+        let ns = |d: Duration| d.as_nanos().min(u64::MAX as u128) as u64;
+        let narrow = |n: u64| n.min(u32::MAX as u64) as u32;
         let n = sim.vehicles.len();
         let Ok(sample) = self.telemetry.loan_slice_uninit(n) else {
             tracing::warn!(step = sim.step, "telemetry sample could not be loaned");
@@ -222,8 +225,12 @@ impl Ports for IoxPorts {
             vehicles: n as u32,
             contacts,
             bad_commands,
+            late_ticks: narrow(late.late_ticks),
+            late_ns: ns(late.now),
+            worst_late_ns: ns(late.worst),
+            held_vehicle_steps: late.held,
+            oldest_command_age: narrow(late.oldest_command),
             _pad: 0,
-            late_ns,
         };
         let _ = sample.send();
         self.orchestrator.ring(Wake::Telemetry);

@@ -30,6 +30,10 @@ struct Flight {
     sim_s: f64,
     outcome: String,
     collisions: usize,
+    /// `agent_lost` events.
+    lost: usize,
+    /// Real time: ticks late by more than a period, as a share; the worst, s.
+    late: Option<(f64, f64)>,
 }
 
 fn fly(exe: &Path, scenario: &Path, out: &Path, extra: &[&str]) -> Result<Flight> {
@@ -64,6 +68,14 @@ impl Flight {
             sim_s: s["sim_time_s"].as_f64().unwrap_or(0.0),
             outcome: s["outcome"].as_str().unwrap_or("?").to_string(),
             collisions: s["collisions"].as_array().map_or(0, Vec::len),
+            lost: s["events"].as_array().map_or(0, |e| {
+                e.iter().filter(|e| e["kind"] == "agent_lost").count()
+            }),
+            late: s["real_time"]["late_ticks"]
+                .as_f64()
+                .zip(s["real_time"]["ticks"].as_f64())
+                .map(|(l, t)| l / t.max(1.0))
+                .zip(s["real_time"]["worst_late_s"].as_f64()),
         })
     }
 }
@@ -128,6 +140,8 @@ struct RealtimeCase {
     paced_us: f64,
     /// Voluntary context switches per agent-step.
     wakeups: Option<f64>,
+    /// The whole flight: outcome, collisions, vehicles lost, late ticks.
+    flight: Flight,
 }
 
 impl RealtimeCase {
@@ -144,7 +158,13 @@ fn realtime_case(exe: &Path, work: &Path, n: usize) -> Result<RealtimeCase> {
         generated_swarm(n).replace("max_steps = 200", "max_steps = 100"),
     )?;
     let out = work.join(format!("rt-run-{n}"));
-    let flight = fly(exe, &p, &out, &["--clock", "realtime", "--profile"])?;
+    // Past the estimate too: the table shows what happens there.
+    let flight = fly(
+        exe,
+        &p,
+        &out,
+        &["--clock", "realtime", "--profile", "--force"],
+    )?;
     let latency: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("latency.json"))?)?;
     let e2e = &latency["hops"]["end_to_end"];
@@ -162,13 +182,15 @@ fn realtime_case(exe: &Path, work: &Path, n: usize) -> Result<RealtimeCase> {
             .as_f64()
             .unwrap_or(f64::NAN),
         wakeups: flight.wakeups.map(|(a, _)| a),
+        flight,
     })
 }
 
 fn realtime_table(exe: &Path, work: &Path) -> Result<String> {
     let mut t = String::from(
-        "| vehicles | missed steps | end-to-end p50 µs | paced hop p50 µs | p50 / hop | end-to-end p99 ms | wake-ups per agent-step | within budget |\n|---|---|---|---|---|---|---|---|\n",
+        "| vehicles | missed steps | end-to-end p50 µs | paced hop p50 µs | p50 / hop | end-to-end p99 ms | wake-ups per agent-step | within budget | outcome | collisions | lost | late ticks (worst) |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
+    let estimate = crate::capacity::Estimate::measure()?;
     let (mut largest, mut largest_clean) = (0, 0);
     let (mut budget_holds, mut clean_holds) = (true, true);
     for n in [8, 16, 32, 64, 128, 256, 512] {
@@ -176,14 +198,20 @@ fn realtime_table(exe: &Path, work: &Path) -> Result<String> {
         let ok = case.within_budget();
         let _ = writeln!(
             t,
-            "| {n} | {:.3} % | {:.0} | {:.0} | {:.1} | {:.2} | {} | {} |",
+            "| {n} | {:.3} % | {:.0} | {:.0} | {:.1} | {:.2} | {} | {} | {} | {} | {} | {} |",
             case.missed * 100.0,
             case.p50_us,
             case.paced_us,
             case.p50_us / case.paced_us,
             case.p99_ms,
             case.wakeups.map_or("-".into(), |w| format!("{w:.2}")),
-            if ok { "yes" } else { "no" }
+            if ok { "yes" } else { "no" },
+            case.flight.outcome.split(':').next().unwrap_or("?"),
+            case.flight.collisions,
+            case.flight.lost,
+            case.flight.late.map_or("-".into(), |(share, worst)| {
+                format!("{:.1} % ({worst:.2} s)", share * 100.0)
+            }),
         );
         eprintln!(
             "real time {n}: missed {:.3} %, p99 {:.2} ms",
@@ -206,7 +234,11 @@ fn realtime_table(exe: &Path, work: &Path) -> Result<String> {
     let _ = writeln!(
         t,
         "\nLargest swarm within budget (< 0.1 % missed, p99 < 5 ms): **{largest}** vehicles; \
-         largest with no missed step: **{largest_clean}**."
+         largest with no missed step: **{largest_clean}**. `up` estimated **{}** vehicles \
+         at 20 Hz on this machine (round trip {:.1} µs; `orchestrator::capacity`) and refuses \
+         more without `--force`; the table flies them forced.",
+        estimate.vehicles(0.05, 1.0),
+        estimate.round_trip.as_secs_f64() * 1e6,
     );
     Ok(t)
 }

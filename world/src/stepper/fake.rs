@@ -10,6 +10,7 @@ use shared::msg::{Command, RunCommand, Stamp};
 use crate::clock::ManualClock;
 use crate::ports::{Arrival, Ports, Waited};
 use crate::sim::Sim;
+use crate::stepper::Lateness;
 
 /// Makes the forged commands of (step, vehicle).
 pub type Forger = Box<dyn FnMut(u64, usize) -> Vec<Arrival>>;
@@ -150,7 +151,13 @@ impl Ports for FakePorts {
         out.extend(due.into_iter().map(|(_, a)| a));
     }
 
-    fn publish_telemetry(&mut self, sim: &Sim, _contacts: u32, _bad_commands: u32, late_ns: u64) {
+    fn publish_telemetry(
+        &mut self,
+        sim: &Sim,
+        _contacts: u32,
+        _bad_commands: u32,
+        late: &Lateness,
+    ) {
         let v3 = |v: nalgebra::Vector3<f64>| [v.x, v.y, v.z];
         self.telemetry.push(Sent {
             step: sim.step,
@@ -162,7 +169,7 @@ impl Ports for FakePorts {
             commands: sim.vehicles.iter().map(|v| v3(v.command)).collect(),
             live: sim.vehicles.iter().map(|v| v.live).collect(),
             failsafe: sim.vehicles.iter().map(|v| v.failsafe).collect(),
-            late_ns,
+            late_ns: late.now.as_nanos() as u64,
         });
     }
 

@@ -67,15 +67,22 @@ impl Default for StepperConfig {
     }
 }
 
-/// Real time: how the ticks kept their schedule.
+/// Real time: how the ticks kept their schedule, and how old the commands
+/// flown were, so far.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Lateness {
     /// Ticks flown.
     pub ticks: u64,
     /// Ticks later than one period behind their schedule.
     pub late_ticks: u64,
+    /// How late the current tick came.
+    pub now: Duration,
     /// The latest tick, behind its schedule.
     pub worst: Duration,
+    /// Vehicle-steps held on a stale command.
+    pub held: u64,
+    /// The oldest command flown, steps.
+    pub oldest_command: u64,
 }
 
 pub struct Stepper<P: Ports, C: WorldClock> {
@@ -93,8 +100,6 @@ pub struct Stepper<P: Ports, C: WorldClock> {
     window: u64,
     time_scale: f64,
     command_timeout_steps: u64,
-    /// Real time: how late the current tick is.
-    late: Duration,
     /// Real time: every tick's lateness, summed up.
     pub lateness: Lateness,
 }
@@ -114,7 +119,6 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
             window: config.window,
             time_scale: config.time_scale,
             command_timeout_steps: config.command_timeout_steps,
-            late: Duration::ZERO,
             lateness: Lateness::default(),
         }
     }
@@ -241,12 +245,11 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
             .iter()
             .filter(|v| v.contact.is_some())
             .count();
-        let late_ns = self.late.as_nanos().min(u64::MAX as u128) as u64;
         self.ports.publish_telemetry(
             &self.sim,
             contacts as u32,
             self.bad_commands as u32,
-            late_ns,
+            &self.lateness,
         );
         self.sim.integrate();
     }
@@ -358,6 +361,7 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
             self.note_lateness(self.clock.now().saturating_sub(next), period);
             self.take_commands();
             self.sim.hold_stale_commands(self.command_timeout_steps);
+            self.note_command_ages();
             // An agent silent for a while may have died with nobody to
             // clean it up and ring: listing costs a file read per node, so
             // it is done only then, and once per SUSPECT_AFTER at most. (At
@@ -376,10 +380,23 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
         }
     }
 
+    /// Real time: how old the commands flown from this tick on are.
+    fn note_command_ages(&mut self) {
+        let step = self.sim.step;
+        for v in self.sim.vehicles.iter().filter(|v| v.live && !v.crashed) {
+            if v.failsafe {
+                self.lateness.held += 1;
+            } else {
+                let age = v.command_age(step);
+                self.lateness.oldest_command = self.lateness.oldest_command.max(age);
+            }
+        }
+    }
+
     /// Real time: this tick came `late` behind its schedule.
     fn note_lateness(&mut self, late: Duration, period: Duration) {
-        self.late = late;
         let l = &mut self.lateness;
+        l.now = late;
         l.ticks += 1;
         l.late_ticks += u64::from(late > period);
         l.worst = l.worst.max(late);
