@@ -19,6 +19,7 @@ use std::os::unix::net::UnixStream;
 use std::time::{Duration, Instant};
 
 use anyhow::{Result, bail};
+use shared::scenario::{ClockMode, Scenario};
 
 /// CPU a real-time vehicle-step costs, in pipe round trips between two
 /// threads of the same machine (`orchestrator bench`, "real time").
@@ -109,6 +110,41 @@ impl Estimate {
             self.round_trip.as_secs_f64() * 1e6,
             self.cores,
         )
+    }
+}
+
+/// Refuses a time scale outside real time, and (unless forced) a real-time
+/// swarm this machine cannot keep (`up --time-scale`, `--force`).
+pub fn check_clock(scenario: &Scenario, clock: ClockMode, scale: f64, force: bool) -> Result<()> {
+    if !(scale.is_finite() && scale > 0.0) {
+        bail!("--time-scale: must be a positive number, got {scale}");
+    }
+    if clock == ClockMode::Lockstep {
+        if scale != 1.0 {
+            bail!("--time-scale: lock-step has no wall clock to scale (add --clock realtime)");
+        }
+        return Ok(());
+    }
+    if scale != 1.0 && !scenario.remote_hosts().is_empty() {
+        bail!("--time-scale: not yet across hosts (the joined hosts fly at 1.0)");
+    }
+    let estimate = Estimate::measure()?;
+    let n = scenario.vehicles.len();
+    eprintln!(
+        "real time: this machine keeps about {} vehicles at dt = {} s on a time scale of {scale} \
+         (round trip {:.1} µs, {} cores); the scenario has {n}",
+        estimate.vehicles(scenario.dt, scale),
+        scenario.dt,
+        estimate.round_trip.as_secs_f64() * 1e6,
+        estimate.cores
+    );
+    match estimate.check(n, scenario.dt, scale) {
+        Ok(()) => Ok(()),
+        Err(e) if force => {
+            eprintln!("warning: {e:#}; flying anyway (--force)");
+            Ok(())
+        }
+        Err(e) => Err(e),
     }
 }
 

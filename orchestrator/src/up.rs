@@ -17,6 +17,7 @@ use crate::flight_record::FlightRecord;
 use crate::ground::Ground;
 use crate::inject::Injector;
 use crate::launch::{self, Proc};
+use crate::precedence::Precedence;
 use crate::profile::Latency;
 use crate::real_time::RealTime;
 use crate::recorder::Recorder;
@@ -96,12 +97,7 @@ struct LiveRun {
 
 /// Runs a scenario to its end; the verdict is in the returned summary.
 pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
-    let scenario = Scenario::load_with(&args.scenario, world::validate)?;
-    crate::hosts::check(&scenario, &args.hosts)?;
-    let clock = args.clock.unwrap_or(scenario.clock);
-    check_clock(&scenario, clock, &args)?;
-    let bins = launch::bin_dir(args.bin_dir.as_deref())?;
-    launch::check_binaries(&bins)?;
+    let (scenario, clock, bins) = checked(&args)?;
     let dir = args
         .out
         .clone()
@@ -171,40 +167,16 @@ fn plot_into(dir: &Path) {
     }
 }
 
-/// Refuses a time scale outside real time, and (unless forced) a real-time
-/// swarm this machine cannot keep (`orchestrator::capacity`).
-fn check_clock(scenario: &Scenario, clock: ClockMode, args: &UpArgs) -> Result<()> {
-    let scale = args.time_scale;
-    if !(scale.is_finite() && scale > 0.0) {
-        bail!("--time-scale: must be a positive number, got {scale}");
-    }
-    if clock == ClockMode::Lockstep {
-        if scale != 1.0 {
-            bail!("--time-scale: lock-step has no wall clock to scale (add --clock realtime)");
-        }
-        return Ok(());
-    }
-    if scale != 1.0 && !scenario.remote_hosts().is_empty() {
-        bail!("--time-scale: not yet across hosts (the joined hosts fly at 1.0)");
-    }
-    let estimate = crate::capacity::Estimate::measure()?;
-    let n = scenario.vehicles.len();
-    eprintln!(
-        "real time: this machine keeps about {} vehicles at dt = {} s on a time scale of {scale} \
-         (round trip {:.1} µs, {} cores); the scenario has {n}",
-        estimate.vehicles(scenario.dt, scale),
-        scenario.dt,
-        estimate.round_trip.as_secs_f64() * 1e6,
-        estimate.cores
-    );
-    match estimate.check(n, scenario.dt, scale) {
-        Ok(()) => Ok(()),
-        Err(e) if args.force => {
-            eprintln!("warning: {e:#}; flying anyway (--force)");
-            Ok(())
-        }
-        Err(e) => Err(e),
-    }
+/// The scenario, the clock it flies on and the binaries' folder, once
+/// everything is checked that can be before a file is written.
+fn checked(args: &UpArgs) -> Result<(Scenario, ClockMode, PathBuf)> {
+    let scenario = Scenario::load_with(&args.scenario, world::validate)?;
+    crate::hosts::check(&scenario, &args.hosts)?;
+    let clock = args.clock.unwrap_or(scenario.clock);
+    crate::capacity::check_clock(&scenario, clock, args.time_scale, args.force)?;
+    let bins = launch::bin_dir(args.bin_dir.as_deref())?;
+    launch::check_binaries(&bins)?;
+    Ok((scenario, clock, bins))
 }
 
 /// Removes what dead runs left, then checks the machine can hold a swarm
@@ -371,6 +343,16 @@ impl Launch<'_> {
         if let Some(listen) = &self.hosts.listen {
             run.procs.push(self.spawn_bridge(&run.prefix, listen)?);
         }
+        self.spawn_agents(&mut run, precedence)?;
+        if let Some(pr) = precedence {
+            crate::precedence::raise_orchestrator(pr);
+        }
+        Ok(run)
+    }
+
+    /// Starts this host's agents (below the world, in real time); on a
+    /// failure stops and reaps what was started.
+    fn spawn_agents(&self, run: &mut LiveRun, precedence: Option<Precedence>) -> Result<()> {
         for id in 0..run.scenario.vehicles.len() {
             if run.scenario.host_of(id as u32) != shared::scenario::MAIN_HOST {
                 continue;
@@ -391,10 +373,7 @@ impl Launch<'_> {
                 }
             }
         }
-        if let Some(pr) = precedence {
-            crate::precedence::raise_orchestrator(pr);
-        }
-        Ok(run)
+        Ok(())
     }
 }
 

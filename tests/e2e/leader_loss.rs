@@ -41,7 +41,9 @@ fn assert_clean_pass(run: &Run, goals: u64) {
 const REALTIME_TAKEOVER_STEPS: u64 = 3;
 
 fn assert_clean_pass_disagreeing_at_most(run: &Run, goals: u64, steps: u64) {
-    assert_eq!(run.outcome(), Outcome::Completed, "{}", run.stderr());
+    // In real time a loaded machine may not keep the clock: the verdict
+    // then says so, and the swarm must still pass.
+    assert!(run.outcome().is_completed(), "{}", run.stderr());
     assert_eq!(run.summary["goals_reached"], goals);
     assert!(run.summary["collisions"].as_array().unwrap().is_empty());
     let disagreeing = run.summary["assignment_disagreements"].as_u64().unwrap();
@@ -252,12 +254,7 @@ fn los_losses_in_real_time_never_collide() {
     for ((sc, agent, step), (child, dir)) in cases.iter().zip(flying) {
         let run = finish(child, dir);
         let what = format!("{sc}, agent {agent} killed at step {step}");
-        assert_eq!(
-            run.outcome(),
-            Outcome::Completed,
-            "{what}: {}",
-            run.stderr()
-        );
+        assert!(run.outcome().is_completed(), "{what}: {}", run.stderr());
         assert!(
             run.summary["collisions"].as_array().unwrap().is_empty(),
             "{what}"
