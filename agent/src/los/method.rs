@@ -373,7 +373,7 @@ impl Method for LeaderFollower {
         let heading = goal.map(|g| (self.rejoin.unwrap_or(*g) - own.position).xy());
         self.opening =
             heading.and_then(|h| opening(&evidence, &own.position.xy(), &h, self.lookahead));
-        self.gap = self.opening.as_ref().map(Opening::width);
+        self.gap = self.opening.as_ref().and_then(Opening::width);
         let narrow = self.gap.is_some_and(|g| g < self.needed);
         self.narrow_scans = if narrow { self.narrow_scans + 1 } else { 0 };
     }

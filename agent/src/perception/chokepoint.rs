@@ -1,6 +1,8 @@
 //! Chokepoint evidence from the agent's own LiDAR (thesis 4.2, listing A.3):
 //! returns that no known vehicle and no goal marker explain are obstacles.
 
+use std::collections::BTreeMap;
+
 use nalgebra::{Vector2, Vector3};
 use shared::msg::LidarScan;
 use shared::scenario::LidarSpec;
@@ -57,17 +59,28 @@ pub fn unexplained(
         .collect()
 }
 
+/// Two returns closer than this are of one body, m. No vehicle passes an
+/// opening this narrow (it needs two radii and 0.1 m), and a body's own
+/// returns lie closer: adjacent beams 4 m out are 0.03 m apart on a face
+/// seen head-on, and the last beams before a vehicle's silhouette edge
+/// under 0.09 m from the one before.
+pub const BODY_LINK_M: f64 = 0.1;
+
 /// What the obstacle points ahead leave free along a path.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Opening {
     /// Obstacles on both sides of the path: the nearest pair of points
-    /// across it, one left of the path line and one right of it.
+    /// across it, one left of the path line and one right of it, each of
+    /// another body (its jaws).
     Gap {
         left: Vector2<f64>,
         right: Vector2<f64>,
     },
     /// Obstacles on one side only, nearest this far from the path line.
     OneSide { lateral: f64 },
+    /// One body across the path line and nothing else: an obstacle on the
+    /// path (a vehicle nobody explains, say), not a gap, so no width.
+    Across,
 }
 
 impl Opening {
@@ -75,11 +88,12 @@ impl Opening {
     /// whatever the heading (the corridor across the path would shrink by
     /// the cosine of the angle it crosses the gap at). One side only: that
     /// side's distance counts twice (the corridor is at most symmetric
-    /// about the path).
-    pub fn width(&self) -> f64 {
+    /// about the path). A body across the path: none.
+    pub fn width(&self) -> Option<f64> {
         match self {
-            Opening::Gap { left, right } => (left - right).norm(),
-            Opening::OneSide { lateral } => 2.0 * lateral,
+            Opening::Gap { left, right } => Some((left - right).norm()),
+            Opening::OneSide { lateral } => Some(2.0 * lateral),
+            Opening::Across => None,
         }
     }
 
@@ -99,9 +113,66 @@ impl Opening {
     }
 }
 
+/// The body each point belongs to: points within [`BODY_LINK_M`] of each
+/// other, directly or through others, share a label (single linkage, on a
+/// grid of that cell size; labels in order of first appearance).
+pub fn bodies(points: &[Vector2<f64>]) -> Vec<usize> {
+    let cell = |q: &Vector2<f64>| {
+        (
+            (q.x / BODY_LINK_M).floor() as i64,
+            (q.y / BODY_LINK_M).floor() as i64,
+        )
+    };
+    let mut grid: BTreeMap<(i64, i64), Vec<usize>> = BTreeMap::new();
+    for (i, q) in points.iter().enumerate() {
+        grid.entry(cell(q)).or_default().push(i);
+    }
+    let mut parent: Vec<usize> = (0..points.len()).collect();
+    for (i, q) in points.iter().enumerate() {
+        let (cx, cy) = cell(q);
+        for dx in -1..=1 {
+            for dy in -1..=1 {
+                for &j in grid.get(&(cx + dx, cy + dy)).into_iter().flatten() {
+                    if j < i && (points[j] - q).norm() <= BODY_LINK_M {
+                        union(&mut parent, i, j);
+                    }
+                }
+            }
+        }
+    }
+    let mut label = BTreeMap::new();
+    (0..points.len())
+        .map(|i| {
+            let root = find(&mut parent, i);
+            let next = label.len();
+            *label.entry(root).or_insert(next)
+        })
+        .collect()
+}
+
+fn find(parent: &mut [usize], mut i: usize) -> usize {
+    while parent[i] != i {
+        parent[i] = parent[parent[i]];
+        i = parent[i];
+    }
+    i
+}
+
+fn union(parent: &mut [usize], a: usize, b: usize) {
+    let (ra, rb) = (find(parent, a), find(parent, b));
+    // The smaller root wins: the same labels whatever order links come in.
+    parent[ra.max(rb)] = ra.min(rb);
+}
+
+/// A point ahead: its lateral distance from the path line, the point, and
+/// its body.
+type Side = Vec<(f64, Vector2<f64>, usize)>;
+
 /// The opening along `heading` from `origin`, from obstacle points up to
 /// `lookahead` ahead (beyond the thesis: the formation is chosen from the
-/// measured gap). `None`: nothing ahead.
+/// measured gap). The points are clustered into bodies first, so that two
+/// returns of one body either side of the path line are never a gap's
+/// jaws. `None`: nothing ahead.
 pub fn opening(
     points: &[Vector2<f64>],
     origin: &Vector2<f64>,
@@ -110,57 +181,60 @@ pub fn opening(
 ) -> Option<Opening> {
     let h = heading.try_normalize(1e-12)?;
     let left_normal = Vector2::new(-h.y, h.x);
-    // (lateral distance from the path line, point), each side.
-    let (mut left, mut right) = (Vec::new(), Vec::new());
-    for q in points {
-        let d = q - origin;
-        let along = d.dot(&h);
-        if along <= 0.0 || along > lookahead {
-            continue;
-        }
-        let lateral = d.dot(&left_normal);
+    let ahead: Vec<Vector2<f64>> = points
+        .iter()
+        .filter(|q| {
+            let along = (*q - origin).dot(&h);
+            along > 0.0 && along <= lookahead
+        })
+        .copied()
+        .collect();
+    let body = bodies(&ahead);
+    let (mut left, mut right): (Side, Side) = (Vec::new(), Vec::new());
+    for (q, &b) in ahead.iter().zip(&body) {
+        let lateral = (q - origin).dot(&left_normal);
         if lateral >= 0.0 {
-            left.push((lateral, *q));
+            left.push((lateral, *q, b));
         } else {
-            right.push((-lateral, *q));
+            right.push((-lateral, *q, b));
         }
     }
-    let by_lateral = |a: &(f64, Vector2<f64>), b: &(f64, Vector2<f64>)| a.0.total_cmp(&b.0);
+    let by_lateral =
+        |a: &(f64, Vector2<f64>, usize), b: &(f64, Vector2<f64>, usize)| a.0.total_cmp(&b.0);
     left.sort_by(by_lateral);
     right.sort_by(by_lateral);
     match (left.first(), right.first()) {
         (None, None) => None,
-        (Some(&(lateral, _)), None) | (None, Some(&(lateral, _))) => {
+        (Some(&(lateral, ..)), None) | (None, Some(&(lateral, ..))) => {
             Some(Opening::OneSide { lateral })
         }
-        (Some(_), Some(_)) => Some(nearest_pair(&left, &right)),
+        // Both sides, yet no pair of two bodies: one body across the line.
+        (Some(_), Some(_)) => Some(nearest_pair(&left, &right).unwrap_or(Opening::Across)),
     }
 }
 
-/// The nearest pair across the path line. Two points on opposite sides are
-/// at least the sum of their lateral distances apart, so with both sides
-/// sorted by lateral distance the search stops as soon as that sum passes
-/// the best pair found.
-fn nearest_pair(left: &[(f64, Vector2<f64>)], right: &[(f64, Vector2<f64>)]) -> Opening {
-    let (mut best, mut pair) = (f64::INFINITY, (left[0].1, right[0].1));
-    for &(l, p) in left {
-        if l + right[0].0 >= best {
+/// The nearest pair across the path line of two different bodies. Two
+/// points on opposite sides are at least the sum of their lateral
+/// distances apart, so with both sides sorted by lateral distance the
+/// search stops as soon as that sum passes the best pair found.
+fn nearest_pair(left: &Side, right: &Side) -> Option<Opening> {
+    let mut best: Option<(f64, Vector2<f64>, Vector2<f64>)> = None;
+    let beaten = |sum: f64, best: &Option<(f64, _, _)>| best.is_some_and(|(d, ..)| sum >= d);
+    for &(l, p, bp) in left {
+        if beaten(l + right[0].0, &best) {
             break;
         }
-        for &(r, q) in right {
-            if l + r >= best {
+        for &(r, q, bq) in right {
+            if beaten(l + r, &best) {
                 break;
             }
             let d = (p - q).norm();
-            if d < best {
-                (best, pair) = (d, (p, q));
+            if bp != bq && !beaten(d, &best) {
+                best = Some((d, p, q));
             }
         }
     }
-    Opening::Gap {
-        left: pair.0,
-        right: pair.1,
-    }
+    best.map(|(_, left, right)| Opening::Gap { left, right })
 }
 
 #[cfg(test)]
@@ -231,14 +305,14 @@ mod tests {
             })
             .collect();
         let o = opening(&pts, &Vector2::new(-1.0, -0.15), &Vector2::x(), 4.0).unwrap();
-        assert!((o.width() - 1.0).abs() < 1e-9, "{o:?}");
+        assert!((o.width().unwrap() - 1.0).abs() < 1e-9, "{o:?}");
         // Behind us or beyond the look-ahead does not count.
         assert!(opening(&pts, &Vector2::new(3.0, -0.15), &Vector2::x(), 4.0).is_none());
         assert!(opening(&pts, &Vector2::new(-3.0, -0.15), &Vector2::x(), 4.0).is_none());
         // One wall only: twice its distance.
         let left: Vec<_> = pts.iter().copied().filter(|p| p.y > 0.0).collect();
         let o = opening(&left, &Vector2::new(-1.0, -0.15), &Vector2::x(), 4.0).unwrap();
-        assert!((o.width() - 1.0).abs() < 1e-9, "{o:?}");
+        assert!((o.width().unwrap() - 1.0).abs() < 1e-9, "{o:?}");
     }
 
     #[test]
@@ -293,9 +367,31 @@ mod tests {
         [block(1.0), block(-1.0)]
     }
 
+    /// A vehicle's body seen from above.
+    struct Disc {
+        centre: Vector2<f64>,
+        radius: f64,
+    }
+
+    impl Disc {
+        /// Range along the unit ray `d` from `o` to the disc, if it hits.
+        fn cast(&self, o: &Vector2<f64>, d: &Vector2<f64>) -> Option<f64> {
+            let m = o - self.centre;
+            let b = m.dot(d);
+            let c = m.norm_squared() - self.radius * self.radius;
+            let disc = b * b - c;
+            (disc >= 0.0 && -b - disc.sqrt() >= 0.0).then(|| -b - disc.sqrt())
+        }
+    }
+
     /// The default LiDAR's scan of `blocks` from `p` with yaw `yaw`, cast
     /// with the mount's own geometry.
     fn synthetic(blocks: &[Block], p: &Vector3<f64>, yaw: f64) -> Box<LidarScan> {
+        scene_scan(blocks, &[], p, yaw)
+    }
+
+    /// The same with vehicles' bodies in the scene.
+    fn scene_scan(blocks: &[Block], discs: &[Disc], p: &Vector3<f64>, yaw: f64) -> Box<LidarScan> {
         let spec = LidarSpec::default();
         let mut s = Box::<LidarScan>::default();
         s.beams = spec.beams;
@@ -311,6 +407,7 @@ mod tests {
                 let hit = blocks
                     .iter()
                     .filter_map(|b| b.cast(&o, &d))
+                    .chain(discs.iter().filter_map(|c| c.cast(&o, &d)))
                     .fold(f64::INFINITY, f64::min);
                 s.ranges[sc][k] = hit.min(spec.max_range) as f32;
             }
@@ -339,7 +436,7 @@ mod tests {
                         let scan = synthetic(&blocks, &p, body_yaw);
                         let pts = m.returns(&scan, &p, body_yaw);
                         let o = opening(&pts, &at, &heading, 4.0).unwrap();
-                        let w = o.width();
+                        let w = o.width().unwrap();
                         // The range it is measured at: to the farther of the
                         // two points it is measured between (from the
                         // scanner, up to its offset farther than the body).
@@ -374,5 +471,67 @@ mod tests {
                 .through(&Vector2::x(), 1.0)
                 .is_none()
         );
+    }
+
+    /// A vehicle's body 0.15 m in radius, `off` m left of the path line,
+    /// `ahead` m out, seen by a leader flying along x from the origin.
+    fn body_on_the_path(off: f64, ahead: f64, blocks: &[Block]) -> Option<Opening> {
+        let m = Mount::new(&LidarSpec::default());
+        let p = Vector3::new(0.0, 0.0, 2.0);
+        let body = Disc {
+            centre: Vector2::new(ahead, off),
+            radius: 0.15,
+        };
+        let pts = m.returns(&scene_scan(blocks, &[body], &p, 0.0), &p, 0.0);
+        opening(&pts, &p.xy(), &Vector2::x(), 4.0)
+    }
+
+    #[test]
+    fn a_body_across_the_path_line_is_no_gap() {
+        for ahead in [0.6, 1.2, 2.5, 3.8] {
+            for off in [-0.12, -0.05, 0.0, 0.03, 0.1] {
+                let o = body_on_the_path(off, ahead, &[]);
+                assert_eq!(o, Some(Opening::Across), "{ahead} m out, {off} m off");
+                assert_eq!(o.unwrap().width(), None);
+            }
+        }
+    }
+
+    #[test]
+    fn returns_cluster_into_one_label_per_body() {
+        let m = Mount::new(&LidarSpec::default());
+        let p = Vector3::new(0.0, 0.0, 2.0);
+        let discs = [0.0, 1.0, -1.2].map(|y| Disc {
+            centre: Vector2::new(2.0, y),
+            radius: 0.15,
+        });
+        let pts = m.returns(&scene_scan(&[], &discs, &p, 0.0), &p, 0.0);
+        let labels = bodies(&pts);
+        for (q, l) in pts.iter().zip(&labels) {
+            let nearest = discs
+                .iter()
+                .position(|d| ((q - d.centre).norm() - d.radius).abs() < 1e-6)
+                .unwrap();
+            let first = pts.iter().position(|r| {
+                ((r - discs[nearest].centre).norm() - discs[nearest].radius).abs() < 1e-6
+            });
+            assert_eq!(*l, labels[first.unwrap()], "{q}");
+        }
+        let distinct: std::collections::BTreeSet<_> = labels.iter().collect();
+        assert_eq!(distinct.len(), 3);
+    }
+
+    #[test]
+    fn a_body_in_a_gap_leaves_the_room_beside_it() {
+        // A 2 m gap (jaws at y = ±1, 1 m out to 3 m out) with a vehicle in
+        // it on the path line: the opening is between a jaw and the body,
+        // never two returns of the body.
+        let blocks = gap(2.0, 0.0).map(|mut b| {
+            b.centre.x += 1.0;
+            b
+        });
+        let o = body_on_the_path(0.02, 2.0, &blocks).unwrap();
+        let w = o.width().unwrap();
+        assert!((0.8..1.2).contains(&w), "{o:?}");
     }
 }
