@@ -56,6 +56,11 @@ pub trait Method {
     ) -> Vector3<f64>;
     /// Why the mission cannot be flown, once the method knows.
     fn failure(&self) -> Option<&str>;
+    /// Step k, after broadcasting: the radio says this step's beacon did
+    /// not reach the neighbours as sent (a channel fault), so they decide
+    /// step k on an older one. A method whose agents must all decide on the
+    /// same inputs needs to know; the default ignores it.
+    fn beacon_lost(&mut self, _step: u64) {}
 }
 
 /// Why a method could not be built from the scenario.

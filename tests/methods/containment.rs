@@ -427,3 +427,32 @@ fn a_second_leader_lost_after_the_turn_fails_at_once() {
         assert_eq!(Failure::from_code(b.failure), Some(Failure::TooFewLeaders));
     }
 }
+
+/// `name` with a channel fault on `agent` from step 79 on, as the soak
+/// draws them.
+fn with_radio_fault(name: &str, agent: u32, kind: &str, percent: f64) -> Scenario {
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../scenarios/{name}.toml"));
+    let text = std::fs::read_to_string(path).unwrap();
+    let fault = format!(
+        "\n[[faults]]\nagent = {agent}\nat_step = 79\nkind = \"{kind}\"\npercent = {percent:.1}\n"
+    );
+    Scenario::parse(&(text + &fault), name).unwrap()
+}
+
+#[test]
+fn one_vehicles_lost_or_corrupted_beacons_the_swarm_flies_on_agreeing() {
+    // The scaler (L5, id 0), a rear leader (L8, id 3), a follower (F1,
+    // id 4): every copy of V, the scale and the attributes stay one, and
+    // the swarm passes the gap.
+    for kind in ["drop-beacons", "corrupt-beacons"] {
+        for agent in [0, 3, 4] {
+            let s = with_radio_fault("containment", agent, kind, 30.0);
+            let mut swarm = containment_swarm(s);
+            let f = fly(&mut swarm, 1500);
+            let what = format!("{kind} on agent {agent}: {f:?} {:?}", swarm.failed());
+            assert!(all_done(&swarm), "{what}");
+            assert!(f.contact.is_none() && f.min_wall > 0.3, "{what}");
+        }
+    }
+}

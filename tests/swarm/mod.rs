@@ -12,16 +12,19 @@
 //!   k+1, between observe and decide (its beacon of k+1 never comes); its
 //!   body is still in the scans of k+1 and leaves the scene as the world
 //!   drops it from the lock-step, as `world::stepper` does;
+//! * each agent's radio drops or corrupts its beacons as the scenario's
+//!   channel faults say (`agent::radio::channel`), as the agents' own do;
 //! * the world then detects contacts and integrates the commands.
 //!
 //! It lives in the tests crate because the agent never depends on the
 //! world, not even for its tests.
 
 use agent::method::{Method, Own};
+use agent::radio::channel::Channel;
 use agent::radio::neighbours::Neighbours;
 use nalgebra::Vector3;
 use shared::msg::{Beacon, LidarScan, Stamp, VehicleFlags};
-use shared::scenario::Scenario;
+use shared::scenario::{ClockMode, Scenario};
 use world::sim::Sim;
 
 /// N agents flown over one world.
@@ -30,6 +33,8 @@ pub struct Swarm<M: Method> {
     pub agents: Vec<M>,
     pub world: Sim,
     nbrs: Vec<Neighbours>,
+    /// Each agent's outgoing radio, with its channel faults.
+    radios: Vec<Channel>,
     goals: Vec<Vector3<f64>>,
     /// Agents still taking part (not killed, not crashed).
     running: Vec<bool>,
@@ -53,6 +58,9 @@ impl<M: Method> Swarm<M> {
             world: Sim::new(&s).expect("the scenario's world"),
             goals: s.goal_list().iter().map(|g| shared::msg::v3(*g)).collect(),
             running: vec![true; n as usize],
+            radios: (0..n)
+                .map(|i| Channel::new(s.channel_faults(i), ClockMode::Lockstep))
+                .collect(),
             s,
             agents,
             nbrs,
@@ -164,7 +172,14 @@ impl<M: Method> Swarm<M> {
     }
 
     fn exchange_beacons(&mut self, living: &[usize]) {
-        let beacons: Vec<Beacon> = living.iter().map(|&i| self.beacon(i)).collect();
+        let mut beacons: Vec<Beacon> = Vec::new();
+        for &i in living {
+            let sent = self.radios[i].transmit(self.beacon(i));
+            if !sent.intact {
+                self.agents[i].beacon_lost(self.step);
+            }
+            beacons.extend(sent.frame);
+        }
         for &j in living {
             for b in beacons.iter().filter(|b| b.id as usize != j) {
                 self.nbrs[j].accept(b.id, *b, self.step);

@@ -238,7 +238,7 @@ impl<'a> Pilot<'a> {
         };
         b.stamp = Stamp::now(self.now);
         b.flags |= BeaconFlags::SIGNING_OFF;
-        if let Some(sent) = self.cfg.channel.transmit(b) {
+        if let Some(sent) = self.cfg.channel.transmit(b).frame {
             self.link.broadcast(&sent);
         }
     }
@@ -327,8 +327,12 @@ impl<'a> Pilot<'a> {
         beacon.stamp = Stamp::now(own.step);
         beacon.id = self.cfg.id;
         beacon.discarded = self.neighbours.discarded as u32;
-        if let Some(sent) = self.cfg.channel.transmit(beacon) {
-            self.link.broadcast(&sent);
+        let sent = self.cfg.channel.transmit(beacon);
+        if let Some(frame) = sent.frame {
+            self.link.broadcast(&frame);
+        }
+        if !sent.intact {
+            self.method.beacon_lost(own.step);
         }
         self.last_beacon = Some(beacon);
         match self.cfg.mode {

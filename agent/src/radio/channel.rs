@@ -12,6 +12,18 @@ pub struct Channel {
     lockstep: bool,
 }
 
+/// What the channel did with one beacon.
+#[derive(Debug, Clone, Copy)]
+pub struct Transmission {
+    /// What leaves the radio: the beacon, corrupted, a `DROPPED` slot
+    /// (lock-step), or nothing (lost in real time).
+    pub frame: Option<Beacon>,
+    /// Whether the neighbours get the beacon as it was handed in. The
+    /// sender knows (a radio that hears its own slot hears what they hear):
+    /// a method whose neighbours must decide on what it decides on needs to.
+    pub intact: bool,
+}
+
 /// Seed of the channel's loss pattern: fixed, so runs repeat.
 const SEED: u64 = 0x5EED_5A4A;
 
@@ -26,29 +38,38 @@ impl Channel {
     /// What is sent for beacon `b`: itself, corrupted, nothing (real time),
     /// or — in lock-step — an empty slot marked `DROPPED` so the receivers
     /// know the slot passed without it (a slotted radio knows that too).
-    pub fn transmit(&self, mut b: Beacon) -> Option<Beacon> {
+    pub fn transmit(&self, mut b: Beacon) -> Transmission {
         let step = b.stamp.step;
+        let mut intact = true;
         for f in self.faults.iter().filter(|f| f.at_step <= step) {
             match f.kind() {
                 Some(FaultKind::DropBeacons { percent })
                     if channel_hits(SEED, b.id, step, percent) =>
                 {
-                    return self.lockstep.then(|| Beacon {
+                    let frame = self.lockstep.then(|| Beacon {
                         stamp: b.stamp,
                         id: b.id,
                         flags: BeaconFlags::DROPPED,
                         ..Default::default()
                     });
+                    return Transmission {
+                        frame,
+                        intact: false,
+                    };
                 }
                 Some(FaultKind::CorruptBeacons { percent })
                     if channel_hits(SEED ^ 1, b.id, step, percent) =>
                 {
                     b.position[0] = f64::NAN;
+                    intact = false;
                 }
                 _ => {}
             }
         }
-        Some(b)
+        Transmission {
+            frame: Some(b),
+            intact,
+        }
     }
 }
 
@@ -83,14 +104,16 @@ mod tests {
             vec![fault(KindName::DropBeacons, 100.0, 10)],
             ClockMode::Lockstep,
         );
-        assert!(c.transmit(beacon(9)).unwrap().flags.is_empty());
-        let marked = c.transmit(beacon(10)).unwrap();
-        assert_eq!(marked.flags, BeaconFlags::DROPPED);
+        let before = c.transmit(beacon(9));
+        assert!(before.intact && before.frame.unwrap().flags.is_empty());
+        let marked = c.transmit(beacon(10));
+        assert!(!marked.intact);
+        assert_eq!(marked.frame.unwrap().flags, BeaconFlags::DROPPED);
         let rt = Channel::new(
             vec![fault(KindName::DropBeacons, 100.0, 10)],
             ClockMode::Realtime,
         );
-        assert!(rt.transmit(beacon(10)).is_none());
+        assert!(rt.transmit(beacon(10)).frame.is_none());
     }
 
     #[test]
@@ -99,6 +122,7 @@ mod tests {
             vec![fault(KindName::CorruptBeacons, 100.0, 0)],
             ClockMode::Lockstep,
         );
-        assert!(!c.transmit(beacon(3)).unwrap().is_sane(5));
+        let t = c.transmit(beacon(3));
+        assert!(!t.intact && !t.frame.unwrap().is_sane(5));
     }
 }

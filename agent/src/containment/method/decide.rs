@@ -138,6 +138,19 @@ impl Containment {
         }
     }
 
+    /// Whether every agent decides step `step` on the same beacons, so that
+    /// what all replicate (V's motion, the re-label at a goal, a crossing
+    /// leader's arrival) may move on it: in lock-step, every neighbour's
+    /// beacon of this step is in and this agent's own went out as sent.
+    /// A beacon lost or corrupted on the way leaves its receivers with an
+    /// older one; they then hold, and so does its sender, which knows
+    /// (beyond the thesis, docs/algorithms.md §5). Under a keeper V is
+    /// adopted from one agent anyway.
+    pub(super) fn step_shared(&self, step: u64, n: &Neighbours) -> bool {
+        self.rule == VirtualRule::Keeper
+            || (self.unsent != Some(step) && n.alive().all(|b| b.stamp.step == step))
+    }
+
     /// V moves iff every step-k beacon and this agent say complete and
     /// none says blocked (listing B.1 l. 346: V waits for the formation).
     /// Under a keeper only its own verdict counts: in lock-step all verdicts

@@ -34,7 +34,7 @@ use crate::containment::reassign::virtual_for_front_pair;
 use crate::containment::separation::Separation;
 use crate::containment::{
     Attribute, ContainmentSetup, Corridor, Formation, Heading, Kinematics, LeaderIndex, Post,
-    SetupError, Topology, VirtualMotion, goal_reached,
+    Scaling, SetupError, Topology, VirtualMotion, goal_reached,
 };
 use crate::method::{Method, Own};
 use crate::perception::chokepoint::Mount;
@@ -113,6 +113,11 @@ pub struct Containment {
     look: Look,
     /// Scaler: its state machine holds V this step.
     hold_v: bool,
+    /// Scaler: the scaling before this step's update, put back if this
+    /// step's beacon (which carries the new scale) does not go out.
+    scaling_before: Scaling,
+    /// The last step whose beacon did not reach the neighbours as sent.
+    unsent: Option<u64>,
     /// This agent's verdict on the formation at its last decision.
     complete: bool,
     holding: bool,
@@ -140,6 +145,7 @@ impl Containment {
             return Err(BuildError::UnknownVehicle(id));
         }
         let setup = ContainmentSetup::new(spec, s.collision_radius)?;
+        let scaling_before = setup.scaling;
         let assignment = initial_assignment(s, spec.followers);
         let goal = s.goal_list().first().map(|g| shared::msg::v3(*g));
         let goal = goal.ok_or(BuildError::NoGoal)?;
@@ -163,6 +169,8 @@ impl Containment {
             heard: BTreeSet::new(),
             look: Look::default(),
             hold_v: false,
+            scaling_before,
+            unsent: None,
             complete: false,
             holding: false,
             done: false,
@@ -337,8 +345,20 @@ impl Method for Containment {
             _ => Look::default(),
         };
         self.hold_v = false;
+        self.scaling_before = self.setup.scaling;
         if self.is_scaler(own.id) {
             self.scale_step(own.step, n);
+        }
+    }
+
+    /// Lock-step: the neighbours decide this step on an older beacon of
+    /// ours, so neither V nor the re-label may move on it (see
+    /// `step_shared`), and the scaler takes back the scale it did not get
+    /// out: everyone flies the scale last heard.
+    fn beacon_lost(&mut self, step: u64) {
+        self.unsent = Some(step);
+        if self.rule == VirtualRule::Replicated && self.is_scaler(self.id) {
+            self.setup.scaling = self.scaling_before;
         }
     }
 
@@ -389,7 +409,8 @@ impl Method for Containment {
         }
         let mut table = self.kinematics(own, n);
         let goal = goals[self.goal_index.min(goals.len() - 1)];
-        if !self.done && goal_reached(&self.v.position, &goal) {
+        let shared_step = self.step_shared(own.step, n);
+        if !self.done && shared_step && goal_reached(&self.v.position, &goal) {
             match self.rule {
                 VirtualRule::Replicated => self.on_goal(own.step, goals, &table),
                 VirtualRule::Keeper => self.announce_goal(own.step, goals),
@@ -397,7 +418,7 @@ impl Method for Containment {
             return Vector3::zeros();
         }
         let v_vel = if self.advances_v(own.id) {
-            let moving = !self.done && self.may_move(n);
+            let moving = !self.done && shared_step && self.may_move(n);
             let motion = VirtualMotion {
                 speed: self.speed,
                 dt: self.dt,
@@ -417,7 +438,9 @@ impl Method for Containment {
                 velocity: v_vel,
             },
         );
-        self.note_arrivals(&table);
+        if shared_step {
+            self.note_arrivals(&table);
+        }
         let u = self.control(own, &table);
         self.v.position += self.dt * v_vel;
         self.v.heading = Heading::towards(&self.v.position, &goal).unwrap_or(self.v.heading);

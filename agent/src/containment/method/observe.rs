@@ -15,8 +15,9 @@ use super::{Containment, Look, STALL_PATIENCE_STEPS};
 
 impl Containment {
     /// Returns nothing known explains (listing B.2): neighbours are placed
-    /// where their last beacon puts them one step on, since the scan is
-    /// newer than their beacons.
+    /// where their last beacon puts them at this step, at its velocity: the
+    /// scan is a step newer than their beacons, or more when one was lost
+    /// on the way (a vehicle whose beacons are lost is still no obstacle).
     fn obstacle_points(
         &self,
         mount: &Mount,
@@ -27,7 +28,10 @@ impl Containment {
         let returns = mount.returns(scan, &own.position, own.yaw);
         let known: Vec<Vector3<f64>> = n
             .alive()
-            .map(|b| shared::msg::v3(b.position) + self.dt * shared::msg::v3(b.velocity))
+            .map(|b| {
+                let age = own.step.saturating_sub(b.stamp.step).max(1) as f64;
+                shared::msg::v3(b.position) + age * self.dt * shared::msg::v3(b.velocity)
+            })
             .collect();
         unexplained(&returns, &known, None, self.setup.ignore_radius_m)
     }
