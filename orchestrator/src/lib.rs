@@ -18,6 +18,7 @@ pub mod launch;
 pub mod plot;
 pub mod preflight;
 pub mod profile;
+pub mod reason;
 pub mod rebuild;
 pub mod recorder;
 pub mod registry;

@@ -9,12 +9,14 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use anyhow::Result;
+use shared::fault::FaultSpec;
 use shared::msg::{self, Beacon, BeaconFlags, Contact, RecordFlags, VehicleRecord};
 use shared::scenario::MethodKind;
 
 use shared::outcome::Outcome;
 
 use crate::ground::Frame;
+use crate::reason::{self, Seen, Vigil};
 use crate::summary::{Collision, EventKind, RunEvent, Takeover};
 use crate::trace::{self, TraceRow};
 
@@ -28,6 +30,8 @@ struct AgentTrack {
     /// The vehicle is down (crashed, or its agent lost).
     down: bool,
     collided: bool,
+    /// What is known to say whether it is stuck.
+    vigil: Vigil,
 }
 
 pub struct Recorder {
@@ -50,18 +54,9 @@ pub struct Recorder {
     pub last_step: u64,
     pub last_t: f64,
     pub verdict: Option<(u64, Outcome)>,
-}
-
-/// What an agent that gave up says about why, from its beacon.
-fn give_up_reason(b: &Beacon) -> String {
-    match msg::Failure::from_code(b.failure) {
-        Some(msg::Failure::GapTooNarrow) => format!(
-            "agent {} stopped the swarm: the gap ahead is {:.2} m, narrower than the swarm can pass",
-            b.id, b.gap_m
-        ),
-        Some(f) => format!("agent {} gave up: {}", b.id, f.describe()),
-        None => format!("agent {} gave up (see its log)", b.id),
-    }
+    /// The scenario's channel faults (drop, corrupt): named in a failure
+    /// they preceded. The orchestrator's own are in `events`.
+    channel_faults: Vec<FaultSpec>,
 }
 
 impl Recorder {
@@ -103,11 +98,19 @@ impl Recorder {
             last_step: 0,
             last_t: 0.0,
             verdict: None,
+            channel_faults: Vec::new(),
         })
+    }
+
+    /// The scenario's channel faults, for the words of a failure.
+    pub fn with_channel_faults(mut self, faults: Vec<FaultSpec>) -> Self {
+        self.channel_faults = faults;
+        self
     }
 
     pub fn beacon(&mut self, b: Beacon) {
         if let Some(a) = self.agents.get_mut(b.id as usize) {
+            a.vigil.beacon(&b);
             a.beacons.insert(b.stamp.step, b);
         }
     }
@@ -215,6 +218,7 @@ impl Recorder {
             // agent still takes part in the lock-step: the survivors'
             // verdict never waits on it.
             a.down = r.flags.contains(RecordFlags::CRASHED);
+            a.vigil.position(k, r.position);
             if a.live && !live {
                 self.events.push(RunEvent {
                     step: k,
@@ -400,21 +404,51 @@ impl Recorder {
             .iter()
             .find(|b| b.flags.contains(BeaconFlags::FAILED))
         {
-            Some(Outcome::Failed(give_up_reason(b)))
+            Some(Outcome::Failed(self.with_fault(reason::give_up(b), k)))
         } else if !living.is_empty()
             && living.iter().all(|b| b.flags.contains(BeaconFlags::DONE))
             && self.goals_reached >= self.goal_count
         {
             Some(Outcome::Completed)
         } else if k + 1 >= self.max_steps {
-            Some(Outcome::Failed(format!(
-                "timeout: {} of {} goals reached after {} steps",
-                self.goals_reached, self.goal_count, self.max_steps
-            )))
+            Some(Outcome::Failed(self.timeout(k)))
         } else {
             None
         };
         self.verdict = verdict.map(|v| (k, v));
+    }
+
+    /// `why`, and the fault that preceded step `k`, if one did.
+    fn with_fault(&self, why: String, k: u64) -> String {
+        match reason::fault_before(k, &self.channel_faults, &self.events) {
+            Some(f) => format!("{why}, after {f}"),
+            None => why,
+        }
+    }
+
+    /// The words of a run that reached `max_steps` at step `k`: how far it
+    /// got, who is stuck where waiting for what, and the fault before it.
+    fn timeout(&self, k: u64) -> String {
+        let seen: Vec<Seen<'_>> = (0u32..)
+            .zip(&self.agents)
+            .filter(|(_, a)| a.live && !a.down)
+            .map(|(id, a)| Seen {
+                id,
+                vigil: &a.vigil,
+                beacon: a.used.as_ref(),
+            })
+            .collect();
+        let stuck = reason::stuck(self.method, k, &seen);
+        let mut why = format!(
+            "timeout: {} of {} goals reached after {} steps",
+            self.goals_reached, self.goal_count, self.max_steps
+        );
+        if stuck.is_empty() {
+            why += "; every vehicle still moving: the mission needs more steps than max_steps";
+        } else {
+            why = format!("{why}; {}", stuck.join("; "));
+        }
+        self.with_fault(why, k)
     }
 
     /// The run's outcome as summary.json states it: `completed`, or

@@ -535,6 +535,12 @@ impl LiveRun {
             self.scenario.max_steps,
             goals,
         )
+        .map(|r| {
+            let channel = (0..self.scenario.vehicles.len() as u32)
+                .flat_map(|i| self.scenario.channel_faults(i))
+                .collect();
+            r.with_channel_faults(channel)
+        })
     }
 
     /// Records every frame the world has published since the last look, fires

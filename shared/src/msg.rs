@@ -168,6 +168,12 @@ pub struct Beacon {
     /// Width of the free corridor ahead measured by this agent's LiDAR, m
     /// (infinity: nothing measured).
     pub gap_m: f64,
+    /// With a [`Failure`] about the way ahead: the width the swarm needs to
+    /// pass, m (0 otherwise).
+    pub needed_m: f64,
+    /// With [`Failure::GapOffPath`]: how far the gap's centre lies off the
+    /// swarm's path, m (left > 0; 0 otherwise).
+    pub offset_m: f64,
     /// Why the agent gave up ([`Failure`] as a number; 0 = it did not).
     pub failure: u32,
     /// Neighbours' beacons this agent has discarded as unfit so far.
@@ -184,6 +190,13 @@ pub enum Failure {
     TooFewLeaders = 2,
     /// A follower has no path from any leader left (containment).
     FollowerCutOff = 3,
+    /// The path ahead stays blocked with the formation at its narrowest
+    /// safe width and no gap measured (containment; `needed_m`).
+    PathBlocked = 4,
+    /// The gap ahead is wide enough but lies off the swarm's path, and
+    /// narrowing alone cannot get through it (containment; `gap_m`,
+    /// `offset_m`).
+    GapOffPath = 5,
     /// The method cannot go on for another reason (see the agent's log).
     Other = 99,
 }
@@ -194,6 +207,8 @@ impl Failure {
             1 => Self::GapTooNarrow,
             2 => Self::TooFewLeaders,
             3 => Self::FollowerCutOff,
+            4 => Self::PathBlocked,
+            5 => Self::GapOffPath,
             99 => Self::Other,
             _ => return None,
         })
@@ -204,6 +219,8 @@ impl Failure {
             Self::GapTooNarrow => "the gap ahead is narrower than the swarm can pass",
             Self::TooFewLeaders => "fewer than 3 leaders are left",
             Self::FollowerCutOff => "a follower has no path from any leader",
+            Self::PathBlocked => "the path ahead stays blocked at the formation's narrowest width",
+            Self::GapOffPath => "the gap ahead lies off the swarm's path",
             Self::Other => "the method cannot go on (see the agent's log)",
         }
     }
@@ -517,6 +534,8 @@ impl Beacon {
             && self.reference_heading.is_finite()
             && self.scale.is_finite()
             && !self.gap_m.is_nan()
+            && self.needed_m.is_finite()
+            && self.offset_m.is_finite()
             && self.attribute <= max_attribute
             && BeaconFlags::from_bits(self.flags.bits()).is_some()
     }

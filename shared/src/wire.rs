@@ -28,7 +28,7 @@ use crate::msg::{
 };
 
 /// The wire version this build speaks; a peer with another is refused.
-pub const VERSION: u16 = 1;
+pub const VERSION: u16 = 2;
 /// The first bytes of every frame.
 pub const MAGIC: [u8; 4] = *b"SWPB";
 /// The first bytes of a join request or reply.
@@ -258,7 +258,7 @@ impl<'a> Reader<'a> {
 }
 
 /// Body bytes of the kinds of fixed size.
-const BEACON_BODY: usize = 16 + 6 * 4 + 8 + 8 * 3 * 4 + 8 + 8 * 2 + 8 * 3 + 4 * 2;
+const BEACON_BODY: usize = 16 + 6 * 4 + 8 + 8 * 3 * 4 + 8 + 8 * 2 + 8 * 5 + 4 * 2;
 const STATE_BODY: usize = 16 + 4 + 4 + 8 + 8 * 3 + 8 * 3 + 8 * 4 + 8 * 3;
 const COMMAND_BODY: usize = 16 + 16 + 4 + 8 * 3;
 const CONTROL_BODY: usize = 16 + 4;
@@ -284,6 +284,8 @@ fn put_beacon(o: &mut Writer, b: &Beacon) {
     o.f64(b.reference_heading);
     o.f64(b.scale);
     o.f64(b.gap_m);
+    o.f64(b.needed_m);
+    o.f64(b.offset_m);
     o.u32(b.failure);
     o.u32(b.discarded);
 }
@@ -314,6 +316,8 @@ fn get_beacon(i: &mut Reader) -> Result<Beacon, WireError> {
         reference_heading: i.f64()?,
         scale: i.f64()?,
         gap_m: i.f64()?,
+        needed_m: i.f64()?,
+        offset_m: i.f64()?,
         failure: i.u32()?,
         discarded: i.u32()?,
     })

@@ -313,7 +313,10 @@ fn bad_peers_are_refused_and_the_run_flies_on() {
     let old = wait(old, Duration::from_secs(60), "join --wire-version 7");
     assert!(!old.status.success(), "a peer of wire version 7 joined");
     assert!(
-        stderr(&old).contains("speaks wire version 7, this run speaks 1"),
+        stderr(&old).contains(&format!(
+            "speaks wire version 7, this run speaks {}",
+            shared::wire::VERSION
+        )),
         "{}",
         stderr(&old)
     );

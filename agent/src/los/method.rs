@@ -402,6 +402,7 @@ impl Method for LeaderFollower {
             scale: 1.0,
             gap_m: self.gap_at_failure.or(self.gap).unwrap_or(f64::INFINITY),
             reference_step: u64::MAX,
+            needed_m: self.gap_at_failure.map_or(0.0, |_| self.needed),
             failure: self.failed.as_ref().map_or(0, |(f, _)| *f as u32),
             ..Default::default()
         };

@@ -29,7 +29,7 @@ fn a_command_has_these_bytes_on_the_wire() {
     // these bytes is a new wire version.
     let golden = concat!(
         "53575042",
-        "0100",
+        "0200",
         "0400",
         "2a00000000000000",
         "03000000",
@@ -61,7 +61,7 @@ fn a_lost_agent_is_a_bare_header() {
     let bytes = encode(1, &Packet::Lost(5));
     assert_eq!(
         hex(&bytes),
-        "535750420100080001000000000000000500000000000000"
+        "535750420200080001000000000000000500000000000000"
     );
     assert!(matches!(decode(&bytes).unwrap().frame, Packet::Lost(5)));
 }
@@ -92,7 +92,7 @@ fn a_log_travels_whole_and_a_lying_length_is_refused() {
 #[test]
 fn fixed_bodies_have_their_documented_sizes() {
     let sizes = [
-        (Packet::Beacon(Beacon::default()), 200),
+        (Packet::Beacon(Beacon::default()), 216),
         (Packet::State(VehicleState::default()), 136),
         (Packet::Command(Command::default()), 60),
         (Packet::Control(RunControl::new(RunCommand::Start)), 20),
@@ -114,8 +114,8 @@ fn wrong_magic_version_kind_or_length_is_refused() {
     bad[0] = b'X';
     assert!(matches!(decode(&bad), Err(WireError::Magic { .. })));
     let mut bad = good.clone();
-    bad[4] = 2;
-    assert_eq!(decode(&bad).unwrap_err(), WireError::Version { got: 2 });
+    bad[4] = 9;
+    assert_eq!(decode(&bad).unwrap_err(), WireError::Version { got: 9 });
     let mut bad = good.clone();
     bad[6] = 99;
     assert_eq!(decode(&bad).unwrap_err(), WireError::Kind(99));
@@ -197,7 +197,7 @@ fn any_beacon() -> impl Strategy<Value = Beacon> {
     (
         (any_stamp(), any::<[u32; 6]>(), any::<u64>()),
         (any_v3(), any_v3(), any_v3(), any_v3()),
-        (any::<[u64; 2]>(), any::<[f64; 4]>(), any::<[u32; 2]>()),
+        (any::<[u64; 2]>(), any::<[f64; 6]>(), any::<[u32; 2]>()),
     )
         .prop_map(
             |((stamp, u, hash), (p, v, r, rv), (steps, f, tail))| Beacon {
@@ -219,6 +219,8 @@ fn any_beacon() -> impl Strategy<Value = Beacon> {
                 reference_heading: f[1],
                 scale: f[2],
                 gap_m: f[3],
+                needed_m: f[4],
+                offset_m: f[5],
                 failure: tail[0],
                 discarded: tail[1],
             },
@@ -234,7 +236,14 @@ fn beacon_fields(b: &Beacon) -> (Stamp, [u32; 7], u64, Vec<u64>, [u64; 2], [u32;
     let floats: Vec<f64> = [b.position, b.velocity, b.reference, b.reference_velocity]
         .concat()
         .into_iter()
-        .chain([b.tracking_error, b.reference_heading, b.scale, b.gap_m])
+        .chain([
+            b.tracking_error,
+            b.reference_heading,
+            b.scale,
+            b.gap_m,
+            b.needed_m,
+            b.offset_m,
+        ])
         .collect();
     (
         b.stamp,

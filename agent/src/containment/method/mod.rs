@@ -126,6 +126,10 @@ pub struct Containment {
     failure: Option<(Failure, String)>,
     /// Width of the gap that made the chokepoint impassable, m.
     gap_m: Option<f64>,
+    /// With a failure about the way ahead: the width the swarm needs, and
+    /// how far the gap lies off its path, m (0: not part of the failure).
+    needed_m: f64,
+    offset_m: f64,
     stalled: u32,
     tracking_error: f64,
     disagreements: u64,
@@ -176,6 +180,8 @@ impl Containment {
             done: false,
             failure: None,
             gap_m: None,
+            needed_m: 0.0,
+            offset_m: 0.0,
             stalled: 0,
             tracking_error: 0.0,
             disagreements: 0,
@@ -393,6 +399,8 @@ impl Method for Containment {
                 .gap_m
                 .or(self.look.corridor.map(|c| c.width_m()))
                 .unwrap_or(f64::INFINITY),
+            needed_m: self.needed_m,
+            offset_m: self.offset_m,
             failure: self.failure.as_ref().map_or(0, |(code, _)| *code as u32),
             ..Default::default()
         }

@@ -94,7 +94,11 @@ impl Containment {
     /// followed before the next. Others' flags are from their last beacon.
     pub(super) fn scale_step(&mut self, step: u64, n: &Neighbours) {
         self.hold_v = false;
-        if !self.complete || self.done {
+        // Not on the last step's beacons if some were lost on the way: V
+        // held then anyway, and a neighbour whose beacon is stale is where
+        // nobody knows, so its body would block the path for nothing.
+        let whole = self.step_shared(step.saturating_sub(1), n);
+        if !self.complete || self.done || !whole {
             return;
         }
         let partner = self
@@ -117,14 +121,15 @@ impl Containment {
     }
 
     /// Impassable fails at once; Stuck and Misaligned fail once waiting
-    /// can no longer help (V holds, so nothing changes).
+    /// can no longer help (V holds, so nothing changes). Each failure
+    /// carries its numbers in the beacon (`gap_m`, `needed_m`, `offset_m`).
     fn judge(&mut self, step: u64, d: ScalingDecision) {
         match d {
             ScalingDecision::Impassable { gap_m, needed_m } => {
                 let why = format!(
                     "chokepoint impassable: the gap is {gap_m:.2} m, the swarm needs {needed_m:.2} m"
                 );
-                self.gap_m.get_or_insert(gap_m);
+                self.way_ahead(gap_m, needed_m, 0.0);
                 self.fail(step, Failure::GapTooNarrow, why);
             }
             ScalingDecision::Stuck { .. } | ScalingDecision::Misaligned { .. } => {
@@ -132,10 +137,31 @@ impl Containment {
                 if self.stalled > STALL_PATIENCE_STEPS {
                     let why =
                         format!("path still blocked after {STALL_PATIENCE_STEPS} steps: {d:?}");
-                    self.fail(step, Failure::Other, why);
+                    let code = match d {
+                        ScalingDecision::Stuck { needed_m, .. } => {
+                            self.way_ahead(f64::INFINITY, needed_m, 0.0);
+                            Failure::PathBlocked
+                        }
+                        ScalingDecision::Misaligned { gap_m, offset_m } => {
+                            self.way_ahead(gap_m, 0.0, offset_m);
+                            Failure::GapOffPath
+                        }
+                        _ => Failure::Other,
+                    };
+                    self.fail(step, code, why);
                 }
             }
             _ => self.stalled = 0,
+        }
+    }
+
+    /// The numbers of the way ahead that made the mission fail (the first
+    /// failure's only).
+    fn way_ahead(&mut self, gap_m: f64, needed_m: f64, offset_m: f64) {
+        if self.failure.is_none() {
+            self.gap_m = Some(gap_m);
+            self.needed_m = needed_m;
+            self.offset_m = offset_m;
         }
     }
 }
