@@ -1,16 +1,20 @@
 //! `orchestrator soak --runs N --seed S`: random scenarios of both methods
 //! under seeded random faults, each flown by a child `orchestrator up`.
 //!
-//! A run draws a bundled scenario, then from it: the vehicle count (LOS:
-//! 2..=5, the followers' slots cut to match), the chokepoint's width, a
-//! heading (everything turned about the origin), the clock (real time for
-//! the short LOS flight only, so a soak stays minutes long), and one fault:
-//! none, a killed or stalled agent, dropped or corrupted beacons, a killed
-//! world or a killed orchestrator. Every run must end within its bound with
-//! `completed` or a named failure (no collision: a lost agent must never make
-//! survivors collide), or, with its orchestrator killed, `interrupted` once
-//! `clean` and `summary` have run; no process and no iceoryx2 file of it may
-//! be left. The same seed draws the same runs.
+//! A run draws its swarm (a bundled scenario, an LOS grid of `gen grid`, a
+//! containment swarm of `gen containment` with its gap and maybe a turn),
+//! then from it: the vehicle count (bundled LOS: 2..=5, the followers'
+//! slots cut to match), the chokepoint's width (bundled), a heading
+//! (everything turned about the origin), the clock (lock-step or real time,
+//! half each), and one fault: none, a killed or stalled agent, dropped or
+//! corrupted beacons, a killed world or a killed orchestrator. Every run
+//! must end within its bound with `completed` or a named failure (no
+//! collision: a lost agent must never make survivors collide; no bare
+//! `timeout`; a gap named narrower than the one drawn by more than a beam
+//! spacing is a false reason), or, with its orchestrator killed,
+//! `interrupted` once `clean` and `summary` have run; no process and no
+//! iceoryx2 file of it may be left. The same seed draws the same runs, and
+//! `--only RUN` flies one of them again.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -19,6 +23,8 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
 use shared::scenario::Scenario;
+
+use crate::soak_scenario::SoakSwarm;
 
 /// `orchestrator soak`'s arguments.
 #[derive(Debug, Clone, clap::Args)]
@@ -39,6 +45,9 @@ pub struct SoakArgs {
     /// Where the `world` and `agent` binaries are (default: beside this one).
     #[arg(long)]
     pub bin_dir: Option<PathBuf>,
+    /// Fly only run RUN of the seed's draws (to replay one).
+    #[arg(long, value_name = "RUN")]
+    pub only: Option<u32>,
 }
 
 /// Bundled scenarios a run is drawn from, with the chokepoint width range.
@@ -115,8 +124,10 @@ impl Dice {
 /// One drawn run.
 #[derive(Debug, Clone)]
 struct SoakRun {
-    base: &'static str,
+    swarm: SoakSwarm,
     vehicles: usize,
+    /// The narrowest gap on the swarm's path, as drawn (the truth a reason
+    /// naming a gap is checked against).
     gap_m: Option<f64>,
     heading_deg: f64,
     realtime: bool,
@@ -138,63 +149,109 @@ pub fn run(args: &SoakArgs) -> Result<bool> {
     let root = args.out.join(format!("soak-{}", args.seed));
     std::fs::create_dir_all(&root).with_context(|| format!("creating {}", root.display()))?;
     let mut dice = Dice(args.seed);
-    let mut table: BTreeMap<Fault, Vec<RunEnd>> = BTreeMap::new();
+    let mut table: BTreeMap<(Fault, &'static str), Vec<RunEnd>> = BTreeMap::new();
     for r in 0..args.runs {
         let (plan, text) = draw(&mut dice, args.max_steps)?;
-        let dir = root.join(format!("{r:04}-{}", plan.base));
+        if args.only.is_some_and(|only| only != r) {
+            continue;
+        }
+        let dir = root.join(format!("{r:04}-{}", plan.swarm.name()));
         let ending = fly(args, &plan, &text, &dir)?;
         println!(
             "run {r:4} {:<20} n={} gap={} heading={:6.1} {} fault={}@{} agent {}: {}{}",
-            plan.base,
+            plan.swarm.name(),
             plan.vehicles,
             plan.gap_m.map_or("-".into(), |g| format!("{g:.2}")),
             plan.heading_deg,
-            if plan.realtime {
-                "realtime"
-            } else {
-                "lockstep"
-            },
+            clock_name(&plan),
             plan.fault.name(),
             plan.at_step,
             plan.agent,
             ending.outcome,
             if ending.allowed {
-                ""
+                String::new()
             } else {
-                "  <-- NOT ALLOWED"
+                format!("  <-- NOT ALLOWED: {}", replay(args, r))
             }
         );
-        table.entry(plan.fault).or_default().push(ending);
+        table
+            .entry((plan.fault, clock_name(&plan)))
+            .or_default()
+            .push(ending);
     }
     print_table(&table);
     Ok(table.values().flatten().all(|e| e.allowed))
+}
+
+fn clock_name(plan: &SoakRun) -> &'static str {
+    if plan.realtime {
+        "realtime"
+    } else {
+        "lockstep"
+    }
+}
+
+/// The command that flies run `r` again.
+fn replay(args: &SoakArgs, r: u32) -> String {
+    let cap = args
+        .max_steps
+        .map_or(String::new(), |m| format!(" --max-steps {m}"));
+    format!(
+        "replay: orchestrator soak --runs {} --seed {}{cap} --only {r}",
+        r + 1,
+        args.seed
+    )
+}
+
+/// The swarms a run is drawn from: the bundled ones, an LOS grid and a
+/// generated containment swarm.
+fn draw_swarm(dice: &mut Dice) -> (SoakSwarm, Option<f64>) {
+    let k = dice.below(BASES.len() as u64 + 2) as usize;
+    if let Some(&(base, lo, hi)) = BASES.get(k) {
+        return (
+            SoakSwarm::Bundled(base),
+            (hi > 0.0).then(|| dice.uniform(lo, hi)),
+        );
+    }
+    if k == BASES.len() {
+        return (SoakSwarm::Grid(6 + dice.below(19) as usize), None);
+    }
+    let turn_deg = (dice.below(2) == 0).then(|| dice.uniform(-120.0, 120.0).round());
+    let swarm = SoakSwarm::Containment {
+        leaders: 4 + dice.below(3) as u16,
+        followers: 2 + dice.below(9) as u16,
+        turn_deg,
+    };
+    (swarm, None)
 }
 
 /// Draws a plan until its scenario passes `check` (a draw the checks
 /// refuse is no run, just a redraw).
 fn draw(dice: &mut Dice, cap: Option<u64>) -> Result<(SoakRun, String)> {
     for _ in 0..50 {
-        let (base, lo, hi) = BASES[dice.below(BASES.len() as u64) as usize];
-        let los = base.starts_with("los");
+        let (swarm, gap_m) = draw_swarm(dice);
+        let los = matches!(&swarm, SoakSwarm::Bundled(b) if b.starts_with("los"));
         let mut plan = SoakRun {
-            base,
+            swarm,
             vehicles: if los { 2 + dice.below(4) as usize } else { 8 },
-            gap_m: (hi > 0.0).then(|| dice.uniform(lo, hi)),
+            gap_m,
             heading_deg: dice.uniform(-180.0, 180.0),
-            realtime: base == "los-follow" && dice.below(2) == 0,
+            realtime: dice.below(2) == 0,
             fault: Fault::ALL[dice.below(Fault::ALL.len() as u64) as usize],
             agent: 0,
             at_step: 20 + dice.below(100),
         };
+        let name = plan.swarm.name();
         let text = crate::soak_scenario::build(&plan_spec(&plan), cap)?;
-        let Ok(s) = Scenario::parse_with(&text, base, world::validate) else {
+        let Ok(s) = Scenario::parse_with(&text, &name, world::validate) else {
             continue;
         };
         plan.vehicles = s.vehicles.len();
+        plan.gap_m = s.narrowest_gap_m();
         plan.agent = dice.below(plan.vehicles as u64) as u32;
         let text = format!("{text}\n{}", fault_toml(&plan, dice));
-        Scenario::parse_with(&text, base, world::validate)
-            .with_context(|| format!("a drawn fault on {base}"))?;
+        Scenario::parse_with(&text, &name, world::validate)
+            .with_context(|| format!("a drawn fault on {name}"))?;
         return Ok((plan, text));
     }
     anyhow::bail!("50 draws in a row were refused by the scenario checks")
@@ -202,7 +259,7 @@ fn draw(dice: &mut Dice, cap: Option<u64>) -> Result<(SoakRun, String)> {
 
 fn plan_spec(p: &SoakRun) -> crate::soak_scenario::Variant {
     crate::soak_scenario::Variant {
-        base: p.base,
+        swarm: p.swarm.clone(),
         vehicles: p.vehicles,
         gap_m: p.gap_m,
         heading_deg: p.heading_deg,
@@ -252,7 +309,7 @@ fn fly(args: &SoakArgs, plan: &SoakRun, text: &str, dir: &Path) -> Result<RunEnd
         }
     }
     let left = leftovers(&prefix, dir);
-    let allowed = !hung && left.is_empty() && allowed(plan.fault, &outcome);
+    let allowed = !hung && left.is_empty() && allowed(plan, &outcome);
     if !left.is_empty() {
         outcome.push_str(&format!(" [left behind: {}]", left.join(", ")));
     }
@@ -352,14 +409,44 @@ fn read_outcome(dir: &Path) -> String {
         })
 }
 
-/// Whether `outcome` is one the run may end with under `fault`.
-fn allowed(fault: Fault, outcome: &str) -> bool {
+/// Whether `outcome` is one run `plan` may end with: completed, a named
+/// failure without a collision (not a bare timeout, not a gap named
+/// narrower than the drawn one by more than a beam spacing), or
+/// interrupted when its orchestrator was killed.
+fn allowed(plan: &SoakRun, outcome: &str) -> bool {
     let collided = outcome.contains("collided") || outcome.contains("hit an obstacle");
     match outcome.split_once(": ") {
         _ if outcome == "completed" => true,
-        Some(("failed", why)) => !why.is_empty() && !collided,
-        Some(("interrupted", _)) => fault == Fault::KillOrchestrator,
+        Some(("failed", why)) => {
+            !why.is_empty() && !collided && !bare_timeout(outcome) && gap_true(plan, why)
+        }
+        Some(("interrupted", _)) => plan.fault == Fault::KillOrchestrator,
         _ => false,
+    }
+}
+
+/// `failed: timeout: 1 of 2 goals reached after 600 steps` and nothing
+/// more: no word on who is stuck or why.
+pub fn bare_timeout(outcome: &str) -> bool {
+    outcome
+        .strip_prefix("failed: timeout: ")
+        .is_some_and(|rest| rest.ends_with(" steps") && !rest.contains(';'))
+}
+
+/// A LiDAR beam's spacing at its range (the default scanner: 4 m, 240°
+/// over 684 beams), m: how far a measured gap may read narrower.
+const BEAM_SPACING_M: f64 = 4.0 * (240.0 / 684.0) * std::f64::consts::PI / 180.0;
+
+/// Whether a gap the reason names ("the gap ahead is 1.60 m") is, within a
+/// beam spacing, no narrower than the one drawn.
+fn gap_true(plan: &SoakRun, why: &str) -> bool {
+    let named = why
+        .split_once("the gap ahead is ")
+        .and_then(|(_, rest)| rest.split_once(" m"))
+        .and_then(|(x, _)| x.parse::<f64>().ok());
+    match (named, plan.gap_m) {
+        (Some(named), Some(drawn)) => named >= drawn - BEAM_SPACING_M,
+        _ => true,
     }
 }
 
@@ -395,14 +482,14 @@ fn processes_mentioning(needle: &str) -> Vec<u32> {
         .collect()
 }
 
-fn print_table(table: &BTreeMap<Fault, Vec<RunEnd>>) {
+fn print_table(table: &BTreeMap<(Fault, &'static str), Vec<RunEnd>>) {
     println!(
-        "\n| fault | runs | completed | failed (named) | interrupted | not allowed |\n|---|---|---|---|---|---|"
+        "\n| fault | clock | runs | completed | failed (named) | interrupted | not allowed |\n|---|---|---|---|---|---|---|"
     );
-    for (fault, endings) in table {
+    for ((fault, clock), endings) in table {
         let count = |p: &dyn Fn(&RunEnd) -> bool| endings.iter().filter(|e| p(e)).count();
         println!(
-            "| {} | {} | {} | {} | {} | {} |",
+            "| {} | {clock} | {} | {} | {} | {} | {} |",
             fault.name(),
             endings.len(),
             count(&|e| e.outcome == "completed"),
@@ -410,5 +497,63 @@ fn print_table(table: &BTreeMap<Fault, Vec<RunEnd>>) {
             count(&|e| e.allowed && e.outcome.starts_with("interrupted")),
             count(&|e| !e.allowed),
         );
+    }
+    let bare = table
+        .values()
+        .flatten()
+        .filter(|e| bare_timeout(&e.outcome))
+        .count();
+    println!("\noutcomes whose reason is a bare timeout: {bare}");
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn plan(gap_m: Option<f64>) -> SoakRun {
+        SoakRun {
+            swarm: SoakSwarm::Bundled("containment"),
+            vehicles: 8,
+            gap_m,
+            heading_deg: 0.0,
+            realtime: false,
+            fault: Fault::DropBeacons,
+            agent: 4,
+            at_step: 79,
+        }
+    }
+
+    #[test]
+    fn a_bare_timeout_or_a_false_gap_is_not_allowed() {
+        let p = plan(Some(2.56));
+        assert!(!allowed(
+            &p,
+            "failed: timeout: 0 of 1 goals reached after 1500 steps"
+        ));
+        assert!(allowed(
+            &p,
+            "failed: timeout: 0 of 1 goals reached after 1500 steps; no whole beacon from vehicle 4 since step 79"
+        ));
+        let false_gap = "failed: agent 0 stopped the swarm at step 90: the gap ahead is 1.59 m, this formation needs 1.67 m";
+        assert!(!allowed(&p, false_gap));
+        assert!(allowed(&plan(Some(1.60)), false_gap));
+        assert!(!allowed(&p, "interrupted: the orchestrator died"));
+    }
+
+    #[test]
+    fn the_same_seed_draws_the_same_runs_on_both_clocks() {
+        let draws = |seed| {
+            let mut d = Dice(seed);
+            (0..40)
+                .map(|_| draw(&mut d, Some(150)).unwrap())
+                .map(|(p, text)| (p.swarm.name(), p.realtime, text))
+                .collect::<Vec<_>>()
+        };
+        let a = draws(7);
+        assert_eq!(a, draws(7));
+        let realtime = a.iter().filter(|(_, rt, _)| *rt).count();
+        assert!((10..=30).contains(&realtime), "{realtime} of 40 real time");
+        assert!(a.iter().any(|(n, ..)| n.starts_with("grid-")));
+        assert!(a.iter().any(|(n, ..)| n.starts_with("gen-")));
     }
 }

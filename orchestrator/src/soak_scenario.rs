@@ -6,13 +6,48 @@
 use anyhow::{Context, Result};
 use toml::{Table, Value};
 
-/// What a soak run changes in its bundled scenario.
+/// The swarm a soak run flies: a bundled scenario, or one `orchestrator
+/// gen` writes.
+#[derive(Debug, Clone, PartialEq)]
+pub enum SoakSwarm {
+    Bundled(&'static str),
+    /// `gen grid N`: an LOS leader and N − 1 followers.
+    Grid(usize),
+    /// `gen containment`: leaders round followers, through the gap sized
+    /// for them, with a turn at the first goal if given (degrees).
+    Containment {
+        leaders: u16,
+        followers: u16,
+        turn_deg: Option<f64>,
+    },
+}
+
+impl SoakSwarm {
+    /// The name the table and the run directory use.
+    pub fn name(&self) -> String {
+        match self {
+            Self::Bundled(b) => (*b).to_string(),
+            Self::Grid(n) => format!("grid-{n}"),
+            Self::Containment {
+                leaders,
+                followers,
+                turn_deg,
+            } => {
+                let turn = turn_deg.map_or(String::new(), |t| format!("-turn{t:.0}"));
+                format!("gen-{leaders}l{followers}f{turn}")
+            }
+        }
+    }
+}
+
+/// What a soak run changes in its scenario.
 #[derive(Debug, Clone)]
 pub struct Variant {
-    pub base: &'static str,
-    /// LOS: the first this many vehicles fly (containment keeps its own).
+    pub swarm: SoakSwarm,
+    /// Bundled LOS: the first this many vehicles fly (the others keep
+    /// their own).
     pub vehicles: usize,
-    /// The chokepoint's width, m (none: the scenario has no chokepoint).
+    /// Bundled: the chokepoint's width, m (none: the scenario's own).
     pub gap_m: Option<f64>,
     pub heading_deg: f64,
 }
@@ -28,21 +63,43 @@ fn bundled(base: &str) -> Option<&'static str> {
     })
 }
 
+/// The scenario's TOML before it is varied.
+fn source(swarm: &SoakSwarm) -> Result<String> {
+    Ok(match swarm {
+        SoakSwarm::Bundled(b) => bundled(b)
+            .with_context(|| format!("no bundled scenario {b}"))?
+            .to_string(),
+        SoakSwarm::Grid(n) => crate::r#gen::grid::scenario(*n),
+        SoakSwarm::Containment {
+            leaders,
+            followers,
+            turn_deg,
+        } => crate::r#gen::containment::scenario(&crate::r#gen::containment::Request {
+            leaders: *leaders,
+            followers: *followers,
+            gap: Some(None),
+            turn_deg: *turn_deg,
+        }),
+    })
+}
+
 /// The varied scenario's TOML; `cap` bounds its `max_steps`.
 pub fn build(v: &Variant, cap: Option<u64>) -> Result<String> {
-    let text = bundled(v.base).with_context(|| format!("no bundled scenario {}", v.base))?;
-    let mut t: Table = toml::from_str(text).context("a bundled scenario parses")?;
-    if v.base.starts_with("los") {
-        keep_vehicles(&mut t, v.vehicles);
-    }
-    if let Some(w) = v.gap_m {
-        widen_gap(&mut t, w);
+    let text = source(&v.swarm)?;
+    let mut t: Table = toml::from_str(&text).context("the soak's scenario parses")?;
+    if let SoakSwarm::Bundled(base) = v.swarm {
+        if base.starts_with("los") {
+            keep_vehicles(&mut t, v.vehicles);
+        }
+        if let Some(w) = v.gap_m {
+            widen_gap(&mut t, w);
+        }
     }
     turn(&mut t, v.heading_deg.to_radians());
     if let (Some(cap), Some(Value::Integer(steps))) = (cap, t.get_mut("max_steps")) {
         *steps = (*steps).min(cap as i64);
     }
-    t.insert("name".into(), format!("{}-soak", v.base).into());
+    t.insert("name".into(), format!("{}-soak", v.swarm.name()).into());
     Ok(toml::to_string(&t)?)
 }
 

@@ -4,14 +4,14 @@
 
 use agent::containment::ContainmentSetup;
 use orchestrator::soak::BASES;
-use orchestrator::soak_scenario::{Variant, build};
+use orchestrator::soak_scenario::{SoakSwarm, Variant, build};
 use shared::scenario::Scenario;
 
 #[test]
 fn soak_containment_gaps_start_above_what_each_swarm_needs() {
     for (base, lo, _) in BASES.iter().filter(|b| b.0.starts_with("containment")) {
         let v = Variant {
-            base,
+            swarm: SoakSwarm::Bundled(base),
             vehicles: 0,
             gap_m: Some(*lo),
             heading_deg: 0.0,
