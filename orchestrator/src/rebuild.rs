@@ -2,7 +2,9 @@
 //! run wrote before its orchestrator died (`kill -9`, power loss). The
 //! recorder flushes `trace.csv` after every step, so the trace holds every
 //! step up to the kill; the verdict was never reached, so the outcome is
-//! `interrupted: ...`, saying how far the trace goes.
+//! `interrupted: ...`, saying how far the trace goes and the recorder's
+//! last words on the run (`why.txt`: who was stuck where, waiting for
+//! what, or the verdict it had reached).
 
 use std::path::Path;
 
@@ -47,6 +49,10 @@ fn summarise(scenario: &Scenario, rows: &[TraceRow], torn: Option<String>, dir: 
     };
     if let Some(e) = torn {
         what.push_str(&format!(" (then: {e})"));
+    }
+    // What the recorder said of the run as it went (`why.txt`).
+    if let Ok(why) = std::fs::read_to_string(dir.join(crate::recorder::WHY_FILE)) {
+        what.push_str(&format!("; the recorder's last word: {}", why.trim()));
     }
     Summary {
         scenario: scenario.name.clone(),

@@ -57,7 +57,15 @@ pub struct Recorder {
     /// The scenario's channel faults (drop, corrupt): named in a failure
     /// they preceded. The orchestrator's own are in `events`.
     channel_faults: Vec<FaultSpec>,
+    /// `why.txt` in the run directory, and what it says now.
+    why_path: std::path::PathBuf,
+    why: String,
 }
+
+/// What the recorder would say of the run if it ended now, kept in the
+/// run directory (`why.txt`) so that `orchestrator summary` of a run whose
+/// orchestrator died gives the same words.
+pub const WHY_FILE: &str = "why.txt";
 
 impl Recorder {
     pub fn new(
@@ -99,6 +107,8 @@ impl Recorder {
             last_t: 0.0,
             verdict: None,
             channel_faults: Vec::new(),
+            why_path: run_dir.join(WHY_FILE),
+            why: String::new(),
         })
     }
 
@@ -164,7 +174,43 @@ impl Recorder {
         self.last_step = k;
         self.last_t = frame.header.t;
         self.judge(k, &frame.records);
+        self.note_why(k)
+    }
+
+    /// Rewrites `why.txt` when its words change: the verdict's once there
+    /// is one, else who is stuck where, waiting for what.
+    fn note_why(&mut self, k: u64) -> Result<()> {
+        let why = match &self.verdict {
+            Some((_, v)) => self.outcome(v).to_string(),
+            None => {
+                let stuck = reason::stuck(self.method, k, &self.seen());
+                let words = match stuck.is_empty() {
+                    true => "every vehicle still moving".to_string(),
+                    false => stuck.join("; "),
+                };
+                format!("at step {k}: {}", self.with_fault(words, k))
+            }
+        };
+        if why != self.why {
+            let tmp = self.why_path.with_extension("tmp");
+            std::fs::write(&tmp, &why)?;
+            std::fs::rename(&tmp, &self.why_path)?;
+            self.why = why;
+        }
         Ok(())
+    }
+
+    /// Every vehicle still flying, as the recorder last knew it.
+    fn seen(&self) -> Vec<Seen<'_>> {
+        (0u32..)
+            .zip(&self.agents)
+            .filter(|(_, a)| a.live && !a.down)
+            .map(|(id, a)| Seen {
+                id,
+                vigil: &a.vigil,
+                beacon: a.used.as_ref(),
+            })
+            .collect()
     }
 
     fn row(&mut self, k: u64, t: f64, r: &VehicleRecord) -> Result<()> {
@@ -429,16 +475,7 @@ impl Recorder {
     /// The words of a run that reached `max_steps` at step `k`: how far it
     /// got, who is stuck where waiting for what, and the fault before it.
     fn timeout(&self, k: u64) -> String {
-        let seen: Vec<Seen<'_>> = (0u32..)
-            .zip(&self.agents)
-            .filter(|(_, a)| a.live && !a.down)
-            .map(|(id, a)| Seen {
-                id,
-                vigil: &a.vigil,
-                beacon: a.used.as_ref(),
-            })
-            .collect();
-        let stuck = reason::stuck(self.method, k, &seen);
+        let stuck = reason::stuck(self.method, k, &self.seen());
         let mut why = format!(
             "timeout: {} of {} goals reached after {} steps",
             self.goals_reached, self.goal_count, self.max_steps
@@ -670,6 +707,34 @@ mod tests {
         assert_eq!(
             rec.outcome(&verdict).to_string(),
             "failed: every vehicle is down; vehicles 0 and 1 collided at step 2"
+        );
+    }
+
+    /// Vehicle 1 falls silent after step 3: at step 20 `why.txt` says so,
+    /// for `orchestrator summary` of a run whose orchestrator dies there.
+    #[test]
+    fn why_txt_keeps_the_recorders_words_current() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut rec = Recorder::new(dir.path(), MethodKind::Los, 2, Vec::new(), 1000, 1).unwrap();
+        for step in 0..22 {
+            for id in 0..2u32 {
+                if id == 1 && step > 3 {
+                    continue;
+                }
+                rec.beacon(Beacon {
+                    stamp: stamp(step),
+                    id,
+                    attribute: id + 1,
+                    ..Default::default()
+                });
+            }
+            rec.frame(frame(step, 2)).unwrap();
+        }
+        let why = std::fs::read_to_string(dir.path().join(WHY_FILE)).unwrap();
+        assert!(why.starts_with("at step 20: "), "{why}");
+        assert!(
+            why.contains("no whole beacon from vehicle 1 since step 3"),
+            "{why}"
         );
     }
 
