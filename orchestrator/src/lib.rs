@@ -21,6 +21,7 @@ pub mod precedence;
 pub mod preflight;
 pub mod profile;
 pub mod real_time;
+pub mod reason;
 pub mod rebuild;
 pub mod recorder;
 pub mod registry;

@@ -373,7 +373,7 @@ impl Method for LeaderFollower {
         let heading = goal.map(|g| (self.rejoin.unwrap_or(*g) - own.position).xy());
         self.opening =
             heading.and_then(|h| opening(&evidence, &own.position.xy(), &h, self.lookahead));
-        self.gap = self.opening.as_ref().map(Opening::width);
+        self.gap = self.opening.as_ref().and_then(Opening::width);
         let narrow = self.gap.is_some_and(|g| g < self.needed);
         self.narrow_scans = if narrow { self.narrow_scans + 1 } else { 0 };
     }
@@ -402,6 +402,7 @@ impl Method for LeaderFollower {
             scale: 1.0,
             gap_m: self.gap_at_failure.or(self.gap).unwrap_or(f64::INFINITY),
             reference_step: u64::MAX,
+            needed_m: self.gap_at_failure.map_or(0.0, |_| self.needed),
             failure: self.failed.as_ref().map_or(0, |(f, _)| *f as u32),
             ..Default::default()
         };
