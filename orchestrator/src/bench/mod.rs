@@ -423,7 +423,11 @@ const SCALE_TEXT: &str = "\n## 1024 vehicles in lock-step\n\n`grid-1024`, 1026 p
     The footprint is sampled once the run is past step 20, from `/proc/<pid>/smaps_rollup`, `/proc/<pid>/fd` \
     and `/proc/<pid>/maps` of each process and the run's files on `/dev/shm`; `orchestrator::preflight` \
     checks a swarm's size against the per-vehicle figures before a run starts.\n\n";
-const REALTIME_TEXT: &str = "\n## Real time\n\nThe same generated swarms at dt = 50 ms against the wall clock, 100 steps each.\n\n";
+const REALTIME_TEXT: &str = "\n## Real time\n\nThe same generated swarms at dt = 50 ms against the wall clock, 100 steps each, \
+    flown with `--force` past `up`'s estimate too. `outcome` is the verdict's first words (`completed, real time \
+    not kept` when the world's ticks came late, simulated time fell below 0.95x, or a vehicle held on a stale \
+    command); `lost`: vehicles declared lost (none: only a death loses one); `late ticks`: ticks more than a \
+    period behind their schedule, and the worst.\n\n";
 const TAKEOVER_TEXT: &str = "\n## Take-over in real time\n\nFrom `kill -9` of a leader (by the bench, \
     once the run is past step 40, as `orchestrator kill` would) to the first command a survivor sends under \
     the new assignment (`replanned_command_sent_ns` of the run's `attribute_change` event); dt = 50 ms.\n\n";
