@@ -150,13 +150,11 @@ impl RealtimeCase {
     }
 }
 
-/// A real-time run of the generated `n` swarm, 100 steps.
+/// A real-time run of the generated `n` swarm, its whole mission (the
+/// outcome is the verdict of a flight, not of a cut-off).
 fn realtime_case(exe: &Path, work: &Path, n: usize) -> Result<RealtimeCase> {
     let p = work.join(format!("rt-grid-{n}.toml"));
-    std::fs::write(
-        &p,
-        generated_swarm(n).replace("max_steps = 200", "max_steps = 100"),
-    )?;
+    std::fs::write(&p, generated_swarm(n))?;
     let out = work.join(format!("rt-run-{n}"));
     // Past the estimate too: the table shows what happens there.
     let flight = fly(
@@ -423,7 +421,7 @@ const SCALE_TEXT: &str = "\n## 1024 vehicles in lock-step\n\n`grid-1024`, 1026 p
     The footprint is sampled once the run is past step 20, from `/proc/<pid>/smaps_rollup`, `/proc/<pid>/fd` \
     and `/proc/<pid>/maps` of each process and the run's files on `/dev/shm`; `orchestrator::preflight` \
     checks a swarm's size against the per-vehicle figures before a run starts.\n\n";
-const REALTIME_TEXT: &str = "\n## Real time\n\nThe same generated swarms at dt = 50 ms against the wall clock, 100 steps each, \
+const REALTIME_TEXT: &str = "\n## Real time\n\nThe same generated swarms at dt = 50 ms against the wall clock, each its whole mission (176 steps), \
     flown with `--force` past `up`'s estimate too. `outcome` is the verdict's first words (`completed, real time \
     not kept` when the world's ticks came late, simulated time fell below 0.95x, or a vehicle held on a stale \
     command); `lost`: vehicles declared lost (none: only a death loses one); `late ticks`: ticks more than a \
