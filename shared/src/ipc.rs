@@ -496,10 +496,9 @@ pub enum Liveness {
 /// Who removes a dead node's resources when a listing finds it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Cleanup {
-    /// Leave them: listing stays a quick read. An agent only needs to know;
-    /// a clean-up writes and syncs files and, run by several survivors of
-    /// the same death at once on a loaded machine, has kept an agent silent
-    /// long enough for its own neighbours to give it up.
+    /// Leave them: listing stays a quick read (a joined host's bridge only
+    /// needs to know); a clean-up writes and syncs files, and is left to
+    /// one process per host.
     #[default]
     Leave,
     /// Remove them, which also rings `PEER_DIED` in every inbox the dead

@@ -65,8 +65,8 @@ pub struct PilotConfig {
     /// No state for this long is worth asking whether the world is gone
     /// (its state topic orphaned); a world that lives is only late.
     pub vehicle_timeout: Duration,
-    /// Real time: when a neighbour's beacon, or the agent's own state, is
-    /// too old to steer by (`[realtime]`).
+    /// Real time: when a neighbour's beacon is too old to steer by
+    /// (`[realtime] stale_after_s`).
     pub staleness: Staleness,
     /// Real time: how long after its own beacon an agent waits for its
     /// neighbours' beacons of the step (woken by the last of them), or
@@ -162,8 +162,8 @@ pub struct Pilot<'a> {
     death_heard: Option<Instant>,
     /// When the agent last asked who is gone.
     looked: Instant,
-    /// Real time: decisions the stale-input guard changed (held or kept
-    /// clear), and the step it last said so in the log.
+    /// Real time: decisions the stale-beacon guard changed, and the step
+    /// it last said so in the log.
     pub guarded: u64,
     guard_logged: Option<u64>,
     /// The vehicle's states and scans discarded as unfit.
