@@ -173,6 +173,7 @@ fn serve(a: &ServeArgs) -> Result<()> {
         hosts_dir: Some(hosts_dir),
         stop: AtomicBool::new(false),
         profile: a.profile.then(|| a.dir.join("profile")),
+        step_file: None,
     };
     if let Some(dir) = &relay.profile {
         ping_every_host(&session, &a.prefix, &plan.peers(), dir);
@@ -303,6 +304,7 @@ fn fly_joined(
         hosts_dir: None,
         stop: AtomicBool::new(false),
         profile: None,
+        step_file: Some(a.dir.join(shared::run::JOINED_STEP_FILE)),
     };
     // Cheap, and answered only when the main host profiles.
     let _pong = ping::answer(&session, run, &a.host)?;

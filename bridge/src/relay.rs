@@ -49,6 +49,10 @@ pub struct Relay<'a> {
     pub stop: AtomicBool,
     /// `up --profile` (the main host): where the remote hops go.
     pub profile: Option<PathBuf>,
+    /// A joined host: where the step it flies is kept (`<run dir>/step`,
+    /// for `orchestrator ls` there and the faults `join` injects there),
+    /// from the states it relays.
+    pub step_file: Option<PathBuf>,
 }
 
 impl Relay<'_> {
@@ -132,6 +136,7 @@ impl Relay<'_> {
         let mut next_seq: BTreeMap<String, u64> = BTreeMap::new();
         let mut lost: BTreeSet<String> = BTreeSet::new();
         let mut logs = Logs::default();
+        let mut step = StepNote::default();
         while !self.term.requested() && !logs.finished(self, &lost) {
             let sample = sub
                 .recv_timeout(WAIT_SLICE)
@@ -140,10 +145,12 @@ impl Relay<'_> {
                 let key = sample.key_expr().as_str().to_string();
                 let from = key.rsplit('/').next().unwrap_or("").to_string();
                 let bytes = sample.payload().to_bytes();
-                if let Packet::Log { name, text } =
-                    self.take(inbound, &from, &bytes, &mut next_seq)?
-                {
-                    logs.keep(self.hosts_dir.as_deref(), &from, &name, &text);
+                match self.take(inbound, &from, &bytes, &mut next_seq)? {
+                    Packet::Log { name, text } => {
+                        logs.keep(self.hosts_dir.as_deref(), &from, &name, &text);
+                    }
+                    Packet::State(s) => step.note(self.step_file.as_deref(), s.stamp.step),
+                    _ => {}
                 }
             }
             while let Ok(host) = lost_rx.try_recv() {
@@ -303,6 +310,27 @@ impl Relay<'_> {
 }
 
 /// The main host, once the run stops: the joined hosts' logs, kept in
+/// The newest step a joined host flies, written out at every new one.
+#[derive(Default)]
+struct StepNote {
+    step: Option<u64>,
+}
+
+impl StepNote {
+    fn note(&mut self, file: Option<&std::path::Path>, step: u64) {
+        let (Some(file), true) = (file, self.step.is_none_or(|s| step > s)) else {
+            return;
+        };
+        self.step = Some(step);
+        let tmp = file.with_extension("tmp");
+        let wrote =
+            std::fs::write(&tmp, step.to_string()).and_then(|()| std::fs::rename(&tmp, file));
+        if let Err(e) = wrote {
+            tracing::warn!("{}: {e}", file.display());
+        }
+    }
+}
+
 /// `<run dir>/logs/<host>/` until every host sent its last (or a deadline).
 #[derive(Default)]
 struct Logs {

@@ -14,6 +14,7 @@ use shared::ipc::WAIT_SLICE;
 use shared::scenario::{NeighbourGraph, Scenario};
 use shared::signal::Termination;
 
+use crate::inject::Injector;
 use crate::launch::{self, Proc};
 
 /// `orchestrator join`'s arguments.
@@ -82,7 +83,12 @@ pub fn join(args: &JoinArgs, term: Termination) -> Result<()> {
     if let Err(e) = entry.publish() {
         tracing::warn!("run registry not written: {e:#}");
     }
-    fly(&mut procs, &term);
+    // This host's vehicles' kills and stalls: the scenario as the main
+    // host flies it names them, this host's part injects them.
+    let mine = scenario.vehicles_on(&args.host);
+    let faults = scenario.faults.iter().map(|f| *f.get_ref());
+    let injector = Injector::new(faults.filter(|f| mine.contains(&f.agent)));
+    fly(&mut procs, &term, (entry.clone(), &dir), injector);
     entry.withdraw();
     Ok(())
 }
@@ -232,11 +238,28 @@ fn await_bridge(bridge: &mut Proc, term: &Termination) -> Result<String> {
 /// Until every agent has exited (or Ctrl-C), then the bridge. On Ctrl-C the
 /// bridge is told first: it tells the other hosts the run stops (so it ends
 /// everywhere), and its going tells this host's agents their vehicles are.
-fn fly(procs: &mut [Proc], term: &Termination) {
+fn fly(
+    procs: &mut [Proc],
+    term: &Termination,
+    (mut entry, dir): (crate::registry::RunEntry, &Path),
+    mut injector: Injector,
+) {
+    let mut events = Vec::new();
     while !term.requested() {
         let agents_left = procs[1..].iter_mut().any(|p| p.poll().is_none());
         if !agents_left || procs[0].poll().is_some() {
             break;
+        }
+        // The step this host flies, as its bridge last wrote it.
+        let step = std::fs::read_to_string(dir.join(shared::run::JOINED_STEP_FILE))
+            .ok()
+            .and_then(|t| t.trim().parse().ok());
+        if let Some(step) = step.filter(|s| *s != entry.step) {
+            entry.step = step;
+            if let Err(e) = entry.publish() {
+                tracing::warn!("run registry not written: {e:#}");
+            }
+            injector.at(step, &mut procs[1..], &mut events);
         }
         std::thread::sleep(WAIT_SLICE);
     }

@@ -5,6 +5,11 @@
 //! baseline (`up --profile`) uses `swarmpass_<pid>_baseline_`. Every
 //! process that builds or reads a prefix goes through these functions.
 
+/// A joined host's run directory keeps the step that host flies in this
+/// file (written by its bridge from the states it relays, read by
+/// `orchestrator join` for `orchestrator ls` there).
+pub const JOINED_STEP_FILE: &str = "step";
+
 /// What every prefix starts with.
 pub const PREFIX_START: &str = "swarmpass_";
 

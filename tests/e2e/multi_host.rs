@@ -438,6 +438,7 @@ fn interrupted_on(on: &str) {
     let main = hosts.up(&file, &dir, &[]);
     let b = hosts.join("b", &b_dir, &[]);
     await_mid_flight(&dir);
+    assert_ls_on_b_shows_a_step(b.id(), &b_dir);
     let pid = if on == "main" { main.id() } else { b.id() };
     // SAFETY: signalling a child of this test.
     unsafe { libc::kill(pid as i32, libc::SIGINT) };
@@ -513,6 +514,35 @@ fn profile_across_hosts_reports_remote_hops_beside_a_zenoh_baseline() {
     }
 }
 
+/// `orchestrator ls --json` on host b (in the namespaces of its `join`,
+/// pid `join`) shows the run at a step past 0 once the swarm flies there.
+fn assert_ls_on_b_shows_a_step(join: u32, b_dir: &Path) {
+    let until = Instant::now() + Duration::from_secs(60);
+    loop {
+        let out = Command::new("nsenter")
+            .args(["-t", &join.to_string(), "-m", "-n"])
+            .arg(harness::bin_dir().join("orchestrator"))
+            .args(["ls", "--json"])
+            .output()
+            .expect("nsenter");
+        let runs: serde_json::Value =
+            serde_json::from_slice(&out.stdout).unwrap_or(serde_json::Value::Null);
+        let here = b_dir.display().to_string();
+        let step = runs.as_array().into_iter().flatten().find_map(|r| {
+            (r["run_dir"].as_str() == Some(here.as_str())).then(|| r["step"].as_u64())?
+        });
+        if step.is_some_and(|s| s > 0) {
+            return;
+        }
+        assert!(
+            Instant::now() < until,
+            "ls on host b: {}",
+            String::from_utf8_lossy(&out.stdout)
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
 /// Until the recorder has written steps: mid-flight.
 fn await_mid_flight(dir: &Path) {
     let trace = dir.join("trace.csv");
@@ -530,4 +560,38 @@ fn assert_nothing_left(b_dir: &Path, run_dir: &Path) {
         &run_dir.display().to_string(),
     ));
     assert!(left.is_empty(), "still running: {left:?}");
+}
+
+/// A kill scheduled for a vehicle flying on host b reaches it: host b's
+/// part injects it at the step it flies, the main host finds the vehicle
+/// lost and the survivors finish the mission.
+#[test]
+fn a_kill_scheduled_on_a_joined_host_reaches_its_vehicle() {
+    let name = "mh-fault-on-b";
+    let Some(hosts) = hosts_or_skip(name) else {
+        return;
+    };
+    let file = split("scenarios/los-chokepoint.toml", name, &[3, 4]);
+    let text = std::fs::read_to_string(&file).unwrap();
+    let fault = "\n[[faults]]\nagent = 4\nat_step = 100\nkind = \"kill\"\n";
+    std::fs::write(&file, text + fault).unwrap();
+    let (run, b) = fly_split(&hosts, &file, name);
+    let lost: Vec<u64> = run
+        .events("agent_lost")
+        .iter()
+        .filter(|e| e["id"] == 4)
+        .filter_map(|e| e["step"].as_u64())
+        .collect();
+    assert!(
+        lost.first().is_some_and(|s| *s >= 100),
+        "{:?}\njoined host:\n{}",
+        run.summary["events"],
+        stderr(&b)
+    );
+    assert!(
+        run.outcome().is_completed(),
+        "{}\n{}",
+        run.outcome(),
+        run.stderr()
+    );
 }

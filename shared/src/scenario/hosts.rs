@@ -93,21 +93,6 @@ impl Scenario {
                 ));
             }
         }
-        for (i, f) in self.faults.iter().enumerate() {
-            let fault = f.get_ref();
-            let host = self.host_of(fault.agent);
-            if fault.is_process_fault() && host != MAIN_HOST {
-                return Err(finding(
-                    format!("faults[{i}]"),
-                    Some(f.span().start),
-                    format!(
-                        "vehicle {} flies on host {host:?}: kill and stall are injected on \
-                         the main host only (kill the remote host's processes instead)",
-                        fault.agent
-                    ),
-                ));
-            }
-        }
         self.network.validate()
     }
 }
@@ -217,11 +202,11 @@ host = "b"
     }
 
     #[test]
-    fn a_process_fault_on_a_remote_vehicle_is_refused() {
-        let e = err(&format!(
-            "{TWO_HOSTS}\n[[faults]]\nkind = \"kill\"\nagent = 1\nat_step = 10\n"
-        ));
-        assert!(e.contains("`faults[0]`") && e.contains("host \"b\""), "{e}");
+    fn a_fault_on_a_remote_vehicle_of_any_kind_is_taken() {
+        for kind in ["kind = \"kill\"", "kind = \"stall\"\nms = 300"] {
+            let text = format!("{TWO_HOSTS}\n[[faults]]\n{kind}\nagent = 1\nat_step = 10\n");
+            assert!(Scenario::parse(&text, "s").is_ok(), "{kind}");
+        }
     }
 
     #[test]
