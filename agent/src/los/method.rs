@@ -445,6 +445,15 @@ impl Method for LeaderFollower {
             }
             self.formation = self.leader_formation(n);
             self.tracking_error = 0.0;
+            if let Some(Opening::Across { ahead }) = self.opening
+                && ahead < self.spec.avoid_radius
+            {
+                // A body nobody explains on the path, as close as a vehicle
+                // that outranks us may come (eq. 3.15's radius): hold until
+                // it clears (beyond the thesis, docs/algorithms.md §3).
+                self.holding = true;
+                return Vector3::zeros();
+            }
             return self.speed * (self.aim(own, &goal) - own.position).normalize();
         }
         if let Some(b) = n.get(leader_id).or_else(|| self.relay_source(n)) {

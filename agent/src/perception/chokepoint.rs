@@ -79,8 +79,9 @@ pub enum Opening {
     /// Obstacles on one side only, nearest this far from the path line.
     OneSide { lateral: f64 },
     /// One body across the path line and nothing else: an obstacle on the
-    /// path (a vehicle nobody explains, say), not a gap, so no width.
-    Across,
+    /// path (a vehicle nobody explains, say), not a gap, so no width; its
+    /// nearest return this far ahead, m.
+    Across { ahead: f64 },
 }
 
 impl Opening {
@@ -93,7 +94,7 @@ impl Opening {
         match self {
             Opening::Gap { left, right } => Some((left - right).norm()),
             Opening::OneSide { lateral } => Some(2.0 * lateral),
-            Opening::Across => None,
+            Opening::Across { .. } => None,
         }
     }
 
@@ -209,7 +210,12 @@ pub fn opening(
             Some(Opening::OneSide { lateral })
         }
         // Both sides, yet no pair of two bodies: one body across the line.
-        (Some(_), Some(_)) => Some(nearest_pair(&left, &right).unwrap_or(Opening::Across)),
+        (Some(_), Some(_)) => Some(nearest_pair(&left, &right).unwrap_or_else(|| {
+            let ahead = ahead.iter().map(|q| (q - origin).dot(&h));
+            Opening::Across {
+                ahead: ahead.fold(f64::INFINITY, f64::min),
+            }
+        })),
     }
 }
 
@@ -491,7 +497,10 @@ mod tests {
         for ahead in [0.6, 1.2, 2.5, 3.8] {
             for off in [-0.12, -0.05, 0.0, 0.03, 0.1] {
                 let o = body_on_the_path(off, ahead, &[]);
-                assert_eq!(o, Some(Opening::Across), "{ahead} m out, {off} m off");
+                let Some(Opening::Across { ahead: seen }) = o else {
+                    panic!("{ahead} m out, {off} m off: {o:?}");
+                };
+                assert!((ahead - 0.151..ahead).contains(&seen), "{seen}");
                 assert_eq!(o.unwrap().width(), None);
             }
         }
