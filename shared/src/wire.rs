@@ -1,4 +1,4 @@
-//! The byte format of what crosses between hosts (the bridge, issue 14).
+//! The byte format of what crosses between hosts (the bridge).
 //!
 //! Inside a host messages travel as `#[repr(C)]` values in shared memory; a
 //! memcpy of them is no wire format, since two builds could lay a struct out

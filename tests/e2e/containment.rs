@@ -364,7 +364,7 @@ fn containment_hexagon_passes_and_turns() {
     check_turn(&run, case);
 }
 
-/// Issue 17: every bundled containment scenario on the wall clock, all three
+/// Every bundled containment scenario on the wall clock, all three
 /// at once: the virtual leader's keeper moves V and everyone follows it. The
 /// mission completes, without contact, with the followers contained from the
 /// formation's first completion on, in a step count within 15 % of the

@@ -1,4 +1,4 @@
-//! Issue 17, item 3: containment after a loss. Any one leader of
+//! Containment after a loss. Any one leader of
 //! `containment-turn` and `containment-hexagon` killed before the first
 //! gap, in it, just before the goal where the swarm re-labels and just
 //! after it: the survivors fly on through the gaps and the re-labelling

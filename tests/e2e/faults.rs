@@ -1,4 +1,4 @@
-//! Process faults the foundation must survive (issue 2): a killed
+//! Process faults the foundation must survive: a killed
 //! orchestrator takes its swarm with it, and the next run starts cleanly.
 
 use shared::outcome::Outcome;

@@ -1,4 +1,4 @@
-//! Issue 8 and 16 acceptance: `up --plot --record` on `los-chokepoint`
+//! `up --plot --record` on `los-chokepoint`
 //! leaves four readable figures and a `flight.mcap` (zstd chunks, under
 //! 5 MB) that the mcap crate reads back with the expected channels and
 //! message counts, every message decoding with the schema it names; and

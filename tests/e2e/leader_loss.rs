@@ -1,4 +1,4 @@
-//! Issue 5 acceptance: lost agents, lost world, concurrent runs, bad
+//! Lost agents, lost world, concurrent runs, bad
 //! messages — real processes, lock-step.
 
 use shared::outcome::Outcome;
@@ -222,7 +222,7 @@ fn los_follower_killed_leaves_its_slot_empty_until_the_goal() {
     assert_eq!(attrs, vec![1, 2, 3, 4]);
 }
 
-/// Issue 17: on the wall clock, the leader or a follower killed at several
+/// On the wall clock, the leader or a follower killed at several
 /// steps (eight flights at once). Every flight completes with no collision
 /// among the survivors, and they settle on one ranking: after a lost leader
 /// a single heir is named until the next goal, after a lost follower nobody

@@ -1,4 +1,4 @@
-//! Issue 16 acceptance: `up --live` serves the flight to a Foxglove viewer
+//! `up --live` serves the flight to a Foxglove viewer
 //! while it flies, the vehicles where trace.csv has them; without a viewer
 //! a lock-step run flies the same trace as without `--live`; a run with no
 //! recording replays from its trace.

@@ -1,4 +1,4 @@
-//! Issue 3 acceptance: `los-chokepoint` as real processes, lock-step.
+//! `los-chokepoint` as real processes, lock-step.
 
 use crate::harness::{Run, fixture_path, orchestrator, root, run_dir, up};
 use orchestrator::trace::TraceRow;

@@ -1,4 +1,4 @@
-//! Issue 2 acceptance: `los-follow` flown as real processes, lock-step.
+//! `los-follow` flown as real processes, lock-step.
 
 use crate::harness::{processes_mentioning, up};
 use shared::outcome::Outcome;

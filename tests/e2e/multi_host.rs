@@ -1,4 +1,4 @@
-//! A swarm across two hosts (issue 14), each host a Linux network namespace
+//! A swarm across two hosts, each host a Linux network namespace
 //! of its own joined by a veth pair, the non-main host's processes in a
 //! mount namespace with private tmpfs on /dev/shm and /tmp: only the veth
 //! carries what crosses hosts. Needs root; without it (or without network

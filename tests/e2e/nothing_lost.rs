@@ -1,4 +1,4 @@
-//! Nothing lost, nothing left (issue 18): a `kill -9` of the orchestrator
+//! Nothing lost, nothing left: a `kill -9` of the orchestrator
 //! leaves a trace of every step up to it, `orchestrator summary` rebuilds
 //! summary.json from it, `orchestrator clean` removes what the run left in
 //! /dev/shm and /tmp/iceoryx2; a finished run leaves nothing there; a run

@@ -1,4 +1,4 @@
-//! Issue 7: the profiler drops nothing and changes nothing.
+//! The profiler drops nothing and changes nothing.
 
 use crate::harness::up;
 use shared::outcome::Outcome;

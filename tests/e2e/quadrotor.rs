@@ -1,4 +1,4 @@
-//! Issue 6 acceptance: the thesis scenarios flown on `dynamics =
+//! The thesis scenarios flown on `dynamics =
 //! "quadrotor"` (rigid bodies with their own autopilot) as real processes,
 //! lock-step, beside the same files flown kinematic; downwash between
 //! vehicles; a seeded environment replays exactly; the extra trace columns.

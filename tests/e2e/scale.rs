@@ -6,7 +6,7 @@
 use crate::harness::{orchestrator, run_dir, up};
 use shared::outcome::Outcome;
 
-/// Issue 13's floor for CI: a swarm of 64 processes on two cores.
+/// The floor for CI: a swarm of 64 processes on two cores.
 const N: usize = 64;
 
 #[test]

@@ -1,4 +1,4 @@
-//! No stranger on a run's topics (issue 18): a process that is not part of
+//! No stranger on a run's topics: a process that is not part of
 //! the run (this test's own), by the same user, opening a run's beacon or
 //! command service to publish during the flight is refused by the service
 //! itself, and the run's trace is the one it has without the stranger.

@@ -245,7 +245,7 @@ fn fewer_than_three_leaders_fail_with_a_reason() {
     assert_eq!(Failure::from_code(b.failure), Some(Failure::TooFewLeaders));
 }
 
-/// Issue 5: L5 (vehicle 0), the front-right leader and scaler, dies
+/// L5 (vehicle 0), the front-right leader and scaler, dies
 /// before the gap; L7 takes its vertex and the three shrink through.
 #[test]
 fn front_right_leader_lost_before_the_gap_the_three_pass_it() {
@@ -267,7 +267,7 @@ fn front_right_leader_lost_before_the_gap_the_three_pass_it() {
     );
 }
 
-/// Issue 5: F2 (vehicle 5) dies; the other three stay inside the hull
+/// F2 (vehicle 5) dies; the other three stay inside the hull
 /// (with F2's edges gone F1 and F3 used to rest on the rectangle's
 /// edge, so the formation was never complete again).
 #[test]
@@ -383,14 +383,14 @@ fn every_single_loss(name: &str, steps: &[u64]) {
     }
 }
 
-/// Issue 17: before the gap, in it, leaving it (a rear leader dragged
+/// Before the gap, in it, leaving it (a rear leader dragged
 /// back by a leader crossing to its new vertex used to clip the wall).
 #[test]
 fn containment_any_single_loss_flies_on() {
     every_single_loss("containment", &[5, 40, 170, 210]);
 }
 
-/// Issue 17: before the first gap, in it, before and after the
+/// Before the first gap, in it, before and after the
 /// re-labelling at the first goal (step 229), in the second gap.
 #[test]
 fn containment_turn_any_single_loss_flies_on() {

@@ -632,7 +632,7 @@ mod tests {
         }
     }
 
-    /// Issue 17: the thesis formation without its front-right leader rests
+    /// The thesis formation without its front-right leader rests
     /// its four followers in one column 0.4 m apart; turned by ~100° at
     /// the goal, the least-distance match sends two of them along ways that
     /// pass 0.29 m apart, closer than two bodies touch (0.3 m).

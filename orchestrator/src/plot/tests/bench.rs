@@ -1,7 +1,7 @@
 //! Not a timed test: `cargo test --release -p swarmpass-orchestrator --
 //! --ignored --nocapture plot_bench` renders a 5,000-step, 8-vehicle run
 //! (40,000 rows): reads its trace.csv and draws the four figures, five
-//! times, and prints the times (issue 8: under 2 s).
+//! times, and prints the times (under 2 s).
 
 use std::time::Instant;
 
