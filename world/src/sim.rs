@@ -43,6 +43,15 @@ impl Vehicle {
     }
 }
 
+/// What [`Sim::hold_stale_commands`] found at one tick.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct CommandAges {
+    /// Vehicles holding on a stale command.
+    pub held: u64,
+    /// The oldest command flown (not held), steps.
+    pub oldest: u64,
+}
+
 /// How often, at most, the vehicles' mutual forces (downwash) are
 /// re-evaluated within a control period, s: the bodies are integrated
 /// together in slices this long, each holding the others' wake fixed.
@@ -242,9 +251,11 @@ impl Sim {
     /// Integrates every vehicle in the scene over one control period, in
     /// Real time: each live vehicle whose command is older than
     /// `timeout_steps` brakes and hovers ([`crate::failsafe`]); one that
-    /// has a fresh command again flies it.
-    pub fn hold_stale_commands(&mut self, timeout_steps: u64) {
+    /// has a fresh command again flies it. Says how many hold and how old
+    /// the commands flown are.
+    pub fn hold_stale_commands(&mut self, timeout_steps: u64) -> CommandAges {
         let step = self.step;
+        let mut ages = CommandAges::default();
         for v in self.vehicles.iter_mut().filter(|v| v.live && !v.crashed) {
             let age = v.command_age(step);
             let set = crate::failsafe::setpoint(v.command, age, timeout_steps);
@@ -257,9 +268,15 @@ impl Sim {
                     "command too old: braking to a hover"
                 );
             }
+            if holding {
+                ages.held += 1;
+            } else {
+                ages.oldest = ages.oldest.max(age);
+            }
             v.failsafe = holding;
             v.command = set.velocity();
         }
+        ages
     }
 
     /// [`INTERACTION_PERIOD`] slices: each slice re-evaluates the downwash

@@ -20,7 +20,7 @@ impl Pilot<'_> {
     pub(super) fn realtime_round(&mut self, step: u64) {
         let Some(round) = self.cfg.beacon_round else {
             self.take_beacons();
-            self.lose_the_silent(step);
+            self.lose_the_dead(step);
             return;
         };
         let until = self.clock.now() + round;
@@ -35,13 +35,13 @@ impl Pilot<'_> {
             // nothing), the loop reads the beacons again.
             self.link.wait(left);
         }
-        self.lose_the_silent(step);
+        self.lose_the_dead(step);
         self.expect_beacons(step + 1);
     }
 
     /// Marks lost the dead among the neighbours that are late or, after a
     /// signalled death, among all.
-    fn lose_the_silent(&mut self, step: u64) {
+    fn lose_the_dead(&mut self, step: u64) {
         // A neighbour that missed a beacon may be dead, and after a
         // signalled death any may be: its orphaned topic says so at once.
         let signalled = self.peer_died;

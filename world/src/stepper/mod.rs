@@ -360,8 +360,9 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
             }
             self.note_lateness(self.clock.now().saturating_sub(next), period);
             self.take_commands();
-            self.sim.hold_stale_commands(self.command_timeout_steps);
-            self.note_command_ages();
+            let ages = self.sim.hold_stale_commands(self.command_timeout_steps);
+            self.lateness.held += ages.held;
+            self.lateness.oldest_command = self.lateness.oldest_command.max(ages.oldest);
             // An agent silent for a while may have died with nobody to
             // clean it up and ring: listing costs a file read per node, so
             // it is done only then, and once per SUSPECT_AFTER at most. (At
@@ -376,19 +377,6 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
             // A world that fell behind does not try to catch up in a burst.
             if self.clock.now() > next + period {
                 next = self.clock.now();
-            }
-        }
-    }
-
-    /// Real time: how old the commands flown from this tick on are.
-    fn note_command_ages(&mut self) {
-        let step = self.sim.step;
-        for v in self.sim.vehicles.iter().filter(|v| v.live && !v.crashed) {
-            if v.failsafe {
-                self.lateness.held += 1;
-            } else {
-                let age = v.command_age(step);
-                self.lateness.oldest_command = self.lateness.oldest_command.max(age);
             }
         }
     }
