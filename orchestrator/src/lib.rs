@@ -27,7 +27,6 @@ pub mod recorder;
 pub mod registry;
 pub mod replay;
 pub mod soak;
-pub mod soak_scenario;
 pub mod summary;
 pub mod trace;
 pub mod up;

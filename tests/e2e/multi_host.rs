@@ -6,84 +6,29 @@
 
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Output, Stdio};
-use std::sync::atomic::{AtomicU32, Ordering};
 use std::time::{Duration, Instant};
+
+use orchestrator::soak::hosts::Namespaces;
 
 use crate::harness::{self, Run};
 
-/// Two namespaced hosts, `main` and `b`, removed on drop.
-struct Hosts {
-    main: String,
-    b: String,
-    /// The main host's address on the veth.
-    main_ip: String,
-}
-
-static NEXT: AtomicU32 = AtomicU32::new(0);
-
-fn ip(args: &[&str]) -> Result<(), String> {
-    let out = Command::new("ip")
-        .args(args)
-        .output()
-        .map_err(|e| format!("ip: {e}"))?;
-    if out.status.success() {
-        Ok(())
-    } else {
-        Err(format!(
-            "ip {}: {}",
-            args.join(" "),
-            String::from_utf8_lossy(&out.stderr).trim()
-        ))
-    }
-}
+/// Two namespaced hosts, `main` and `b` (`orchestrator::soak::hosts`).
+struct Hosts(Namespaces);
 
 impl Hosts {
-    /// Two fresh namespaces, or why there cannot be any here.
     fn create() -> Result<Self, String> {
-        // SAFETY: geteuid has no preconditions.
-        if unsafe { libc::geteuid() } != 0 {
-            return Err("not root: network namespaces need CAP_SYS_ADMIN".into());
-        }
-        let n = NEXT.fetch_add(1, Ordering::SeqCst);
-        let tag = format!("{}{}", std::process::id() % 100_000, n);
-        let subnet = 10 + (std::process::id() + n * 7) % 200;
-        let h = Self {
-            main: format!("spm{tag}"),
-            b: format!("spb{tag}"),
-            main_ip: format!("10.214.{subnet}.1"),
-        };
-        let (va, vb) = (format!("va{tag}"), format!("vb{tag}"));
-        let b_ip = format!("10.214.{subnet}.2/24");
-        let main_cidr = format!("{}/24", h.main_ip);
-        ip(&["netns", "add", &h.main])?;
-        ip(&["netns", "add", &h.b])?;
-        for step in [
-            vec!["link", "add", &va, "type", "veth", "peer", "name", &vb],
-            vec!["link", "set", &va, "netns", &h.main],
-            vec!["link", "set", &vb, "netns", &h.b],
-            vec!["-n", &h.main, "addr", "add", &main_cidr, "dev", &va],
-            vec!["-n", &h.b, "addr", "add", &b_ip, "dev", &vb],
-            vec!["-n", &h.main, "link", "set", &va, "up"],
-            vec!["-n", &h.b, "link", "set", &vb, "up"],
-            vec!["-n", &h.main, "link", "set", "lo", "up"],
-            vec!["-n", &h.b, "link", "set", "lo", "up"],
-        ] {
-            ip(&step)?;
-        }
-        Ok(h)
+        Namespaces::create().map(Self).map_err(|e| e.to_string())
     }
 
     fn endpoint(&self) -> String {
-        format!("tcp/{}:7447", self.main_ip)
+        self.0.endpoint()
     }
 
     /// `orchestrator up` on the main host, in the background.
     fn up(&self, scenario: &str, dir: &Path, extra: &[&str]) -> Child {
         let bins = harness::bin_dir();
-        let mut cmd = Command::new("ip");
-        cmd.args(["netns", "exec", &self.main])
-            .arg(bins.join("orchestrator"))
-            .args(["up", scenario, "--out"])
+        let mut cmd = self.0.on_main(&bins.join("orchestrator"));
+        cmd.args(["up", scenario, "--out"])
             .arg(dir)
             .arg("--bin-dir")
             .arg(bins)
@@ -95,55 +40,22 @@ impl Hosts {
         spawn(cmd)
     }
 
-    /// `orchestrator join` on host b, with /dev/shm and /tmp of its own.
+    /// `orchestrator join` on host b, with /dev/shm and /tmp of its own;
+    /// the checkout and the target directory stay visible.
     fn join(&self, host: &str, dir: &Path, extra: &[&str]) -> Child {
         let bins = harness::bin_dir();
-        let join = format!(
-            "mount -t tmpfs tmpfs /dev/shm && {} && exec {} join {} --host {host} --out {} --bin-dir {} {}",
-            private_tmp(),
+        let line = format!(
+            "{} join {} --host {host} --out {} --bin-dir {} {}",
             bins.join("orchestrator").display(),
             self.endpoint(),
             dir.display(),
             bins.display(),
             extra.join(" ")
         );
-        let mut cmd = Command::new("ip");
-        cmd.args(["netns", "exec", &self.b, "unshare", "-m", "sh", "-c", &join]);
-        spawn(cmd)
-    }
-}
-
-/// Shell commands giving host b a /tmp of its own. A checkout (or its
-/// target directory) under /tmp, as a CI clone may be, stays visible at
-/// the same path: the private tmpfs is staged in the new /dev/shm, the
-/// checkout bound into it, and the whole moved onto /tmp.
-fn private_tmp() -> String {
-    let exe = Path::new(env!("CARGO_BIN_EXE_e2e-orchestrator"));
-    let mut keep: Vec<PathBuf> = vec![harness::root()];
-    if let Some(target) = exe.parent().filter(|t| !t.starts_with(harness::root())) {
-        keep.push(target.to_path_buf());
-    }
-    let keep: Vec<&Path> = keep
-        .iter()
-        .filter_map(|k| k.strip_prefix("/tmp").ok())
-        .collect();
-    if keep.is_empty() {
-        return "mount -t tmpfs tmpfs /tmp".into();
-    }
-    let stage = "/dev/shm/.host-tmp";
-    let mut sh = format!("mkdir {stage} && mount -t tmpfs tmpfs {stage}");
-    for rel in keep {
-        let rel = rel.display();
-        sh += &format!(" && mkdir -p {stage}/{rel} && mount --bind /tmp/{rel} {stage}/{rel}");
-    }
-    sh + &format!(" && mount --move {stage} /tmp && rmdir {stage}")
-}
-
-impl Drop for Hosts {
-    fn drop(&mut self) {
-        // Deleting a namespace deletes its end of the veth, and so the pair.
-        let _ = ip(&["netns", "del", &self.main]);
-        let _ = ip(&["netns", "del", &self.b]);
+        let root = harness::root();
+        let exe = Path::new(env!("CARGO_BIN_EXE_e2e-orchestrator"));
+        let target = exe.parent().unwrap_or(exe);
+        spawn(self.0.on_b(&[&root, target], &line))
     }
 }
 

@@ -4,7 +4,7 @@
 
 use agent::containment::ContainmentSetup;
 use orchestrator::soak::BASES;
-use orchestrator::soak_scenario::{SoakSwarm, Variant, build};
+use orchestrator::soak::scenario::{SoakSwarm, Variant, build};
 use shared::scenario::Scenario;
 
 #[test]

@@ -52,13 +52,54 @@ pub struct Variant {
     pub heading_deg: f64,
 }
 
+/// Vehicles flown on a second host, `b`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Split {
+    /// Indices (in `[[vehicles]]` order) of the vehicles on host b.
+    pub on_b: Vec<usize>,
+    /// The bad radio between the hosts (`[network] radio`), if any.
+    pub radio: Option<Radio>,
+}
+
+/// `[network] radio`'s fields, as drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Radio {
+    pub delay_ms: f64,
+    pub jitter_ms: f64,
+    pub loss: f64,
+    pub seed: u64,
+}
+
+/// `text` with the vehicles `split.on_b` flying on host b, over its radio.
+pub fn split(text: &str, split: &Split) -> Result<String> {
+    let mut t: Table = toml::from_str(text).context("the soak's scenario parses")?;
+    if let Some(Value::Array(vs)) = t.get_mut("vehicles") {
+        for i in &split.on_b {
+            if let Some(Value::Table(v)) = vs.get_mut(*i) {
+                v.insert("host".into(), "b".into());
+            }
+        }
+    }
+    if let Some(r) = split.radio {
+        let radio = Table::from_iter([
+            ("delay_ms".to_string(), r.delay_ms.into()),
+            ("jitter_ms".to_string(), r.jitter_ms.into()),
+            ("loss".to_string(), r.loss.into()),
+            ("seed".to_string(), (r.seed as i64).into()),
+        ]);
+        let network = Table::from_iter([("radio".to_string(), radio.into())]);
+        t.insert("network".into(), network.into());
+    }
+    Ok(toml::to_string(&t)?)
+}
+
 fn bundled(base: &str) -> Option<&'static str> {
     Some(match base {
-        "los-follow" => include_str!("../../scenarios/los-follow.toml"),
-        "los-chokepoint" => include_str!("../../scenarios/los-chokepoint.toml"),
-        "containment" => include_str!("../../scenarios/containment.toml"),
-        "containment-hexagon" => include_str!("../../scenarios/containment-hexagon.toml"),
-        "containment-turn" => include_str!("../../scenarios/containment-turn.toml"),
+        "los-follow" => include_str!("../../../scenarios/los-follow.toml"),
+        "los-chokepoint" => include_str!("../../../scenarios/los-chokepoint.toml"),
+        "containment" => include_str!("../../../scenarios/containment.toml"),
+        "containment-hexagon" => include_str!("../../../scenarios/containment-hexagon.toml"),
+        "containment-turn" => include_str!("../../../scenarios/containment-turn.toml"),
         _ => return None,
     })
 }
