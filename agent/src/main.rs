@@ -4,14 +4,14 @@
 use std::path::PathBuf;
 
 use agent::clock::WallClock;
-use agent::link::iox::{IoxLink, Ringing};
+use agent::link::iox::IoxLink;
 use agent::protocol::{Ending, Pilot, PilotConfig};
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use shared::exit::ExitCode;
+use shared::ringing::Ringing;
 use shared::scenario::{ClockMode, NeighbourGraph, Scenario};
 use shared::signal::{self, Termination};
-use shared::step_board::StepBoard;
 use shared::topic::Topics;
 
 #[derive(Parser)]
@@ -94,12 +94,8 @@ fn connect(args: &Args, scenario: &Scenario, clock: ClockMode) -> Result<(PilotC
         ..PilotConfig::new(scenario, id, clock, neighbours).time_scaled(args.time_scale)
     };
     let topics = Topics::new(n, degree.max(pilot_cfg.neighbours.len()));
-    let board = || StepBoard::open(&cfg.global.prefix.to_string(), n);
-    let ringing = match (clock, pilot_cfg.beacon_round) {
-        (ClockMode::Lockstep, _) => Ringing::Lockstep(board()?),
-        (ClockMode::Realtime, Some(_)) => Ringing::BeaconRound(board()?),
-        (ClockMode::Realtime, None) => Ringing::Silent,
-    };
+    let round = pilot_cfg.beacon_round.is_some();
+    let ringing = Ringing::open(clock, round, &cfg.global.prefix.to_string(), n)?;
     let link = IoxLink::open(
         cfg,
         &topics,

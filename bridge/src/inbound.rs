@@ -2,7 +2,7 @@
 //! them: each remote process has a stand-in node named like it (`agent-3`,
 //! `world`, `orchestrator`), so node liveness reads as it would on one host,
 //! and every publication is followed by the rings a local sender makes
-//! (`shared::delivery`).
+//! (`shared::ringing`).
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -11,10 +11,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 use anyhow::Result;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
-use shared::delivery;
 use shared::ipc::{self, Doorbell, Svc, Wake};
 use shared::msg::{Beacon, Command, LidarScan, Mission, Ready, RunControl, VehicleState};
-use shared::step_board::StepBoard;
+use shared::ringing::Ringing;
 use shared::topic::node_name;
 use shared::wire::Packet;
 
@@ -63,9 +62,8 @@ pub struct Inbound {
     proxies: BTreeMap<u32, AgentProxy>,
     world_stand_in: Option<WorldStandIn>,
     orchestrator_stand_in: Option<OrchestratorStandIn>,
-    board: Option<StepBoard>,
-    /// Whether a command counts on the board and rings the world (lock-step).
-    lockstep: bool,
+    /// Whom a remote sender's message rings here: as it would on one host.
+    ringing: Ringing,
     /// Newest step whose states this bridge published (a joined host).
     pub step: Arc<AtomicU64>,
     /// The real world's inbox (the main host), rung when an agent is lost.
@@ -77,13 +75,8 @@ pub struct Inbound {
 }
 
 impl Inbound {
-    /// `board`: where arrivals are counted (lock-step, or a real-time
-    /// beacon round), and whether the clock is lock-step.
-    pub fn open(
-        cfg: &Config,
-        plan: &Plan,
-        (board, lockstep): (Option<StepBoard>, bool),
-    ) -> Result<Self> {
+    /// `ringing`: the host's rule for whom a message wakes.
+    pub fn open(cfg: &Config, plan: &Plan, ringing: Ringing) -> Result<Self> {
         let t = &plan.topics;
         let own = ipc::node(cfg, &format!("{}-in", node_name::BRIDGE))?;
         let mut proxies = BTreeMap::new();
@@ -128,8 +121,7 @@ impl Inbound {
             proxies,
             world_stand_in,
             orchestrator_stand_in,
-            board,
-            lockstep,
+            ringing,
             step: Arc::new(AtomicU64::new(0)),
             world,
             end_to_end: None,
@@ -145,7 +137,7 @@ impl Inbound {
                 if let Some(p) = self.proxies.get(&b.id) {
                     let _ = p.beacon.send_copy(*b);
                     let bells = p.neighbours.iter().map(|(i, bell)| (*i, bell));
-                    delivery::after_beacon(self.board.as_ref(), b, bells);
+                    self.ringing.after_beacon(b, bells);
                 }
             }
             Packet::Command(c) => {
@@ -157,8 +149,7 @@ impl Inbound {
                         let took = shared::clock::monotonic_ns().saturating_sub(c.answers.sent_ns);
                         h.saturating_record(took.max(1));
                     }
-                    let board = self.board.as_ref().filter(|_| self.lockstep);
-                    delivery::after_command(board, c.stamp.step, &m.world);
+                    self.ringing.after_command(c.stamp.step, &m.world);
                 }
             }
             Packet::Ready(r) => {

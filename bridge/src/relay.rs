@@ -16,6 +16,7 @@ use anyhow::{Context, Result, anyhow, bail};
 use iceoryx2::prelude::*;
 use shared::ipc::{Obituaries, Svc, WAIT_SLICE, Wake};
 use shared::msg::RunCommand;
+use shared::ringing::Ringing;
 use shared::scenario::{ClockMode, MAIN_HOST};
 use shared::signal::Termination;
 use shared::step_board::StepBoard;
@@ -56,9 +57,16 @@ pub struct Relay<'a> {
 }
 
 impl Relay<'_> {
+    /// Whom what arrives from other hosts rings here: the agents' own rule.
+    fn ringing(&self) -> Result<Ringing> {
+        let vehicles = self.plan.hosts.len();
+        Ringing::open(self.clock, self.plan.beacon_round, &self.prefix, vehicles)
+            .map_err(Into::into)
+    }
+
     /// The step board, where this host's agents count arrivals: always in
-    /// lock-step, in real time for a beacon round's beacons only (the
-    /// agents' rule, `agent::link::iox::Ringing`).
+    /// lock-step, in real time for a beacon round's beacons only (as
+    /// [`Ringing`] counts them).
     fn board(&self) -> Result<Option<StepBoard>> {
         let counted = self.clock == ClockMode::Lockstep || self.plan.beacon_round;
         counted
@@ -81,8 +89,7 @@ impl Relay<'_> {
     /// Runs both sides until the run stops (or this process is told to);
     /// `ready` is called once every port exists.
     pub fn run(&self, ready: impl FnOnce() -> Result<()>) -> Result<()> {
-        let lockstep = self.clock == ClockMode::Lockstep;
-        let mut inbound = Inbound::open(&self.cfg, self.plan, (self.board()?, lockstep))?;
+        let mut inbound = Inbound::open(&self.cfg, self.plan, self.ringing()?)?;
         inbound.end_to_end = self.profile.as_ref().map(|_| crate::ping::histogram());
         let step = inbound.step.clone();
         let (tx, rx) = mpsc::channel::<Result<()>>();

@@ -6,7 +6,6 @@
 pub mod clock;
 /// The `[containment]` table and its checks (thesis ch. 5-6).
 pub mod containment_spec;
-pub mod delivery;
 pub mod digest;
 pub mod exit;
 /// Scheduled faults: kill, stall, beacon loss.
@@ -15,6 +14,7 @@ pub mod hull;
 pub mod ipc;
 pub mod msg;
 pub mod outcome;
+pub mod ringing;
 pub mod run;
 pub mod scenario;
 pub mod signal;

@@ -8,28 +8,12 @@ use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use shared::ipc::{self, Doorbell, Feed, Inbox, IpcError, Svc, Wake, Wakes};
 use shared::msg::{
-    Beacon, BeaconFlags, Command, LidarScan, Mission, Ready, RunCommand, RunControl, Stamp,
-    VehicleState,
+    Beacon, Command, LidarScan, Mission, Ready, RunCommand, RunControl, Stamp, VehicleState,
 };
-use shared::step_board::{Seat, StepBoard};
+use shared::ringing::Ringing;
 use shared::topic::{Topics, node_name};
 
 use super::{Event, Health, Link};
-
-/// Whom an agent's beacons and commands wake ([`StepBoard`]: only the
-/// arrival that completes what its owner waits for rings).
-pub enum Ringing {
-    /// Lock-step: the last neighbour beacon of a step wakes each neighbour,
-    /// the last command of a step wakes the world.
-    Lockstep(StepBoard),
-    /// Real time with a beacon round: the last beacon of a step wakes a
-    /// neighbour waiting out its round; commands wake no one (the world
-    /// takes the newest at its tick).
-    BeaconRound(StepBoard),
-    /// Real time on the freshest beacons: nothing rings; the world's tick
-    /// wakes each agent once a step.
-    Silent,
-}
 
 pub struct IoxLink {
     id: u32,
@@ -137,40 +121,19 @@ impl Link for IoxLink {
         if let Err(e) = self.command.send_copy(*c) {
             tracing::warn!(agent = self.id, "command not sent: {e:?}");
         }
-        let last = match &self.ringing {
-            Ringing::Lockstep(board) => board.arrive(Seat::World, c.stamp.step),
-            // The world takes the newest command at its tick.
-            Ringing::BeaconRound(_) | Ringing::Silent => false,
-        };
-        if last {
-            self.world.ring(Wake::Command);
-        }
+        self.ringing.after_command(c.stamp.step, &self.world);
     }
 
     fn broadcast(&mut self, b: &Beacon) {
         if let Err(e) = self.beacon.send_copy(*b) {
             tracing::warn!(agent = self.id, "beacon not sent: {e:?}");
         }
-        // A sign-off is no step's beacon: everyone hears of it at once.
-        let counted = !b.flags.contains(BeaconFlags::SIGNING_OFF);
-        for (bell, &j) in self.neighbours.iter().zip(&self.neighbour_ids) {
-            let last = match &self.ringing {
-                _ if !counted => true,
-                Ringing::Lockstep(board) | Ringing::BeaconRound(board) => {
-                    board.arrive(Seat::Agent(j), b.stamp.step)
-                }
-                Ringing::Silent => false,
-            };
-            if last {
-                bell.ring(Wake::Beacon);
-            }
-        }
+        let bells = self.neighbour_ids.iter().copied().zip(&self.neighbours);
+        self.ringing.after_beacon(b, bells);
     }
 
     fn expect_beacons(&mut self, _step: u64, need: u32) {
-        if let Ringing::Lockstep(board) | Ringing::BeaconRound(board) = &self.ringing {
-            board.expect(Seat::Agent(self.id), need);
-        }
+        self.ringing.expect_beacons(self.id, need);
     }
 
     fn beacons(&mut self, out: &mut Vec<(u32, Beacon)>) {
