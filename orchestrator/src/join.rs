@@ -43,11 +43,7 @@ pub struct JoinArgs {
 /// Joins, flies this host's agents to the end; Ok once they all exited.
 pub fn join(args: &JoinArgs, term: Termination) -> Result<()> {
     let bins = launch::bin_dir(args.bin_dir.as_deref())?;
-    for name in ["agent", "bridge"] {
-        if !bins.join(name).is_file() {
-            bail!("the `{name}` binary is missing from {}", bins.display());
-        }
-    }
+    launch::check_binaries(&bins, &["agent", "bridge"])?;
     let dir = args.out.clone().unwrap_or_else(|| {
         let stamp = chrono::Local::now().format("%Y%m%d-%H%M%S%.3f");
         Path::new("runs").join(format!("join-{}-{stamp}", args.host))

@@ -52,13 +52,19 @@ pub fn bin_dir(explicit: Option<&Path>) -> Result<PathBuf> {
     Ok(exe.parent().map(Path::to_path_buf).unwrap_or_default())
 }
 
-/// Checks the binaries exist before anything starts, naming the missing one.
-pub fn check_binaries(dir: &Path) -> Result<()> {
-    for name in ["world", "agent"] {
+/// Checks the binaries `names` exist in `dir` before anything starts,
+/// naming the missing one and the command that builds it.
+pub fn check_binaries(dir: &Path, names: &[&str]) -> Result<()> {
+    for &name in names {
         let p = dir.join(name);
         if !p.is_file() {
+            let build = match name {
+                // The default build is one host's (`default-members`).
+                "bridge" => "cargo build --release -p swarmpass-bridge, or --workspace",
+                _ => "cargo build --release",
+            };
             bail!(
-                "the `{name}` binary is missing: expected it at {} (build with `cargo build --workspace`, or pass --bin-dir)",
+                "the `{name}` binary is missing: expected it at {} (build it with `{build}`, or pass --bin-dir)",
                 p.display()
             );
         }

@@ -175,7 +175,10 @@ fn checked(args: &UpArgs) -> Result<(Scenario, ClockMode, PathBuf)> {
     let clock = args.clock.unwrap_or(scenario.clock);
     crate::capacity::check_clock(&scenario, clock, args.time_scale, args.force)?;
     let bins = launch::bin_dir(args.bin_dir.as_deref())?;
-    launch::check_binaries(&bins)?;
+    launch::check_binaries(&bins, &["world", "agent"])?;
+    if args.hosts.listen.is_some() {
+        launch::check_binaries(&bins, &["bridge"])?;
+    }
     Ok((scenario, clock, bins))
 }
 

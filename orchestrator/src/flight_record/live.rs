@@ -7,7 +7,6 @@
 //! orchestrator paces the steps it lets the world take to wall time
 //! (`--speed`); pacing only delays, it never changes what is computed.
 
-use std::net::SocketAddr;
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
@@ -15,54 +14,13 @@ use anyhow::{Context as _, Result};
 use foxglove::messages::SceneUpdate;
 use foxglove::websocket::{Capability, ChannelView, Client, ServerListener};
 use foxglove::{Channel, Context, PartialMetadata, WebSocketServerHandle};
-use shared::scenario::ClockMode;
 
 use super::channels::SCENE_STATIC;
+use super::options::LiveOptions;
 
-/// The default address of `--live`.
-pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";
 /// Time updates at most this often: the viewer's control queue is bounded
 /// and a full one disconnects it.
 const TIME_EVERY: Duration = Duration::from_millis(16);
-
-/// `up`'s live-view options.
-#[derive(Debug, Clone, clap::Args)]
-pub struct LiveArgs {
-    /// Serve the flight to Foxglove (WebSocket) at ADDR while it flies
-    /// (default 127.0.0.1:8765; port 0 picks a free one). Prints the
-    /// address to open.
-    #[arg(long, value_name = "ADDR", num_args = 0..=1, default_missing_value = DEFAULT_ADDR)]
-    pub live: Option<SocketAddr>,
-    /// With --live in lock-step: sim seconds flown per wall second.
-    #[arg(long, requires = "live", default_value_t = 1.0, value_parser = positive_speed)]
-    pub speed: f64,
-}
-
-fn positive_speed(s: &str) -> Result<f64, String> {
-    match s.parse::<f64>() {
-        Ok(x) if x.is_finite() && x > 0.0 => Ok(x),
-        _ => Err(format!("--speed {s}: a positive number (1 = real time)")),
-    }
-}
-
-impl LiveArgs {
-    /// What `up` serves live, if anything, flying in `clock`.
-    pub fn options(&self, clock: ClockMode) -> Option<LiveOptions> {
-        Some(LiveOptions {
-            addr: self.live?,
-            // Real time paces itself.
-            speed: (clock == ClockMode::Lockstep).then_some(self.speed),
-        })
-    }
-}
-
-/// Where to serve and how fast to fly.
-#[derive(Debug, Clone, Copy)]
-pub struct LiveOptions {
-    pub addr: SocketAddr,
-    /// Sim seconds per wall second in lock-step; `None`: no pacing.
-    pub speed: Option<f64>,
-}
 
 /// Sends the static scene to each viewer that subscribes to it: it was
 /// logged once, at t = 0, perhaps before the viewer came.
