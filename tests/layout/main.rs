@@ -1,11 +1,17 @@
 //! The tree's own rules, checked on the sources (ARCHITECTURE.md, "Crates"):
 //! each type name means one thing in the whole workspace, no source file is
 //! too long to read, comments cite the thesis or `docs/`, never a file
-//! outside the repository, and the agent never depends on the world.
+//! outside the repository nor an issue of a tracker, each crate depends
+//! only on the crates below it (the agent never on the world), and the
+//! dev profile's list of Zenoh's crates matches Cargo.lock.
+
+mod layers;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
+/// The crates whose sources the rules read (`layers::ALLOWED` covers every
+/// workspace member).
 const CRATES: [&str; 5] = ["agent", "world", "orchestrator", "shared", "tests"];
 /// Longest source file under `*/src`, lines.
 const MAX_LINES: usize = 800;
@@ -69,11 +75,21 @@ fn defined_types(text: &str) -> Vec<String> {
         .collect()
 }
 
+/// Types defined twice on purpose: one definition per cargo feature, only
+/// one of them built.
+const FEATURE_TWINS: [&str; 1] = [
+    // orchestrator/src/flight_record: `record.rs` with the view, `absent.rs` without.
+    "FlightRecord",
+];
+
 #[test]
 fn every_type_name_is_defined_once() {
     let mut seen: BTreeMap<String, Vec<String>> = BTreeMap::new();
     for (path, text) in sources() {
-        for name in defined_types(&text) {
+        for name in defined_types(&text)
+            .into_iter()
+            .filter(|n| !FEATURE_TWINS.contains(&n.as_str()))
+        {
             seen.entry(name)
                 .or_default()
                 .push(path.display().to_string());
@@ -115,12 +131,33 @@ fn comments_cite_nothing_outside_the_repository() {
     let mut cited = Vec::new();
     for (path, text) in sources() {
         for (n, line) in text.lines().enumerate() {
-            if outside.iter().any(|o| line.contains(o)) {
+            if outside.iter().any(|o| line.contains(o)) || cites_an_issue(line) {
                 cited.push(format!("{}:{}: {}", path.display(), n + 1, line.trim()));
             }
         }
     }
     assert!(cited.is_empty(), "{}", cited.join("\n"));
+}
+
+/// The word "issue" followed by a number (with or without `#`): a
+/// tracker's entry, which a reader of the repository cannot follow.
+fn cites_an_issue(line: &str) -> bool {
+    let lower = line.to_lowercase();
+    let number_after = |i: usize| {
+        let rest = lower[i..].trim_start_matches(['#', ' ']);
+        rest.starts_with(|c: char| c.is_ascii_digit())
+    };
+    lower
+        .match_indices("issue")
+        .any(|(i, w)| number_after(i + w.len()))
+}
+
+#[test]
+fn an_issue_number_is_a_citation_and_a_word_is_not() {
+    assert!(cites_an_issue(concat!("// see issue", " 14")));
+    assert!(cites_an_issue(concat!("// fixed in Issue", " #3")));
+    assert!(!cites_an_issue("// the issue is the wall clock"));
+    assert!(!cites_an_issue("// issues 0 commands"));
 }
 
 #[test]

@@ -62,7 +62,10 @@ mod tests {
             speed: None,
         };
         for (record, live, asked) in [(true, None, "--record"), (false, Some(live), "--live")] {
-            let e = FlightRecord::open(dir, &s, record, live).err().unwrap().to_string();
+            let e = FlightRecord::open(dir, &s, record, live)
+                .err()
+                .unwrap()
+                .to_string();
             assert!(e.starts_with(asked) && e.contains("--features view"), "{e}");
         }
     }

@@ -15,7 +15,7 @@ use super::{Fault, RunEnd, SoakArgs, verdict};
 use crate::summary::Summary;
 
 /// The processes of one run: `up`, and `join` on host b across hosts.
-struct Flight {
+struct Processes {
     up: Child,
     join: Option<Child>,
     /// Dropped last: deleting the namespaces ends what is left in them.
@@ -76,11 +76,11 @@ fn launch(
     plan: &SoakRun,
     file: &Path,
     dir: &Path,
-) -> Result<Result<Flight, String>> {
+) -> Result<Result<Processes, String>> {
     let exe = std::env::current_exe().context("finding the orchestrator's own executable")?;
     let Some(split) = &plan.two_hosts else {
         let up = spawn_up(args, plan, Command::new(&exe), file, dir, &[])?;
-        return Ok(Ok(Flight {
+        return Ok(Ok(Processes {
             up,
             join: None,
             hosts: None,
@@ -115,7 +115,7 @@ fn launch(
                 split.on_b
             )
         })?;
-    Ok(Ok(Flight {
+    Ok(Ok(Processes {
         up,
         join: Some(join),
         hosts: Some(hosts),
@@ -154,7 +154,7 @@ fn spawn_up(
 /// Waits for `up` within the run's bound, killing the world, the
 /// orchestrator or host b once the trace reaches the fault's step; whether
 /// it hung.
-fn watch(flight: &mut Flight, plan: &SoakRun, dir: &Path) -> Result<bool> {
+fn watch(flight: &mut Processes, plan: &SoakRun, dir: &Path) -> Result<bool> {
     let bound = bound(plan, dir);
     let started = Instant::now();
     let mut fired = false;

@@ -1,0 +1,121 @@
+//! Which crate may depend on which (ARCHITECTURE.md, "Crates"): read from
+//! every workspace member's `Cargo.toml`, so a crate added or a dependency
+//! taken across a layer fails here first.
+
+use std::collections::BTreeMap;
+
+use toml::Table;
+
+use super::root;
+
+/// Each workspace member (its folder) and the swarmpass crates (folders)
+/// it may use in `[dependencies]` and `[build-dependencies]`.
+/// Dev-dependencies are the tests' and may reach anything.
+const ALLOWED: [(&str, &[&str]); 6] = [
+    ("shared", &[]),
+    ("world", &["shared"]),
+    // A drone's companion computer has no world.
+    ("agent", &["shared"]),
+    ("bridge", &["shared"]),
+    // The orchestrator checks scenarios with the world's own checks.
+    ("orchestrator", &["shared", "world"]),
+    // The in-process swarm flies the agent over the world's physics: only
+    // here may the two meet.
+    ("tests", &["shared", "world", "agent", "orchestrator"]),
+];
+
+fn manifest(dir: &str) -> Table {
+    let path = root().join(dir).join("Cargo.toml");
+    let text = std::fs::read_to_string(&path).unwrap();
+    text.parse()
+        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+/// The workspace's members, as folders.
+fn members() -> Vec<String> {
+    let root = manifest(".");
+    root["workspace"]["members"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|m| m.as_str().unwrap().to_string())
+        .collect()
+}
+
+/// Package name → folder, for every member.
+fn folders() -> BTreeMap<String, String> {
+    members()
+        .into_iter()
+        .map(|dir| {
+            let name = manifest(&dir)["package"]["name"]
+                .as_str()
+                .unwrap()
+                .to_string();
+            (name, dir)
+        })
+        .collect()
+}
+
+/// The member folders `dir` depends on (normal and build dependencies).
+fn uses(dir: &str, folders: &BTreeMap<String, String>) -> Vec<String> {
+    let m = manifest(dir);
+    ["dependencies", "build-dependencies"]
+        .iter()
+        .filter_map(|section| m.get(*section).and_then(|s| s.as_table()))
+        .flat_map(|deps| deps.keys())
+        .filter_map(|name| folders.get(name).cloned())
+        .collect()
+}
+
+#[test]
+fn every_crate_is_in_the_layer_table() {
+    let listed: Vec<&str> = ALLOWED.iter().map(|(c, _)| *c).collect();
+    for m in members() {
+        assert!(
+            listed.contains(&m.as_str()),
+            "workspace member {m} has no row in tests/layout/layers.rs ALLOWED"
+        );
+    }
+}
+
+#[test]
+fn each_crate_depends_only_on_the_crates_below_it() {
+    let folders = folders();
+    let mut crossed = Vec::new();
+    for (krate, allowed) in ALLOWED {
+        for used in uses(krate, &folders) {
+            if !allowed.contains(&used.as_str()) {
+                crossed.push(format!("{krate} depends on {used}"));
+            }
+        }
+    }
+    assert!(
+        crossed.is_empty(),
+        "layers crossed:\n{}",
+        crossed.join("\n")
+    );
+}
+
+#[test]
+fn the_dev_profile_lists_every_zenoh_crate_in_the_lock_file() {
+    // Cargo has no glob for profile packages: the list of Zenoh's crates
+    // built unoptimised in the dev profile is kept by hand, and this keeps
+    // it whole across Zenoh releases.
+    let lock: Table = std::fs::read_to_string(root().join("Cargo.lock"))
+        .unwrap()
+        .parse()
+        .unwrap();
+    let root = manifest(".");
+    let listed = root["profile"]["dev"]["package"].as_table().unwrap();
+    let missing: Vec<&str> = lock["package"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|p| p["name"].as_str())
+        .filter(|n| n.starts_with("zenoh") && !listed.contains_key(*n))
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "in Cargo.lock but not in [profile.dev.package] of Cargo.toml: {missing:?}"
+    );
+}
