@@ -2,6 +2,9 @@
 //! method in one process over the world's physics and LiDAR, in lock-step
 //! ([`swarm::Swarm`]). No processes, no iceoryx2: these run in seconds.
 
+// Timing processes is this crate's job; it decides nothing (clippy.toml).
+#![allow(clippy::disallowed_methods)]
+
 mod swarm;
 
 #[path = "methods/containment.rs"]

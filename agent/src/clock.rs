@@ -24,6 +24,8 @@ pub trait Clock {
 pub struct WallClock;
 
 impl Clock for WallClock {
+    // The one place the agent reads the wall clock.
+    #[allow(clippy::disallowed_methods)]
     fn now(&self) -> Instant {
         Instant::now()
     }
@@ -37,6 +39,8 @@ pub struct FakeClock {
 }
 
 impl Default for FakeClock {
+    // Any origin will do: the fake moves only when told.
+    #[allow(clippy::disallowed_methods)]
     fn default() -> Self {
         Self {
             now: Rc::new(Cell::new(Instant::now())),

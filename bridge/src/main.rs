@@ -4,6 +4,9 @@
 //! Inside a host everything stays on iceoryx2; between hosts the bridges
 //! speak Zenoh, in the wire format of `shared::wire`.
 
+// Timing processes is this crate's job; it decides nothing (clippy.toml).
+#![allow(clippy::disallowed_methods)]
+
 mod handshake;
 mod inbound;
 mod net;

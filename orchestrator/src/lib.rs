@@ -4,6 +4,9 @@
 //! command line and dispatches here. It computes no control input; see
 //! ARCHITECTURE.md.
 
+// Timing processes is this crate's job; it decides nothing (clippy.toml).
+#![allow(clippy::disallowed_methods)]
+
 pub mod bench;
 pub mod capacity;
 pub mod cleanup;

@@ -2,6 +2,9 @@
 //! This file parses the command line and dispatches to the library
 //! (`orchestrator::*`). It computes no control input. See ARCHITECTURE.md.
 
+// Timing processes is this crate's job; it decides nothing (clippy.toml).
+#![allow(clippy::disallowed_methods)]
+
 use std::path::PathBuf;
 use std::process::ExitCode;
 

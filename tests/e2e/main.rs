@@ -4,6 +4,9 @@
 //! for it (the `e2e-*` binaries of this package) and reads the run back
 //! with the orchestrator's own readers.
 
+// Timing processes is this crate's job; it decides nothing (clippy.toml).
+#![allow(clippy::disallowed_methods)]
+
 mod foxglove_view;
 mod harness;
 

@@ -10,6 +10,9 @@
 //! with the environment off and with downwash (O(n²), re-evaluated every
 //! 10 ms) plus gusty wind on.
 
+// Timing processes is this crate's job; it decides nothing (clippy.toml).
+#![allow(clippy::disallowed_methods)]
+
 use std::time::Instant;
 
 use shared::scenario::Scenario;

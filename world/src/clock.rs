@@ -18,6 +18,8 @@ pub struct MonotonicClock {
 }
 
 impl MonotonicClock {
+    // The one place the world reads the wall clock.
+    #[allow(clippy::disallowed_methods)]
     pub fn new() -> Self {
         Self {
             origin: Instant::now(),
