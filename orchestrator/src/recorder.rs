@@ -323,7 +323,7 @@ impl Recorder {
     /// there attribute 1 is a follower and the leaders are the polygon's
     /// vertices.
     fn los_leader(&self) -> Option<Beacon> {
-        if self.method != MethodKind::Los {
+        if !self.method.leads_by_attribute() {
             return None;
         }
         // A vehicle lost this step may still claim 1 in its last beacon:
@@ -354,7 +354,7 @@ impl Recorder {
         if changes.is_empty() {
             return;
         }
-        let takeover = (self.method == MethodKind::Los).then(|| Takeover {
+        let takeover = self.method.leads_by_attribute().then(|| Takeover {
             leader: leader.map(|b| b.id),
             leader_command_sent_ns: leader
                 .and_then(|b| records.iter().find(|r| r.id == b.id))

@@ -9,7 +9,7 @@ use foxglove::messages::{
     Vector3, log::Level,
 };
 use shared::msg::{LidarScan, RecordFlags, VehicleRecord};
-use shared::scenario::{MethodKind, Scenario, VehicleRole};
+use shared::scenario::{Leadership, Scenario};
 
 const LEADER: [f64; 4] = [0.84, 0.15, 0.16, 1.0];
 const FOLLOWER: [f64; 4] = [0.12, 0.47, 0.71, 1.0];
@@ -22,9 +22,8 @@ const IDENTITY: [f64; 4] = [0.0, 0.0, 0.0, 1.0];
 /// who leads, sizes, the LiDAR's geometry.
 pub struct SceneStyle {
     dt: f64,
-    method: MethodKind,
+    leadership: Leadership,
     radius: f64,
-    followers: Vec<bool>,
     fov: f64,
     offset: f64,
     /// Each agent's attribute from its latest beacon.
@@ -46,13 +45,8 @@ impl SceneStyle {
     pub fn new(s: &Scenario) -> Self {
         Self {
             dt: s.dt,
-            method: s.method,
+            leadership: s.leadership(),
             radius: s.collision_radius,
-            followers: s
-                .vehicles
-                .iter()
-                .map(|v| v.get_ref().role == VehicleRole::Follower)
-                .collect(),
             fov: s.lidar.fov_deg.to_radians(),
             offset: s.lidar.offset,
             attributes: vec![0; s.vehicles.len()],
@@ -71,10 +65,8 @@ impl SceneStyle {
     }
 
     fn is_leader(&self, id: u32) -> bool {
-        match self.method {
-            MethodKind::Los => self.attributes.get(id as usize) == Some(&1),
-            MethodKind::Containment => !self.followers.get(id as usize).copied().unwrap_or(false),
-        }
+        let attribute = self.attributes.get(id as usize).copied().unwrap_or(0);
+        self.leadership.leads(id, attribute)
     }
 
     /// Every vehicle at one step: a sphere of the collision radius, its
@@ -96,12 +88,7 @@ impl SceneStyle {
             (false, false) => FOLLOWER,
         };
         let attribute = self.attributes.get(r.id as usize).copied().unwrap_or(0);
-        let label = match (self.method, leader) {
-            (MethodKind::Los, true) => format!("{} leader", r.id),
-            (MethodKind::Los, false) => format!("{} F{attribute}", r.id),
-            (MethodKind::Containment, true) => format!("{} L{attribute}", r.id),
-            (MethodKind::Containment, false) => format!("{} F{attribute}", r.id),
-        };
+        let label = self.leadership.label(r.id, attribute);
         let [x, y, z] = r.position;
         let v = r.command;
         let speed = (v[0] * v[0] + v[1] * v[1] + v[2] * v[2]).sqrt();

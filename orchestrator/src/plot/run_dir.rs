@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
 use serde_json::Value;
-use shared::scenario::{self, MethodKind, Scenario};
+use shared::scenario::{self, Scenario};
 
 use crate::plot::{EventLabel, Obstacle, PlotInput, Role, read_trace_csv, render};
 use crate::summary::{EventKind, RunEvent};
@@ -32,7 +32,7 @@ pub fn load(dir: &Path) -> Result<PlotInput> {
         .as_ref()
         .and_then(|s| s["outcome"].as_str())
         .map(str::to_string);
-    let los = scenario.method == MethodKind::Los;
+    let los = scenario.method.leads_by_attribute();
     let events = summary.as_ref().map(|s| events(s, los)).unwrap_or_default();
     Ok(PlotInput {
         title: match outcome {
@@ -63,22 +63,12 @@ fn read_summary(path: &Path) -> Result<Option<Value>> {
     }
 }
 
-/// Who is a leader: LOS, the vehicle with attribute 1 at that step;
-/// containment, the vehicles the scenario does not make followers.
+/// Who is a leader, at a step ([`Scenario::leadership`]).
 pub fn roles(scenario: &Scenario) -> impl Fn(u32, u32) -> Role + use<> {
-    let method = scenario.method;
-    let followers: Vec<bool> = scenario
-        .vehicles
-        .iter()
-        .map(|v| v.get_ref().role == scenario::VehicleRole::Follower)
-        .collect();
-    move |id: u32, attribute: u32| match method {
-        MethodKind::Los if attribute == 1 => Role::Leader,
-        MethodKind::Los => Role::Follower,
-        MethodKind::Containment if followers.get(id as usize).copied().unwrap_or(false) => {
-            Role::Follower
-        }
-        MethodKind::Containment => Role::Leader,
+    let leadership = scenario.leadership();
+    move |id: u32, attribute: u32| match leadership.leads(id, attribute) {
+        true => Role::Leader,
+        false => Role::Follower,
     }
 }
 

@@ -30,6 +30,48 @@ pub enum MethodKind {
     Containment,
 }
 
+impl MethodKind {
+    /// Whether the swarm's one leader is whoever holds attribute 1, so that
+    /// leadership changes hands (LOS: the attribute change of thesis ch. 4);
+    /// otherwise the leaders are the scenario's own (containment: the LiDAR
+    /// vertices round the followers), whatever their attribute.
+    pub fn leads_by_attribute(self) -> bool {
+        match self {
+            Self::Los => true,
+            Self::Containment => false,
+        }
+    }
+}
+
+/// Who leads a swarm ([`Scenario::leadership`]).
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Leadership {
+    /// Whoever holds attribute 1 leads ([`MethodKind::leads_by_attribute`]).
+    pub by_attribute: bool,
+    /// Otherwise: the scenario's leaders, by vehicle id.
+    leaders: Vec<bool>,
+}
+
+impl Leadership {
+    /// Whether vehicle `id`, holding `attribute`, leads.
+    pub fn leads(&self, id: u32, attribute: u32) -> bool {
+        match self.by_attribute {
+            true => attribute == 1,
+            false => self.leaders.get(id as usize).copied().unwrap_or(false),
+        }
+    }
+
+    /// How vehicle `id` is labelled: `3 leader` where one vehicle leads,
+    /// `3 L2` or `3 F5` (leader or follower, and its attribute) otherwise.
+    pub fn label(&self, id: u32, attribute: u32) -> String {
+        match (self.leads(id, attribute), self.by_attribute) {
+            (true, true) => format!("{id} leader"),
+            (true, false) => format!("{id} L{attribute}"),
+            (false, _) => format!("{id} F{attribute}"),
+        }
+    }
+}
+
 /// How the world integrates vehicles.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -531,6 +573,19 @@ impl Scenario {
     /// The goals, in order.
     pub fn goal_list(&self) -> &[[f64; 3]] {
         self.goals.get_ref()
+    }
+
+    /// Who leads in this swarm: the one rule the recorder, the views and
+    /// the plots share.
+    pub fn leadership(&self) -> Leadership {
+        Leadership {
+            by_attribute: self.method.leads_by_attribute(),
+            leaders: self
+                .vehicles
+                .iter()
+                .map(|v| v.get_ref().role != VehicleRole::Follower)
+                .collect(),
+        }
     }
 
     /// Whether vehicle `id` carries the LiDAR.

@@ -217,3 +217,23 @@ fn k_nearest_graph_is_symmetric() {
         }
     }
 }
+
+#[test]
+fn the_leader_is_attribute_one_in_los_and_the_scenario_s_leaders_in_containment() {
+    let los = Scenario::parse(include_str!("../../../scenarios/los-follow.toml"), "s").unwrap();
+    let l = los.leadership();
+    assert!(l.leads(3, 1) && !l.leads(0, 2));
+    assert_eq!(
+        (l.label(3, 1), l.label(0, 2)),
+        ("3 leader".into(), "0 F2".into())
+    );
+    let c = include_str!("../../../scenarios/containment.toml");
+    let c = Scenario::parse(c, "s").unwrap();
+    let l = c.leadership();
+    for (id, v) in c.vehicles.iter().enumerate() {
+        let leader = v.get_ref().role == VehicleRole::Leader;
+        // Whatever the attribute: containment's leaders do not change hands.
+        assert_eq!(l.leads(id as u32, 1), leader);
+        assert_eq!(l.label(id as u32, 2).contains(" L2"), leader);
+    }
+}
