@@ -25,7 +25,12 @@ const ALLOWED: [(&str, &[&str]); 6] = [
 ];
 
 fn manifest(dir: &str) -> Table {
-    let path = root().join(dir).join("Cargo.toml");
+    manifest_at(&format!("{dir}/Cargo.toml"))
+}
+
+/// A TOML file of the tree, by its path from the root.
+fn manifest_at(path: &str) -> Table {
+    let path = root().join(path);
     let text = std::fs::read_to_string(&path).unwrap();
     text.parse()
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
@@ -118,4 +123,22 @@ fn the_dev_profile_lists_every_zenoh_crate_in_the_lock_file() {
         missing.is_empty(),
         "in Cargo.lock but not in [profile.dev.package] of Cargo.toml: {missing:?}"
     );
+}
+
+#[test]
+fn every_advisory_waiver_says_why_and_when_it_is_reviewed() {
+    let deny = manifest_at("deny.toml");
+    let waivers = deny["advisories"]["ignore"].as_array().unwrap();
+    for w in waivers {
+        let id = w["id"].as_str().unwrap_or("?");
+        let reason = w.get("reason").and_then(|r| r.as_str()).unwrap_or("");
+        let dated = reason.split("review ").nth(1).is_some_and(|d| {
+            let d = d.as_bytes();
+            d.len() >= 7 && d[4] == b'-' && d[..4].iter().chain(&d[5..7]).all(u8::is_ascii_digit)
+        });
+        assert!(
+            dated,
+            "deny.toml waiver {id}: its reason must end \"review YYYY-MM\", got {reason:?}"
+        );
+    }
 }
