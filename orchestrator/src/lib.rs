@@ -13,7 +13,7 @@ pub mod cleanup;
 pub mod death_watch;
 pub mod figure;
 pub mod flight_record;
-pub mod r#gen;
+pub mod generate;
 pub mod ground;
 pub mod hosts;
 pub mod inject;

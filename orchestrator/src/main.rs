@@ -10,7 +10,7 @@ use std::process::ExitCode;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
-use orchestrator::{bench, r#gen, plot, profile, registry, replay, up};
+use orchestrator::{bench, generate, plot, profile, registry, replay, up};
 use shared::signal::Termination;
 
 #[derive(Parser)]
@@ -67,7 +67,7 @@ enum Cmd {
     /// seek: its flight.mcap, or its trace.csv when it has none.
     Replay(replay::ReplayArgs),
     /// Write a generated scenario (standard output, or `-o FILE`).
-    Gen(r#gen::GenArgs),
+    Gen(generate::GenArgs),
     /// Remove what runs whose orchestrator is dead (e.g. after `kill -9`)
     /// left in /dev/shm and /tmp/iceoryx2.
     Clean,
@@ -111,7 +111,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
             print_grid: Some(n),
             ..
         } => {
-            print!("{}", r#gen::grid::scenario(n));
+            print!("{}", generate::grid::scenario(n));
             Ok(ExitCode::SUCCESS)
         }
         Cmd::Bench { out, only, .. } => {
@@ -133,7 +133,7 @@ fn run(cli: Cli) -> Result<ExitCode> {
         Cmd::Check { scenario } => check(&scenario),
         Cmd::Replay(args) => replay::run(&args),
         Cmd::Gen(args) => {
-            r#gen::run(&args)?;
+            generate::run(&args)?;
             Ok(ExitCode::SUCCESS)
         }
         Cmd::Clean => {

@@ -7,7 +7,7 @@ use shared::hull::ConvexHull;
 use shared::scenario::{Scenario, VehicleRole};
 
 use crate::containment::{ContainmentSwarm, containment_swarm};
-use orchestrator::r#gen::containment::{Request, scenario};
+use orchestrator::generate::containment::{Request, scenario};
 
 /// What a generated swarm's flight measured.
 #[derive(Debug)]

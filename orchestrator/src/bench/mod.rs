@@ -15,7 +15,7 @@ mod scale;
 mod takeover;
 
 /// The bench's `grid-N` swarm, made by `orchestrator gen grid N`.
-pub use crate::r#gen::grid::scenario as generated_swarm;
+pub use crate::generate::grid::scenario as generated_swarm;
 
 struct Flight {
     steps: u64,
@@ -94,7 +94,7 @@ fn lockstep_table(exe: &Path, work: &Path) -> Result<String> {
         std::fs::write(&p, generated_swarm(n))?;
         cases.push((format!("grid-{n} (k = 8)"), p));
     }
-    cases.extend(crate::r#gen::bench_containment(work)?);
+    cases.extend(crate::generate::bench_containment(work)?);
     for (name, path) in cases {
         let n = Scenario::load(&path)?.vehicles.len();
         let f = fly(

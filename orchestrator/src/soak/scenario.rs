@@ -110,12 +110,12 @@ fn source(swarm: &SoakSwarm) -> Result<String> {
         SoakSwarm::Bundled(b) => bundled(b)
             .with_context(|| format!("no bundled scenario {b}"))?
             .to_string(),
-        SoakSwarm::Grid(n) => crate::r#gen::grid::scenario(*n),
+        SoakSwarm::Grid(n) => crate::generate::grid::scenario(*n),
         SoakSwarm::Containment {
             leaders,
             followers,
             turn_deg,
-        } => crate::r#gen::containment::scenario(&crate::r#gen::containment::Request {
+        } => crate::generate::containment::scenario(&crate::generate::containment::Request {
             leaders: *leaders,
             followers: *followers,
             gap: Some(None),
