@@ -10,7 +10,8 @@ use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
 use anyhow::{Result, anyhow, bail};
-use shared::wire::{self, JoinReply, JoinRequest};
+use shared::scenario::ClockMode;
+use shared::wire::{self, JoinReply, JoinRequest, Welcome, WireError};
 use zenoh::{Session, Wait};
 
 use crate::net::JOIN_KEY;
@@ -19,7 +20,7 @@ use crate::net::JOIN_KEY;
 pub struct Door {
     pub run: String,
     pub scenario: String,
-    pub clock: String,
+    pub clock: ClockMode,
     pub build_id: u64,
     /// The hosts the scenario names, other than main.
     pub expected: Vec<String>,
@@ -33,6 +34,14 @@ impl Door {
     pub fn answer(&mut self, bytes: &[u8]) -> JoinReply {
         let req = match JoinRequest::decode(bytes) {
             Ok(r) => r,
+            Err(WireError::Version { got }) => {
+                let why = format!(
+                    "the joining host speaks wire version {got}, this run speaks {}",
+                    wire::VERSION
+                );
+                tracing::warn!("join refused: {why}");
+                return JoinReply::Refused(why);
+            }
             Err(e) => return JoinReply::Refused(format!("not a join request: {e}")),
         };
         match self.refusal(&req) {
@@ -50,25 +59,17 @@ impl Door {
                         "joined with another build (--allow-mixed-builds)"
                     );
                 }
-                JoinReply::Accepted {
-                    run: self.run.clone(),
-                    scenario: self.scenario.clone(),
-                    clock: self.clock.clone(),
+                JoinReply::Accepted(Welcome {
                     build_id: self.build_id,
-                }
+                    run: self.run.clone(),
+                    clock: self.clock,
+                    scenario: self.scenario.clone(),
+                })
             }
         }
     }
 
     fn refusal(&self, req: &JoinRequest) -> Option<String> {
-        if req.wire_version != wire::VERSION {
-            return Some(format!(
-                "host {:?} speaks wire version {}, this run speaks {}",
-                req.host,
-                req.wire_version,
-                wire::VERSION
-            ));
-        }
         if !self.expected.contains(&req.host) {
             let named = if self.expected.is_empty() {
                 "none".to_string()
@@ -107,8 +108,13 @@ pub fn serve(session: &Session, door: Arc<Mutex<Door>>) -> Result<zenoh::query::
                 Ok(mut d) => d.answer(&body),
                 Err(_) => JoinReply::Refused("the main host's bridge failed".into()),
             };
-            if let Err(e) = q.reply(q.key_expr().clone(), reply.encode()).wait() {
-                tracing::warn!("join reply not sent: {e}");
+            match reply.encode() {
+                Ok(bytes) => {
+                    if let Err(e) = q.reply(q.key_expr().clone(), bytes).wait() {
+                        tracing::warn!("join reply not sent: {e}");
+                    }
+                }
+                Err(e) => tracing::warn!("join reply not sent: {e}"),
             }
         })
         .wait()
@@ -119,10 +125,11 @@ pub fn serve(session: &Session, door: Arc<Mutex<Door>>) -> Result<zenoh::query::
 /// answers or `timeout` passes.
 pub fn ask(session: &Session, req: &JoinRequest, timeout: Duration) -> Result<JoinReply> {
     let until = Instant::now() + timeout;
+    let request = req.encode()?;
     loop {
         let replies = session
             .get(JOIN_KEY)
-            .payload(req.encode())
+            .payload(request.clone())
             .timeout(Duration::from_secs(2))
             .wait()
             .map_err(|e| anyhow!("join query: {e}"))?;
@@ -152,7 +159,7 @@ mod tests {
         Door {
             run: "swarmpass_1_".into(),
             scenario: String::new(),
-            clock: "lockstep".into(),
+            clock: ClockMode::Lockstep,
             build_id: 7,
             expected: vec!["b".into()],
             joined: BTreeSet::new(),
@@ -167,7 +174,7 @@ mod tests {
             host: host.into(),
             allow_mixed_builds: mixed,
         };
-        d.answer(&req.encode())
+        d.answer(&req.encode().unwrap())
     }
 
     fn refused(r: JoinReply) -> String {
@@ -189,7 +196,7 @@ mod tests {
         assert!(d.joined.is_empty(), "a refused peer changes nothing");
         assert!(matches!(
             ask(&mut d, "b", wire::VERSION, 8, true),
-            JoinReply::Accepted { .. }
+            JoinReply::Accepted(_)
         ));
         assert!(refused(ask(&mut d, "b", wire::VERSION, 7, false)).contains("already joined"));
         let _ = std::fs::remove_dir_all(&d.dir);

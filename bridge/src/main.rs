@@ -20,10 +20,10 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
-use clap::{Parser, Subcommand};
+use clap::{Parser, Subcommand, ValueEnum};
 use shared::scenario::{ClockMode, MAIN_HOST, Scenario};
 use shared::signal::Termination;
-use shared::wire::{self, JoinReply, JoinRequest};
+use shared::wire::{self, JoinReply, JoinRequest, Welcome};
 use zenoh::Wait;
 
 use crate::handshake::Door;
@@ -123,11 +123,12 @@ fn build_id(hex: &str) -> Result<u64> {
     u64::from_str_radix(hex, 16).with_context(|| format!("--build-id {hex:?} is not hexadecimal"))
 }
 
-fn clock_name(c: ClockMode) -> &'static str {
-    match c {
-        ClockMode::Lockstep => "lockstep",
-        ClockMode::Realtime => "realtime",
-    }
+/// The clock's name on the command line (`--clock`), which `join` reads
+/// back from the `ready` line.
+fn clock_name(c: ClockMode) -> String {
+    c.to_possible_value()
+        .map(|v| v.get_name().to_string())
+        .unwrap_or_default()
 }
 
 fn serve(a: &ServeArgs) -> Result<()> {
@@ -143,7 +144,7 @@ fn serve(a: &ServeArgs) -> Result<()> {
     let door = Arc::new(Mutex::new(Door {
         run: a.prefix.clone(),
         scenario: text,
-        clock: clock_name(a.clock).into(),
+        clock: a.clock,
         build_id: build_id(&a.build_id)?,
         expected: scenario.remote_hosts(),
         joined: Default::default(),
@@ -245,13 +246,13 @@ fn join(a: &JoinArgs) -> Result<()> {
     )?;
     let reply = handshake::ask(&hello, &req, Duration::from_secs(a.timeout));
     let _ = hello.close().wait();
-    let (run, text, clock, main_build) = match reply? {
-        JoinReply::Accepted {
-            run,
-            scenario,
-            clock,
-            build_id,
-        } => (run, scenario, clock, build_id),
+    let Welcome {
+        build_id: main_build,
+        run,
+        clock,
+        scenario: text,
+    } = match reply? {
+        JoinReply::Accepted(welcome) => welcome,
         JoinReply::Refused(why) => {
             say(&format!("refused: {why}"));
             bail!("the main host refused: {why}");
@@ -263,11 +264,6 @@ fn join(a: &JoinArgs) -> Result<()> {
     let path = a.dir.join("scenario.toml");
     std::fs::write(&path, &text).with_context(|| format!("writing {}", path.display()))?;
     let scenario = Scenario::parse(&text, &path.display().to_string())?;
-    let clock = if clock == "realtime" {
-        ClockMode::Realtime
-    } else {
-        ClockMode::Lockstep
-    };
     fly_joined(a, &scenario, &run, clock, term)
 }
 

@@ -199,7 +199,7 @@ impl Stream {
         if self.radio.as_mut().is_some_and(|r| r.loses(frame)) {
             return Ok(());
         }
-        let bytes = wire::encode(self.seq, frame);
+        let bytes = wire::encode(self.seq, frame)?;
         self.seq += 1;
         if let Some(r) = &mut self.radio {
             return r.send(bytes);

@@ -9,6 +9,7 @@
 
 use iceoryx2::prelude::ZeroCopySend;
 use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
 
 /// Most goals a mission can hold.
 pub const MAX_GOALS: usize = 32;
@@ -19,7 +20,7 @@ pub const MAX_BEAMS: usize = 1024;
 pub const SCANNERS: usize = 2;
 
 /// Step number and send time of a message.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, Deserialize)]
 #[repr(C)]
 pub struct Stamp {
     /// Control step the message belongs to.
@@ -39,7 +40,7 @@ impl Stamp {
 }
 
 /// World -> agent i: its own vehicle's state at the start of a step.
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("swarmpass::VehicleState")]
 #[repr(C)]
 pub struct VehicleState {
@@ -58,7 +59,8 @@ pub struct VehicleState {
 
 bitflags::bitflags! {
     /// Bits of [`VehicleState::flags`].
-    #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+    #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+    #[serde(transparent)]
     #[repr(transparent)]
     pub struct VehicleFlags: u32 {
         /// The vehicle touched an obstacle or another vehicle: it is down.
@@ -74,7 +76,7 @@ unsafe impl ZeroCopySend for VehicleFlags {}
 ///
 /// `ranges[s][k]` is beam k of scanner s; a value equal to `max_range` means
 /// "no return". Only the first `beams` entries of each scanner are valid.
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("swarmpass::LidarScan")]
 #[repr(C)]
 pub struct LidarScan {
@@ -82,7 +84,9 @@ pub struct LidarScan {
     pub id: u32,
     pub beams: u32,
     pub max_range: f32,
+    #[serde(skip)]
     pub _pad: u32,
+    #[serde(with = "serde_with::As::<[[serde_with::Same; MAX_BEAMS]; SCANNERS]>")]
     pub ranges: [[f32; MAX_BEAMS]; SCANNERS],
 }
 
@@ -108,7 +112,7 @@ impl LidarScan {
 }
 
 /// Agent i -> world: the velocity setpoint for one step.
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("swarmpass::Command")]
 #[repr(C)]
 pub struct Command {
@@ -116,6 +120,7 @@ pub struct Command {
     /// Stamp of the [`VehicleState`] this command answers (end-to-end latency).
     pub answers: Stamp,
     pub id: u32,
+    #[serde(skip)]
     pub _pad: u32,
     /// Velocity setpoint, world frame, m/s.
     pub velocity: [f64; 3],
@@ -125,7 +130,7 @@ pub struct Command {
 ///
 /// This is everything another agent may know about vehicle `id`; no agent
 /// ever sees the world's view of another vehicle.
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("swarmpass::Beacon")]
 #[repr(C)]
 pub struct Beacon {
@@ -228,7 +233,8 @@ impl Failure {
 
 bitflags::bitflags! {
     /// Bits of [`Beacon::flags`].
-    #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash)]
+    #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+    #[serde(transparent)]
     #[repr(transparent)]
     pub struct BeaconFlags: u32 {
         /// The agent's own LiDAR sees an obstacle that no neighbour explains.
@@ -265,12 +271,13 @@ bitflags::bitflags! {
 unsafe impl ZeroCopySend for BeaconFlags {}
 
 /// Orchestrator -> all: the ordered goals of the mission.
-#[derive(Debug, Clone, Copy, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("swarmpass::Mission")]
 #[repr(C)]
 pub struct Mission {
     pub stamp: Stamp,
     pub goal_count: u32,
+    #[serde(skip)]
     pub _pad: u32,
     pub goals: [[f64; 3]; MAX_GOALS],
 }
@@ -297,13 +304,14 @@ impl Mission {
 }
 
 /// Orchestrator -> all: run control.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("swarmpass::RunControl")]
 #[repr(C)]
 pub struct RunControl {
     pub stamp: Stamp,
     /// [`RunCommand`] as a number.
     pub command: u32,
+    #[serde(skip)]
     pub _pad: u32,
 }
 
@@ -463,7 +471,7 @@ impl From<Option<Contact>> for ContactCode {
 }
 
 /// A vehicle id or none ([`Option<u32>`]) as it travels in shared memory.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ZeroCopySend, Serialize, Deserialize)]
 #[repr(C)]
 pub struct MaybeId(u32);
 
@@ -497,13 +505,14 @@ pub struct Progress {
 }
 
 /// Any process -> orchestrator: "my ports exist, I can fly".
-#[derive(Debug, Clone, Copy, Default, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, Default, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("swarmpass::Ready")]
 #[repr(C)]
 pub struct Ready {
     pub stamp: Stamp,
     /// Vehicle id of an agent, [`WORLD_ID`] for the world.
     pub id: u32,
+    #[serde(skip)]
     pub _pad: u32,
 }
 

@@ -2,100 +2,140 @@
 //!
 //! Inside a host messages travel as `#[repr(C)]` values in shared memory; a
 //! memcpy of them is no wire format, since two builds could lay a struct out
-//! differently. Between hosts every message is written field by field, in
-//! declaration order, little-endian, behind a fixed header:
+//! differently. Between hosts every message is encoded with serde in
+//! [postcard](https://docs.rs/postcard)'s format (integers as varints, floats
+//! as their little-endian bytes, no field names), behind a [`Header`]:
 //!
-//! | bytes | field |
+//! | field | encoding |
 //! |---|---|
-//! | 4 | magic `SWPB` |
-//! | 2 | wire version ([`VERSION`]) |
-//! | 2 | kind ([`Kind`]) |
-//! | 8 | sequence number on its stream (sender host -> receiver host) |
-//! | 4 | vehicle id the frame concerns ([`crate::msg::WORLD_ID`] for none) |
-//! | 4 | body length |
+//! | magic `SWPB` | 4 bytes |
+//! | wire version ([`VERSION`]) | `u16`, little-endian, always 2 bytes |
+//! | kind ([`Kind`]) | varint: the variant's index |
+//! | sequence number on its stream (sender host -> receiver host) | varint |
+//! | vehicle id the frame concerns ([`crate::msg::WORLD_ID`] for none) | varint |
 //!
-//! Decoding never panics: a wrong magic, version or kind, a length that
-//! disagrees with the kind, or a count beyond what the message holds is a
-//! [`WireError`]. The join handshake ([`JoinRequest`], [`JoinReply`]) has a
-//! magic of its own, `SWPJ`, so that a peer of another wire version is
-//! refused with a message it can still read.
+//! The body follows: the message's fields in declaration order ([`Lost`]:
+//! none; a log: its name, then its bytes). Padding (`_pad`) is not sent.
+//!
+//! **Postcard is positional: field order is protocol.** Reordering, adding
+//! or removing a field of a message that crosses (in [`crate::msg`]), of the
+//! header or of the handshake, or a variant of [`Kind`], changes the bytes
+//! without any compiler error: bump [`VERSION`] with it. The golden tests
+//! (`wire/tests.rs`) fail when the bytes change.
+//!
+//! [`decode`] never panics. A wrong magic, version or kind, a body cut
+//! short, bytes after its end, or a count beyond what the message holds is
+//! a [`WireError`]. Numbers travel as they are (NaN too): the receiver
+//! judges a message (`Beacon::is_sane`) exactly as if a local sender had
+//! published it.
+//!
+//! The join handshake ([`JoinRequest`], [`JoinReply`]) has a magic of its
+//! own, `SWPJ`. Its preamble and its refusal keep the layout every version
+//! so far has used, so that a peer of another version is refused with a
+//! message it can read: a request opens with the magic and its version
+//! (`u16`); a reply with the magic and a verdict (`u32`: 0 refused, else
+//! the wire version of the acceptance that follows); a refusal's reason is
+//! its length (`u32`) and its UTF-8; all little-endian. The rest is
+//! postcard.
+//!
+//! [`Lost`]: Packet::Lost
 
+use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
 use crate::msg::{
-    Beacon, BeaconFlags, Command, LidarScan, MAX_BEAMS, MAX_GOALS, MaybeId, Mission, Ready,
-    RunControl, SCANNERS, Stamp, VehicleFlags, VehicleState,
+    Beacon, Command, LidarScan, MAX_BEAMS, MAX_GOALS, Mission, Ready, RunControl, VehicleState,
 };
+use crate::scenario::ClockMode;
 
 /// The wire version this build speaks; a peer with another is refused.
-pub const VERSION: u16 = 2;
+pub const VERSION: u16 = 3;
 /// The first bytes of every frame.
 pub const MAGIC: [u8; 4] = *b"SWPB";
 /// The first bytes of a join request or reply.
 pub const JOIN_MAGIC: [u8; 4] = *b"SWPJ";
-/// Bytes of the frame header.
-pub const HEADER_BYTES: usize = 24;
+/// The largest log file a host sends (its tail beyond is left out).
+pub const MAX_LOG_BYTES: usize = 8 << 20;
+/// The longest log file name a host sends, in characters.
+const MAX_LOG_NAME: usize = 64;
 
-/// What a frame carries.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u16)]
+/// What a frame carries; on the wire, the variant's index.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Kind {
-    Beacon = 1,
-    State = 2,
-    Scan = 3,
-    Command = 4,
-    Mission = 5,
-    Control = 6,
-    Ready = 7,
+    Beacon,
+    State,
+    Scan,
+    Command,
+    Mission,
+    Control,
+    Ready,
     /// The agent of the frame's id is gone from its host (dead or left).
-    Lost = 8,
+    Lost,
     /// A joined host's log file, sent to the main host at the end.
-    Log = 9,
+    Log,
 }
 
-impl Kind {
-    fn from_code(code: u16) -> Option<Self> {
-        Some(match code {
-            1 => Self::Beacon,
-            2 => Self::State,
-            3 => Self::Scan,
-            4 => Self::Command,
-            5 => Self::Mission,
-            6 => Self::Control,
-            7 => Self::Ready,
-            8 => Self::Lost,
-            9 => Self::Log,
-            _ => return None,
-        })
-    }
+/// The fixed part before every frame's body.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Header {
+    pub magic: [u8; 4],
+    /// Fixed width, so that any version reads it.
+    #[serde(with = "postcard::fixint::le")]
+    pub version: u16,
+    pub kind: Kind,
+    /// Sequence number on its stream.
+    pub seq: u64,
+    /// The vehicle the frame concerns.
+    pub id: u32,
 }
 
-/// Why bytes are no frame (or no handshake).
+/// What a frame and a join request open with, in every version.
+#[derive(Deserialize)]
+struct Preamble {
+    magic: [u8; 4],
+    #[serde(with = "postcard::fixint::le")]
+    version: u16,
+}
+
+/// Why bytes are no frame (or no handshake), or a message no bytes.
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
 pub enum WireError {
-    #[error("{got} bytes, shorter than the {need} bytes of a {what}")]
-    Short {
+    #[error("{what} is cut short")]
+    Truncated { what: &'static str },
+    #[error("{what} is malformed: {reason}")]
+    Malformed {
         what: &'static str,
-        need: usize,
-        got: usize,
+        #[source]
+        reason: postcard::Error,
     },
+    #[error("{what} has {extra} bytes after its end")]
+    Trailing { what: &'static str, extra: usize },
     #[error("magic {got:02x?} is not {expected:02x?}: not a swarmpass peer")]
     Magic { got: [u8; 4], expected: [u8; 4] },
     #[error("wire version {got}, this build speaks {VERSION}")]
     Version { got: u16 },
     #[error("unknown frame kind {0}")]
-    Kind(u16),
-    #[error("a {kind:?} frame of {got} body bytes; it takes {expected}")]
-    Length {
-        kind: Kind,
-        expected: usize,
-        got: usize,
-    },
+    Kind(u32),
     #[error("field `{field}`: {message}")]
     Field {
         field: &'static str,
         message: String,
     },
+    #[error("{what} cannot be encoded: {reason}")]
+    Encode {
+        what: &'static str,
+        #[source]
+        reason: postcard::Error,
+    },
+}
+
+impl WireError {
+    fn decoding(what: &'static str, reason: postcard::Error) -> Self {
+        match reason {
+            postcard::Error::DeserializeUnexpectedEnd => Self::Truncated { what },
+            reason => Self::Malformed { what, reason },
+        }
+    }
 }
 
 /// One message between hosts.
@@ -117,9 +157,6 @@ pub enum Packet {
         text: Vec<u8>,
     },
 }
-
-/// The largest log file a host sends (its tail beyond is left out).
-pub const MAX_LOG_BYTES: usize = 8 << 20;
 
 impl Packet {
     pub fn kind(&self) -> Kind {
@@ -157,405 +194,157 @@ pub struct Envelope {
     pub frame: Packet,
 }
 
-/// Little-endian writer.
-#[derive(Default)]
-struct Writer(Vec<u8>);
-
-impl Writer {
-    fn u16(&mut self, v: u16) {
-        self.0.extend_from_slice(&v.to_le_bytes());
-    }
-    fn u32(&mut self, v: u32) {
-        self.0.extend_from_slice(&v.to_le_bytes());
-    }
-    fn u64(&mut self, v: u64) {
-        self.0.extend_from_slice(&v.to_le_bytes());
-    }
-    fn f32(&mut self, v: f32) {
-        self.0.extend_from_slice(&v.to_le_bytes());
-    }
-    fn f64(&mut self, v: f64) {
-        self.0.extend_from_slice(&v.to_le_bytes());
-    }
-    fn f64s(&mut self, vs: &[f64]) {
-        vs.iter().for_each(|v| self.f64(*v));
-    }
-    fn stamp(&mut self, s: Stamp) {
-        self.u64(s.step);
-        self.u64(s.sent_ns);
-    }
-    fn text(&mut self, s: &str) {
-        self.u32(s.len() as u32);
-        self.0.extend_from_slice(s.as_bytes());
-    }
-}
-
-/// Little-endian reader over a body whose length was checked.
-struct Reader<'a> {
-    b: &'a [u8],
+/// `value` appended to `out`.
+fn put<T: Serialize + ?Sized>(
     what: &'static str,
+    value: &T,
+    out: Vec<u8>,
+) -> Result<Vec<u8>, WireError> {
+    postcard::to_extend(value, out).map_err(|reason| WireError::Encode { what, reason })
 }
 
-impl<'a> Reader<'a> {
-    fn take<const N: usize>(&mut self) -> Result<[u8; N], WireError> {
-        if self.b.len() < N {
-            return Err(WireError::Short {
-                what: self.what,
-                need: N,
-                got: self.b.len(),
-            });
-        }
-        let (head, rest) = self.b.split_at(N);
-        self.b = rest;
-        let mut a = [0u8; N];
-        a.copy_from_slice(head);
-        Ok(a)
-    }
-    fn u16(&mut self) -> Result<u16, WireError> {
-        self.take().map(u16::from_le_bytes)
-    }
-    fn u32(&mut self) -> Result<u32, WireError> {
-        self.take().map(u32::from_le_bytes)
-    }
-    fn u64(&mut self) -> Result<u64, WireError> {
-        self.take().map(u64::from_le_bytes)
-    }
-    fn f32(&mut self) -> Result<f32, WireError> {
-        self.take().map(f32::from_le_bytes)
-    }
-    fn f64(&mut self) -> Result<f64, WireError> {
-        self.take().map(f64::from_le_bytes)
-    }
-    fn f64s<const N: usize>(&mut self) -> Result<[f64; N], WireError> {
-        let mut a = [0.0; N];
-        for v in &mut a {
-            *v = self.f64()?;
-        }
-        Ok(a)
-    }
-    fn stamp(&mut self) -> Result<Stamp, WireError> {
-        Ok(Stamp {
-            step: self.u64()?,
-            sent_ns: self.u64()?,
-        })
-    }
-    fn text(&mut self, field: &'static str) -> Result<String, WireError> {
-        let len = self.u32()? as usize;
-        if self.b.len() < len {
-            return Err(WireError::Short {
-                what: field,
-                need: len,
-                got: self.b.len(),
-            });
-        }
-        let (head, rest) = self.b.split_at(len);
-        self.b = rest;
-        String::from_utf8(head.to_vec()).map_err(|e| WireError::Field {
-            field,
-            message: e.to_string(),
-        })
-    }
+/// A `T` from the start of `bytes`, and what follows it.
+fn take<'a, T: Deserialize<'a>>(
+    what: &'static str,
+    bytes: &'a [u8],
+) -> Result<(T, &'a [u8]), WireError> {
+    postcard::take_from_bytes(bytes).map_err(|e| WireError::decoding(what, e))
 }
 
-/// Body bytes of the kinds of fixed size.
-const BEACON_BODY: usize = 16 + 6 * 4 + 8 + 8 * 3 * 4 + 8 + 8 * 2 + 8 * 5 + 4 * 2;
-const STATE_BODY: usize = 16 + 4 + 4 + 8 + 8 * 3 + 8 * 3 + 8 * 4 + 8 * 3;
-const COMMAND_BODY: usize = 16 + 16 + 4 + 8 * 3;
-const CONTROL_BODY: usize = 16 + 4;
-const READY_BODY: usize = 16 + 4;
-/// A scan's body before its ranges; a mission's before its goals.
-const SCAN_HEAD: usize = 16 + 4 + 4 + 4;
-const MISSION_HEAD: usize = 16 + 4;
-
-fn put_beacon(o: &mut Writer, b: &Beacon) {
-    o.stamp(b.stamp);
-    for v in [b.id, b.attribute, b.formation, b.goal_index, b.flags.bits()] {
-        o.u32(v);
+/// A `T` that is all of `bytes`.
+fn whole<'a, T: Deserialize<'a>>(what: &'static str, bytes: &'a [u8]) -> Result<T, WireError> {
+    let (value, rest) = take(what, bytes)?;
+    if !rest.is_empty() {
+        return Err(WireError::Trailing {
+            what,
+            extra: rest.len(),
+        });
     }
-    o.u32(b.leader_id.get().unwrap_or(u32::MAX));
-    o.u64(b.assignment_hash);
-    o.f64s(&b.position);
-    o.f64s(&b.velocity);
-    o.f64(b.tracking_error);
-    o.f64s(&b.reference);
-    o.f64s(&b.reference_velocity);
-    o.u64(b.reference_step);
-    o.u64(b.relabel_step);
-    o.f64(b.reference_heading);
-    o.f64(b.scale);
-    o.f64(b.gap_m);
-    o.f64(b.needed_m);
-    o.f64(b.offset_m);
-    o.u32(b.failure);
-    o.u32(b.discarded);
-}
-
-fn get_beacon(i: &mut Reader) -> Result<Beacon, WireError> {
-    let stamp = i.stamp()?;
-    let (id, attribute, formation, goal_index) = (i.u32()?, i.u32()?, i.u32()?, i.u32()?);
-    // Undefined bits travel as they are: the receiver judges the beacon
-    // (`Beacon::is_sane`) exactly as if a local neighbour had sent it.
-    let flags = BeaconFlags::from_bits_retain(i.u32()?);
-    let leader = i.u32()?;
-    Ok(Beacon {
-        stamp,
-        id,
-        attribute,
-        formation,
-        goal_index,
-        flags,
-        leader_id: MaybeId::from((leader != u32::MAX).then_some(leader)),
-        assignment_hash: i.u64()?,
-        position: i.f64s()?,
-        velocity: i.f64s()?,
-        tracking_error: i.f64()?,
-        reference: i.f64s()?,
-        reference_velocity: i.f64s()?,
-        reference_step: i.u64()?,
-        relabel_step: i.u64()?,
-        reference_heading: i.f64()?,
-        scale: i.f64()?,
-        gap_m: i.f64()?,
-        needed_m: i.f64()?,
-        offset_m: i.f64()?,
-        failure: i.u32()?,
-        discarded: i.u32()?,
-    })
-}
-
-fn put_state(o: &mut Writer, s: &VehicleState) {
-    o.stamp(s.stamp);
-    o.u32(s.id);
-    o.u32(s.flags.bits());
-    o.f64(s.t);
-    o.f64s(&s.position);
-    o.f64s(&s.velocity);
-    o.f64s(&s.attitude);
-    o.f64s(&s.body_rates);
-}
-
-fn get_state(i: &mut Reader) -> Result<VehicleState, WireError> {
-    Ok(VehicleState {
-        stamp: i.stamp()?,
-        id: i.u32()?,
-        flags: VehicleFlags::from_bits_retain(i.u32()?),
-        t: i.f64()?,
-        position: i.f64s()?,
-        velocity: i.f64s()?,
-        attitude: i.f64s()?,
-        body_rates: i.f64s()?,
-    })
-}
-
-fn put_scan(o: &mut Writer, s: &LidarScan) {
-    o.stamp(s.stamp);
-    o.u32(s.id);
-    let beams = (s.beams as usize).min(MAX_BEAMS);
-    o.u32(beams as u32);
-    o.f32(s.max_range);
-    for scanner in &s.ranges {
-        scanner[..beams].iter().for_each(|r| o.f32(*r));
-    }
-}
-
-fn get_scan(i: &mut Reader) -> Result<Box<LidarScan>, WireError> {
-    let mut s = Box::<LidarScan>::default();
-    s.stamp = i.stamp()?;
-    s.id = i.u32()?;
-    s.beams = i.u32()?;
-    s.max_range = i.f32()?;
-    for scanner in &mut s.ranges {
-        for r in &mut scanner[..s.beams as usize] {
-            *r = i.f32()?;
-        }
-    }
-    Ok(s)
-}
-
-fn put_command(o: &mut Writer, c: &Command) {
-    o.stamp(c.stamp);
-    o.stamp(c.answers);
-    o.u32(c.id);
-    o.f64s(&c.velocity);
-}
-
-fn get_command(i: &mut Reader) -> Result<Command, WireError> {
-    Ok(Command {
-        stamp: i.stamp()?,
-        answers: i.stamp()?,
-        id: i.u32()?,
-        _pad: 0,
-        velocity: i.f64s()?,
-    })
-}
-
-fn put_mission(o: &mut Writer, m: &Mission) {
-    o.stamp(m.stamp);
-    let n = (m.goal_count as usize).min(MAX_GOALS);
-    o.u32(n as u32);
-    m.goals[..n].iter().for_each(|g| o.f64s(g));
-}
-
-fn get_mission(i: &mut Reader) -> Result<Box<Mission>, WireError> {
-    let mut m = Box::new(Mission::new(&[]));
-    m.stamp = i.stamp()?;
-    m.goal_count = i.u32()?;
-    for g in &mut m.goals[..m.goal_count as usize] {
-        *g = i.f64s()?;
-    }
-    Ok(m)
-}
-
-/// The body length a frame of `kind` must have, given its first bytes
-/// (`head`: the count a scan or mission gives); an error if `head` is too
-/// short to tell or the count is more than the message holds.
-fn body_len(kind: Kind, head: &[u8]) -> Result<usize, WireError> {
-    let count_at = |at: usize, max: usize, field: &'static str| -> Result<usize, WireError> {
-        let bytes = head.get(at..at + 4).ok_or(WireError::Short {
-            what: "frame body",
-            need: at + 4,
-            got: head.len(),
-        })?;
-        let n = u32::from_le_bytes(bytes.try_into().unwrap_or_default()) as usize;
-        if n > max {
-            return Err(WireError::Field {
-                field,
-                message: format!("{n} is more than the message holds ({max})"),
-            });
-        }
-        Ok(n)
-    };
-    Ok(match kind {
-        Kind::Beacon => BEACON_BODY,
-        Kind::State => STATE_BODY,
-        Kind::Command => COMMAND_BODY,
-        Kind::Control => CONTROL_BODY,
-        Kind::Ready => READY_BODY,
-        Kind::Lost => 0,
-        Kind::Scan => SCAN_HEAD + 4 * SCANNERS * count_at(20, MAX_BEAMS, "scan.beams")?,
-        Kind::Mission => MISSION_HEAD + 24 * count_at(16, MAX_GOALS, "mission.goal_count")?,
-        Kind::Log => {
-            let name = count_at(0, 255, "log.name")?;
-            4 + name + 4 + count_at(4 + name, MAX_LOG_BYTES, "log.text")?
-        }
-    })
+    Ok(value)
 }
 
 /// Encodes `frame` as sequence number `seq` of its stream.
-pub fn encode(seq: u64, frame: &Packet) -> Vec<u8> {
-    let mut body = Writer::default();
+pub fn encode(seq: u64, frame: &Packet) -> Result<Vec<u8>, WireError> {
+    let header = Header {
+        magic: MAGIC,
+        version: VERSION,
+        kind: frame.kind(),
+        seq,
+        id: frame.id(),
+    };
+    let out = put("frame header", &header, Vec::new())?;
     match frame {
-        Packet::Beacon(b) => put_beacon(&mut body, b),
-        Packet::State(s) => put_state(&mut body, s),
-        Packet::Scan(s) => put_scan(&mut body, s),
-        Packet::Command(c) => put_command(&mut body, c),
-        Packet::Mission(m) => put_mission(&mut body, m),
-        Packet::Control(c) => {
-            body.stamp(c.stamp);
-            body.u32(c.command);
-        }
-        Packet::Ready(r) => {
-            body.stamp(r.stamp);
-            body.u32(r.id);
-        }
-        Packet::Lost(_) => {}
+        Packet::Beacon(b) => put("beacon", b, out),
+        Packet::State(s) => put("state", s, out),
+        Packet::Scan(s) => put("scan", s.as_ref(), out),
+        Packet::Command(c) => put("command", c, out),
+        Packet::Mission(m) => put("mission", m.as_ref(), out),
+        Packet::Control(c) => put("run control", c, out),
+        Packet::Ready(r) => put("ready", r, out),
+        Packet::Lost(_) => Ok(out),
         Packet::Log { name, text } => {
-            let name: String = name.chars().take(64).collect();
-            body.text(&name);
-            let n = text.len().min(MAX_LOG_BYTES);
-            body.u32(n as u32);
-            body.0.extend_from_slice(&text[..n]);
+            let end = name
+                .char_indices()
+                .nth(MAX_LOG_NAME)
+                .map_or(name.len(), |(at, _)| at);
+            let text = &text[..text.len().min(MAX_LOG_BYTES)];
+            put("log", &(&name[..end], text), out)
         }
     }
-    let mut o = Writer(Vec::with_capacity(HEADER_BYTES + body.0.len()));
-    o.0.extend_from_slice(&MAGIC);
-    o.u16(VERSION);
-    o.u16(frame.kind() as u16);
-    o.u64(seq);
-    o.u32(frame.id());
-    o.u32(body.0.len() as u32);
-    o.0.extend_from_slice(&body.0);
-    o.0
-}
-
-/// The message in `body`, whose length fits `kind`.
-fn body_of(kind: Kind, id: u32, body: &[u8]) -> Result<Packet, WireError> {
-    let mut i = Reader {
-        b: body,
-        what: "frame body",
-    };
-    Ok(match kind {
-        Kind::Beacon => Packet::Beacon(get_beacon(&mut i)?),
-        Kind::State => Packet::State(get_state(&mut i)?),
-        Kind::Scan => Packet::Scan(get_scan(&mut i)?),
-        Kind::Command => Packet::Command(get_command(&mut i)?),
-        Kind::Mission => Packet::Mission(get_mission(&mut i)?),
-        Kind::Control => Packet::Control(RunControl {
-            stamp: i.stamp()?,
-            command: i.u32()?,
-            _pad: 0,
-        }),
-        Kind::Ready => Packet::Ready(Ready {
-            stamp: i.stamp()?,
-            id: i.u32()?,
-            _pad: 0,
-        }),
-        Kind::Lost => Packet::Lost(id),
-        Kind::Log => {
-            let name = i.text("log.name")?;
-            let n = i.u32()? as usize;
-            Packet::Log {
-                name,
-                text: i.b[..n].to_vec(),
-            }
-        }
-    })
 }
 
 /// Decodes one frame; refuses anything that is not exactly a frame of
 /// this wire version.
 pub fn decode(bytes: &[u8]) -> Result<Envelope, WireError> {
-    let mut h = Reader {
-        b: bytes,
-        what: "frame header",
+    let (header, body) = read_header(bytes)?;
+    let frame = match header.kind {
+        Kind::Beacon => Packet::Beacon(whole("beacon", body)?),
+        Kind::State => Packet::State(whole("state", body)?),
+        Kind::Scan => Packet::Scan(Box::new(whole("scan", body)?)),
+        Kind::Command => Packet::Command(whole("command", body)?),
+        Kind::Mission => Packet::Mission(Box::new(whole("mission", body)?)),
+        Kind::Control => Packet::Control(whole("run control", body)?),
+        Kind::Ready => Packet::Ready(whole("ready", body)?),
+        Kind::Lost => {
+            whole::<()>("lost", body)?;
+            Packet::Lost(header.id)
+        }
+        Kind::Log => {
+            let (name, text) = whole("log", body)?;
+            Packet::Log { name, text }
+        }
     };
-    let magic: [u8; 4] = h.take()?;
-    if magic != MAGIC {
-        return Err(WireError::Magic {
-            got: magic,
-            expected: MAGIC,
-        });
-    }
-    let version = h.u16()?;
-    if version != VERSION {
-        return Err(WireError::Version { got: version });
-    }
-    let code = h.u16()?;
-    let kind = Kind::from_code(code).ok_or(WireError::Kind(code))?;
-    let (seq, id, len) = (h.u64()?, h.u32()?, h.u32()? as usize);
-    let body = h.b;
-    let expected = body_len(kind, body)?;
-    if len != expected || body.len() != expected {
-        return Err(WireError::Length {
-            kind,
-            expected,
-            got: body.len(),
-        });
-    }
-    let frame = body_of(kind, id, body)?;
-    if frame.id() != id {
+    holds(&frame)?;
+    if frame.id() != header.id {
         return Err(WireError::Field {
             field: "header.id",
-            message: format!("{id}, but the body is vehicle {}'s", frame.id()),
+            message: format!("{}, but the body is vehicle {}'s", header.id, frame.id()),
         });
     }
-    Ok(Envelope { seq, frame })
+    Ok(Envelope {
+        seq: header.seq,
+        frame,
+    })
 }
 
-/// A host asking to join a run (`orchestrator join`).
-#[derive(Debug, Clone, PartialEq, Eq)]
+/// The header of `bytes` and the body after it, checked in the order a
+/// stranger is told apart: magic, version, then kind.
+fn read_header(bytes: &[u8]) -> Result<(Header, &[u8]), WireError> {
+    let what = "frame header";
+    let (preamble, after) = take::<Preamble>(what, bytes)?;
+    check_preamble(&preamble, MAGIC)?;
+    take::<Header>(what, bytes).map_err(|e| {
+        match (take::<u32>(what, after), take::<Kind>(what, after)) {
+            // A number where the kind is, but no kind this build knows.
+            (Ok((code, _)), Err(_)) => WireError::Kind(code),
+            _ => e,
+        }
+    })
+}
+
+fn check_preamble(preamble: &Preamble, magic: [u8; 4]) -> Result<(), WireError> {
+    if preamble.magic != magic {
+        return Err(WireError::Magic {
+            got: preamble.magic,
+            expected: magic,
+        });
+    }
+    if preamble.version != VERSION {
+        return Err(WireError::Version {
+            got: preamble.version,
+        });
+    }
+    Ok(())
+}
+
+/// Refuses a count beyond what its message holds: the receiver would index
+/// past it.
+fn holds(frame: &Packet) -> Result<(), WireError> {
+    let (field, n, max) = match frame {
+        Packet::Scan(s) => ("scan.beams", s.beams as usize, MAX_BEAMS),
+        Packet::Mission(m) => ("mission.goal_count", m.goal_count as usize, MAX_GOALS),
+        Packet::Log { name, .. } if name.chars().count() > MAX_LOG_NAME => {
+            ("log.name", name.chars().count(), MAX_LOG_NAME)
+        }
+        Packet::Log { text, .. } => ("log.text", text.len(), MAX_LOG_BYTES),
+        _ => return Ok(()),
+    };
+    if n > max {
+        return Err(WireError::Field {
+            field,
+            message: format!("{n} is more than the message holds ({max})"),
+        });
+    }
+    Ok(())
+}
+
+/// A host asking to join a run (`orchestrator join`); on the wire after
+/// [`JOIN_MAGIC`].
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
 pub struct JoinRequest {
-    /// The wire version the joining host speaks.
+    /// The wire version the joining host speaks; first and fixed width, so
+    /// that any version reads it.
+    #[serde(with = "postcard::fixint::le")]
     pub wire_version: u16,
     /// The joining host's build ([`crate::run::build_id`]).
     pub build_id: u64,
@@ -565,114 +354,125 @@ pub struct JoinRequest {
     pub allow_mixed_builds: bool,
 }
 
+/// What an accepted host is told.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Welcome {
+    /// The main host's build.
+    pub build_id: u64,
+    /// The run's name (its prefix on the main host).
+    pub run: String,
+    #[serde(with = "ClockOnWire")]
+    pub clock: ClockMode,
+    /// The scenario as flown (TOML text).
+    pub scenario: String,
+}
+
+/// [`ClockMode`]'s encoding (serde's remote derive: the scenario's type
+/// derives no `Serialize`). The variants' order here is protocol.
+#[derive(Serialize, Deserialize)]
+#[serde(remote = "ClockMode")]
+enum ClockOnWire {
+    Lockstep,
+    Realtime,
+}
+
 /// The main host's answer to a [`JoinRequest`].
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub enum JoinReply {
-    /// Welcome: the run's name (its prefix on the main host), the scenario
-    /// as flown (TOML text), the clock (`lockstep` or `realtime`), and the
-    /// main host's build.
-    Accepted {
-        run: String,
-        scenario: String,
-        clock: String,
-        build_id: u64,
-    },
+    Accepted(Welcome),
     /// Refused, and why.
     Refused(String),
 }
 
+/// The verdict of a refusal.
+const REFUSED: u32 = 0;
+
 impl JoinRequest {
-    pub fn encode(&self) -> Vec<u8> {
-        let mut o = Writer(JOIN_MAGIC.to_vec());
-        o.u16(self.wire_version);
-        o.u64(self.build_id);
-        o.u32(u32::from(self.allow_mixed_builds));
-        o.text(&self.host);
-        o.0
+    pub fn encode(&self) -> Result<Vec<u8>, WireError> {
+        put("join request", self, JOIN_MAGIC.to_vec())
     }
 
-    /// Reads a request; a request of another wire version still decodes
-    /// (its version is all the answer needs), anything else must be whole.
+    /// Reads a request; one of another wire version is
+    /// [`WireError::Version`], since nothing after its version need be
+    /// laid out as this build's.
     pub fn decode(bytes: &[u8]) -> Result<Self, WireError> {
-        let mut i = join_reader(bytes, "join request")?;
-        let r = Self {
-            wire_version: i.u16()?,
-            build_id: i.u64()?,
-            allow_mixed_builds: i.u32()? != 0,
-            host: i.text("join.host")?,
-        };
-        trailing(&i)?;
-        Ok(r)
+        let what = "join request";
+        let (preamble, _) = take::<Preamble>(what, bytes)?;
+        check_preamble(&preamble, JOIN_MAGIC)?;
+        let (_, request) = whole::<([u8; 4], Self)>(what, bytes)?;
+        Ok(request)
     }
 }
 
 impl JoinReply {
-    pub fn encode(&self) -> Vec<u8> {
-        let mut o = Writer(JOIN_MAGIC.to_vec());
+    pub fn encode(&self) -> Result<Vec<u8>, WireError> {
+        let mut out = JOIN_MAGIC.to_vec();
         match self {
-            Self::Accepted {
-                run,
-                scenario,
-                clock,
-                build_id,
-            } => {
-                o.u32(1);
-                o.u64(*build_id);
-                o.text(run);
-                o.text(clock);
-                o.text(scenario);
+            Self::Accepted(welcome) => {
+                out.extend_from_slice(&u32::from(VERSION).to_le_bytes());
+                put("join reply", welcome, out)
             }
             Self::Refused(why) => {
-                o.u32(0);
-                o.text(why);
+                out.extend_from_slice(&REFUSED.to_le_bytes());
+                let len = u32::try_from(why.len()).unwrap_or(u32::MAX);
+                out.extend_from_slice(&len.to_le_bytes());
+                out.extend_from_slice(&why.as_bytes()[..len as usize]);
+                Ok(out)
             }
         }
-        o.0
     }
 
     pub fn decode(bytes: &[u8]) -> Result<Self, WireError> {
-        let mut i = join_reader(bytes, "join reply")?;
-        let r = match i.u32()? {
-            1 => Self::Accepted {
-                build_id: i.u64()?,
-                run: i.text("reply.run")?,
-                clock: i.text("reply.clock")?,
-                scenario: i.text("reply.scenario")?,
-            },
-            0 => Self::Refused(i.text("reply.reason")?),
-            other => {
-                return Err(WireError::Field {
-                    field: "reply.verdict",
-                    message: format!("{other} is neither 0 (refused) nor 1 (accepted)"),
-                });
+        let what = "join reply";
+        let rest = bytes
+            .strip_prefix(&JOIN_MAGIC)
+            .ok_or_else(|| WireError::Magic {
+                got: first_four(bytes),
+                expected: JOIN_MAGIC,
+            })?;
+        let (verdict, rest) = le_u32(what, rest)?;
+        match verdict {
+            REFUSED => {
+                let (len, text) = le_u32("the refusal's reason", rest)?;
+                if text.len() != len as usize {
+                    return Err(WireError::Field {
+                        field: "reply.reason",
+                        message: format!("{} bytes, its length says {len}", text.len()),
+                    });
+                }
+                String::from_utf8(text.to_vec())
+                    .map(Self::Refused)
+                    .map_err(|e| WireError::Field {
+                        field: "reply.reason",
+                        message: e.to_string(),
+                    })
             }
-        };
-        trailing(&i)?;
-        Ok(r)
+            v if v == u32::from(VERSION) => whole(what, rest).map(Self::Accepted),
+            other => Err(WireError::Field {
+                field: "reply.verdict",
+                message: format!(
+                    "{other}: neither a refusal (0) nor an acceptance in wire version {VERSION}"
+                ),
+            }),
+        }
     }
 }
 
-fn join_reader<'a>(bytes: &'a [u8], what: &'static str) -> Result<Reader<'a>, WireError> {
-    let mut i = Reader { b: bytes, what };
-    let magic: [u8; 4] = i.take()?;
-    if magic != JOIN_MAGIC {
-        return Err(WireError::Magic {
-            got: magic,
-            expected: JOIN_MAGIC,
-        });
-    }
-    Ok(i)
+/// The first four bytes of `bytes` (zeros past its end), for an error.
+fn first_four(bytes: &[u8]) -> [u8; 4] {
+    let mut got = [0; 4];
+    let n = bytes.len().min(4);
+    got[..n].copy_from_slice(&bytes[..n]);
+    got
 }
 
-fn trailing(i: &Reader) -> Result<(), WireError> {
-    if i.b.is_empty() {
-        Ok(())
-    } else {
-        Err(WireError::Field {
-            field: i.what,
-            message: format!("{} bytes after its end", i.b.len()),
-        })
-    }
+/// A little-endian `u32` from the start of `bytes` (the handshake's fixed
+/// layout), and what follows it.
+fn le_u32<'a>(what: &'static str, bytes: &'a [u8]) -> Result<(u32, &'a [u8]), WireError> {
+    let (head, rest) = bytes
+        .split_first_chunk::<4>()
+        .ok_or(WireError::Truncated { what })?;
+    Ok((u32::from_le_bytes(*head), rest))
 }
 
 #[cfg(test)]

@@ -1,7 +1,7 @@
 use proptest::prelude::*;
 
 use super::*;
-use crate::msg::{RunCommand, WORLD_ID};
+use crate::msg::{BeaconFlags, MaybeId, RunCommand, SCANNERS, Stamp, VehicleFlags, WORLD_ID};
 
 fn command() -> Command {
     Command {
@@ -23,27 +23,30 @@ fn hex(bytes: &[u8]) -> String {
     bytes.iter().map(|b| format!("{b:02x}")).collect()
 }
 
+fn encoded(seq: u64, frame: &Packet) -> Vec<u8> {
+    encode(seq, frame).unwrap()
+}
+
 #[test]
 fn a_command_has_these_bytes_on_the_wire() {
     // Written out by hand from the format in the module's doc: a change of
     // these bytes is a new wire version.
     let golden = concat!(
-        "53575042",
-        "0200",
-        "0400",
-        "2a00000000000000",
-        "03000000",
-        "3c000000", // header
-        "0700000000000000",
-        "0807060504030201", // stamp
-        "0700000000000000",
-        "0900000000000000", // answers
-        "03000000",         // id
+        "53575042", // magic
+        "0300",     // version, fixed width
+        "03",       // kind: Command is variant 3
+        "2a",       // seq 42
+        "03",       // id
+        "07",
+        "888e98a8c0e0808101", // stamp: step 7, sent_ns 0x0102030405060708
+        "07",
+        "09", // answers
+        "03", // id
         "000000000000f03f",
         "000000000000e0bf",
         "0000000000000000", // velocity
     );
-    let bytes = encode(42, &Packet::Command(command()));
+    let bytes = encoded(42, &Packet::Command(command()));
     assert_eq!(hex(&bytes), golden);
     let back = decode(&bytes).unwrap();
     assert_eq!(back.seq, 42);
@@ -58,12 +61,124 @@ fn a_command_has_these_bytes_on_the_wire() {
 
 #[test]
 fn a_lost_agent_is_a_bare_header() {
-    let bytes = encode(1, &Packet::Lost(5));
-    assert_eq!(
-        hex(&bytes),
-        "535750420200080001000000000000000500000000000000"
-    );
+    let bytes = encoded(1, &Packet::Lost(5));
+    // Magic, version, kind (Lost is variant 7), seq, id; no body.
+    assert_eq!(hex(&bytes), concat!("53575042", "0300", "07", "01", "05"));
     assert!(matches!(decode(&bytes).unwrap().frame, Packet::Lost(5)));
+}
+
+const STAMP: Stamp = Stamp {
+    step: 300,
+    sent_ns: 1 << 40,
+};
+
+/// A beacon with each field set apart from its default.
+fn beacon() -> Beacon {
+    Beacon {
+        stamp: STAMP,
+        id: 4,
+        attribute: 2,
+        formation: 1,
+        goal_index: 3,
+        flags: BeaconFlags::DONE | BeaconFlags::RELABEL,
+        leader_id: MaybeId::from(Some(0)),
+        assignment_hash: 0xfeed_f00d,
+        position: [1.5, -2.0, 3.25],
+        velocity: [0.5, 0.0, -0.125],
+        tracking_error: 0.75,
+        reference: [9.0, 8.0, 7.0],
+        reference_velocity: [0.1, 0.2, 0.3],
+        reference_step: 299,
+        relabel_step: 250,
+        reference_heading: -1.0,
+        scale: 0.8,
+        gap_m: f64::INFINITY,
+        needed_m: 1.67,
+        offset_m: -0.2,
+        failure: 5,
+        discarded: 2,
+    }
+}
+
+/// One message of every kind, each field set apart from its default.
+fn one_of_each() -> Vec<Packet> {
+    let stamp = STAMP;
+    let state = VehicleState {
+        stamp,
+        id: 4,
+        flags: VehicleFlags::CRASHED,
+        t: 15.0,
+        position: [1.0, 2.0, 3.0],
+        velocity: [-1.0, 0.0, 1.0],
+        attitude: [1.0, 0.0, 0.0, 0.0],
+        body_rates: [0.01, 0.02, 0.03],
+    };
+    let mut scan = Box::<LidarScan>::default();
+    scan.stamp = stamp;
+    scan.id = 4;
+    scan.beams = 3;
+    scan.max_range = 12.0;
+    scan.ranges[0][..3].copy_from_slice(&[1.0, 2.0, 12.0]);
+    scan.ranges[1][..3].copy_from_slice(&[12.0, 0.5, 0.25]);
+    let mut mission = Box::new(Mission::new(&[[5.0, 0.0, 2.0], [10.0, 1.0, 2.0]]));
+    mission.stamp = stamp;
+    let mut control = RunControl::new(RunCommand::Stop);
+    control.stamp = stamp;
+    vec![
+        Packet::Beacon(beacon()),
+        Packet::State(state),
+        Packet::Scan(scan),
+        Packet::Command(command()),
+        Packet::Mission(mission),
+        Packet::Control(control),
+        Packet::Ready(Ready {
+            stamp,
+            id: 4,
+            _pad: 0,
+        }),
+        Packet::Lost(4),
+        Packet::Log {
+            name: "agent-4.log".into(),
+            text: b"step 1\n".to_vec(),
+        },
+    ]
+}
+
+#[test]
+fn every_kind_keeps_its_encoding() {
+    // Length and FNV-1a digest of each kind's encoding of one fixed message:
+    // reordering a field in `msg` changes them. Regenerate them only with a
+    // new VERSION.
+    let pinned: [(Kind, usize, u64); 9] = [
+        (Kind::Beacon, 179, 0xc27c_1a42_5fe2_acac),
+        (Kind::State, 131, 0x26cd_3959_7fd4_555d),
+        (Kind::Scan, 8215, 0x58cc_e4fe_c7a7_ac85),
+        (Kind::Command, 46, 0x90c8_cd5b_33ed_cc9b),
+        (Kind::Mission, 790, 0x85d0_4c3c_bb2d_e1a1),
+        (Kind::Control, 22, 0xaac8_4e19_8972_e251),
+        (Kind::Ready, 18, 0x3e0a_adb7_411f_bbef),
+        (Kind::Lost, 9, 0x5680_d621_1a72_552c),
+        (Kind::Log, 33, 0x76fa_14d0_4c57_7b65),
+    ];
+    let got: Vec<(Kind, usize, u64)> = one_of_each()
+        .iter()
+        .map(|f| {
+            let bytes = encoded(11, f);
+            (f.kind(), bytes.len(), crate::digest::bytes(&bytes))
+        })
+        .collect();
+    assert_eq!(got, pinned, "the wire's bytes changed: bump VERSION");
+}
+
+#[test]
+fn every_kind_round_trips() {
+    for frame in one_of_each() {
+        let bytes = encoded(5, &frame);
+        let back = decode(&bytes).unwrap();
+        assert_eq!(back.seq, 5);
+        assert_eq!(back.frame.kind(), frame.kind());
+        assert_eq!(encoded(5, &back.frame), bytes, "{:?}", frame.kind());
+    }
 }
 
 #[test]
@@ -72,7 +187,7 @@ fn a_log_travels_whole_and_a_lying_length_is_refused() {
         name: "agent-3.log".into(),
         text: b"step 1\nstep 2\n".to_vec(),
     };
-    let bytes = encode(9, &log);
+    let bytes = encoded(9, &log);
     let Packet::Log { name, text } = decode(&bytes).unwrap().frame else {
         panic!("kind changed")
     };
@@ -80,36 +195,29 @@ fn a_log_travels_whole_and_a_lying_length_is_refused() {
         (name.as_str(), text.as_slice()),
         ("agent-3.log", b"step 1\nstep 2\n".as_slice())
     );
-    let mut bad = bytes.clone();
-    let at = HEADER_BYTES + 4 + "agent-3.log".len();
-    bad[at] += 1;
-    assert!(matches!(
-        decode(&bad),
-        Err(WireError::Length { .. } | WireError::Short { .. })
-    ));
-}
-
-#[test]
-fn fixed_bodies_have_their_documented_sizes() {
-    let sizes = [
-        (Packet::Beacon(Beacon::default()), 216),
-        (Packet::State(VehicleState::default()), 136),
-        (Packet::Command(Command::default()), 60),
-        (Packet::Control(RunControl::new(RunCommand::Start)), 20),
-    ];
-    for (frame, body) in sizes {
-        assert_eq!(
-            encode(0, &frame).len(),
-            HEADER_BYTES + body,
-            "{:?}",
-            frame.kind()
-        );
-    }
+    // The text's length (one byte, after the header and the name) made
+    // longer, then shorter, than the text.
+    let at = bytes.len() - b"step 1\nstep 2\n".len() - 1;
+    let mut long = bytes.clone();
+    long[at] += 1;
+    assert_eq!(
+        decode(&long).unwrap_err(),
+        WireError::Truncated { what: "log" }
+    );
+    let mut short = bytes;
+    short[at] -= 1;
+    assert_eq!(
+        decode(&short).unwrap_err(),
+        WireError::Trailing {
+            what: "log",
+            extra: 1
+        }
+    );
 }
 
 #[test]
 fn wrong_magic_version_kind_or_length_is_refused() {
-    let good = encode(3, &Packet::Command(command()));
+    let good = encoded(3, &Packet::Command(command()));
     let mut bad = good.clone();
     bad[0] = b'X';
     assert!(matches!(decode(&bad), Err(WireError::Magic { .. })));
@@ -120,17 +228,28 @@ fn wrong_magic_version_kind_or_length_is_refused() {
     bad[6] = 99;
     assert_eq!(decode(&bad).unwrap_err(), WireError::Kind(99));
     // A command's body cut short, or one byte too long.
-    assert!(matches!(
-        decode(&good[..good.len() - 1]),
-        Err(WireError::Length { .. })
-    ));
+    assert_eq!(
+        decode(&good[..good.len() - 1]).unwrap_err(),
+        WireError::Truncated { what: "command" }
+    );
     let mut long = good.clone();
     long.push(0);
-    assert!(matches!(decode(&long), Err(WireError::Length { .. })));
-    assert!(matches!(decode(&good[..10]), Err(WireError::Short { .. })));
+    assert_eq!(
+        decode(&long).unwrap_err(),
+        WireError::Trailing {
+            what: "command",
+            extra: 1
+        }
+    );
+    assert_eq!(
+        decode(&good[..3]).unwrap_err(),
+        WireError::Truncated {
+            what: "frame header"
+        }
+    );
     // The header's id must be the body's.
     let mut bad = good;
-    bad[16] = 4;
+    bad[8] = 4;
     assert!(matches!(
         decode(&bad),
         Err(WireError::Field {
@@ -141,19 +260,34 @@ fn wrong_magic_version_kind_or_length_is_refused() {
 }
 
 #[test]
-fn a_scan_with_more_beams_than_it_holds_is_refused() {
+fn counts_beyond_what_a_message_holds_are_refused() {
     let mut scan = Box::<LidarScan>::default();
-    scan.beams = 4;
-    let mut bytes = encode(0, &Packet::Scan(scan));
-    bytes[HEADER_BYTES + 20..HEADER_BYTES + 24]
-        .copy_from_slice(&(MAX_BEAMS as u32 + 1).to_le_bytes());
+    scan.beams = MAX_BEAMS as u32 + 1;
     assert!(matches!(
-        decode(&bytes),
+        decode(&encoded(0, &Packet::Scan(scan))),
         Err(WireError::Field {
             field: "scan.beams",
             ..
         })
     ));
+    let mut mission = Box::new(Mission::new(&[]));
+    mission.goal_count = MAX_GOALS as u32 + 1;
+    assert!(matches!(
+        decode(&encoded(0, &Packet::Mission(mission))),
+        Err(WireError::Field {
+            field: "mission.goal_count",
+            ..
+        })
+    ));
+}
+
+fn welcome() -> JoinReply {
+    JoinReply::Accepted(Welcome {
+        build_id: 7,
+        run: "swarmpass_12_".into(),
+        clock: ClockMode::Realtime,
+        scenario: "name = \"x\"\n".into(),
+    })
 }
 
 #[test]
@@ -164,25 +298,70 @@ fn the_handshake_round_trips_and_refuses_strangers() {
         host: "b".into(),
         allow_mixed_builds: true,
     };
-    assert_eq!(JoinRequest::decode(&req.encode()).unwrap(), req);
+    assert_eq!(JoinRequest::decode(&req.encode().unwrap()).unwrap(), req);
     for reply in [
-        JoinReply::Accepted {
-            run: "swarmpass_12_".into(),
-            scenario: "name = \"x\"\n".into(),
-            clock: "lockstep".into(),
-            build_id: 7,
-        },
+        welcome(),
         JoinReply::Refused("host c is not in the scenario".into()),
     ] {
-        assert_eq!(JoinReply::decode(&reply.encode()).unwrap(), reply);
+        assert_eq!(JoinReply::decode(&reply.encode().unwrap()).unwrap(), reply);
     }
     assert!(matches!(
         JoinRequest::decode(b"SWPB\x01\x00"),
         Err(WireError::Magic { .. })
     ));
-    let mut extra = req.encode();
+    let mut extra = req.encode().unwrap();
     extra.push(1);
-    assert!(JoinRequest::decode(&extra).is_err());
+    assert!(matches!(
+        JoinRequest::decode(&extra),
+        Err(WireError::Trailing { .. })
+    ));
+    let mut extra = welcome().encode().unwrap();
+    extra.push(1);
+    assert!(matches!(
+        JoinReply::decode(&extra),
+        Err(WireError::Trailing { .. })
+    ));
+}
+
+#[test]
+fn the_handshake_opens_as_in_every_version() {
+    // What every version reads: a request's magic and version, a reply's
+    // magic and verdict, a refusal's reason.
+    let req = JoinRequest {
+        wire_version: VERSION,
+        build_id: 1,
+        host: "b".into(),
+        allow_mixed_builds: false,
+    };
+    // Magic, version; then build 1, host "b", mixed builds refused.
+    assert_eq!(
+        hex(&req.encode().unwrap()),
+        concat!("5357504a", "0300", "01", "0162", "00")
+    );
+    let refusal = JoinReply::Refused("no".into()).encode().unwrap();
+    assert_eq!(refusal, b"SWPJ\0\0\0\0\x02\0\0\0no");
+    assert_eq!(hex(&welcome().encode().unwrap()[..8]), "5357504a03000000");
+    // A request of wire version 2, laid out as that version did: refused
+    // for its version, whatever follows.
+    let mut v2 = b"SWPJ\x02\x00".to_vec();
+    v2.extend_from_slice(&7u64.to_le_bytes());
+    v2.extend_from_slice(&1u32.to_le_bytes());
+    v2.extend_from_slice(&1u32.to_le_bytes());
+    v2.push(b'b');
+    assert_eq!(
+        JoinRequest::decode(&v2).unwrap_err(),
+        WireError::Version { got: 2 }
+    );
+    // An acceptance of another version is not read as this one's.
+    let mut v2_welcome = b"SWPJ\x01\0\0\0".to_vec();
+    v2_welcome.extend_from_slice(&7u64.to_le_bytes());
+    assert!(matches!(
+        JoinReply::decode(&v2_welcome),
+        Err(WireError::Field {
+            field: "reply.verdict",
+            ..
+        })
+    ));
 }
 
 fn any_stamp() -> impl Strategy<Value = Stamp> {
@@ -266,7 +445,7 @@ fn beacon_fields(b: &Beacon) -> (Stamp, [u32; 7], u64, Vec<u64>, [u64; 2], [u32;
 proptest! {
     #[test]
     fn beacons_round_trip_bit_for_bit(b in any_beacon(), seq in any::<u64>()) {
-        let e = decode(&encode(seq, &Packet::Beacon(b))).unwrap();
+        let e = decode(&encoded(seq, &Packet::Beacon(b))).unwrap();
         prop_assert_eq!(e.seq, seq);
         let Packet::Beacon(back) = e.frame else { panic!("kind changed") };
         prop_assert_eq!(beacon_fields(&back), beacon_fields(&b));
@@ -279,14 +458,14 @@ proptest! {
     ) {
         let s = VehicleState { stamp, id, flags: VehicleFlags::from_bits_retain(flags), t,
             position: p, velocity: v, attitude: q, body_rates: p };
-        let Packet::State(back) = decode(&encode(1, &Packet::State(s))).unwrap().frame else {
+        let Packet::State(back) = decode(&encoded(1, &Packet::State(s))).unwrap().frame else {
             panic!("kind changed")
         };
         prop_assert_eq!((back.stamp, back.id, back.flags.bits()), (stamp, id, flags));
         prop_assert_eq!(bits(&[[back.t].as_slice(), &back.position, &back.velocity, &back.attitude, &back.body_rates].concat()),
             bits(&[[t].as_slice(), &p, &v, &q, &p].concat()));
         let c = Command { stamp, answers: stamp, id, _pad: 0, velocity: v };
-        let Packet::Command(back) = decode(&encode(2, &Packet::Command(c))).unwrap().frame else {
+        let Packet::Command(back) = decode(&encoded(2, &Packet::Command(c))).unwrap().frame else {
             panic!("kind changed")
         };
         prop_assert_eq!((back.stamp, back.answers, back.id, bits(&back.velocity)), (stamp, stamp, id, bits(&v)));
@@ -305,7 +484,7 @@ proptest! {
                 *r = (seed as f32) * 0.001 + (s * 7 + k) as f32;
             }
         }
-        let Packet::Scan(back) = decode(&encode(3, &Packet::Scan(scan.clone()))).unwrap().frame else {
+        let Packet::Scan(back) = decode(&encoded(3, &Packet::Scan(scan.clone()))).unwrap().frame else {
             panic!("kind changed")
         };
         prop_assert_eq!((back.id, back.beams, back.max_range), (scan.id, scan.beams, scan.max_range));
@@ -313,7 +492,7 @@ proptest! {
             prop_assert_eq!(back.scanner(s), scan.scanner(s));
         }
         let m = Mission::new(&goals);
-        let Packet::Mission(back) = decode(&encode(4, &Packet::Mission(Box::new(m)))).unwrap().frame else {
+        let Packet::Mission(back) = decode(&encoded(4, &Packet::Mission(Box::new(m)))).unwrap().frame else {
             panic!("kind changed")
         };
         prop_assert_eq!(back.goal_count, m.goal_count);
@@ -328,13 +507,13 @@ proptest! {
     }
 
     #[test]
-    fn a_valid_header_over_any_body_never_panics(kind in 0u16..10, body in prop::collection::vec(any::<u8>(), 0..300)) {
-        let mut bytes = MAGIC.to_vec();
-        bytes.extend_from_slice(&VERSION.to_le_bytes());
-        bytes.extend_from_slice(&kind.to_le_bytes());
-        bytes.extend_from_slice(&0u64.to_le_bytes());
-        bytes.extend_from_slice(&WORLD_ID.to_le_bytes());
-        bytes.extend_from_slice(&(body.len() as u32).to_le_bytes());
+    fn a_valid_header_over_any_body_never_panics(
+        kind in 0usize..9, seq in any::<u64>(), body in prop::collection::vec(any::<u8>(), 0..300),
+    ) {
+        let kinds = [Kind::Beacon, Kind::State, Kind::Scan, Kind::Command, Kind::Mission,
+            Kind::Control, Kind::Ready, Kind::Lost, Kind::Log];
+        let header = Header { magic: MAGIC, version: VERSION, kind: kinds[kind], seq, id: WORLD_ID };
+        let mut bytes = postcard::to_allocvec(&header).unwrap();
         bytes.extend_from_slice(&body);
         let _ = decode(&bytes);
     }
