@@ -1,5 +1,5 @@
 //! The join handshake: a joining host's bridge asks the main host's bridge
-//! (a Zenoh query on [`crate::net::JOIN_KEY`]) with its wire version, its
+//! (a Zenoh query on [`JOIN_KEY`]) with its wire version, its
 //! build and its name; the main host answers with the scenario as flown, or
 //! refuses with a reason the joining side prints. A refused peer changes
 //! nothing of the run.
@@ -9,64 +9,53 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use anyhow::{Result, anyhow, bail};
 use shared::scenario::ClockMode;
 use shared::wire::{self, JoinReply, JoinRequest, Welcome, WireError};
 use zenoh::{Session, Wait};
 
-use crate::net::JOIN_KEY;
+use crate::error::BridgeError;
+use crate::transport::TransportError;
+use crate::transport::zenoh::JOIN_KEY;
 
 /// What the main host accepts.
-pub struct Door {
-    pub run: String,
-    pub scenario: String,
-    pub clock: ClockMode,
-    pub build_id: u64,
+pub(crate) struct Door {
+    pub(crate) run: String,
+    pub(crate) scenario: String,
+    pub(crate) clock: ClockMode,
+    pub(crate) build_id: u64,
     /// The hosts the scenario names, other than main.
-    pub expected: Vec<String>,
-    pub joined: BTreeSet<String>,
+    pub(crate) expected: Vec<String>,
+    pub(crate) joined: BTreeSet<String>,
     /// Where each joined host is recorded (`<run dir>/hosts/<host>.joined`).
-    pub dir: PathBuf,
+    pub(crate) dir: PathBuf,
 }
 
 impl Door {
     /// The answer to `bytes`; a host accepted is recorded as joined.
-    pub fn answer(&mut self, bytes: &[u8]) -> JoinReply {
+    pub(crate) fn answer(&mut self, bytes: &[u8]) -> JoinReply {
         let req = match JoinRequest::decode(bytes) {
             Ok(r) => r,
-            Err(WireError::Version { got }) => {
-                let why = format!(
-                    "the joining host speaks wire version {got}, this run speaks {}",
-                    wire::VERSION
-                );
-                tracing::warn!("join refused: {why}");
-                return JoinReply::Refused(why);
-            }
-            Err(e) => return JoinReply::Refused(format!("not a join request: {e}")),
+            Err(e) => return unreadable(&e),
         };
-        match self.refusal(&req) {
-            Some(why) => {
-                tracing::warn!(host = req.host, "join refused: {why}");
-                JoinReply::Refused(why)
-            }
-            None => {
-                self.joined.insert(req.host.clone());
-                let _ = std::fs::create_dir_all(&self.dir);
-                let _ = std::fs::write(self.dir.join(format!("{}.joined", req.host)), "");
-                if req.build_id != self.build_id {
-                    tracing::warn!(
-                        host = req.host,
-                        "joined with another build (--allow-mixed-builds)"
-                    );
-                }
-                JoinReply::Accepted(Welcome {
-                    build_id: self.build_id,
-                    run: self.run.clone(),
-                    clock: self.clock,
-                    scenario: self.scenario.clone(),
-                })
-            }
+        if let Some(why) = self.refusal(&req) {
+            tracing::warn!(host = req.host, "join refused: {why}");
+            return JoinReply::Refused(why);
         }
+        self.joined.insert(req.host.clone());
+        let _ = std::fs::create_dir_all(&self.dir);
+        let _ = std::fs::write(self.dir.join(format!("{}.joined", req.host)), "");
+        if req.build_id != self.build_id {
+            tracing::warn!(
+                host = req.host,
+                "joined with another build (--allow-mixed-builds)"
+            );
+        }
+        JoinReply::Accepted(Welcome {
+            build_id: self.build_id,
+            run: self.run.clone(),
+            clock: self.clock,
+            scenario: self.scenario.clone(),
+        })
     }
 
     fn refusal(&self, req: &JoinRequest) -> Option<String> {
@@ -95,8 +84,24 @@ impl Door {
     }
 }
 
+/// The refusal of a request that does not read as this version's.
+fn unreadable(e: &WireError) -> JoinReply {
+    let why = match e {
+        WireError::Version { got } => format!(
+            "the joining host speaks wire version {got}, this run speaks {}",
+            wire::VERSION
+        ),
+        e => format!("not a join request: {e}"),
+    };
+    tracing::warn!("join refused: {why}");
+    JoinReply::Refused(why)
+}
+
 /// Opens the door on `session`: answers every join query while it lives.
-pub fn serve(session: &Session, door: Arc<Mutex<Door>>) -> Result<zenoh::query::Queryable<()>> {
+pub(crate) fn serve(
+    session: &Session,
+    door: Arc<Mutex<Door>>,
+) -> Result<zenoh::query::Queryable<()>, BridgeError> {
     session
         .declare_queryable(JOIN_KEY)
         .callback(move |q| {
@@ -118,12 +123,16 @@ pub fn serve(session: &Session, door: Arc<Mutex<Door>>) -> Result<zenoh::query::
             }
         })
         .wait()
-        .map_err(|e| anyhow!("declaring {JOIN_KEY}: {e}"))
+        .map_err(|e| TransportError::zenoh(format!("declaring {JOIN_KEY}"), e).into())
 }
 
 /// Asks the main host on `session` to join with `req`, retrying until it
 /// answers or `timeout` passes.
-pub fn ask(session: &Session, req: &JoinRequest, timeout: Duration) -> Result<JoinReply> {
+pub(crate) fn ask(
+    session: &Session,
+    req: &JoinRequest,
+    timeout: Duration,
+) -> Result<JoinReply, BridgeError> {
     let until = Instant::now() + timeout;
     let request = req.encode()?;
     loop {
@@ -132,20 +141,19 @@ pub fn ask(session: &Session, req: &JoinRequest, timeout: Duration) -> Result<Jo
             .payload(request.clone())
             .timeout(Duration::from_secs(2))
             .wait()
-            .map_err(|e| anyhow!("join query: {e}"))?;
+            .map_err(|e| TransportError::zenoh("join query", e))?;
         // No queryable yet (the main host still starting): no reply at all.
         while let Ok(r) = replies.recv() {
             match r.result() {
                 Ok(sample) => {
                     let bytes = sample.payload().to_bytes();
-                    return JoinReply::decode(&bytes)
-                        .map_err(|e| anyhow!("the main host's answer is unreadable: {e}"));
+                    return JoinReply::decode(&bytes).map_err(BridgeError::Unreadable);
                 }
                 Err(e) => tracing::warn!("join error reply: {:?}", e.payload().to_bytes()),
             }
         }
         if Instant::now() > until {
-            bail!("no main host answered within {timeout:?}");
+            return Err(BridgeError::NoAnswer(timeout));
         }
         std::thread::sleep(Duration::from_millis(100));
     }

@@ -8,7 +8,6 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use anyhow::Result;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
 use shared::ipc::{self, Doorbell, Svc, Wake};
@@ -17,7 +16,8 @@ use shared::ringing::Ringing;
 use shared::topic::node_name;
 use shared::wire::Packet;
 
-use crate::plan::Plan;
+use crate::error::BridgeError;
+use crate::placement::VehiclePlacement;
 
 /// A remote agent stood in for on this host.
 struct AgentProxy {
@@ -58,25 +58,29 @@ struct OrchestratorStandIn {
     _node: Node<Svc>,
 }
 
-pub struct Inbound {
+pub(crate) struct Inbound {
     proxies: BTreeMap<u32, AgentProxy>,
     world_stand_in: Option<WorldStandIn>,
     orchestrator_stand_in: Option<OrchestratorStandIn>,
     /// Whom a remote sender's message rings here: as it would on one host.
     ringing: Ringing,
     /// Newest step whose states this bridge published (a joined host).
-    pub step: Arc<AtomicU64>,
+    pub(crate) step: Arc<AtomicU64>,
     /// The real world's inbox (the main host), rung when an agent is lost.
     world: Option<Doorbell>,
     /// `up --profile` (the main host): each remote command's end-to-end,
     /// state published -> command published here ([`crate::ping`]).
-    pub end_to_end: Option<hdrhistogram::Histogram<u64>>,
+    pub(crate) end_to_end: Option<hdrhistogram::Histogram<u64>>,
     _own: Node<Svc>,
 }
 
 impl Inbound {
     /// `ringing`: the host's rule for whom a message wakes.
-    pub fn open(cfg: &Config, plan: &Plan, ringing: Ringing) -> Result<Self> {
+    pub(crate) fn open(
+        cfg: &Config,
+        plan: &VehiclePlacement,
+        ringing: Ringing,
+    ) -> Result<Self, BridgeError> {
         let t = &plan.topics;
         let own = ipc::node(cfg, &format!("{}-in", node_name::BRIDGE))?;
         let mut proxies = BTreeMap::new();
@@ -131,7 +135,7 @@ impl Inbound {
 
     /// Publishes `frame` from host `from` here, and rings as its sender
     /// would have.
-    pub fn deliver(&mut self, frame: &Packet) {
+    pub(crate) fn deliver(&mut self, frame: &Packet) {
         match frame {
             Packet::Beacon(b) => {
                 if let Some(p) = self.proxies.get(&b.id) {
@@ -176,7 +180,7 @@ impl Inbound {
 
     /// Agent `j` is gone from its host: its stand-in goes too, and whoever
     /// heard it looks (as iceoryx2's clean-up of a dead node would ring).
-    pub fn lose(&mut self, j: u32) {
+    pub(crate) fn lose(&mut self, j: u32) {
         let Some(p) = self.proxies.remove(&j) else {
             return;
         };
@@ -212,7 +216,7 @@ impl Inbound {
     }
 
     /// Every remote agent of `host` (per `plan`) is lost.
-    pub fn lose_host(&mut self, plan: &Plan, host: &str) {
+    pub(crate) fn lose_host(&mut self, plan: &VehiclePlacement, host: &str) {
         let ids: Vec<u32> = self
             .proxies
             .keys()
@@ -226,7 +230,7 @@ impl Inbound {
 
     /// The main host is lost: its world's stand-in goes, so every local
     /// agent finds its vehicle lost.
-    pub fn lose_main(&mut self) {
+    pub(crate) fn lose_main(&mut self) {
         if self.world_stand_in.take().is_some() {
             tracing::warn!("the main host is lost: its world's stand-in is gone");
             let all: Vec<u32> = self
@@ -240,7 +244,7 @@ impl Inbound {
 }
 
 impl WorldStandIn {
-    fn open(cfg: &Config, plan: &Plan) -> Result<Self> {
+    fn open(cfg: &Config, plan: &VehiclePlacement) -> Result<Self, BridgeError> {
         let t = &plan.topics;
         let node = ipc::node(cfg, node_name::WORLD)?;
         let (mut states, mut scans, mut agents) =
@@ -287,7 +291,7 @@ impl WorldStandIn {
 }
 
 impl OrchestratorStandIn {
-    fn open(cfg: &Config, plan: &Plan) -> Result<Self> {
+    fn open(cfg: &Config, plan: &VehiclePlacement) -> Result<Self, BridgeError> {
         let t = &plan.topics;
         let node = ipc::node(cfg, node_name::ORCHESTRATOR)?;
         let mut agents = BTreeMap::new();

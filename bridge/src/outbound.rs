@@ -9,7 +9,6 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::sync::atomic::{AtomicU64, Ordering};
 
-use anyhow::Result;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
 use shared::ipc::{self, Inbox, Svc, Wake, Wakes};
@@ -18,11 +17,12 @@ use shared::step_board::{Seat, StepBoard};
 use shared::topic::node_name;
 use shared::wire::Packet;
 
-use crate::plan::Plan;
+use crate::error::BridgeError;
+use crate::placement::VehiclePlacement;
 
 /// Whose inbox a listener of this bridge listens to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Owner {
+pub(crate) enum Owner {
     World,
     Orchestrator,
     Agent(u32),
@@ -30,10 +30,10 @@ pub enum Owner {
 
 /// The inboxes of the processes stood in for here, each rung as it would
 /// be for the process itself.
-pub struct Inboxes(pub Vec<(Owner, Inbox)>);
+pub(crate) struct Inboxes(pub(crate) Vec<(Owner, Inbox)>);
 
 impl Inboxes {
-    pub fn open(node: &Node<Svc>, plan: &Plan) -> Result<Self> {
+    pub(crate) fn open(node: &Node<Svc>, plan: &VehiclePlacement) -> Result<Self, BridgeError> {
         let t = &plan.topics;
         let mut v = Vec::new();
         for j in plan.proxied() {
@@ -50,35 +50,102 @@ impl Inboxes {
     }
 
     /// What rang each inbox since the last look.
-    pub fn take(&self) -> Vec<(Owner, Wakes)> {
+    pub(crate) fn take(&self) -> Vec<(Owner, Wakes)> {
         self.0.iter().map(|(o, i)| (*o, i.take())).collect()
     }
 }
 
 /// A frame to send, where, and its place in publication order.
-pub struct Outgoing {
-    pub to: Vec<String>,
-    pub frame: Packet,
+pub(crate) struct Outgoing {
+    pub(crate) to: Vec<String>,
+    pub(crate) frame: Packet,
     sent_ns: u64,
     /// Within one instant: a scan before the state it comes with.
     rank: u8,
 }
 
-/// Subscribers to what crosses from this host.
-pub struct Taps {
-    states: BTreeMap<u32, Subscriber<Svc, VehicleState, ()>>,
-    scans: BTreeMap<u32, Subscriber<Svc, LidarScan, ()>>,
-    beacons: BTreeMap<u32, Subscriber<Svc, Beacon, ()>>,
-    commands: BTreeMap<u32, Subscriber<Svc, Command, ()>>,
-    ready: Option<Subscriber<Svc, Ready, ()>>,
-    mission: Option<Subscriber<Svc, Mission, ()>>,
-    control: Option<Subscriber<Svc, RunControl, ()>>,
+/// One local topic as the bridge drains it: an iceoryx2 subscriber, or a
+/// queue in the tests.
+pub(crate) trait Tap<T> {
+    /// The oldest message not yet taken.
+    fn take(&self) -> Option<T>;
+}
+
+impl<T: Copy + std::fmt::Debug + ZeroCopySend + 'static> Tap<T> for Subscriber<Svc, T, ()> {
+    fn take(&self) -> Option<T> {
+        self.receive().ok().flatten().map(|s| *s)
+    }
+}
+
+/// The local topics whose messages cross from this host, by kind.
+#[derive(Default)]
+pub(crate) struct Drains {
+    pub(crate) states: BTreeMap<u32, Box<dyn Tap<VehicleState>>>,
+    pub(crate) scans: BTreeMap<u32, Box<dyn Tap<LidarScan>>>,
+    pub(crate) beacons: BTreeMap<u32, Box<dyn Tap<Beacon>>>,
+    pub(crate) commands: BTreeMap<u32, Box<dyn Tap<Command>>>,
+    pub(crate) ready: Option<Box<dyn Tap<Ready>>>,
+    pub(crate) mission: Option<Box<dyn Tap<Mission>>>,
+    pub(crate) control: Option<Box<dyn Tap<RunControl>>>,
+}
+
+fn tap<T: Copy + std::fmt::Debug + ZeroCopySend + 'static>(
+    node: &Node<Svc>,
+    topic: &shared::topic::Topic,
+    buffer: usize,
+) -> Result<Box<dyn Tap<T>>, BridgeError> {
+    Ok(Box::new(ipc::subscriber::<T>(node, topic, buffer)?))
+}
+
+impl Drains {
+    /// Subscribers to what crosses from this host per `plan`.
+    fn open(node: &Node<Svc>, plan: &VehiclePlacement) -> Result<Self, BridgeError> {
+        let t = &plan.topics;
+        let main = plan.is_main();
+        let mut d = Self::default();
+        if main {
+            for j in plan.proxied() {
+                d.states.insert(j, tap(node, &t.state(j), BUF)?);
+                if plan.lidar[j as usize] {
+                    d.scans.insert(j, tap(node, &t.scan(j), BUF)?);
+                }
+            }
+            d.mission = Some(tap(node, &t.mission(), 2)?);
+            d.control = Some(tap(node, &t.control(), 2)?);
+        } else {
+            d.ready = Some(tap(node, &t.ready(), 2)?);
+        }
+        for i in plan.local() {
+            if !beacon_hosts(plan, i).is_empty() {
+                d.beacons.insert(i, tap(node, &t.beacon(i), BUF)?);
+            }
+            if !main {
+                d.commands.insert(i, tap(node, &t.command(i), BUF)?);
+            }
+        }
+        Ok(d)
+    }
+}
+
+/// The hosts that hear local agent `i`'s beacons: the main host's recorder
+/// hears every beacon; the main host sends one only where a neighbour flies.
+fn beacon_hosts(plan: &VehiclePlacement, i: u32) -> Vec<String> {
+    if plan.is_main() {
+        plan.neighbour_hosts(i, &[&plan.me])
+    } else {
+        vec![shared::scenario::MAIN_HOST.to_string()]
+    }
+}
+
+/// What crosses from this host, and the step-board seats the bridge owns.
+pub(crate) struct Taps {
+    drains: Drains,
     /// Seats this bridge owns: those of the processes it stands in for.
     seats: Vec<Seat>,
     board: Option<StepBoard>,
     /// Newest step whose states went out (main) or came in (a joined
     /// host's inbound side writes it).
-    pub step: Arc<AtomicU64>,
+    pub(crate) step: Arc<AtomicU64>,
     /// Who hears each local agent's beacons elsewhere.
     beacon_hosts: BTreeMap<u32, Vec<String>>,
     hosts: Vec<String>,
@@ -88,77 +155,46 @@ pub struct Taps {
 const BUF: usize = 16;
 
 impl Taps {
-    pub fn open(
+    pub(crate) fn open(
         node: &Node<Svc>,
-        plan: &Plan,
+        plan: &VehiclePlacement,
         board: Option<StepBoard>,
         step: Arc<AtomicU64>,
-    ) -> Result<Self> {
-        let t = &plan.topics;
-        let main = plan.is_main();
-        let (mut states, mut scans, mut beacons, mut commands) = (
-            BTreeMap::new(),
-            BTreeMap::new(),
-            BTreeMap::new(),
-            BTreeMap::new(),
-        );
-        let mut beacon_hosts = BTreeMap::new();
-        let mut seats = Vec::new();
-        for j in plan.proxied() {
-            seats.push(Seat::Agent(j));
-            if main {
-                states.insert(j, ipc::subscriber(node, &t.state(j), BUF)?);
-                if plan.lidar[j as usize] {
-                    scans.insert(j, ipc::subscriber(node, &t.scan(j), BUF)?);
-                }
-            }
-        }
-        for i in plan.local() {
-            // The main host's recorder hears every beacon; the main host
-            // sends a beacon only where a neighbour flies.
-            let hosts = if main {
-                plan.neighbour_hosts(i, &[&plan.me])
-            } else {
-                vec![shared::scenario::MAIN_HOST.to_string()]
-            };
-            if !hosts.is_empty() {
-                beacons.insert(i, ipc::subscriber(node, &t.beacon(i), BUF)?);
-                beacon_hosts.insert(i, hosts);
-            }
-            if !main {
-                commands.insert(i, ipc::subscriber(node, &t.command(i), BUF)?);
-            }
-        }
-        if !main {
+    ) -> Result<Self, BridgeError> {
+        Ok(Self::new(Drains::open(node, plan)?, plan, board, step))
+    }
+
+    /// Taps on `drains`, routed per `plan`.
+    pub(crate) fn new(
+        drains: Drains,
+        plan: &VehiclePlacement,
+        board: Option<StepBoard>,
+        step: Arc<AtomicU64>,
+    ) -> Self {
+        let mut seats: Vec<Seat> = plan.proxied().into_iter().map(Seat::Agent).collect();
+        if !plan.is_main() {
             seats.push(Seat::World);
         }
-        Ok(Self {
-            states,
-            scans,
-            beacons,
-            commands,
-            ready: (!main)
-                .then(|| ipc::subscriber(node, &t.ready(), 2))
-                .transpose()?,
-            mission: main
-                .then(|| ipc::subscriber(node, &t.mission(), 2))
-                .transpose()?,
-            control: main
-                .then(|| ipc::subscriber(node, &t.control(), 2))
-                .transpose()?,
+        let beacon_hosts = drains
+            .beacons
+            .keys()
+            .map(|&i| (i, beacon_hosts(plan, i)))
+            .collect();
+        Self {
+            drains,
             seats,
             board,
             step,
             beacon_hosts,
             hosts: plan.hosts.clone(),
             peers: plan.peers(),
-        })
+        }
     }
 
     /// Sets the need of every seat this bridge owns one above its arrivals
     /// of the current step, so that the next arrival rings; re-reads a
     /// seat whose count moved meanwhile.
-    pub fn expect_next(&self) {
+    pub(crate) fn expect_next(&self) {
         let Some(board) = &self.board else {
             return;
         };
@@ -175,22 +211,16 @@ impl Taps {
         }
     }
 
-    /// Everything to send after the wake-ups `rung`, in publication order.
-    pub fn gather(&mut self, rung: &[(Owner, Wakes)]) -> Vec<Outgoing> {
+    /// Everything to send, in publication order; `sensed`: the remote
+    /// vehicles whose sensors the world rang for ([`sensed`]).
+    pub(crate) fn gather(&mut self, sensed: &[u32]) -> Vec<Outgoing> {
         let mut out = Vec::new();
         // Reverse publication order: whatever a drained message depends on
         // was published before it, so it is drained after it, not missed.
         self.gather_control(&mut out);
         self.gather_commands(&mut out);
         self.gather_beacons(&mut out);
-        let sensors: Vec<u32> = rung
-            .iter()
-            .filter_map(|(o, w)| match o {
-                Owner::Agent(j) if w.contains(Wake::Sensor) => Some(*j),
-                _ => None,
-            })
-            .collect();
-        for j in sensors {
+        for &j in sensed {
             self.gather_sensors(j, &mut out);
         }
         out.sort_by_key(|o| (o.sent_ns, o.rank));
@@ -199,42 +229,39 @@ impl Taps {
 
     fn gather_control(&self, out: &mut Vec<Outgoing>) {
         let all = || self.peers.clone();
-        if let Some(sub) = &self.control {
-            while let Ok(Some(s)) = sub.receive() {
-                out.push(outgoing(all(), Packet::Control(*s), s.stamp.sent_ns, 0));
+        let d = &self.drains;
+        if let Some(tap) = &d.control {
+            while let Some(s) = tap.take() {
+                out.push(outgoing(all(), Packet::Control(s), s.stamp.sent_ns, 0));
             }
         }
-        if let Some(sub) = &self.mission {
-            while let Ok(Some(s)) = sub.receive() {
-                out.push(outgoing(
-                    all(),
-                    Packet::Mission(Box::new(*s)),
-                    s.stamp.sent_ns,
-                    0,
-                ));
+        if let Some(tap) = &d.mission {
+            while let Some(s) = tap.take() {
+                let at = s.stamp.sent_ns;
+                out.push(outgoing(all(), Packet::Mission(Box::new(s)), at, 0));
             }
         }
-        if let Some(sub) = &self.ready {
-            while let Ok(Some(s)) = sub.receive() {
-                out.push(outgoing(all(), Packet::Ready(*s), s.stamp.sent_ns, 0));
+        if let Some(tap) = &d.ready {
+            while let Some(s) = tap.take() {
+                out.push(outgoing(all(), Packet::Ready(s), s.stamp.sent_ns, 0));
             }
         }
     }
 
     fn gather_commands(&self, out: &mut Vec<Outgoing>) {
-        for sub in self.commands.values() {
-            while let Ok(Some(s)) = sub.receive() {
+        for tap in self.drains.commands.values() {
+            while let Some(s) = tap.take() {
                 let to = vec![shared::scenario::MAIN_HOST.to_string()];
-                out.push(outgoing(to, Packet::Command(*s), s.stamp.sent_ns, 0));
+                out.push(outgoing(to, Packet::Command(s), s.stamp.sent_ns, 0));
             }
         }
     }
 
     fn gather_beacons(&self, out: &mut Vec<Outgoing>) {
-        for (i, sub) in &self.beacons {
-            while let Ok(Some(s)) = sub.receive() {
-                let to = self.beacon_hosts[i].clone();
-                out.push(outgoing(to, Packet::Beacon(*s), s.stamp.sent_ns, 0));
+        for (i, tap) in &self.drains.beacons {
+            while let Some(s) = tap.take() {
+                let to = self.beacon_hosts.get(i).cloned().unwrap_or_default();
+                out.push(outgoing(to, Packet::Beacon(s), s.stamp.sent_ns, 0));
             }
         }
     }
@@ -243,18 +270,28 @@ impl Taps {
     /// rang for, to `j`'s host.
     fn gather_sensors(&mut self, j: u32, out: &mut Vec<Outgoing>) {
         let to = vec![self.hosts[j as usize].clone()];
-        let Some(state) = self.states.get(&j).and_then(newest) else {
+        let Some(state) = self.drains.states.get(&j).and_then(|t| newest(t.as_ref())) else {
             return;
         };
         let at = state.stamp.sent_ns;
-        if let Some(scan) = self.scans.get(&j).and_then(newest_scan)
+        if let Some(scan) = self.drains.scans.get(&j).and_then(|t| newest(t.as_ref()))
             && scan.stamp.step == state.stamp.step
         {
-            out.push(outgoing(to.clone(), Packet::Scan(scan), at, 0));
+            out.push(outgoing(to.clone(), Packet::Scan(Box::new(scan)), at, 0));
         }
         self.step.fetch_max(state.stamp.step, Ordering::SeqCst);
         out.push(outgoing(to, Packet::State(state), at, 1));
     }
+}
+
+/// The stood-in agents whose inbox the world rang for new sensors.
+pub(crate) fn sensed(rung: &[(Owner, Wakes)]) -> Vec<u32> {
+    rung.iter()
+        .filter_map(|(o, w)| match o {
+            Owner::Agent(j) if w.contains(Wake::Sensor) => Some(*j),
+            _ => None,
+        })
+        .collect()
 }
 
 fn outgoing(to: Vec<String>, frame: Packet, sent_ns: u64, rank: u8) -> Outgoing {
@@ -266,23 +303,12 @@ fn outgoing(to: Vec<String>, frame: Packet, sent_ns: u64, rank: u8) -> Outgoing 
     }
 }
 
-fn newest(sub: &Subscriber<Svc, VehicleState, ()>) -> Option<VehicleState> {
-    let mut last = None;
-    while let Ok(Some(s)) = sub.receive() {
-        last = Some(*s);
-    }
-    last
-}
-
-fn newest_scan(sub: &Subscriber<Svc, LidarScan, ()>) -> Option<Box<LidarScan>> {
-    let mut last = None;
-    while let Ok(Some(s)) = sub.receive() {
-        last = Some(Box::new(*s));
-    }
-    last
+/// The newest message on `tap`; the older ones are dropped.
+fn newest<T>(tap: &dyn Tap<T>) -> Option<T> {
+    std::iter::from_fn(|| tap.take()).last()
 }
 
 /// The node of this bridge's outbound side.
-pub fn node(cfg: &Config) -> Result<Node<Svc>> {
+pub(crate) fn node(cfg: &Config) -> Result<Node<Svc>, BridgeError> {
     Ok(ipc::node(cfg, &format!("{}-out", node_name::BRIDGE))?)
 }

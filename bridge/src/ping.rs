@@ -15,12 +15,14 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, Result, anyhow, bail};
 use hdrhistogram::Histogram;
 use hdrhistogram::serialization::{Serializer, V2Serializer};
 use zenoh::handlers::FifoChannel;
 use zenoh::qos::{CongestionControl, Priority};
 use zenoh::{Session, Wait};
+
+use crate::error::BridgeError;
+use crate::transport::TransportError;
 
 /// Round trips of the ping-pong baseline, per host.
 const ROUNDS: u32 = 500;
@@ -33,58 +35,71 @@ fn pong_key(run: &str, host: &str) -> String {
     format!("sp/{run}/pong/{host}")
 }
 
-pub fn histogram() -> Histogram<u64> {
+pub(crate) fn histogram() -> Histogram<u64> {
     Histogram::new_with_bounds(1, 60_000_000_000, 3).expect("valid bounds")
 }
 
 /// Writes `h` as one HdrHistogram V2 blob.
-pub fn write(h: &Histogram<u64>, path: &Path) -> Result<()> {
+pub(crate) fn write(h: &Histogram<u64>, path: &Path) -> Result<(), BridgeError> {
     let mut blob = Vec::new();
     V2Serializer::new()
         .serialize(h, &mut blob)
-        .map_err(|e| anyhow!("{e:?}"))?;
-    std::fs::write(path, blob).with_context(|| format!("writing {}", path.display()))
+        .map_err(|e| BridgeError::Histogram(format!("{e:?}")))?;
+    std::fs::write(path, blob)
+        .map_err(|e| BridgeError::io(format!("writing {}", path.display()), e))
 }
 
 /// A joined host: answers each ping at once with its own bytes, for as
 /// long as the returned subscriber lives.
-pub fn answer(session: &Session, run: &str, me: &str) -> Result<zenoh::pubsub::Subscriber<()>> {
+pub(crate) fn answer(
+    session: &Session,
+    run: &str,
+    me: &str,
+) -> Result<zenoh::pubsub::Subscriber<()>, BridgeError> {
     let pong = session
         .declare_publisher(pong_key(run, me))
         .congestion_control(CongestionControl::Block)
         .priority(Priority::DataHigh)
         .express(true)
         .wait()
-        .map_err(|e| anyhow!("zenoh pong publisher: {e}"))?;
+        .map_err(|e| TransportError::zenoh("pong publisher", e))?;
     session
         .declare_subscriber(ping_key(run, me))
         .callback(move |s| {
             let _ = pong.put(s.payload().clone()).wait();
         })
         .wait()
-        .map_err(|e| anyhow!("zenoh ping subscriber: {e}"))
+        .map_err(|e| TransportError::zenoh("ping subscriber", e).into())
 }
 
 /// The main host: once `host`'s bridge answers (within `patience`), the
 /// ping-pong baseline with it, into `<dir>/zenoh-<host>.hdr`.
-pub fn measure(session: &Session, run: &str, host: &str, dir: &Path) -> Result<PathBuf> {
+pub(crate) fn measure(
+    session: &Session,
+    run: &str,
+    host: &str,
+    dir: &Path,
+) -> Result<PathBuf, BridgeError> {
     let ping = session
         .declare_publisher(ping_key(run, host))
         .congestion_control(CongestionControl::Block)
         .priority(Priority::DataHigh)
         .express(true)
         .wait()
-        .map_err(|e| anyhow!("zenoh ping publisher: {e}"))?;
+        .map_err(|e| TransportError::zenoh("ping publisher", e))?;
     let pong = session
         .declare_subscriber(pong_key(run, host))
         .with(FifoChannel::new(16))
         .wait()
-        .map_err(|e| anyhow!("zenoh pong subscriber: {e}"))?;
+        .map_err(|e| TransportError::zenoh("pong subscriber", e))?;
     let patience = Duration::from_secs(300);
     let until = Instant::now() + patience;
     while !ping.matching_status().wait().is_ok_and(|m| m.matching()) {
         if Instant::now() > until {
-            bail!("host {host} never answered pings within {patience:?}");
+            return Err(BridgeError::NotListening {
+                host: host.to_string(),
+                after: patience,
+            });
         }
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -93,12 +108,12 @@ pub fn measure(session: &Session, run: &str, host: &str, dir: &Path) -> Result<P
         let sent = Instant::now();
         ping.put(round.to_le_bytes().to_vec())
             .wait()
-            .map_err(|e| anyhow!("ping to host {host}: {e}"))?;
+            .map_err(|e| TransportError::zenoh(format!("ping to host {host}"), e))?;
         loop {
             let s = pong
                 .recv_timeout(Duration::from_secs(2))
-                .map_err(|e| anyhow!("pong from host {host}: {e}"))?
-                .with_context(|| format!("host {host}: no pong within 2 s"))?;
+                .map_err(|e| TransportError::zenoh(format!("pong from host {host}"), e))?
+                .ok_or_else(|| BridgeError::NoPong(host.to_string()))?;
             if s.payload().to_bytes().as_ref() == round.to_le_bytes() {
                 break;
             }

@@ -1,25 +1,29 @@
 //! Who flies where, and so what this host's bridge relays: which remote
 //! processes it stands in for here, and which hosts need what it hears.
 
-use shared::scenario::{MAIN_HOST, NeighbourGraph, Scenario};
+use shared::scenario::{MAIN_HOST, NeighbourGraph, RadioSpec, Scenario};
 use shared::topic::Topics;
 
-/// One host's view of the run's placement.
-pub struct Plan {
+/// Who flies on which host, as one host's bridge sees the run: the host
+/// of every vehicle, who hears whom, the topics, and what each carries.
+pub struct VehiclePlacement {
     /// This host.
-    pub me: String,
+    pub(crate) me: String,
     /// The host of each vehicle, by id.
-    pub hosts: Vec<String>,
-    pub graph: NeighbourGraph,
-    pub topics: Topics,
+    pub(crate) hosts: Vec<String>,
+    pub(crate) graph: NeighbourGraph,
+    pub(crate) topics: Topics,
     /// Whether each vehicle carries the LiDAR.
-    pub lidar: Vec<bool>,
+    pub(crate) lidar: Vec<bool>,
     /// Whether the method waits out a beacon round in real time
     /// (containment), woken by the step board's count as in lock-step.
-    pub beacon_round: bool,
+    pub(crate) beacon_round: bool,
+    /// The scenario's bad radio between hosts (`[network] radio`).
+    pub(crate) radio: Option<RadioSpec>,
 }
 
-impl Plan {
+impl VehiclePlacement {
+    /// The run of `scenario` as host `me` sees it.
     pub fn new(scenario: &Scenario, me: &str) -> Self {
         let graph = NeighbourGraph::of(scenario);
         let n = scenario.vehicles.len() as u32;
@@ -29,47 +33,48 @@ impl Plan {
             topics: Topics::new(n as usize, graph.max_degree()),
             lidar: (0..n).map(|i| scenario.has_lidar(i)).collect(),
             beacon_round: scenario.method == shared::scenario::MethodKind::Containment,
+            radio: scenario.network.radio,
             graph,
         }
     }
 
-    pub fn is_main(&self) -> bool {
+    pub(crate) fn is_main(&self) -> bool {
         self.me == MAIN_HOST
     }
 
-    pub fn host(&self, id: u32) -> &str {
+    pub(crate) fn host(&self, id: u32) -> &str {
         &self.hosts[id as usize]
     }
 
-    pub fn is_local(&self, id: u32) -> bool {
+    pub(crate) fn is_local(&self, id: u32) -> bool {
         self.host(id) == self.me
     }
 
-    pub fn vehicles(&self) -> impl Iterator<Item = u32> + '_ {
+    pub(crate) fn vehicles(&self) -> impl Iterator<Item = u32> + '_ {
         0..self.hosts.len() as u32
     }
 
     /// The agents flying on this host.
-    pub fn local(&self) -> Vec<u32> {
+    pub(crate) fn local(&self) -> Vec<u32> {
         self.vehicles().filter(|&i| self.is_local(i)).collect()
     }
 
     /// The remote agents this host's bridge stands in for: on the main host
     /// every remote one (the world and the recorder hear them all), on
     /// another the remote neighbours of its own agents.
-    pub fn proxied(&self) -> Vec<u32> {
+    pub(crate) fn proxied(&self) -> Vec<u32> {
         self.vehicles()
             .filter(|&j| !self.is_local(j))
             .filter(|&j| self.is_main() || self.neighbours(j).iter().any(|&i| self.is_local(i)))
             .collect()
     }
 
-    pub fn neighbours(&self, id: u32) -> &[u32] {
+    pub(crate) fn neighbours(&self, id: u32) -> &[u32] {
         self.graph.neighbours(id)
     }
 
     /// `id`'s neighbours flying on this host.
-    pub fn local_neighbours(&self, id: u32) -> Vec<u32> {
+    pub(crate) fn local_neighbours(&self, id: u32) -> Vec<u32> {
         self.neighbours(id)
             .iter()
             .copied()
@@ -79,7 +84,7 @@ impl Plan {
 
     /// The hosts other than `except` on which some neighbour of `id` flies,
     /// sorted.
-    pub fn neighbour_hosts(&self, id: u32, except: &[&str]) -> Vec<String> {
+    pub(crate) fn neighbour_hosts(&self, id: u32, except: &[&str]) -> Vec<String> {
         let mut hosts: Vec<String> = self
             .neighbours(id)
             .iter()
@@ -92,7 +97,7 @@ impl Plan {
     }
 
     /// Every host of the run but this one, sorted.
-    pub fn peers(&self) -> Vec<String> {
+    pub(crate) fn peers(&self) -> Vec<String> {
         let mut hosts: Vec<String> = self
             .hosts
             .iter()
@@ -133,11 +138,11 @@ mod tests {
     fn main_stands_in_for_every_remote_agent_a_host_only_for_neighbours() {
         // A line 0-1-2-3 (each hears its nearest), 2 and 3 on host b.
         let s = scenario(&[None, None, Some("b"), Some("b")]);
-        let main = Plan::new(&s, MAIN_HOST);
+        let main = VehiclePlacement::new(&s, MAIN_HOST);
         assert_eq!(main.local(), [0, 1]);
         assert_eq!(main.proxied(), [2, 3]);
         assert_eq!(main.peers(), ["b"]);
-        let b = Plan::new(&s, "b");
+        let b = VehiclePlacement::new(&s, "b");
         assert_eq!(b.local(), [2, 3]);
         let expected: Vec<u32> = (0..2)
             .filter(|&j| b.neighbours(j).iter().any(|&i| i >= 2))
