@@ -12,7 +12,14 @@ use std::path::{Path, PathBuf};
 
 /// The crates whose sources the rules read (`layers::ALLOWED` covers every
 /// workspace member).
-const CRATES: [&str; 5] = ["agent", "world", "orchestrator", "shared", "tests"];
+const CRATES: [&str; 6] = [
+    "agent",
+    "world",
+    "orchestrator",
+    "shared",
+    "bridge",
+    "tests",
+];
 /// Longest source file under `*/src`, lines.
 const MAX_LINES: usize = 800;
 
@@ -75,11 +82,14 @@ fn defined_types(text: &str) -> Vec<String> {
         .collect()
 }
 
-/// Types defined twice on purpose: one definition per cargo feature, only
-/// one of them built.
-const FEATURE_TWINS: [&str; 1] = [
+/// Names defined twice on purpose: one definition per cargo feature (only
+/// one built), or private to each binary's `main.rs` (never imported).
+const FEATURE_TWINS: [&str; 3] = [
     // orchestrator/src/flight_record: `record.rs` with the view, `absent.rs` without.
     "FlightRecord",
+    // Each binary's own command line (clap), private to its `main.rs`.
+    "Cli",
+    "Cmd",
 ];
 
 #[test]

@@ -100,7 +100,7 @@ fn draw_hosts(dice: &mut Dice, vehicles: usize, realtime: bool) -> Option<Split>
     }
     let radio = (realtime && dice.below(2) == 0).then(|| {
         let delay_ms = dice.uniform(2.0, 30.0);
-        scenario::Radio {
+        scenario::RadioDraw {
             delay_ms,
             jitter_ms: dice.uniform(0.0, 0.25 * delay_ms),
             loss: dice.uniform(0.0, 0.1),

@@ -58,12 +58,12 @@ pub struct Split {
     /// Indices (in `[[vehicles]]` order) of the vehicles on host b.
     pub on_b: Vec<usize>,
     /// The bad radio between the hosts (`[network] radio`), if any.
-    pub radio: Option<Radio>,
+    pub radio: Option<RadioDraw>,
 }
 
 /// `[network] radio`'s fields, as drawn.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Radio {
+pub struct RadioDraw {
     pub delay_ms: f64,
     pub jitter_ms: f64,
     pub loss: f64,
