@@ -21,7 +21,10 @@ const ALLOWED: [(&str, &[&str]); 6] = [
     ("orchestrator", &["shared", "world"]),
     // The in-process swarm flies the agent over the world's physics: only
     // here may the two meet.
-    ("tests", &["shared", "world", "agent", "orchestrator", "bridge"]),
+    (
+        "tests",
+        &["shared", "world", "agent", "orchestrator", "bridge"],
+    ),
 ];
 
 fn manifest(dir: &str) -> Table {
