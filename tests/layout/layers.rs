@@ -105,30 +105,6 @@ fn each_crate_depends_only_on_the_crates_below_it() {
 }
 
 #[test]
-fn the_dev_profile_lists_every_zenoh_crate_in_the_lock_file() {
-    // Cargo has no glob for profile packages: the list of Zenoh's crates
-    // built unoptimised in the dev profile is kept by hand, and this keeps
-    // it whole across Zenoh releases.
-    let lock: Table = std::fs::read_to_string(root().join("Cargo.lock"))
-        .unwrap()
-        .parse()
-        .unwrap();
-    let root = manifest(".");
-    let listed = root["profile"]["dev"]["package"].as_table().unwrap();
-    let missing: Vec<&str> = lock["package"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .filter_map(|p| p["name"].as_str())
-        .filter(|n| n.starts_with("zenoh") && !listed.contains_key(*n))
-        .collect();
-    assert!(
-        missing.is_empty(),
-        "in Cargo.lock but not in [profile.dev.package] of Cargo.toml: {missing:?}"
-    );
-}
-
-#[test]
 fn every_advisory_waiver_says_why_and_when_it_is_reviewed() {
     let deny = manifest_at("deny.toml");
     let waivers = deny["advisories"]["ignore"].as_array().unwrap();

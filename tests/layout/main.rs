@@ -2,8 +2,8 @@
 //! each type name means one thing in the whole workspace, no source file is
 //! too long to read, comments cite the thesis or `docs/`, never a file
 //! outside the repository nor an issue of a tracker, each crate depends
-//! only on the crates below it (the agent never on the world), and the
-//! dev profile's list of Zenoh's crates matches Cargo.lock.
+//! only on the crates below it (the agent never on the world), and every
+//! advisory waiver is dated.
 
 mod layers;
 

@@ -37,7 +37,9 @@ mod watched;
 #[cfg(feature = "view")]
 pub use record::{FlightRecord, McapTarget};
 
-#[cfg(not(feature = "view"))]
+// Built either way, so every build type-checks and tests it; used only
+// without the view.
+#[cfg_attr(feature = "view", allow(dead_code))]
 mod absent;
 #[cfg(not(feature = "view"))]
 pub use absent::FlightRecord;
