@@ -284,15 +284,26 @@ impl Default for RealtimeSpec {
 }
 
 impl RealtimeSpec {
-    /// `stale_after_s` in control steps of `dt` (at least 1).
+    /// `stale_after_s` in control steps of `dt` (at least 1): a beacon more
+    /// steps old than this is older than `stale_after_s`.
     pub fn stale_after_steps(&self, dt: f64) -> u64 {
-        ((self.stale_after_s / dt).ceil() as u64).max(1)
+        whole_steps(self.stale_after_s, dt)
     }
 
-    /// `command_timeout_s` in control steps of `dt` (at least 1).
+    /// `command_timeout_s` in control steps of `dt` (at least 1): a command
+    /// more steps old than this is older than `command_timeout_s`, and is
+    /// not flown.
     pub fn command_timeout_steps(&self, dt: f64) -> u64 {
-        ((self.command_timeout_s / dt).ceil() as u64).max(1)
+        whole_steps(self.command_timeout_s, dt)
     }
+}
+
+/// The most whole steps of `dt` within `s` seconds (at least 1). Ages are
+/// whole steps, so "older than `s`" is "more steps than this": rounding up
+/// would let an age of 0.6 s pass a bound of 0.5 s at `dt` = 0.2 s. The
+/// tolerance keeps 0.3 s at `dt` = 0.1 s three steps, not two.
+fn whole_steps(s: f64, dt: f64) -> u64 {
+    ((s / dt + 1e-9).floor() as u64).max(1)
 }
 
 /// The communication graph.

@@ -217,3 +217,18 @@ fn k_nearest_graph_is_symmetric() {
         }
     }
 }
+
+#[test]
+fn real_time_bounds_are_whole_steps_within_them() {
+    let rt = RealtimeSpec::default();
+    // 0.5 s at dt = 0.2 s: an age of 3 steps is 0.6 s, past the bound.
+    assert_eq!(rt.command_timeout_steps(0.2), 2);
+    assert_eq!(rt.stale_after_steps(0.2), 2);
+    assert_eq!(rt.command_timeout_steps(0.05), 10);
+    let tenths = RealtimeSpec {
+        command_timeout_s: 0.3,
+        stale_after_s: 0.05,
+    };
+    assert_eq!(tenths.command_timeout_steps(0.1), 3, "not 2.999...");
+    assert_eq!(tenths.stale_after_steps(0.1), 1, "at least one step");
+}
