@@ -61,6 +61,15 @@ pub trait Method {
     /// step k on an older one. A method whose agents must all decide on the
     /// same inputs needs to know; the default ignores it.
     fn beacon_lost(&mut self, _step: u64) {}
+    /// Real time: whether `decide` itself keeps clear of neighbours whose
+    /// beacons are stale. If not, the step protocol removes from its
+    /// command what closes on them ([`crate::failsafe::guard`]). A method
+    /// whose vehicles yield to one another by rank must say yes and do it
+    /// itself: a command changed after the decision is one that those it
+    /// outranks cannot foresee, and they fly into it.
+    fn keeps_clear_of_stale(&self) -> bool {
+        false
+    }
 }
 
 /// Why a method could not be built from the scenario.

@@ -73,7 +73,7 @@ fn pilot_config(has_lidar: bool) -> PilotConfig {
         staleness: crate::failsafe::Staleness {
             after_steps: 10,
             dt: 0.05,
-            command_timeout_s: 0.5,
+            command_timeout_steps: 10,
             keep_out_m: 0.8,
         },
         vehicle_timeout: Duration::from_secs(2),

@@ -95,7 +95,6 @@ impl PilotConfig {
     /// `neighbours` (its row of [`shared::scenario::NeighbourGraph`]).
     pub fn new(scenario: &Scenario, id: u32, mode: ClockMode, neighbours: Vec<u32>) -> Self {
         let dt = scenario.dt;
-        let rt = &scenario.realtime;
         Self {
             id,
             mode,
@@ -104,13 +103,7 @@ impl PilotConfig {
             neighbours,
             max_attribute: scenario.vehicles.len() as u32,
             vehicle_timeout: Duration::from_secs(2),
-            staleness: Staleness {
-                after_steps: rt.stale_after_steps(dt),
-                dt,
-                command_timeout_s: rt.command_timeout_s,
-                // Two bodies and the LOS avoidance margin (eq. 3.15).
-                keep_out_m: 2.0 * scenario.collision_radius + 0.5,
-            },
+            staleness: Staleness::of(scenario),
             beacon_round: (scenario.method == MethodKind::Containment)
                 .then(|| Duration::from_secs_f64(dt / 4.0).min(Duration::from_millis(20))),
             period: Duration::from_secs_f64(dt),
@@ -373,7 +366,11 @@ impl<'a> Pilot<'a> {
             ClockMode::Lockstep => self.method.decide(&own, &self.neighbours, &self.goals),
             ClockMode::Realtime if self.neighbours.all_heard() => {
                 let v = self.method.decide(&own, &self.neighbours, &self.goals);
-                self.guard(&own, v)
+                if self.method.keeps_clear_of_stale() {
+                    v
+                } else {
+                    self.guard(&own, v)
+                }
             }
             ClockMode::Realtime => Vector3::zeros(),
         };

@@ -83,7 +83,7 @@ fn config(mode: ClockMode, neighbours: &[u32]) -> PilotConfig {
         staleness: crate::failsafe::Staleness {
             after_steps: 10,
             dt: 0.05,
-            command_timeout_s: 0.5,
+            command_timeout_steps: 10,
             keep_out_m: 0.8,
         },
         vehicle_timeout: Duration::from_secs(2),
