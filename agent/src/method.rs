@@ -5,6 +5,7 @@ use shared::msg::{Beacon, LidarScan, VehicleState};
 use shared::scenario::{ClockMode, MethodKind, Scenario};
 
 use crate::containment::method::{Containment, VirtualRule};
+use crate::failsafe::Staleness;
 use crate::los::LeaderFollower;
 use crate::radio::neighbours::Neighbours;
 
@@ -86,10 +87,13 @@ pub fn build(
     Ok(match scenario.method {
         MethodKind::Los => Box::new(LeaderFollower::new(scenario, id)),
         MethodKind::Containment => {
-            Box::new(Containment::new(scenario, id)?.with_rule(match clock {
-                ClockMode::Lockstep => VirtualRule::Replicated,
-                ClockMode::Realtime => VirtualRule::Keeper,
-            }))
+            let c = Containment::new(scenario, id)?;
+            Box::new(match clock {
+                ClockMode::Lockstep => c,
+                ClockMode::Realtime => c
+                    .with_rule(VirtualRule::Keeper)
+                    .with_staleness(Staleness::of(scenario)),
+            })
         }
     })
 }

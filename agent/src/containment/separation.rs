@@ -19,7 +19,10 @@
 //!   outranks it. The agents settle their commands in that order
 //!   ([`separate`]), each against the final commands of those above it,
 //!   so the prediction of a higher body is its true command, not its
-//!   law's.
+//!   law's. In real time a body whose beacon is stale may be a stalled
+//!   vehicle, which flies on its last command and then stops, yielding to
+//!   nobody: it outranks everyone, and so does every body it holds up
+//!   ([`unyielding`]).
 //! * **Velocity obstacle.** Body a flying `u` keeps clear of body b flying
 //!   `u_b` over the step if `min_{τ∈[0,dt]} ‖r + τ(u − u_b)‖ ≥ d`
 //!   (`r = p_a − p_b`, [`min_distance`]). The velocities that break it form
@@ -139,7 +142,18 @@ pub fn commands(
 /// has yielded to all before it; `upto` bodies are settled (the rest are
 /// not needed by whoever asks).
 pub fn separate(bodies: &[Body], sep: Separation, upto: usize) -> Vec<Vector3<f64>> {
-    let mut settled: Vec<Body> = Vec::with_capacity(upto.min(bodies.len()));
+    separate_below(&[], bodies, sep, upto)
+}
+
+/// [`separate`], every body also yielding to `first`, which yield to none
+/// of them.
+fn separate_below(
+    first: &[Body],
+    bodies: &[Body],
+    sep: Separation,
+    upto: usize,
+) -> Vec<Vector3<f64>> {
+    let mut settled: Vec<Body> = first.to_vec();
     for b in bodies.iter().take(upto) {
         let command = clear_of(&b.position, b.command, &settled, sep);
         settled.push(Body {
@@ -147,24 +161,32 @@ pub fn separate(bodies: &[Body], sep: Separation, upto: usize) -> Vec<Vector3<f6
             command,
         });
     }
-    settled.into_iter().map(|b| b.command).collect()
+    settled.drain(first.len()..).map(|b| b.command).collect()
 }
 
 /// Agent `me`'s command after yielding to every body that outranks it:
 /// `laws` holds every body's law command ([`commands`], `me`'s own
-/// included), settled down the cascade ([`separate`]) to `me`.
+/// included), settled down the cascade ([`separate`]) to `me`. In real
+/// time the bodies in `stale` (whose beacons are stale) and those they
+/// hold up outrank everyone ([`unyielding`]); with none, the cascade is
+/// lock-step's.
 pub fn yield_command(
     roster: Roster,
     constraints: &Constraints<'_>,
     table: &BTreeMap<Attribute, Kinematics>,
     laws: &BTreeMap<Attribute, Vector3<f64>>,
     me: Attribute,
-    sep: Separation,
+    (sep, stale): (Separation, &Stale),
 ) -> Option<Vector3<f64>> {
     let order: Vec<Attribute> = priority(roster, constraints, table)
         .into_iter()
         .filter(|a| laws.contains_key(a) && table.contains_key(a))
         .collect();
+    let (first, order) = unyielding(order, stale, table, laws, sep);
+    if let Some(held) = first.iter().find(|(a, _)| *a == me) {
+        return Some(held.1.command);
+    }
+    let first: Vec<Body> = first.into_iter().map(|(_, b)| b).collect();
     let rank = order.iter().position(|a| *a == me)?;
     let bodies: Vec<Body> = order[..=rank]
         .iter()
@@ -173,7 +195,51 @@ pub fn yield_command(
             command: laws[a],
         })
         .collect();
-    separate(&bodies, sep, rank + 1).pop()
+    separate_below(&first, &bodies, sep, rank + 1).pop()
+}
+
+/// Real time: the bodies whose beacons are stale, by attribute, each as the
+/// two bodies it may be if its agent stalled: flying its last velocity to
+/// where the world held it, a step sooner or not
+/// (`crate::failsafe::Staleness::if_stalled`).
+pub type Stale = BTreeMap<Attribute, [Body; 2]>;
+
+/// Real time: the bodies nobody can count on to yield, split off the front
+/// of `order` with what they fly. First the `stale` ones: their agents may
+/// have stalled, and their vehicles fly on their last command or hover
+/// where the world held them. Then, one at a time, every body whose law
+/// breaks the velocity obstacle of one before it: held up, it does not fly
+/// its law either, so those it outranks must yield to it rather than
+/// count on it moving on. A body that outranked it and ran into it is how
+/// a stalled vehicle used to cause a collision two bodies down the line.
+/// The rest keep their order.
+pub fn unyielding(
+    order: Vec<Attribute>,
+    stale: &Stale,
+    table: &BTreeMap<Attribute, Kinematics>,
+    laws: &BTreeMap<Attribute, Vector3<f64>>,
+    sep: Separation,
+) -> (Vec<(Attribute, Body)>, Vec<Attribute>) {
+    let (stale_ones, mut rest): (Vec<Attribute>, Vec<Attribute>) =
+        order.into_iter().partition(|a| stale.contains_key(a));
+    let mut first: Vec<(Attribute, Body)> = stale_ones
+        .iter()
+        .flat_map(|a| stale[a].map(|b| (*a, b)))
+        .collect();
+    while !first.is_empty() {
+        let above: Vec<Body> = first.iter().map(|(_, b)| *b).collect();
+        let held = rest.iter().enumerate().find_map(|(i, a)| {
+            let u = clear_of(&table[a].position, laws[a], &above, sep);
+            (u != laws[a]).then_some((i, u))
+        });
+        let Some((i, command)) = held else {
+            break;
+        };
+        let a = rest.remove(i);
+        let position = table[&a].position;
+        first.push((a, Body { position, command }));
+    }
+    (first, rest)
 }
 
 /// Smallest `‖r + τ w‖` over `τ ∈ [0, t]`.
@@ -462,6 +528,99 @@ mod tests {
         assert!(
             gap(&me, u, &right, right.command) >= SEP.distance_m - 1e-9,
             "{u}"
+        );
+    }
+
+    fn attr(n: u16) -> Attribute {
+        Attribute::new(n).unwrap()
+    }
+
+    /// One body of a test: attribute, position, velocity, law command.
+    type Row = (u16, Vector3<f64>, Vector3<f64>, Vector3<f64>);
+
+    /// The table and the law commands of `rows`.
+    type Tables = (
+        BTreeMap<Attribute, Kinematics>,
+        BTreeMap<Attribute, Vector3<f64>>,
+    );
+
+    fn tables(rows: &[Row]) -> Tables {
+        let table = rows
+            .iter()
+            .map(|&(a, position, velocity, _)| (attr(a), Kinematics { position, velocity }))
+            .collect();
+        let laws = rows.iter().map(|&(a, _, _, u)| (attr(a), u)).collect();
+        (table, laws)
+    }
+
+    #[test]
+    fn with_nothing_stale_the_cascade_is_untouched() {
+        let (table, laws) = tables(&[
+            (1, v(0.0, 0.0, 2.5), Vector3::zeros(), v(0.5, 0.0, 0.0)),
+            (2, v(-0.4, 0.0, 2.5), Vector3::zeros(), v(1.0, 0.0, 0.0)),
+        ]);
+        let order = vec![attr(1), attr(2)];
+        let (first, rest) = unyielding(order.clone(), &Stale::new(), &table, &laws, SEP);
+        assert!(first.is_empty());
+        assert_eq!(rest, order);
+    }
+
+    #[test]
+    fn a_stale_body_outranks_the_one_it_flies_into() {
+        // F1 slows ahead; F3 behind it is stale, its vehicle flying on at
+        // its last velocity (a stall), and would reach F1 within the step.
+        // F1 outranks F3, but F3 cannot yield: F1 must.
+        let f3 = (v(-0.4, 0.0, 2.5), v(0.45, 0.0, 0.0));
+        let (table, laws) = tables(&[
+            (1, v(0.0, 0.0, 2.5), v(0.1, 0.0, 0.0), v(0.05, 0.0, 0.0)),
+            (3, f3.0, f3.1, v(0.1, 0.0, 0.0)),
+        ]);
+        let stale = Stale::from([(attr(3), [body(f3.0, f3.1); 2])]);
+        let (first, rest) = unyielding(vec![attr(1), attr(3)], &stale, &table, &laws, SEP);
+        assert!(rest.is_empty(), "{rest:?}");
+        assert_eq!(first[0], (attr(3), body(f3.0, f3.1)), "flying on");
+        let (a, f1) = first[2];
+        assert_eq!(a, attr(1));
+        let d = min_distance(&(f1.position - f3.0), &(f1.command - f3.1), SEP.horizon_s);
+        assert!(d >= SEP.distance_m - 1e-9, "F1 flies {} to {d}", f1.command);
+    }
+
+    #[test]
+    fn a_body_a_stale_one_holds_up_is_yielded_to() {
+        // A column: S stale and at rest, F behind it held up by it, L (a
+        // leader at its place, outranking F) behind F. Counting on F's law,
+        // L would fly into F where S holds it.
+        let (s, f, l) = (v(0.0, 0.0, 2.5), v(-0.4, 0.0, 2.5), v(-0.8, 0.0, 2.5));
+        let ahead = v(0.5, 0.0, 0.0);
+        let (table, laws) = tables(&[
+            (5, l, ahead, ahead),
+            (1, f, ahead, ahead),
+            (2, s, Vector3::zeros(), ahead),
+        ]);
+        let order = vec![attr(5), attr(1), attr(2)];
+        // It stopped here or a step further on.
+        let stops = [
+            body(s, Vector3::zeros()),
+            body(s + 0.2 * ahead, Vector3::zeros()),
+        ];
+        let stale = Stale::from([(attr(2), stops)]);
+        let (first, rest) = unyielding(order, &stale, &table, &laws, SEP);
+        let held: Vec<Attribute> = first.iter().map(|(a, _)| *a).collect();
+        assert_eq!(
+            held,
+            vec![attr(2), attr(2), attr(1)],
+            "S, then F it holds up"
+        );
+        assert_eq!(rest, vec![attr(5)]);
+        let above: Vec<Body> = first.iter().map(|(_, b)| *b).collect();
+        let out = separate_below(&above, &[body(l, ahead)], SEP, 1);
+        let f_flies = first[2].1.command;
+        let d = min_distance(&(l - f), &(out[0] - f_flies), SEP.horizon_s);
+        assert!(d >= SEP.distance_m - 1e-9, "L flies {} to {d} of F", out[0]);
+        // Without knowing S stale, L keeps its law and F is left to yield.
+        assert_eq!(
+            separate(&[body(l, ahead), body(f, ahead)], SEP, 1)[0],
+            ahead
         );
     }
 

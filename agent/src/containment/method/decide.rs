@@ -8,12 +8,13 @@ use shared::msg::{Beacon, BeaconFlags, Failure};
 
 use crate::containment::crossing;
 use crate::containment::law::LawError;
-use crate::containment::separation::{self, Separation};
+use crate::containment::separation::{self, Body, Separation, Stale};
 use crate::containment::{
     Attribute, Constraints, Kinematics, LeaderIndex, LossError, Post, Reattach, Scaling,
     follower_command, formation_status, leader_command, reassign_at_goal_apart,
     shrink_to_survivors_with, spacing_vector,
 };
+use crate::failsafe::Motion;
 use crate::method::Own;
 use crate::radio::neighbours::Neighbours;
 
@@ -21,21 +22,12 @@ use super::{Containment, Virtual, VirtualRule};
 
 impl Containment {
     /// Every body this agent knows, by attribute (own state + beacons),
-    /// each brought forward to our step at its velocity: in real time a
-    /// beacon may be a step older than our state (in lock-step all are of
-    /// our step, and nothing moves).
+    /// each brought forward to our step ([`Self::brought_forward`]).
     pub(super) fn kinematics(&self, own: &Own, n: &Neighbours) -> BTreeMap<Attribute, Kinematics> {
         let bodies = n
             .alive()
             .map(|b| {
-                let velocity = shared::msg::v3(b.velocity);
-                let age = own.step as f64 - b.stamp.step as f64;
-                let position = shared::msg::v3(b.position);
-                let position = if age == 0.0 {
-                    position
-                } else {
-                    position + age * self.dt * velocity
-                };
+                let (position, velocity) = self.brought_forward(own.step, b);
                 (b.id, position, velocity)
             })
             .chain([(own.id, own.position, own.velocity)]);
@@ -44,6 +36,56 @@ impl Containment {
                 Some((
                     *self.assignment.get(&id)?,
                     Kinematics { position, velocity },
+                ))
+            })
+            .collect()
+    }
+
+    /// Where neighbour `b` is at our `step`, and how fast it flies: brought
+    /// forward at its velocity, since in real time a beacon may be a step
+    /// older than our state (in lock-step all are of our step, and nothing
+    /// moves). A stale one (real time) is where its vehicle is if its agent
+    /// stalled after that beacon (docs/algorithms.md §8): its silence may
+    /// be a stall, and the world stops a stalled vehicle, so bringing it
+    /// forward for ever put it metres ahead of where it hovers, moving
+    /// away from those about to fly into it.
+    fn brought_forward(&self, step: u64, b: &Beacon) -> Motion {
+        let velocity = shared::msg::v3(b.velocity);
+        let position = shared::msg::v3(b.position);
+        if let Some(stalled) = self.if_stalled(step, b) {
+            // The later of its two stops: the same as brought forward
+            // while it may still fly.
+            return stalled[1];
+        }
+        let age = step as f64 - b.stamp.step as f64;
+        let position = if age == 0.0 {
+            position
+        } else {
+            position + age * self.dt * velocity
+        };
+        (position, velocity)
+    }
+
+    /// Real time, if `b` is stale at our `step`: where its vehicle is if its
+    /// agent stalled, stopped a step sooner or not
+    /// ([`crate::failsafe::Staleness::if_stalled`]).
+    fn if_stalled(&self, step: u64, b: &Beacon) -> Option<[Motion; 2]> {
+        let age = step.saturating_sub(b.stamp.step);
+        let s = self.staleness.filter(|s| s.is_stale(age))?;
+        let heard = (shared::msg::v3(b.position), shared::msg::v3(b.velocity));
+        Some(s.if_stalled(heard.0, heard.1, age))
+    }
+
+    /// Real time: the neighbours whose beacons are stale, by attribute, as
+    /// the bodies they may be ([`Self::if_stalled`]).
+    pub(super) fn stale(&self, own: &Own, n: &Neighbours) -> Stale {
+        n.alive()
+            .filter_map(|b| {
+                let stalled = self.if_stalled(own.step, b)?;
+                let a = self.assignment.get(&b.id)?;
+                Some((
+                    *a,
+                    stalled.map(|(position, command)| Body { position, command }),
                 ))
             })
             .collect()
@@ -310,6 +352,7 @@ impl Containment {
         &mut self,
         own: &Own,
         table: &BTreeMap<Attribute, Kinematics>,
+        stale: &Stale,
     ) -> Vector3<f64> {
         let Some(me) = self.attribute() else {
             return Vector3::zeros();
@@ -321,16 +364,18 @@ impl Containment {
             tracing::warn!(agent = self.id, step = own.step, "{e}: holding");
             Vector3::zeros()
         });
-        self.keep_clear(me, u, table)
+        self.keep_clear(me, u, table, stale)
     }
 
     /// `u` after yielding to every body that outranks this one, each on
-    /// its own law's command (beyond the thesis, `containment::separation`).
+    /// its own law's command (beyond the thesis, `containment::separation`),
+    /// and in real time to the `stale` ones and those they hold up.
     fn keep_clear(
         &mut self,
         me: Attribute,
         u: Vector3<f64>,
         table: &BTreeMap<Attribute, Kinematics>,
+        stale: &Stale,
     ) -> Vector3<f64> {
         let Some(sep) = self.separation else {
             return u;
@@ -342,7 +387,7 @@ impl Containment {
         let room = self.setup.clearance.spacing_m();
         let mut laws = separation::commands(formation, &c, (gain, gains), table, &crossing, room);
         laws.insert(me, u);
-        let out = separation::yield_command(formation.roster(), &c, table, &laws, me, sep);
+        let out = separation::yield_command(formation.roster(), &c, table, &laws, me, (sep, stale));
         let out = out.unwrap_or(u);
         if out != u {
             self.yielded += 1;

@@ -36,6 +36,7 @@ use crate::containment::{
     Attribute, ContainmentSetup, Corridor, Formation, Heading, Kinematics, LeaderIndex, Post,
     Scaling, SetupError, Topology, VirtualMotion, goal_reached,
 };
+use crate::failsafe::Staleness;
 use crate::method::{Method, Own};
 use crate::perception::chokepoint::Mount;
 use crate::radio::neighbours::Neighbours;
@@ -140,6 +141,9 @@ pub struct Containment {
     yielded: u64,
     /// Leaders (vehicle ids) on their way to a vertex a loss handed them.
     crossing: BTreeSet<u32>,
+    /// Real time: when a neighbour's beacon is too old to take it as flying
+    /// its law; `None` in lock-step, where nothing is ever late.
+    staleness: Option<Staleness>,
 }
 
 impl Containment {
@@ -188,12 +192,20 @@ impl Containment {
             separation,
             yielded: 0,
             crossing: BTreeSet::new(),
+            staleness: None,
         })
     }
 
     /// Who advances V ([`VirtualRule::Keeper`] for the wall clock).
     pub fn with_rule(mut self, rule: VirtualRule) -> Self {
         self.rule = rule;
+        self
+    }
+
+    /// Real time: neighbours whose beacons are stale by `s` are taken where
+    /// a stalled vehicle would be, and yielded to (docs/algorithms.md §8).
+    pub fn with_staleness(mut self, s: Staleness) -> Self {
+        self.staleness = Some(s);
         self
     }
 
@@ -449,7 +461,8 @@ impl Method for Containment {
         if shared_step {
             self.note_arrivals(&table);
         }
-        let u = self.control(own, &table);
+        let stale = self.stale(own, n);
+        let u = self.control(own, &table, &stale);
         self.v.position += self.dt * v_vel;
         self.v.heading = Heading::towards(&self.v.position, &goal).unwrap_or(self.v.heading);
         u
@@ -457,6 +470,12 @@ impl Method for Containment {
 
     fn failure(&self) -> Option<&str> {
         self.failure.as_ref().map(|(_, why)| why.as_str())
+    }
+
+    /// With a staleness bound its separation layer keeps clear of stale
+    /// neighbours, where every agent can foresee it.
+    fn keeps_clear_of_stale(&self) -> bool {
+        self.staleness.is_some()
     }
 }
 
