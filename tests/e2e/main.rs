@@ -24,4 +24,5 @@ mod profile;
 mod quadrotor;
 mod scale;
 mod soak;
+mod stale;
 mod stranger;
