@@ -27,4 +27,5 @@ mod profile;
 mod quadrotor;
 mod scale;
 mod soak;
+mod stale;
 mod stranger;
