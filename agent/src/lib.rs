@@ -1,37 +1,21 @@
-//! One quadrotor's companion computer. It decides only from its own sensor
-//! topics and its neighbours' beacons.
+//! One quadrotor's companion computer: a thin shell that flies the method
+//! [`model::registry`] builds from the scenario. It decides only from its own
+//! sensor topics and its neighbours' beacons.
 //!
-//! One folder per swarm method, each holding its laws (pure, unit-tested)
-//! and its per-step decisions:
-//! * [`los`]: LOS leader-follower (thesis ch. 3-4), decided by
-//!   [`los::LeaderFollower`];
-//! * [`containment`]: formation-containment with scaling (thesis ch. 5-6),
-//!   decided by [`containment::method::Containment`].
-//!
-//! Shared by both:
-//! * [`method`]: what a swarm method answers each step;
-//! * [`perception`]: chokepoint evidence and the ghosts of lost neighbours.
-//!
-//! The step protocol and what it stands on:
 //! * [`protocol`]: the [`protocol::Pilot`] flying a method step by step, in
 //!   lock-step or real time;
 //! * [`link`]: the one messaging seam, trait [`link::Link`] whose waits
-//!   return a [`link::Event`]; [`link::iox`] over iceoryx2, [`link::fake`]
+//!   return the most urgent [`runtime::ipc::Wake`]; [`link::iox`] over iceoryx2, [`link::fake`]
 //!   in memory for tests;
-//! * [`clock`]: the time the protocol reads, passed in (wall or fake);
-//! * [`failsafe`]: real time's guard against stale beacons and states;
-//! * [`radio`]: the latest beacon of each neighbour and who is lost
-//!   ([`radio::neighbours`]), the scheduled channel faults
-//!   ([`radio::channel`]);
+//! * the time the protocol reads is passed in ([`runtime::clock`]: wall or fake);
+//! * [`radio`]: what the agent's own transmitter sends under the scenario's
+//!   scheduled channel faults;
 //! * [`profile`]: latency histograms.
+//!
+//! The methods, their laws and the scenario they read are the pure
+//! [`model`] crate's.
 
-pub mod clock;
-pub mod containment;
-pub mod failsafe;
 pub mod link;
-pub mod los;
-pub mod method;
-pub mod perception;
 /// Latency histograms of the agent's hops (`up --profile`).
 pub mod profile;
 pub mod protocol;

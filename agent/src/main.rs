@@ -3,15 +3,16 @@
 
 use std::path::PathBuf;
 
-use agent::clock::WallClock;
 use agent::link::iox::IoxLink;
 use agent::protocol::{Ending, Pilot, PilotConfig};
 use anyhow::{Context, Result, bail};
 use clap::Parser;
+use model::scenario::{NeighbourGraph, Scenario};
+use runtime::clock::WallClock;
+use runtime::ringing::Ringing;
+use runtime::signal::{self, Termination};
+use shared::clock::ClockMode;
 use shared::exit::ExitCode;
-use shared::ringing::Ringing;
-use shared::scenario::{ClockMode, NeighbourGraph, Scenario};
-use shared::signal::{self, Termination};
 use shared::topic::Topics;
 
 #[derive(Parser)]
@@ -27,7 +28,7 @@ struct Args {
     #[arg(long)]
     id: u32,
     /// Overrides the scenario's clock.
-    #[arg(long, value_enum)]
+    #[arg(long)]
     clock: Option<ClockMode>,
     /// Write latency histograms to this file at exit.
     #[arg(long)]
@@ -78,7 +79,7 @@ fn graph_row(args: &Args, scenario: &Scenario) -> (Vec<u32>, usize) {
 /// topics and whom it rings (the step board: ARCHITECTURE.md).
 fn connect(args: &Args, scenario: &Scenario, clock: ClockMode) -> Result<(PilotConfig, IoxLink)> {
     let (id, n) = (args.id, scenario.vehicles.len());
-    let cfg = shared::ipc::load_config(&args.iox_config)?;
+    let cfg = runtime::ipc::load_config(&args.iox_config)?;
     let (neighbours, degree) = graph_row(args, scenario);
     if let Some(bad) = neighbours.iter().find(|&&j| j as usize >= n || j == id) {
         bail!("--neighbours: vehicle {bad} is not another vehicle of the scenario (0..{n})");
@@ -129,7 +130,7 @@ fn main() -> Result<()> {
     }
     let clock = args.clock.unwrap_or(scenario.clock);
     let (pilot_cfg, mut link) = connect(&args, &scenario, clock)?;
-    let mut method = agent::method::build(&scenario, id, clock)
+    let mut method = model::registry::build(&scenario, id, clock)
         .map_err(|e| anyhow::anyhow!(e))
         .with_context(|| format!("agent {id}: building the {:?} method", scenario.method))?;
     let mut pilot = Pilot::new(pilot_cfg, &mut link, method.as_mut(), &WallClock, term);

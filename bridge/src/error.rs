@@ -2,9 +2,9 @@
 
 use std::time::Duration;
 
-use shared::ipc::IpcError;
-use shared::scenario::ScenarioError;
-use shared::step_board::BoardError;
+use model::scenario::ScenarioError;
+use runtime::ipc::IpcError;
+use runtime::step_board::BoardError;
 use shared::wire::WireError;
 use thiserror::Error;
 

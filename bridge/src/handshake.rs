@@ -9,7 +9,7 @@ use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use shared::scenario::ClockMode;
+use shared::clock::ClockMode;
 use shared::wire::{self, JoinReply, JoinRequest, Welcome, WireError};
 use zenoh::{Session, Wait};
 

@@ -7,9 +7,9 @@ use std::path::{Path, PathBuf};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
-use clap::ValueEnum;
-use shared::scenario::{ClockMode, MAIN_HOST, Scenario};
-use shared::signal::Termination;
+use model::scenario::{MAIN_HOST, Scenario};
+use runtime::signal::Termination;
+use shared::clock::ClockMode;
 use shared::wire::{self, JoinReply, JoinRequest, Welcome};
 use zenoh::{Session, Wait};
 
@@ -32,7 +32,7 @@ pub struct MainHostArgs {
     iox_config: PathBuf,
     #[arg(long)]
     prefix: String,
-    #[arg(long, value_enum)]
+    #[arg(long)]
     clock: ClockMode,
     /// This build ([`shared::run::build_id`]), hexadecimal.
     #[arg(long)]
@@ -103,7 +103,7 @@ pub fn serve(a: &MainHostArgs, term: Termination) -> Result<(), BridgeError> {
     let _door = handshake::serve(&session, door)?;
     let transport = ZenohTransport::open(&session, &a.prefix, MAIN_HOST)?;
     let ipc = LocalIpc {
-        cfg: shared::ipc::load_config(&a.iox_config)?,
+        cfg: runtime::ipc::load_config(&a.iox_config)?,
         prefix: a.prefix.clone(),
     };
     let profile = a.profile.then(|| a.dir.join("profile"));
@@ -195,12 +195,12 @@ fn fly_joined(
     let plan = VehiclePlacement::new(scenario, &a.host);
     // This host's own board: its /dev/shm is its own. Created in real time
     // too, as the main host's: a beacon round counts on it.
-    shared::step_board::StepBoard::create(&a.prefix, scenario.vehicles.len())?;
+    runtime::step_board::StepBoard::create(&a.prefix, scenario.vehicles.len())?;
     let cfg = net::config(None, Some(&a.connect), scenario.network.lease_ms)?;
     let session = net::open(cfg, &format!("connecting to {}", a.connect))?;
     let transport = ZenohTransport::open(&session, run, &a.host)?;
     let ipc = LocalIpc {
-        cfg: shared::ipc::load_config(&a.iox_config)?,
+        cfg: runtime::ipc::load_config(&a.iox_config)?,
         prefix: a.prefix.clone(),
     };
     let step_file = a.dir.join(shared::run::JOINED_STEP_FILE);
@@ -216,7 +216,7 @@ fn fly_joined(
     let _pong = crate::ping::answer(&session, run, &a.host)?;
     let ran = relay.run(|| {
         relay.await_peer(MAIN_HOST, Duration::from_secs(10))?;
-        say(&format!("ready {}", clock_name(clock)));
+        say(&format!("ready {}", clock.name()));
         Ok(())
     });
     relay.tell_the_end();
@@ -225,12 +225,4 @@ fn fly_joined(
     relay.send_logs(&a.dir);
     linger(session);
     Ok(())
-}
-
-/// The clock's name on the command line (`--clock`), which `join` reads
-/// back from the `ready` line.
-fn clock_name(c: ClockMode) -> String {
-    c.to_possible_value()
-        .map(|v| v.get_name().to_string())
-        .unwrap_or_default()
 }

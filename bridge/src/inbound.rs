@@ -2,7 +2,7 @@
 //! them: each remote process has a stand-in node named like it (`agent-3`,
 //! `world`, `orchestrator`), so node liveness reads as it would on one host,
 //! and every publication is followed by the rings a local sender makes
-//! (`shared::ringing`).
+//! (`runtime::ringing`).
 
 use std::collections::BTreeMap;
 use std::sync::Arc;
@@ -10,9 +10,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::prelude::*;
-use shared::ipc::{self, Doorbell, Svc, Wake};
+use runtime::ipc::{self, Doorbell, Svc, Wake};
+use runtime::ringing::Ringing;
 use shared::msg::{Beacon, Command, LidarScan, Mission, Ready, RunControl, VehicleState};
-use shared::ringing::Ringing;
 use shared::topic::node_name;
 use shared::wire::Packet;
 

@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 use bridge::{JoiningHostArgs, MainHostArgs};
 use clap::{Parser, Subcommand};
-use shared::signal::Termination;
+use runtime::signal::Termination;
 
 #[derive(Parser)]
 #[command(about = "swarmpass host bridge (started by the orchestrator)")]
@@ -31,7 +31,7 @@ fn main() -> ExitCode {
         )
         .with_writer(std::io::stderr)
         .init();
-    shared::signal::die_with_parent();
+    runtime::signal::die_with_parent();
     match run(Cli::parse().command) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -11,9 +11,9 @@ use std::sync::atomic::{AtomicU64, Ordering};
 
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use shared::ipc::{self, Inbox, Svc, Wake, Wakes};
+use runtime::ipc::{self, Inbox, Svc, Wake, Wakes};
+use runtime::step_board::{Seat, StepBoard};
 use shared::msg::{Beacon, Command, LidarScan, Mission, Ready, RunControl, VehicleState};
-use shared::step_board::{Seat, StepBoard};
 use shared::topic::node_name;
 use shared::wire::Packet;
 
@@ -133,7 +133,7 @@ fn beacon_hosts(plan: &VehiclePlacement, i: u32) -> Vec<String> {
     if plan.is_main() {
         plan.neighbour_hosts(i, &[&plan.me])
     } else {
-        vec![shared::scenario::MAIN_HOST.to_string()]
+        vec![model::scenario::MAIN_HOST.to_string()]
     }
 }
 
@@ -251,7 +251,7 @@ impl Taps {
     fn gather_commands(&self, out: &mut Vec<Outgoing>) {
         for tap in self.drains.commands.values() {
             while let Some(s) = tap.take() {
-                let to = vec![shared::scenario::MAIN_HOST.to_string()];
+                let to = vec![model::scenario::MAIN_HOST.to_string()];
                 out.push(outgoing(to, Packet::Command(s), s.stamp.sent_ns, 0));
             }
         }

@@ -1,7 +1,7 @@
 //! Who flies where, and so what this host's bridge relays: which remote
 //! processes it stands in for here, and which hosts need what it hears.
 
-use shared::scenario::{MAIN_HOST, NeighbourGraph, RadioSpec, Scenario};
+use model::scenario::{MAIN_HOST, NeighbourGraph, RadioSpec, Scenario};
 use shared::topic::Topics;
 
 /// Who flies on which host, as one host's bridge sees the run: the host
@@ -32,7 +32,7 @@ impl VehiclePlacement {
             hosts: (0..n).map(|i| scenario.host_of(i).to_string()).collect(),
             topics: Topics::new(n as usize, graph.max_degree()),
             lidar: (0..n).map(|i| scenario.has_lidar(i)).collect(),
-            beacon_round: scenario.method == shared::scenario::MethodKind::Containment,
+            beacon_round: scenario.method == model::scenario::MethodKind::Containment,
             radio: scenario.network.radio,
             graph,
         }

@@ -6,7 +6,7 @@
 use std::sync::{Arc, mpsc};
 use std::time::{Duration, Instant};
 
-use shared::scenario::RadioSpec;
+use model::scenario::RadioSpec;
 use shared::wire::Packet;
 
 use crate::error::BridgeError;

@@ -5,7 +5,7 @@
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
-use shared::scenario::RadioSpec;
+use model::scenario::RadioSpec;
 use shared::wire::{self, Packet};
 
 use crate::error::BridgeError;

@@ -19,7 +19,8 @@ use std::os::unix::net::UnixStream;
 use std::time::{Duration, Instant};
 
 use anyhow::{Result, bail};
-use shared::scenario::{ClockMode, Scenario};
+use model::scenario::Scenario;
+use shared::clock::ClockMode;
 
 /// CPU a real-time vehicle-step costs, in pipe round trips between two
 /// threads of the same machine (`orchestrator bench`, "real time").

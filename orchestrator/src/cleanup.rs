@@ -5,7 +5,7 @@
 //! ([`finished_run`]).
 //!
 //! A run keeps its iceoryx2 node and service files and its step board in
-//! a root of its own ([`shared::ipc::run_root`], named by the
+//! a root of its own ([`runtime::ipc::run_root`], named by the
 //! orchestrator's pid), and its segments as files named after its prefix
 //! in `/dev/shm` (`global_mgmt`, `.data`). Runs of older versions used
 //! iceoryx2's default root: files named after the prefix in
@@ -63,8 +63,8 @@ fn node_dirs() -> Vec<(PathBuf, Vec<String>)> {
 /// be gone, or be this process at its end).
 fn remove_run(prefix: &str) {
     // iceoryx2's own cleanup first: it knows every resource of a node.
-    if let Ok(cfg) = shared::ipc::run_config(prefix) {
-        let _ = shared::ipc::node_liveness(&cfg, shared::ipc::Cleanup::Remove);
+    if let Ok(cfg) = runtime::ipc::run_config(prefix) {
+        let _ = runtime::ipc::node_liveness(&cfg, runtime::ipc::Cleanup::Remove);
     }
     for d in flat_dirs() {
         for name in entries(&d).into_iter().filter(|n| n.starts_with(prefix)) {
@@ -72,7 +72,7 @@ fn remove_run(prefix: &str) {
             let _ = std::fs::remove_file(&p).or_else(|_| std::fs::remove_dir_all(&p));
         }
     }
-    let _ = std::fs::remove_dir_all(shared::ipc::run_root(prefix));
+    let _ = std::fs::remove_dir_all(runtime::ipc::run_root(prefix));
     for (dir, names) in node_dirs() {
         // A node directory is the run's if its files are; a directory
         // mixing runs (never seen) keeps the other run's files.
@@ -89,7 +89,7 @@ fn remove_run(prefix: &str) {
 /// runs it cleaned.
 pub fn stale_runs() -> usize {
     let nodes = node_dirs().into_iter().flat_map(|(_, names)| names);
-    let roots = entries(&shared::ipc::runs_root())
+    let roots = entries(&runtime::ipc::runs_root())
         .into_iter()
         .filter_map(|pid| pid.parse::<u32>().ok())
         .map(shared::run::prefix);
@@ -127,7 +127,7 @@ pub fn clean() -> usize {
 /// The files of the run with `prefix` still in /dev/shm or /tmp/iceoryx2
 /// (node directories' files too), and its root if it is still there.
 pub fn files_of(prefix: &str) -> Vec<String> {
-    let root = shared::ipc::run_root(prefix);
+    let root = runtime::ipc::run_root(prefix);
     let root = root.exists().then(|| root.display().to_string());
     let nodes = node_dirs()
         .into_iter()

@@ -8,7 +8,7 @@
 //! child, readable when the child exits): this thread then removes the dead
 //! agent's node through one small service of its own, which rings its
 //! neighbours and the world within a fraction of a control period. They
-//! still judge for themselves who is gone (`shared::ipc::Feed::orphaned`):
+//! still judge for themselves who is gone (`runtime::ipc::Feed::orphaned`):
 //! the orchestrator tells them nothing but what iceoryx2 would.
 
 use std::os::fd::{AsRawFd, FromRawFd, OwnedFd};
@@ -19,7 +19,7 @@ use std::time::Duration;
 
 use anyhow::{Context, Result};
 use iceoryx2::prelude::*;
-use shared::ipc::{self, Doorbell, Svc, Wake};
+use runtime::ipc::{self, Doorbell, Svc, Wake};
 use shared::msg::Command;
 use shared::topic::Topics;
 

@@ -1,14 +1,14 @@
 //! The orchestrator's iceoryx2 ports: it publishes the mission and run
 //! control, and listens to telemetry and beacons to record the flight.
 
-use shared::step_board::StepBoard;
+use runtime::step_board::StepBoard;
 use std::time::Duration;
 
 use anyhow::Result;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use shared::ipc::{self, Doorbell, Inbox, Svc, Wake};
+use runtime::ipc::{self, Doorbell, Inbox, Svc, Wake};
 use shared::msg::{
     Beacon, LidarScan, Mission, Progress, Ready, RunCommand, RunControl, Stamp, TelemetryHeader,
     VehicleRecord,

@@ -8,7 +8,8 @@ use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use anyhow::{Result, bail};
-use shared::scenario::{ClockMode, Scenario};
+use model::scenario::Scenario;
+use shared::clock::ClockMode;
 
 use crate::launch::{self, Proc};
 use crate::summary::{EventKind, RunEvent};
@@ -117,10 +118,7 @@ pub struct ServePlan<'a> {
 
 /// Starts the main host's bridge (`bridge serve`).
 pub fn spawn_bridge(p: &ServePlan) -> Result<Proc> {
-    let clock = match p.clock {
-        ClockMode::Lockstep => "lockstep",
-        ClockMode::Realtime => "realtime",
-    };
+    let clock = p.clock.name();
     let mut args: Vec<String> = vec![
         "serve".into(),
         "--listen".into(),

@@ -5,7 +5,7 @@
 
 use std::time::Duration;
 
-use shared::fault::{FaultKind, FaultSpec};
+use model::fault::{FaultKind, FaultSpec};
 
 use crate::launch::Proc;
 use crate::summary::{EventKind, RunEvent};

@@ -10,9 +10,9 @@ use std::sync::mpsc;
 use std::time::Duration;
 
 use anyhow::{Context, Result, bail};
-use shared::ipc::WAIT_SLICE;
-use shared::scenario::{NeighbourGraph, Scenario};
-use shared::signal::Termination;
+use model::scenario::{NeighbourGraph, Scenario};
+use runtime::ipc::WAIT_SLICE;
+use runtime::signal::Termination;
 
 use crate::inject::Injector;
 use crate::launch::{self, Proc};
@@ -52,8 +52,8 @@ pub fn join(args: &JoinArgs, term: Termination) -> Result<()> {
         .with_context(|| format!("creating {}", dir.display()))?;
     crate::cleanup::stale_runs();
     let prefix = shared::run::prefix(std::process::id());
-    let cfg = shared::ipc::run_config(&prefix)?;
-    let cfg_path = shared::ipc::write_config(&cfg, &dir)?;
+    let cfg = runtime::ipc::run_config(&prefix)?;
+    let cfg_path = runtime::ipc::write_config(&cfg, &dir)?;
     let mut procs = vec![spawn_bridge(args, &bins, &dir, &prefix, &cfg_path)?];
     let clock = match await_bridge(&mut procs[0], &term) {
         Ok(clock) => clock,

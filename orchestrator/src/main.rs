@@ -11,7 +11,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 use orchestrator::{bench, generate, plot, profile, registry, replay, up};
-use shared::signal::Termination;
+use runtime::signal::Termination;
 
 #[derive(Parser)]
 #[command(about = "swarmpass: quadrotor swarms through chokepoints, one process per vehicle")]
@@ -177,7 +177,7 @@ fn fly(args: up::UpArgs) -> Result<ExitCode> {
 
 /// `orchestrator check`: validates a scenario without flying it.
 fn check(scenario: &std::path::Path) -> Result<ExitCode> {
-    let s = shared::scenario::Scenario::load_with(scenario, world::validate)?;
+    let s = model::scenario::Scenario::load_with(scenario, world::validate)?;
     println!(
         "{}: ok ({} vehicles, {} goals)",
         scenario.display(),

@@ -22,8 +22,8 @@ use std::time::Duration;
 use anyhow::{Context, Result, bail};
 use hdrhistogram::Histogram;
 use hdrhistogram::serialization::Deserializer;
+use runtime::ipc::{self, Doorbell, Inbox, Wake};
 use serde::Serialize;
-use shared::ipc::{self, Doorbell, Inbox, Wake};
 use shared::msg::{RecordFlags, Stamp, VehicleRecord};
 use shared::topic::{Limits, Topic};
 

@@ -3,9 +3,9 @@
 //! numbers), the fault before it, and at `max_steps` who is stuck where,
 //! waiting for what ([`Vigil`]).
 
-use shared::fault::{FaultKind, FaultSpec};
+use model::fault::{FaultKind, FaultSpec};
+use model::scenario::MethodKind;
 use shared::msg::{self, Beacon, BeaconFlags, Failure};
-use shared::scenario::MethodKind;
 
 use crate::summary::{EventKind, RunEvent};
 
@@ -260,7 +260,7 @@ fn los_leader(k: u64, l: &Seen<'_>) -> Option<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use shared::fault::KindName;
+    use model::fault::KindName;
     use shared::msg::Stamp;
 
     fn beacon(id: u32, step: u64) -> Beacon {

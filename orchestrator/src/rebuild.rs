@@ -9,8 +9,8 @@
 use std::path::Path;
 
 use anyhow::{Context, Result, bail};
+use model::scenario::Scenario;
 use shared::outcome::Outcome;
-use shared::scenario::Scenario;
 
 use crate::summary::{AgentSummary, Summary};
 use crate::trace::{self, TraceRow};
@@ -85,7 +85,7 @@ fn agents(n: usize, rows: &[TraceRow]) -> Vec<AgentSummary> {
         .map(|id| {
             let own: Vec<&TraceRow> = rows.iter().filter(|r| r.id == id).collect();
             AgentSummary {
-                host: shared::scenario::MAIN_HOST.to_string(),
+                host: model::scenario::MAIN_HOST.to_string(),
                 id,
                 pid: 0,
                 final_attribute: own.last().map_or(0, |r| r.attribute),

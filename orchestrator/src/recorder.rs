@@ -9,9 +9,9 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use anyhow::Result;
-use shared::fault::FaultSpec;
+use model::fault::FaultSpec;
+use model::scenario::MethodKind;
 use shared::msg::{self, Beacon, BeaconFlags, Contact, RecordFlags, VehicleRecord};
-use shared::scenario::MethodKind;
 
 use shared::outcome::Outcome;
 

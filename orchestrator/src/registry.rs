@@ -50,9 +50,9 @@ impl RunEntry {
     pub fn publish(&self) -> Result<()> {
         let d = dir();
         if let Some(parent) = d.parent() {
-            shared::ipc::make_private_dir(parent)?;
+            runtime::ipc::make_private_dir(parent)?;
         }
-        shared::ipc::make_private_dir(&d)?;
+        runtime::ipc::make_private_dir(&d)?;
         let tmp = d.join(format!(".{}.tmp", self.prefix));
         let mut file = std::fs::OpenOptions::new()
             .write(true)

@@ -165,7 +165,7 @@ impl std::fmt::Display for Summary {
             }
         }
         for a in &s.agents {
-            let on = if a.host == shared::scenario::MAIN_HOST {
+            let on = if a.host == model::scenario::MAIN_HOST {
                 String::new()
             } else {
                 format!(" on host {}", a.host)
@@ -222,7 +222,7 @@ fn takeover_if_leader_key<'de, D: Deserializer<'de>>(d: D) -> Result<Option<Take
 }
 
 fn main_host() -> String {
-    shared::scenario::MAIN_HOST.to_string()
+    model::scenario::MAIN_HOST.to_string()
 }
 
 #[cfg(test)]

@@ -6,10 +6,11 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
 use iceoryx2::config::Config;
+use model::scenario::{NeighbourGraph, Scenario};
+use runtime::signal::Termination;
+use runtime::step_board::StepBoard;
+use shared::clock::ClockMode;
 use shared::msg::{Mission, RunCommand, WORLD_ID};
-use shared::scenario::{ClockMode, NeighbourGraph, Scenario};
-use shared::signal::Termination;
-use shared::step_board::StepBoard;
 use shared::topic::Topics;
 
 use crate::death_watch::{DeathWatch, Mourners, Whom};
@@ -26,7 +27,7 @@ use crate::summary::{AgentSummary, Summary};
 use crate::wakeups::{Switches, Wakeups};
 use shared::outcome::Outcome;
 
-use shared::ipc::WAIT_SLICE as SLICE;
+use runtime::ipc::WAIT_SLICE as SLICE;
 /// How long processes may take to create their ports.
 const READY_TIMEOUT: Duration = Duration::from_secs(30);
 
@@ -39,7 +40,7 @@ pub struct UpArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Clock mode (default: the scenario's, normally lock-step).
-    #[arg(long, value_enum)]
+    #[arg(long)]
     pub clock: Option<ClockMode>,
     /// Where the `world` and `agent` binaries are (default: beside this one).
     #[arg(long)]
@@ -111,8 +112,8 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
         .profile
         .then(|| measure_baselines(pid, scenario.dt))
         .transpose()?;
-    let cfg = shared::ipc::run_config(&prefix)?;
-    let cfg_path = shared::ipc::write_config(&cfg, &dir)?;
+    let cfg = runtime::ipc::run_config(&prefix)?;
+    let cfg_path = runtime::ipc::write_config(&cfg, &dir)?;
     let graph = NeighbourGraph::of(&scenario);
     let topics = Topics::new(scenario.vehicles.len(), graph.max_degree());
     // Before anyone starts: the world and the agents map it.
@@ -186,7 +187,7 @@ fn checked(args: &UpArgs) -> Result<(Scenario, ClockMode, PathBuf)> {
 /// of `vehicles` (`orchestrator::preflight`).
 fn prepare_machine(vehicles: usize) -> Result<()> {
     crate::cleanup::stale_runs();
-    crate::preflight::check(vehicles, &shared::ipc::runs_root())
+    crate::preflight::check(vehicles, &runtime::ipc::runs_root())
 }
 
 /// The profiling floors, under a prefix of their own, paced at `dt` s.
@@ -232,17 +233,14 @@ struct Launch<'a> {
 /// The vehicles of `scenario` flying on other hosts.
 fn remote_vehicles(scenario: &Scenario) -> Vec<u32> {
     (0..scenario.vehicles.len() as u32)
-        .filter(|&i| scenario.host_of(i) != shared::scenario::MAIN_HOST)
+        .filter(|&i| scenario.host_of(i) != model::scenario::MAIN_HOST)
         .collect()
 }
 
 impl Launch<'_> {
     /// The arguments every child takes, then `extra`.
     fn args(&self, extra: &[String]) -> Vec<String> {
-        let clock = match self.clock {
-            ClockMode::Lockstep => "lockstep",
-            ClockMode::Realtime => "realtime",
-        };
+        let clock = self.clock.name();
         let mut a: Vec<String> = vec![
             "--scenario".into(),
             self.scenario.display().to_string(),
@@ -357,7 +355,7 @@ impl Launch<'_> {
     /// failure stops and reaps what was started.
     fn spawn_agents(&self, run: &mut LiveRun, precedence: Option<Precedence>) -> Result<()> {
         for id in 0..run.scenario.vehicles.len() {
-            if run.scenario.host_of(id as u32) != shared::scenario::MAIN_HOST {
+            if run.scenario.host_of(id as u32) != model::scenario::MAIN_HOST {
                 continue;
             }
             let name = format!("agent-{id}");

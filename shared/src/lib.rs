@@ -1,23 +1,21 @@
-//! What every swarmpass process shares: message types ([`msg`]), the scenario
-//! file ([`scenario`]), topic names ([`topic`]), iceoryx2 plumbing ([`ipc`]),
-//! the clock ([`clock`]), signal handling ([`signal`]), a run's prefix
-//! ([`run`]) and the lock-step countdowns ([`step_board`]).
+//! The contracts between swarmpass processes: what crosses a process
+//! boundary and how it is named. Nothing here does I/O or decides.
+//!
+//! * [`msg`]: every message a process sends on iceoryx2, `#[repr(C)]`;
+//! * [`topic`]: the topic and node names of a run;
+//! * [`wire`]: the versioned format between hosts (serde in postcard's
+//!   format behind a fixed header);
+//! * [`clock`]: the stamp clock and the run's [`clock::ClockMode`];
+//! * [`outcome`]: how a run ended, as `summary.json` says it;
+//! * [`exit`]: the processes' exit codes;
+//! * [`run`]: a run's name prefix and build id; [`digest`]: the hashes
+//!   both build on.
 
 pub mod clock;
-/// The `[containment]` table and its checks (thesis ch. 5-6).
-pub mod containment_spec;
 pub mod digest;
 pub mod exit;
-/// Scheduled faults: kill, stall, beacon loss.
-pub mod fault;
-pub mod hull;
-pub mod ipc;
 pub mod msg;
 pub mod outcome;
-pub mod ringing;
 pub mod run;
-pub mod scenario;
-pub mod signal;
-pub mod step_board;
 pub mod topic;
 pub mod wire;

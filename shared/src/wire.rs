@@ -43,10 +43,10 @@
 use serde::{Deserialize, Serialize};
 use thiserror::Error;
 
+use crate::clock::ClockMode;
 use crate::msg::{
     Beacon, Command, LidarScan, MAX_BEAMS, MAX_GOALS, Mission, Ready, RunControl, VehicleState,
 };
-use crate::scenario::ClockMode;
 
 /// The wire version this build speaks; a peer with another is refused.
 pub const VERSION: u16 = 3;

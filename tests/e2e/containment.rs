@@ -3,9 +3,9 @@
 //! judged from `summary.json` and `trace.csv` alone.
 
 use crate::harness::{Run, finish, spawn_up, up};
+use model::hull::ConvexHull;
 use nalgebra::Vector2;
 use orchestrator::trace::TraceRow;
-use shared::hull::ConvexHull;
 use shared::outcome::Outcome;
 
 const RADIUS: f64 = 0.15;

@@ -185,10 +185,10 @@ fn containment_turn_on_quadrotors_completes_like_kinematic() {
 /// as the thesis wrote them, two followers collide at step 138. On
 /// `dynamics = "quadrotor"` the agent uses its braking-aware laws instead
 /// (`[los] brake_accel`, `response_time`, defaults for this vehicle in
-/// `shared::scenario`): the yield triggers at contact plus stopping distance,
+/// `model::scenario`): the yield triggers at contact plus stopping distance,
 /// matches the closing speed, catch-up is capped to what can stop before the
 /// radius, and the LOS gains are floored at the distance flown in the
-/// response time (`agent::los::avoidance`, `agent::los::law::LosGains`). The scenario
+/// response time (`model::los::avoidance`, `model::los::law::LosGains`). The scenario
 /// file is the same; only `dynamics` changes.
 #[test]
 fn los_chokepoint_on_quadrotors_completes_like_kinematic() {

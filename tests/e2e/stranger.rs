@@ -25,14 +25,14 @@ fn fly(name: &str, stranger: bool) -> Vec<u8> {
             assert!(Instant::now() < until, "the flight never reached step 5");
             std::thread::sleep(Duration::from_millis(10));
         }
-        let cfg = shared::ipc::run_config(&prefix).unwrap();
-        let node = shared::ipc::node(&cfg, "stranger").unwrap();
+        let cfg = runtime::ipc::run_config(&prefix).unwrap();
+        let node = runtime::ipc::node(&cfg, "stranger").unwrap();
         // Sized as the run sizes them, so only the publisher limit refuses.
-        let scenario = shared::scenario::Scenario::load(std::path::Path::new(&file)).unwrap();
-        let graph = shared::scenario::NeighbourGraph::of(&scenario);
+        let scenario = model::scenario::Scenario::load(std::path::Path::new(&file)).unwrap();
+        let graph = model::scenario::NeighbourGraph::of(&scenario);
         let t = Topics::new(scenario.vehicles.len(), graph.max_degree());
-        let beacon = shared::ipc::publisher::<Beacon>(&node, &t.beacon(1));
-        let command = shared::ipc::publisher::<Command>(&node, &t.command(1));
+        let beacon = runtime::ipc::publisher::<Beacon>(&node, &t.beacon(1));
+        let command = runtime::ipc::publisher::<Command>(&node, &t.command(1));
         assert!(beacon.is_err(), "a stranger may publish agent 1's beacon");
         assert!(
             command.is_err(),

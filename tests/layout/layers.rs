@@ -11,20 +11,47 @@ use super::root;
 /// Each workspace member (its folder) and the swarmpass crates (folders)
 /// it may use in `[dependencies]` and `[build-dependencies]`.
 /// Dev-dependencies are the tests' and may reach anything.
-const ALLOWED: [(&str, &[&str]); 6] = [
+const ALLOWED: [(&str, &[&str]); 8] = [
+    // The contracts: what crosses a process boundary.
     ("shared", &[]),
-    ("world", &["shared"]),
+    // The pure model: the scenario and the laws, on the contracts' types.
+    ("model", &["shared"]),
+    // What every process stands on: iceoryx2, the step board, ringing.
+    ("runtime", &["shared"]),
+    // Process shells. The world reads the scenario (never a method:
+    // `the_world_never_reaches_a_method`).
+    ("world", &["shared", "model", "runtime"]),
     // A drone's companion computer has no world.
-    ("agent", &["shared"]),
-    ("bridge", &["shared"]),
+    ("agent", &["shared", "model", "runtime"]),
+    ("bridge", &["shared", "model", "runtime"]),
     // The orchestrator checks scenarios with the world's own checks.
-    ("orchestrator", &["shared", "world"]),
+    ("orchestrator", &["shared", "model", "runtime", "world"]),
     // The in-process swarm flies the agent over the world's physics: only
     // here may the two meet.
     (
         "tests",
-        &["shared", "world", "agent", "orchestrator", "bridge"],
+        &[
+            "shared",
+            "model",
+            "runtime",
+            "world",
+            "agent",
+            "orchestrator",
+            "bridge",
+        ],
     ),
+];
+
+/// The parts of [`model`] that decide: the world, which is physics and
+/// sensors only, names none of them.
+const DECIDING: [&str; 7] = [
+    "model::method",
+    "model::registry",
+    "model::los",
+    "model::containment",
+    "model::neighbours",
+    "model::perception",
+    "model::failsafe",
 ];
 
 fn manifest(dir: &str) -> Table {
@@ -40,7 +67,7 @@ fn manifest_at(path: &str) -> Table {
 }
 
 /// The workspace's members, as folders.
-fn members() -> Vec<String> {
+pub(crate) fn members() -> Vec<String> {
     let root = manifest(".");
     root["workspace"]["members"]
         .as_array()
@@ -102,6 +129,20 @@ fn each_crate_depends_only_on_the_crates_below_it() {
         "layers crossed:\n{}",
         crossed.join("\n")
     );
+}
+
+#[test]
+fn the_world_never_reaches_a_method() {
+    let mut found = Vec::new();
+    let mut files = Vec::new();
+    super::rust_files(&root().join("world"), &mut files);
+    for file in files {
+        let text = std::fs::read_to_string(&file).unwrap();
+        for path in DECIDING.iter().filter(|p| text.contains(*p)) {
+            found.push(format!("{} names {path}", file.display()));
+        }
+    }
+    assert!(found.is_empty(), "the world decides:\n{}", found.join("\n"));
 }
 
 #[test]

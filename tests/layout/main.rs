@@ -10,16 +10,6 @@ mod layers;
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-/// The crates whose sources the rules read (`layers::ALLOWED` covers every
-/// workspace member).
-const CRATES: [&str; 6] = [
-    "agent",
-    "world",
-    "orchestrator",
-    "shared",
-    "bridge",
-    "tests",
-];
 /// Longest source file under `*/src`, lines.
 const MAX_LINES: usize = 800;
 
@@ -43,7 +33,7 @@ fn rust_files(dir: &Path, out: &mut Vec<PathBuf>) {
 
 fn sources() -> Vec<(PathBuf, String)> {
     let mut files = Vec::new();
-    for c in CRATES {
+    for c in layers::members() {
         rust_files(&root().join(c), &mut files);
     }
     files.sort();

@@ -2,14 +2,14 @@
 //! world's physics and LiDAR ([`crate::swarm`]): the unit tests of its
 //! decisions that need a whole swarm (thesis ch. 5-6; docs/algorithms.md).
 
-use agent::containment::ContainmentSetup;
-use agent::containment::method::Containment;
-use agent::containment::separation::Separation;
-use agent::method::Method;
+use model::containment::method::Containment;
+use model::containment::separation::Separation;
+use model::containment::setup::ContainmentSetup;
+use model::hull::ConvexHull;
+use model::method::Method;
+use model::scenario::{Scenario, VehicleRole};
 use nalgebra::Vector3;
-use shared::hull::ConvexHull;
 use shared::msg::{BeaconFlags, Failure};
-use shared::scenario::{Scenario, VehicleRole};
 
 use crate::swarm::{Swarm, scenario};
 

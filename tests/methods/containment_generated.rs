@@ -3,8 +3,8 @@
 //! for them in lock-step, every follower inside the leaders' hull from the
 //! moment the formation first completes, no two bodies touching.
 
-use shared::hull::ConvexHull;
-use shared::scenario::{Scenario, VehicleRole};
+use model::hull::ConvexHull;
+use model::scenario::{Scenario, VehicleRole};
 
 use crate::containment::{ContainmentSwarm, containment_swarm};
 use orchestrator::generate::containment::{Request, scenario};

@@ -4,11 +4,11 @@
 //! These were once flown by a simulator of the laws alone (one process
 //! deciding for everyone); the assertions are that simulator's.
 
+use model::containment::spec::SpacingGain;
+use model::hull::ConvexHull;
+use model::scenario::{Scenario, VehicleRole};
 use nalgebra::Vector3;
-use shared::containment_spec::SpacingGain;
-use shared::hull::ConvexHull;
 use shared::msg::Failure;
-use shared::scenario::{Scenario, VehicleRole};
 
 use crate::containment::{ContainmentSwarm, containment_swarm as swarm};
 use crate::swarm::scenario;

@@ -2,8 +2,8 @@
 //! one process over the world ([`crate::swarm`]): the same swarm flies
 //! either method, or one of your own.
 
-use agent::los::LeaderFollower;
-use agent::method::Method;
+use model::los::method::LeaderFollower;
+use model::method::Method;
 use shared::msg::BeaconFlags;
 
 use crate::swarm::{Swarm, scenario};

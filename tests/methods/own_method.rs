@@ -6,11 +6,11 @@
 //! needs no neighbour at all, which makes it the smallest thing that
 //! answers the [`Method`] trait; a real method reads `neighbours`.
 
-use agent::method::{Method, Own};
-use agent::radio::neighbours::Neighbours;
+use model::method::{Method, Own};
+use model::neighbours::Neighbours;
+use model::scenario::Scenario;
 use nalgebra::Vector3;
 use shared::msg::{Beacon, BeaconFlags, LidarScan, a3, v3};
-use shared::scenario::Scenario;
 
 use crate::swarm::{Swarm, scenario};
 

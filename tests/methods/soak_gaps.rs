@@ -2,10 +2,10 @@
 //! before a gap narrower than its smallest safe width (soak seed 2026, runs
 //! 14, 16, 34, 55, 128, 131, 138, 166: "agent 0 gave up") tests nothing.
 
-use agent::containment::ContainmentSetup;
+use model::containment::setup::ContainmentSetup;
+use model::scenario::Scenario;
 use orchestrator::soak::BASES;
 use orchestrator::soak::scenario::{SoakSwarm, Variant, build};
-use shared::scenario::Scenario;
 
 #[test]
 fn soak_containment_gaps_start_above_what_each_swarm_needs() {

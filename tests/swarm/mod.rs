@@ -19,12 +19,13 @@
 //! It lives in the tests crate because the agent never depends on the
 //! world, not even for its tests.
 
-use agent::method::{Method, Own};
 use agent::radio::channel::Channel;
-use agent::radio::neighbours::Neighbours;
+use model::method::{Method, Own};
+use model::neighbours::Neighbours;
+use model::scenario::Scenario;
 use nalgebra::Vector3;
+use shared::clock::ClockMode;
 use shared::msg::{Beacon, LidarScan, Stamp, VehicleFlags};
-use shared::scenario::{ClockMode, Scenario};
 use world::sim::Sim;
 
 /// N agents flown over one world.
@@ -50,7 +51,7 @@ impl<M: Method> Swarm<M> {
     pub fn new(s: Scenario, build: impl Fn(&Scenario, u32) -> M) -> Self {
         let n = s.vehicles.len() as u32;
         let agents = (0..n).map(|i| build(&s, i)).collect();
-        let graph = shared::scenario::NeighbourGraph::of(&s);
+        let graph = model::scenario::NeighbourGraph::of(&s);
         let nbrs = (0..n)
             .map(|i| Neighbours::new(graph.neighbours(i).iter().copied(), n))
             .collect();

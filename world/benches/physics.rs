@@ -15,7 +15,7 @@
 
 use std::time::Instant;
 
-use shared::scenario::Scenario;
+use model::scenario::Scenario;
 use world::sim::Sim;
 
 /// A LOS scenario of `n` quadrotors on a 1 m grid at 2 m height.

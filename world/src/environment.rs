@@ -23,10 +23,10 @@
 //!   no-hit (exactly max range) stays a no-hit, a hit stays a hit within
 //!   `[0, max_range)`.
 
+use model::scenario::EnvironmentSpec;
 use nalgebra::Vector3;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use shared::scenario::EnvironmentSpec;
 
 use crate::dynamics::{DownwashParams, QuadrotorParams, downwash_force};
 

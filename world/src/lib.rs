@@ -8,10 +8,9 @@
 //! * [`sim`]: every vehicle's state, pure;
 //! * [`failsafe`]: the flight controller's hold on a stale command (real time);
 //! * [`ports`]: what the stepper sends and receives (a trait), over iceoryx2;
-//! * [`clock`]: the time the stepper reads (the wall clock, or a manual one);
+//! * the time the stepper reads is passed in ([`runtime::clock`]);
 //! * [`stepper`]: the lock-step and real-time clocks.
 
-pub mod clock;
 pub mod dynamics;
 pub mod environment;
 pub mod failsafe;
@@ -26,6 +25,6 @@ pub mod stepper;
 /// orchestrator calls it, `Scenario::load_with`): every vehicle's dynamics
 /// parameters, the field and its place named. Checked whatever `dynamics`
 /// says, so a typo in a table the run does not use yet is found too.
-pub fn validate(s: &shared::scenario::Scenario) -> Result<(), shared::scenario::Finding> {
+pub fn validate(s: &model::scenario::Scenario) -> Result<(), model::scenario::Finding> {
     dynamics::all_params(s).map(|_| ())
 }

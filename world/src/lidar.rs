@@ -8,12 +8,12 @@
 //! against every shape. [`Lidar::scan_3d`] is the same scan cast with
 //! parry3d in 3-D: the reference the tests hold the planar scan to.
 
+use model::scenario::LidarSpec;
 use nalgebra::{Vector2, Vector3};
 use parry3d::math::{Pose, Vector};
 use parry3d::query::{Ray, RayCast};
 use parry3d::shape::Ball;
 use shared::msg::{MAX_BEAMS, SCANNERS};
-use shared::scenario::LidarSpec;
 use std::f64::consts::{PI, TAU};
 
 use crate::scene::{Scene, vec};
@@ -187,7 +187,7 @@ pub fn add_range_noise(ranges: &mut [f32], max_range: f32, std: f32, rng: &mut i
 #[cfg(test)]
 mod tests {
     use super::*;
-    use shared::scenario::ObstacleSpec;
+    use model::scenario::ObstacleSpec;
 
     #[test]
     fn range_noise_spreads_hits_and_leaves_no_hits_alone() {

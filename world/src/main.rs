@@ -5,10 +5,11 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Parser;
-use shared::scenario::{ClockMode, Scenario};
-use shared::signal::{self, Termination};
-use shared::step_board::StepBoard;
-use world::clock::MonotonicClock;
+use model::scenario::Scenario;
+use runtime::clock::WallClock;
+use runtime::signal::{self, Termination};
+use runtime::step_board::StepBoard;
+use shared::clock::ClockMode;
 use world::ports::IoxPorts;
 use world::sim::Sim;
 use world::stepper::{Exit, Stepper, StepperConfig};
@@ -23,7 +24,7 @@ struct WorldArgs {
     #[arg(long)]
     iox_config: PathBuf,
     /// Overrides the scenario's clock.
-    #[arg(long, value_enum)]
+    #[arg(long)]
     clock: Option<ClockMode>,
     /// Steps the world may run ahead of the recorder in lock-step.
     #[arg(long, default_value_t = shared::topic::RECORDER_WINDOW)]
@@ -49,10 +50,10 @@ fn main() -> Result<()> {
     }
     let term = Termination::install().context("installing signal handlers")?;
     let scenario = Scenario::load(&args.scenario)?;
-    let cfg = shared::ipc::load_config(&args.iox_config)?;
+    let cfg = runtime::ipc::load_config(&args.iox_config)?;
     let sim =
         Sim::new(&scenario).map_err(|e| anyhow::anyhow!("{}: {e}", args.scenario.display()))?;
-    let graph = shared::scenario::NeighbourGraph::of(&scenario);
+    let graph = model::scenario::NeighbourGraph::of(&scenario);
     let topics = shared::topic::Topics::new(scenario.vehicles.len(), graph.max_degree());
     let clock = args.clock.unwrap_or(scenario.clock);
     let board = (clock == ClockMode::Lockstep)
@@ -72,7 +73,7 @@ fn main() -> Result<()> {
         time_scale: args.time_scale,
         command_timeout_steps: scenario.realtime.command_timeout_steps(scenario.dt),
     };
-    let mut stepper = Stepper::new(sim, ports, MonotonicClock::new(), term, config);
+    let mut stepper = Stepper::new(sim, ports, WallClock, term, config);
     stepper.ports.announce_ready()?;
     if let Err(exit) = stepper.wait_for_start() {
         tracing::info!(?exit, "stopped before start");

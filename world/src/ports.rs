@@ -9,27 +9,16 @@ use std::time::Duration;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use shared::ipc::{self, Doorbell, Feed, Inbox, IpcError, Obituaries, Suspect, Svc, Wake, Wakes};
+use runtime::ipc::{self, Doorbell, Feed, Inbox, IpcError, Obituaries, Suspect, Svc, Wake};
+use runtime::step_board::{Seat, StepBoard};
 use shared::msg::{
     Command, LidarScan, Progress, Ready, RunCommand, RunControl, Stamp, TelemetryHeader,
     VehicleRecord, VehicleState, WORLD_ID,
 };
-use shared::step_board::{Seat, StepBoard};
 use shared::topic::{Topics, node_name};
 
 use crate::sim::Sim;
 use crate::stepper::Lateness;
-
-/// What a wait on the world's inbox brought, as far as the stepper cares.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Waited {
-    /// Nothing rang before the timeout.
-    TimedOut,
-    /// Something arrived (a command, progress, run control).
-    Arrived,
-    /// A process that could ring the inbox died: worth a liveness listing.
-    PeerDied,
-}
 
 /// The stepper's side of the step protocol (ARCHITECTURE.md, "Step
 /// protocol"): everything it sends, receives and waits for.
@@ -48,10 +37,10 @@ pub trait Ports {
     /// far) and wakes the recorder.
     fn publish_telemetry(&mut self, sim: &Sim, contacts: u32, bad_commands: u32, late: &Lateness);
     /// Blocks until something arrives or `timeout` passes.
-    fn wait(&mut self, timeout: Duration) -> Waited;
+    fn wait(&mut self, timeout: Duration) -> Option<Wake>;
     /// Like [`Ports::wait`], but ends on time (real time's tick): a coarse
     /// wait may oversleep by a share of the period.
-    fn wait_precisely(&mut self, timeout: Duration) -> Waited {
+    fn wait_precisely(&mut self, timeout: Duration) -> Option<Wake> {
         self.wait(timeout)
     }
     /// Which of `agents` (ids) are confirmed gone: dead or cleaned up.
@@ -236,12 +225,12 @@ impl Ports for IoxPorts {
         self.orchestrator.ring(Wake::Telemetry);
     }
 
-    fn wait(&mut self, timeout: Duration) -> Waited {
-        waited(self.inbox.wait(timeout))
+    fn wait(&mut self, timeout: Duration) -> Option<Wake> {
+        self.inbox.wait(timeout).most_urgent()
     }
 
-    fn wait_precisely(&mut self, timeout: Duration) -> Waited {
-        waited(self.inbox.wait_precisely(timeout))
+    fn wait_precisely(&mut self, timeout: Duration) -> Option<Wake> {
+        self.inbox.wait_precisely(timeout).most_urgent()
     }
 
     fn expect_commands(&mut self, need: u32) {
@@ -272,15 +261,5 @@ impl Ports for IoxPorts {
             })
             .collect();
         self.obituaries.gone(&self.cfg, &suspects)
-    }
-}
-
-fn waited(woke: Wakes) -> Waited {
-    if woke.contains(Wake::PeerDied) {
-        Waited::PeerDied
-    } else if woke.is_empty() {
-        Waited::TimedOut
-    } else {
-        Waited::Arrived
     }
 }

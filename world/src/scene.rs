@@ -1,10 +1,10 @@
 //! The static world: box obstacles held in parry3d, and the contact test.
 
+use model::scenario::ObstacleSpec;
 use nalgebra::Vector3;
 use parry3d::math::{Pose, Rot3, Vector};
 use parry3d::query::{PointQuery, Ray, RayCast};
 use parry3d::shape::{Compound, SharedShape};
-use shared::scenario::ObstacleSpec;
 
 use crate::section::Footprint;
 

@@ -4,8 +4,8 @@
 //! casting in the plane gives the same ranges as casting the 3-D shapes
 //! (`lidar::tests` checks it against parry3d), with a fraction of the work.
 
+use model::scenario::ObstacleSpec;
 use nalgebra::{Vector2, Vector3};
-use shared::scenario::ObstacleSpec;
 use std::f64::consts::{PI, TAU};
 
 /// A box obstacle's footprint: what of it a horizontal plane can cut.

@@ -1,9 +1,9 @@
 //! The world's physics state: every vehicle's body, the scene, the LiDAR.
 //! Pure (no I/O), so the step protocol around it can be tested apart.
 
+use model::scenario::{DynamicsKind, Scenario};
 use nalgebra::Vector3;
 use shared::msg::{self, LidarScan, RecordFlags, VehicleFlags, VehicleRecord, VehicleState};
-use shared::scenario::{DynamicsKind, Scenario};
 
 use crate::dynamics::{Dynamics, External, Kinematic, Quadrotor, QuadrotorParams};
 use crate::environment::Environment;

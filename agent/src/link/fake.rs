@@ -10,8 +10,10 @@ use std::time::{Duration, Instant};
 
 use shared::msg::{Beacon, Command, LidarScan, Mission, RunCommand, VehicleState};
 
-use super::{Event, Health, Link};
-use crate::clock::{Clock, FakeClock};
+use runtime::ipc::Wake;
+
+use super::{Health, Link};
+use runtime::clock::{Clock, FakeClock};
 
 /// One thing that reaches the agent (or happens to a peer).
 #[derive(Debug, Clone)]
@@ -27,7 +29,7 @@ pub enum Incoming {
     /// A run-control command.
     Control(RunCommand),
     /// Neighbour `.0`'s process dies and its death is signalled (a wait
-    /// reports [`Event::PeerDied`]); [`Link::health`] lists it dead.
+    /// reports [`Wake::PeerDied`]); [`Link::health`] lists it dead.
     Dies(u32),
     /// Neighbour `.0`'s process dies unsignalled: only [`Link::health`]
     /// finds it.
@@ -38,26 +40,21 @@ pub enum Incoming {
 
 impl Incoming {
     /// What a wait reports for this arrival, if it rings at all.
-    fn event(&self) -> Option<Event> {
+    fn event(&self) -> Option<Wake> {
         match self {
-            Self::State(_) | Self::Scan(_) => Some(Event::Sensor),
-            Self::Beacon(..) => Some(Event::Beacon),
-            Self::Mission(_) | Self::Control(_) => Some(Event::Control),
-            Self::Dies(_) | Self::VehicleGone => Some(Event::PeerDied),
+            Self::State(_) | Self::Scan(_) => Some(Wake::Sensor),
+            Self::Beacon(..) => Some(Wake::Beacon),
+            Self::Mission(_) | Self::Control(_) => Some(Wake::Control),
+            Self::Dies(_) | Self::VehicleGone => Some(Wake::PeerDied),
             Self::Vanishes(_) => None,
         }
     }
 }
 
-/// The [`Event`] a batch of arrivals makes, named as [`Event`] orders them.
-fn event_of(arrivals: &[Incoming]) -> Option<Event> {
-    let rank = |e: &Event| match e {
-        Event::PeerDied => 0,
-        Event::Control => 1,
-        Event::Sensor => 2,
-        Event::Beacon => 3,
-        Event::Timeout => 4,
-    };
+/// The wake a batch of arrivals makes: the most urgent, as a real inbox's
+/// wait names it ([`Wake::URGENCY`]).
+fn event_of(arrivals: &[Incoming]) -> Option<Wake> {
+    let rank = |w: &Wake| Wake::URGENCY.iter().position(|u| u == w);
     arrivals.iter().filter_map(Incoming::event).min_by_key(rank)
 }
 
@@ -95,7 +92,7 @@ pub struct FakeLink {
     /// Each [`Link::health`] question: the neighbours asked about.
     pub health_checks: Vec<Vec<u32>>,
     /// Each wait's event, in order.
-    pub events: Vec<Event>,
+    pub events: Vec<Option<Wake>>,
 }
 
 impl FakeLink {
@@ -216,7 +213,7 @@ impl Link for FakeLink {
         }
     }
 
-    fn wait(&mut self, timeout: Duration) -> Event {
+    fn wait(&mut self, timeout: Duration) -> Option<Wake> {
         let deadline = self.clock.now() + timeout;
         let event = loop {
             let due = self
@@ -225,15 +222,15 @@ impl Link for FakeLink {
                 .is_some_and(|b| self.start + b.at <= deadline);
             let Some(batch) = due.then(|| self.script.pop_front()).flatten() else {
                 self.clock.advance_to(deadline);
-                break Event::Timeout;
+                break None;
             };
             self.clock.advance_to(self.start + batch.at);
             let event = event_of(&batch.arrivals);
             for a in batch.arrivals {
                 self.land(a);
             }
-            if let Some(e) = event {
-                break e;
+            if event.is_some() {
+                break event;
             }
         };
         assert!(

@@ -6,14 +6,14 @@ use std::time::Duration;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
 use iceoryx2::prelude::*;
-use shared::ipc::{self, Doorbell, Feed, Inbox, IpcError, Svc, Wake, Wakes};
+use runtime::ipc::{self, Doorbell, Feed, Inbox, IpcError, Svc, Wake};
+use runtime::ringing::Ringing;
 use shared::msg::{
     Beacon, Command, LidarScan, Mission, Ready, RunCommand, RunControl, Stamp, VehicleState,
 };
-use shared::ringing::Ringing;
 use shared::topic::{Topics, node_name};
 
-use super::{Event, Health, Link};
+use super::{Health, Link};
 
 pub struct IoxLink {
     id: u32,
@@ -186,25 +186,7 @@ impl Link for IoxLink {
         }
     }
 
-    fn wait(&mut self, timeout: Duration) -> Event {
-        event(self.inbox.wait(timeout))
-    }
-}
-
-/// The [`Event`] a wait's doorbells make, in the order [`Event`] gives.
-fn event(woke: Wakes) -> Event {
-    const NAMED: [(Wake, Event); 4] = [
-        (Wake::PeerDied, Event::PeerDied),
-        (Wake::Control, Event::Control),
-        (Wake::Sensor, Event::Sensor),
-        (Wake::Beacon, Event::Beacon),
-    ];
-    match NAMED.iter().find(|(w, _)| woke.contains(*w)) {
-        Some((_, e)) => *e,
-        None if woke.is_empty() => Event::Timeout,
-        // No one rings an agent's inbox with another id; were one to,
-        // something arrived all the same: it is named run control, after
-        // which the protocol reads everything it waits on.
-        None => Event::Control,
+    fn wait(&mut self, timeout: Duration) -> Option<Wake> {
+        self.inbox.wait(timeout).most_urgent()
     }
 }

@@ -9,6 +9,7 @@ pub mod iox;
 
 use std::time::Duration;
 
+use runtime::ipc::Wake;
 use shared::msg::{Beacon, Command, LidarScan, Mission, RunCommand, VehicleState};
 
 /// Peers that are known to be gone. Only a death makes a peer gone, never
@@ -19,25 +20,6 @@ pub struct Health {
     pub dead_neighbours: Vec<u32>,
     /// The vehicle (world or hardware) is gone.
     pub vehicle_lost: bool,
-}
-
-/// What a [`Link::wait`] saw arrive: the step protocol's input, matched on
-/// in its loops. One wait can be rung for several things at once; it names
-/// the one the protocol must not overlook, in this order: a death, run
-/// control, sensor data, a beacon. The protocol reads every topic it waits
-/// on after any event, so the others are not lost, only not named.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Event {
-    /// Nothing arrived in time.
-    Timeout,
-    /// The vehicle's state or scan.
-    Sensor,
-    /// A neighbour's beacon.
-    Beacon,
-    /// The mission or a run-control command.
-    Control,
-    /// A peer that could wake us has died: worth a [`Link::health`] check.
-    PeerDied,
 }
 
 pub trait Link {
@@ -68,6 +50,10 @@ pub trait Link {
     /// Which of `neighbours` are gone, and whether our vehicle is. Cheap
     /// (O(1) per neighbour asked about): it may be asked every step.
     fn health(&mut self, neighbours: &[u32]) -> Health;
-    /// Blocks until something arrives or `timeout` passes; says what came.
-    fn wait(&mut self, timeout: Duration) -> Event;
+    /// Blocks until something arrives or `timeout` passes; says what came:
+    /// the most urgent of what rang ([`Wakes::most_urgent`], the one wait
+    /// result of both seams), `None` if nothing did.
+    ///
+    /// [`Wakes::most_urgent`]: runtime::ipc::Wakes::most_urgent
+    fn wait(&mut self, timeout: Duration) -> Option<Wake>;
 }

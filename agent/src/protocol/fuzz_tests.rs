@@ -11,18 +11,18 @@ use std::time::Duration;
 use nalgebra::Vector3;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed, TestRunner};
+use runtime::signal::Termination;
+use shared::clock::ClockMode;
 use shared::msg::{
     Beacon, BeaconFlags, Command, LidarScan, MAX_BEAMS, Mission, RunCommand, Stamp, VehicleState,
 };
-use shared::scenario::ClockMode;
-use shared::signal::Termination;
 
 use super::{Ending, Pilot, PilotConfig};
-use crate::clock::FakeClock;
 use crate::link::fake::{FakeLink, Incoming};
-use crate::method::{Method, Own};
 use crate::radio::channel::Channel;
-use crate::radio::neighbours::Neighbours;
+use model::method::{Method, Own};
+use model::neighbours::Neighbours;
+use runtime::clock::FakeClock;
 
 const STEPS: u64 = 8;
 const MAX_ATTRIBUTE: u32 = 3;
@@ -70,7 +70,7 @@ fn pilot_config(has_lidar: bool) -> PilotConfig {
         has_lidar,
         neighbours: vec![1, 2],
         max_attribute: MAX_ATTRIBUTE,
-        staleness: crate::failsafe::Staleness {
+        staleness: model::failsafe::Staleness {
             after_steps: 10,
             dt: 0.05,
             command_timeout_steps: 10,

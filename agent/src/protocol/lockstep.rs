@@ -2,13 +2,12 @@
 //! step-k beacon (or its channel's empty slot) is in, so every agent decides
 //! from the same messages whatever order the processes ran in. It tells its
 //! link how many beacons it needs ([`Link::expect_beacons`]), so the last of
-//! them wakes it once instead of each one waking it (`shared::step_board`).
+//! them wakes it once instead of each one waking it (`runtime::step_board`).
 //!
 //! [`Link::expect_beacons`]: crate::link::Link::expect_beacons
 
 use super::{Flow, Pilot};
-use crate::link::Event;
-use shared::ipc::SUSPECT_AFTER;
+use runtime::ipc::SUSPECT_AFTER;
 
 impl Pilot<'_> {
     /// Waits for every living neighbour's beacon of `step`. Slow is not
@@ -27,9 +26,9 @@ impl Pilot<'_> {
             }
             self.check_control()?;
             let stalled = match self.wait() {
-                Event::Timeout => self.clock.since(waiting_since) >= SUSPECT_AFTER,
+                None => self.clock.since(waiting_since) >= SUSPECT_AFTER,
                 // Read at the top of the loop.
-                Event::Beacon | Event::Sensor | Event::Control | Event::PeerDied => false,
+                Some(_) => false,
             };
             if stalled || self.peer_died {
                 let dead = self.dead_among(&missing);

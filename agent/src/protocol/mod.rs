@@ -1,7 +1,7 @@
 //! The agent's step protocol around a [`Method`]: sense, broadcast, hear the
 //! neighbours, decide, command — in lock-step (`lockstep.rs`) or against the
 //! clock (`realtime.rs`). It reads the world only through a [`Link`], whose
-//! waits return an [`Event`], and time only through a [`Clock`], so its
+//! waits return the most urgent [`Wake`], and time only through a [`Clock`], so its
 //! unit tests fly it on a fake link and a fake clock.
 
 pub mod fitness;
@@ -15,20 +15,22 @@ mod tests;
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
+use model::scenario::{MethodKind, Scenario};
 use nalgebra::Vector3;
+use runtime::signal::Termination;
+use shared::clock::ClockMode;
 use shared::msg::{Beacon, BeaconFlags, Command, RunCommand, Stamp, VehicleFlags, VehicleState};
-use shared::scenario::{ClockMode, MethodKind, Scenario};
-use shared::signal::Termination;
 
-use crate::clock::Clock;
-use crate::failsafe::{self, Guarded, Staleness};
-use crate::link::{Event, Link};
-use crate::method::{Method, Own};
+use crate::link::Link;
 use crate::profile::{self, Profile};
 use crate::radio::channel::Channel;
-use crate::radio::neighbours::Neighbours;
+use model::failsafe::{self, Guarded, Staleness};
+use model::method::{Method, Own};
+use model::neighbours::Neighbours;
+use runtime::clock::Clock;
+use runtime::ipc::Wake;
 
-use shared::ipc::{SUSPECT_AFTER, WAIT_SLICE as SLICE};
+use runtime::ipc::{SUSPECT_AFTER, WAIT_SLICE as SLICE};
 
 /// Lock-step: how long one wait blocks. Every event that matters in
 /// lock-step rings (a state, the step's last beacon, run control, a
@@ -92,7 +94,7 @@ pub struct PilotConfig {
 
 impl PilotConfig {
     /// Vehicle `id`'s settings in `scenario`, flown on `mode`, hearing
-    /// `neighbours` (its row of [`shared::scenario::NeighbourGraph`]).
+    /// `neighbours` (its row of [`model::scenario::NeighbourGraph`]).
     pub fn new(scenario: &Scenario, id: u32, mode: ClockMode, neighbours: Vec<u32>) -> Self {
         let dt = scenario.dt;
         Self {
@@ -197,13 +199,13 @@ impl<'a> Pilot<'a> {
 
     /// Waits one slice (real time: a period at least, so that a tick is
     /// what wakes it), noting a signalled death for the next check.
-    fn wait(&mut self) -> Event {
+    fn wait(&mut self) -> Option<Wake> {
         let slice = match self.cfg.mode {
             ClockMode::Lockstep => LOCKSTEP_WAIT,
             ClockMode::Realtime => SLICE.max(2 * self.cfg.period),
         };
         let event = self.link.wait(slice);
-        if event == Event::PeerDied {
+        if event == Some(Wake::PeerDied) {
             self.peer_died = true;
             self.death_heard.get_or_insert(self.clock.now());
         }
@@ -447,8 +449,8 @@ impl<'a> Pilot<'a> {
             // as a signalled death that orphans our state topic. A world
             // that lives is late, never gone: we hold (no command) and wait.
             let look = match self.wait() {
-                Event::PeerDied => true,
-                Event::Timeout | Event::Sensor | Event::Beacon | Event::Control => {
+                Some(Wake::PeerDied) => true,
+                _ => {
                     self.clock.since(silent_since) >= self.cfg.vehicle_timeout
                         && self.clock.since(looked) >= SUSPECT_AFTER
                 }

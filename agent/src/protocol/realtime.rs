@@ -10,7 +10,7 @@
 //! a second for the late ones and at once after a signalled death). On a
 //! machine too slow for the swarm every process is late; declaring the late
 //! lost would re-plan the swarm around vehicles that still fly. Stale
-//! beacons are the failsafe's business ([`crate::failsafe`]).
+//! beacons are the failsafe's business ([`model::failsafe`]).
 
 use super::Pilot;
 

@@ -4,18 +4,18 @@
 use std::time::Duration;
 
 use nalgebra::Vector3;
+use runtime::signal::Termination;
+use shared::clock::ClockMode;
 use shared::msg::{
     Beacon, BeaconFlags, LidarScan, Mission, RunCommand, Stamp, VehicleFlags, VehicleState,
 };
-use shared::scenario::ClockMode;
-use shared::signal::Termination;
 
 use super::{Ending, Pilot, PilotConfig};
-use crate::clock::FakeClock;
 use crate::link::fake::{FakeLink, Incoming};
-use crate::method::{Method, Own};
 use crate::radio::channel::Channel;
-use crate::radio::neighbours::Neighbours;
+use model::method::{Method, Own};
+use model::neighbours::Neighbours;
+use runtime::clock::FakeClock;
 
 /// What a method was shown at one step: (step, [(neighbour, its beacon's step)]).
 type Seen = (u64, Vec<(u32, u64)>);
@@ -80,7 +80,7 @@ fn config(mode: ClockMode, neighbours: &[u32]) -> PilotConfig {
         has_lidar: false,
         neighbours: neighbours.to_vec(),
         max_attribute: 3,
-        staleness: crate::failsafe::Staleness {
+        staleness: model::failsafe::Staleness {
             after_steps: 10,
             dt: 0.05,
             command_timeout_steps: 10,
@@ -265,7 +265,7 @@ fn lockstep_a_neighbour_that_dies_unsignalled_is_looked_into_after_a_second() {
     assert_eq!(sent.len(), 2);
     assert_eq!(
         sent[0].0,
-        shared::ipc::SUSPECT_AFTER,
+        runtime::ipc::SUSPECT_AFTER,
         "it waited, then looked"
     );
     assert_eq!(sent[1], (later, 1));

@@ -1,9 +1,9 @@
 //! The radio's scheduled channel faults (`[[faults]]` of kind
 //! `drop-beacons` / `corrupt-beacons`): what actually leaves the agent.
 
-use shared::fault::{FaultKind, FaultSpec, channel_hits};
+use model::fault::{FaultKind, FaultSpec, channel_hits};
+use shared::clock::ClockMode;
 use shared::msg::{Beacon, BeaconFlags};
-use shared::scenario::ClockMode;
 
 /// The outgoing channel of one agent.
 #[derive(Debug, Clone, Default)]
@@ -76,7 +76,7 @@ impl Channel {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use shared::fault::KindName;
+    use model::fault::KindName;
     use shared::msg::Stamp;
 
     fn fault(kind: KindName, percent: f64, at_step: u64) -> FaultSpec {

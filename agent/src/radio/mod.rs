@@ -1,6 +1,5 @@
-//! The radio between neighbours: what an agent knows of each neighbour from
-//! its beacons ([`neighbours`]), and what its own transmitter actually sends
-//! under the scenario's scheduled channel faults ([`channel`]).
+//! What the agent's own transmitter actually sends under the scenario's
+//! scheduled channel faults ([`channel`]). What it knows of each neighbour
+//! from their beacons is [`model::neighbours`].
 
 pub mod channel;
-pub mod neighbours;

@@ -17,12 +17,13 @@ use std::sync::mpsc;
 use std::time::Duration;
 
 use iceoryx2::prelude::*;
-use shared::ipc::{Svc, WAIT_SLICE, Wake};
+use model::scenario::MAIN_HOST;
+use runtime::ipc::{Svc, WAIT_SLICE, Wake};
+use runtime::ringing::Ringing;
+use runtime::signal::Termination;
+use runtime::step_board::StepBoard;
+use shared::clock::ClockMode;
 use shared::msg::RunCommand;
-use shared::ringing::Ringing;
-use shared::scenario::{ClockMode, MAIN_HOST};
-use shared::signal::Termination;
-use shared::step_board::StepBoard;
 use shared::wire::{self, Packet};
 
 use self::records::{Logs, StepNote};
@@ -378,7 +379,7 @@ impl<'a> Relay<'a> {
         &self,
         taps: &mut Taps,
         inboxes: &Inboxes,
-        mut rung: Vec<(crate::outbound::Owner, shared::ipc::Wakes)>,
+        mut rung: Vec<(crate::outbound::Owner, runtime::ipc::Wakes)>,
     ) {
         loop {
             taps.expect_next();

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::Config;
-use shared::scenario::MAIN_HOST;
+use model::scenario::MAIN_HOST;
 use shared::topic::node_name;
 use shared::wire::{self, Packet};
 
@@ -94,8 +94,8 @@ pub(super) fn send_logs(cfg: &Config, plan: &VehiclePlacement, dir: &Path, strea
     let names: Vec<String> = plan.local().into_iter().map(node_name::agent).collect();
     let until = Instant::now() + Duration::from_millis(1500);
     while Instant::now() < until {
-        let nodes = shared::ipc::node_liveness(cfg, shared::ipc::Cleanup::Leave);
-        if names.iter().all(|n| !shared::ipc::is_alive(&nodes, n)) {
+        let nodes = runtime::ipc::node_liveness(cfg, runtime::ipc::Cleanup::Leave);
+        if names.iter().all(|n| !runtime::ipc::is_alive(&nodes, n)) {
             break;
         }
         std::thread::sleep(Duration::from_millis(20));

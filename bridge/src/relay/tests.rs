@@ -7,8 +7,8 @@ use std::rc::Rc;
 use std::sync::Arc;
 use std::sync::atomic::AtomicU64;
 
+use model::scenario::Scenario;
 use shared::msg::{Beacon, Command, Ready, Stamp, VehicleState};
-use shared::scenario::Scenario;
 
 use super::*;
 use crate::outbound::{Drains, Tap};
@@ -273,7 +273,7 @@ impl LocalRun {
 
     fn ipc(&self) -> LocalIpc {
         LocalIpc {
-            cfg: shared::ipc::run_config(&self.prefix).unwrap(),
+            cfg: runtime::ipc::run_config(&self.prefix).unwrap(),
             prefix: self.prefix.clone(),
         }
     }
@@ -281,7 +281,7 @@ impl LocalRun {
 
 impl Drop for LocalRun {
     fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(shared::ipc::run_root(&self.prefix));
+        let _ = std::fs::remove_dir_all(runtime::ipc::run_root(&self.prefix));
         let _ = std::fs::remove_dir_all(&self.dir);
         // What iceoryx2 leaves in /dev/shm under the run's prefix.
         for e in std::fs::read_dir("/dev/shm")

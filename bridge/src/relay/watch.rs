@@ -4,8 +4,8 @@ use std::collections::BTreeSet;
 use std::time::{Duration, Instant};
 
 use iceoryx2::prelude::Config;
-use shared::ipc::Obituaries;
-use shared::scenario::MAIN_HOST;
+use model::scenario::MAIN_HOST;
+use runtime::ipc::Obituaries;
 use shared::topic::node_name;
 
 use crate::placement::VehiclePlacement;

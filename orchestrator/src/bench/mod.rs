@@ -8,8 +8,8 @@ use std::process::Command;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
+use model::scenario::Scenario;
 use nalgebra::Vector3;
-use shared::scenario::Scenario;
 
 mod scale;
 mod takeover;

@@ -153,7 +153,7 @@ fn shm_bytes(prefix: &str) -> u64 {
         .filter_map(|e| e.metadata().ok())
         .map(|m| m.blocks() * 512)
         .sum();
-    segments + tree_bytes(&shared::ipc::run_root(prefix))
+    segments + tree_bytes(&runtime::ipc::run_root(prefix))
 }
 
 fn tree_bytes(dir: &Path) -> u64 {

@@ -10,7 +10,7 @@ use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
-use shared::scenario::Scenario;
+use model::scenario::Scenario;
 
 /// Runs per case.
 const RUNS: usize = 10;

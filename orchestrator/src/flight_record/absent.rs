@@ -5,9 +5,9 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Result, bail};
+use model::scenario::Scenario;
 use shared::msg::{Beacon, LidarScan};
 use shared::outcome::Outcome;
-use shared::scenario::Scenario;
 
 use super::{BUILD_VIEW, LiveOptions};
 use crate::ground::Frame;

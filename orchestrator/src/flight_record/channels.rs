@@ -20,7 +20,7 @@ use std::sync::Arc;
 
 use foxglove::messages::{FrameTransforms, LaserScan, Log, SceneUpdate};
 use foxglove::{Channel, Context};
-use shared::scenario::Scenario;
+use model::scenario::Scenario;
 
 use super::json::{BeaconMessage, CommandMessage};
 

@@ -3,7 +3,7 @@
 
 use std::net::SocketAddr;
 
-use shared::scenario::ClockMode;
+use shared::clock::ClockMode;
 
 /// The default address of `--live`.
 pub const DEFAULT_ADDR: &str = "127.0.0.1:8765";

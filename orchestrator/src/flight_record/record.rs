@@ -8,9 +8,9 @@ use std::sync::Arc;
 use anyhow::{Context as _, Result, anyhow};
 use foxglove::messages::log::Level;
 use foxglove::{Context, McapCompression, McapWriteOptions, McapWriterHandle, PartialMetadata};
+use model::scenario::Scenario;
 use shared::msg::{Beacon, LidarScan, RecordFlags};
 use shared::outcome::Outcome;
-use shared::scenario::Scenario;
 
 use super::FILE;
 use super::channels::Channels;

@@ -8,8 +8,8 @@ use foxglove::messages::{
     Log, Pose, Quaternion, SceneEntity, SceneUpdate, SpherePrimitive, TextPrimitive, Timestamp,
     Vector3, log::Level,
 };
+use model::scenario::{Leadership, Scenario};
 use shared::msg::{LidarScan, RecordFlags, VehicleRecord};
-use shared::scenario::{Leadership, Scenario};
 
 const LEADER: [f64; 4] = [0.84, 0.15, 0.16, 1.0];
 const FOLLOWER: [f64; 4] = [0.12, 0.47, 0.71, 1.0];

@@ -57,7 +57,7 @@ pub fn scenario(n: usize) -> String {
 
 #[cfg(test)]
 mod tests {
-    use shared::scenario::Scenario;
+    use model::scenario::Scenario;
 
     #[test]
     fn every_grid_passes_check_with_its_vehicle_count() {

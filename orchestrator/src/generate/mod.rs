@@ -91,7 +91,7 @@ pub fn scenario(what: &Generated) -> String {
 /// refused here with check's reason).
 pub fn run(args: &GenArgs) -> Result<()> {
     let text = scenario(&args.what);
-    shared::scenario::Scenario::parse_with(&text, "generated scenario", world::validate)
+    model::scenario::Scenario::parse_with(&text, "generated scenario", world::validate)
         .context("the generated scenario does not pass check")?;
     match &args.out {
         Some(path) => {

@@ -6,8 +6,8 @@ use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
+use model::scenario::{self, Scenario};
 use serde_json::Value;
-use shared::scenario::{self, Scenario};
 
 use crate::plot::{EventLabel, Obstacle, PlotInput, Role, read_trace_csv, render};
 use crate::summary::{EventKind, RunEvent};

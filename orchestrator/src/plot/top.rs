@@ -7,9 +7,9 @@ use crate::plot::frame::{self, Area, Chart, Glyph, LegendItem};
 use crate::plot::layout::{self, LabelPlacer, PxRect, Span};
 use crate::plot::style::{self, HULL, INK, event_colour};
 use crate::plot::{EventLabel, PlotError, Role, Sample, TOP_SIZE};
+use model::hull::ConvexHull;
 use nalgebra::Vector2;
 use plotters::prelude::*;
-use shared::hull::ConvexHull;
 use std::path::Path;
 
 mod legend;

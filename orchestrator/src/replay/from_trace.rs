@@ -7,9 +7,9 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 use anyhow::{Context, Result};
+use model::scenario::Scenario;
 use shared::msg::{Beacon, RecordFlags, Stamp, TelemetryHeader, VehicleRecord};
 use shared::outcome::Outcome;
-use shared::scenario::Scenario;
 
 use crate::flight_record::{FlightRecord, McapTarget};
 use crate::ground::Frame;

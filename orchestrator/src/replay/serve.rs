@@ -7,7 +7,7 @@ use std::time::Duration;
 use anyhow::{Context as _, Result};
 use foxglove::Context;
 use foxglove::websocket::Capability;
-use shared::signal::Termination;
+use runtime::signal::Termination;
 
 use super::ReplayArgs;
 use super::from_trace;

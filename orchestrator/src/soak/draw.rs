@@ -2,7 +2,7 @@
 //! seeded generator, so a seed always draws the same runs.
 
 use anyhow::{Context, Result};
-use shared::scenario::Scenario;
+use model::scenario::Scenario;
 
 use super::scenario::{self, SoakSwarm, Split};
 use super::{BASES, Fault};

@@ -7,7 +7,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result};
-use shared::scenario::Scenario;
+use model::scenario::Scenario;
 
 use super::draw::SoakRun;
 use super::hosts::Namespaces;

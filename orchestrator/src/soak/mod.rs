@@ -92,7 +92,7 @@ impl std::str::FromStr for Shard {
 /// Bundled scenarios a run is drawn from, with the chokepoint width range.
 /// A containment swarm passes no gap narrower than its smallest safe width
 /// plus a wall distance either side (1.67 m for the thesis rectangle, 1.80 m
-/// for the hexagon, `agent::containment::scaling::ScalingLimits`); a draw
+/// for the hexagon, `model::containment::scaling::ScalingLimits`); a draw
 /// below it ends, rightly, with the swarm stuck before the gap, which tells
 /// the soak nothing, so the draws start a LiDAR beam spacing or more above
 /// it (a test in `tests/methods` holds them there). Gaps too narrow are

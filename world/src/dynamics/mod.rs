@@ -7,8 +7,8 @@ pub mod quadrotor;
 pub use kinematic::Kinematic;
 pub use quadrotor::{DownwashParams, ParamError, Quadrotor, QuadrotorParams, downwash_force};
 
+use model::scenario::{Finding, Scenario};
 use nalgebra::{UnitQuaternion, Vector3};
-use shared::scenario::{Finding, Scenario};
 
 /// What the surroundings do to a vehicle over one step (world frame).
 #[derive(Debug, Clone, Copy, Default, PartialEq)]

@@ -1,16 +1,17 @@
 //! An in-memory [`Ports`] for the stepper's tests: scripted agents answer
 //! the states the stepper publishes, and every wait advances a
-//! [`ManualClock`] by the time it would have taken.
+//! [`FakeClock`] by the time it would have taken.
 
 use std::collections::VecDeque;
 use std::time::Duration;
 
 use shared::msg::{Command, RunCommand, Stamp};
 
-use crate::clock::ManualClock;
-use crate::ports::{Arrival, Ports, Waited};
+use crate::ports::{Arrival, Ports};
 use crate::sim::Sim;
 use crate::stepper::Lateness;
+use runtime::clock::FakeClock;
+use runtime::ipc::Wake;
 
 /// Makes the forged commands of (step, vehicle).
 pub type Forger = Box<dyn FnMut(u64, usize) -> Vec<Arrival>>;
@@ -55,7 +56,7 @@ pub struct Sent {
 
 pub struct FakePorts {
     pub agents: Vec<ScriptedAgent>,
-    pub clock: ManualClock,
+    pub clock: FakeClock,
     /// A stop is published once this many telemetry samples went out.
     pub stop_after: usize,
     /// Every telemetry sample, in order.
@@ -79,7 +80,7 @@ pub struct FakePorts {
 }
 
 impl FakePorts {
-    pub fn new(agents: Vec<ScriptedAgent>, clock: ManualClock, stop_after: usize) -> Self {
+    pub fn new(agents: Vec<ScriptedAgent>, clock: FakeClock, stop_after: usize) -> Self {
         Self {
             agents,
             clock,
@@ -175,17 +176,17 @@ impl Ports for FakePorts {
 
     /// Something due arrives a millisecond into the wait; otherwise the
     /// whole timeout passes (at least a microsecond: no wait is free).
-    fn wait(&mut self, timeout: Duration) -> Waited {
+    fn wait(&mut self, timeout: Duration) -> Option<Wake> {
         self.waits += 1;
         for (left, _) in self.in_flight.iter_mut() {
             *left = left.saturating_sub(1);
         }
         if self.in_flight.iter().any(|(left, _)| *left == 0) {
             self.clock.advance(timeout.min(Duration::from_millis(1)));
-            Waited::Arrived
+            Some(Wake::Command)
         } else {
             self.clock.advance(timeout.max(Duration::from_micros(1)));
-            Waited::TimedOut
+            None
         }
     }
 

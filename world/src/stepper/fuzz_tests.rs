@@ -3,18 +3,19 @@
 //! before its real answer at every step: the world panics on none, discards
 //! and counts every one, and flies both vehicles exactly as without them.
 
+use model::scenario::Scenario;
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed, TestRunner};
+use runtime::signal::Termination;
+use shared::clock::ClockMode;
 use shared::msg::{Command, Stamp};
-use shared::scenario::{ClockMode, Scenario};
-use shared::signal::Termination;
 
 use super::fake::{FakePorts, Forger, ScriptedAgent, Sent};
 use super::tests::TWO_VEHICLES;
 use super::{Exit, Stepper, StepperConfig};
-use crate::clock::ManualClock;
 use crate::ports::Arrival;
 use crate::sim::Sim;
+use runtime::clock::FakeClock;
 
 const STEPS: usize = 12;
 
@@ -71,7 +72,7 @@ fn forged(flaw: CommandFlaw, step: u64, channel: usize) -> Command {
 fn fly(forge: Option<Vec<CommandFlaw>>) -> (Vec<Sent>, u64) {
     let scenario = Scenario::parse(TWO_VEHICLES, "fuzz.toml").expect("the pair parses");
     let sim = Sim::new(&scenario).expect("the pair builds");
-    let clock = ManualClock::default();
+    let clock = FakeClock::default();
     let agents = vec![
         ScriptedAgent::steady([1.0, 0.0, 0.0]),
         ScriptedAgent::steady([0.0, 1.0, 0.0]),

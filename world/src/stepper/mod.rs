@@ -2,20 +2,21 @@
 //! answered the step) or real-time (fixed period, latest command wins).
 //!
 //! The stepper talks to the other processes only through [`Ports`] and
-//! reads the time only from a [`WorldClock`], so its unit tests (`tests.rs`)
+//! reads the time only from a [`Clock`], so its unit tests (`tests.rs`)
 //! drive it with an in-memory fake of both.
 
 use std::collections::BTreeSet;
 use std::time::Duration;
 
+use runtime::signal::Termination;
+use shared::clock::ClockMode;
 use shared::msg::RunCommand;
-use shared::scenario::ClockMode;
-use shared::signal::Termination;
 use shared::topic::RECORDER_WINDOW;
 
-use crate::clock::WorldClock;
-use crate::ports::{Arrival, Ports, Waited};
+use crate::ports::{Arrival, Ports};
 use crate::sim::Sim;
+use runtime::clock::Clock;
+use runtime::ipc::Wake;
 
 #[cfg(test)]
 mod fake;
@@ -24,7 +25,7 @@ mod fuzz_tests;
 #[cfg(test)]
 mod tests;
 
-use shared::ipc::{SUSPECT_AFTER, WAIT_SLICE as SLICE};
+use runtime::ipc::{SUSPECT_AFTER, WAIT_SLICE as SLICE};
 
 /// Why the world stopped.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -85,7 +86,7 @@ pub struct Lateness {
     pub oldest_command: u64,
 }
 
-pub struct Stepper<P: Ports, C: WorldClock> {
+pub struct Stepper<P: Ports, C: Clock> {
     pub sim: Sim,
     pub ports: P,
     clock: C,
@@ -104,7 +105,7 @@ pub struct Stepper<P: Ports, C: WorldClock> {
     pub lateness: Lateness,
 }
 
-impl<P: Ports, C: WorldClock> Stepper<P, C> {
+impl<P: Ports, C: Clock> Stepper<P, C> {
     pub fn new(sim: Sim, ports: P, clock: C, term: Termination, config: StepperConfig) -> Self {
         Self {
             sim,
@@ -287,8 +288,7 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
             // death, or a peer silent past SUSPECT_AFTER, is worth it (a
             // large swarm's step is slower than a slice; a wait can also
             // return early with nothing).
-            if woke == Waited::PeerDied || self.clock.now().saturating_sub(looked) >= SUSPECT_AFTER
-            {
+            if woke == Some(Wake::PeerDied) || self.clock.since(looked) >= SUSPECT_AFTER {
                 looked = self.clock.now();
                 self.drop_dead_agents()?;
                 // Fewer to wait for: the loop re-reads the commands.
@@ -351,14 +351,17 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
             self.check_control()?;
             self.publish_sensors();
             next += period;
-            while let Some(left) = next.checked_sub(self.clock.now()).filter(|d| !d.is_zero()) {
+            while let Some(left) = next
+                .checked_duration_since(self.clock.now())
+                .filter(|d| !d.is_zero())
+            {
                 let woke = self.ports.wait_precisely(left);
                 self.check_control()?;
-                if woke == Waited::PeerDied {
+                if woke == Some(Wake::PeerDied) {
                     self.drop_dead_agents()?;
                 }
             }
-            self.note_lateness(self.clock.now().saturating_sub(next), period);
+            self.note_lateness(self.clock.since(next), period);
             self.take_commands();
             let ages = self.sim.hold_stale_commands(self.command_timeout_steps);
             self.lateness.held += ages.held;
@@ -369,7 +372,7 @@ impl<P: Ports, C: WorldClock> Stepper<P, C> {
             // once per slice, a 256-vehicle world whose agents lagged under
             // load spent its periods listing, 20 steps in 21 s.)
             let silent = self.silent_agents(period * 4);
-            if silent && self.clock.now().saturating_sub(looked) >= SUSPECT_AFTER {
+            if silent && self.clock.since(looked) >= SUSPECT_AFTER {
                 self.drop_dead_agents()?;
                 looked = self.clock.now();
             }

@@ -1,12 +1,14 @@
 //! The step protocol driven through the fake ports and a manual clock.
 
-use shared::scenario::{ClockMode, Scenario};
-use shared::signal::Termination;
+use model::scenario::Scenario;
+
+use runtime::signal::Termination;
+use shared::clock::ClockMode;
 
 use super::fake::{FakePorts, ScriptedAgent};
 use super::{Exit, Stepper, StepperConfig};
-use crate::clock::{ManualClock, WorldClock};
 use crate::sim::Sim;
+use runtime::clock::{Clock, FakeClock};
 
 /// Two vehicles, a leader and its follower 1 m behind (also the fuzz
 /// tests' swarm).
@@ -30,7 +32,7 @@ position = [-1.0, 0.0, 2.0]
 
 const DT: f64 = 0.05;
 
-fn stepper(agents: Vec<ScriptedAgent>, stop_after: usize) -> Stepper<FakePorts, ManualClock> {
+fn stepper(agents: Vec<ScriptedAgent>, stop_after: usize) -> Stepper<FakePorts, FakeClock> {
     stepper_with(agents, stop_after, StepperConfig::default())
 }
 
@@ -38,10 +40,10 @@ fn stepper_with(
     agents: Vec<ScriptedAgent>,
     stop_after: usize,
     config: StepperConfig,
-) -> Stepper<FakePorts, ManualClock> {
+) -> Stepper<FakePorts, FakeClock> {
     let scenario = Scenario::parse(TWO_VEHICLES, "stepper.toml").unwrap();
     let sim = Sim::new(&scenario).unwrap();
-    let clock = ManualClock::default();
+    let clock = FakeClock::default();
     let ports = FakePorts::new(agents, clock.clone(), stop_after);
     let term = Termination::install().unwrap();
     Stepper::new(sim, ports, clock, term, config)
@@ -141,6 +143,7 @@ fn realtime_applies_the_latest_command_and_holds_it_when_none_arrives() {
     let a = answers_step_0_only([1.0, 0.0, 0.0], [2.0, 0.0, 0.0]);
     let b = answers_step_0_only([0.0, 0.0, 0.0], [0.0, -1.0, 0.0]);
     let mut s = stepper(vec![a, b], 3);
+    let t0 = s.clock.now();
     assert_eq!(s.run(ClockMode::Realtime), Exit::Stopped);
     let sent = &s.ports.telemetry;
     assert_eq!(sent.len(), 3);
@@ -149,7 +152,7 @@ fn realtime_applies_the_latest_command_and_holds_it_when_none_arrives() {
     }
     assert_eq!(sent[2].positions[0], [2.0 * DT * 2.0, 0.0, 2.0]);
     // Each tick waited out its period on the clock.
-    assert!(s.clock.now().as_secs_f64() >= 3.0 * DT - 1e-9);
+    assert!(s.clock.since(t0).as_secs_f64() >= 3.0 * DT - 1e-9);
 }
 
 /// Offboard loss: a command that answers a state more than the timeout old
@@ -244,7 +247,7 @@ fn a_silent_agent_is_looked_into_once_per_suspect_after_not_every_slice() {
     // 3 s of real time: 60 periods.
     let mut s = stepper(vec![ScriptedAgent::steady([1.0, 0.0, 0.0]), silent()], 60);
     assert_eq!(s.run(ClockMode::Realtime), Exit::Stopped);
-    let most = (3.0 / shared::ipc::SUSPECT_AFTER.as_secs_f64()).ceil() as usize + 1;
+    let most = (3.0 / runtime::ipc::SUSPECT_AFTER.as_secs_f64()).ceil() as usize + 1;
     assert!(
         (1..=most).contains(&s.ports.listings),
         "{} listings in 3 s",

@@ -1,9 +1,9 @@
 //! The vehicle's physical and autopilot parameters (`[quadrotor]`), their
 //! defaults and their checks.
 
+use model::scenario::EnvironmentSpec;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
-use shared::scenario::EnvironmentSpec;
 
 use super::GRAVITY;
 
@@ -148,7 +148,7 @@ impl Default for ControllerParams {
 
 /// Parameters of the simple rotor-wake model in [`downwash_force`](super::downwash_force). The
 /// wake is a property of the air between vehicles, so a scenario sets it in
-/// `[environment]` (`shared::scenario::EnvironmentSpec`, which also holds
+/// `[environment]` (`model::scenario::EnvironmentSpec`, which also holds
 /// the defaults and checks the values); the rotor geometry comes from
 /// [`QuadrotorParams`].
 #[derive(Debug, Clone, PartialEq)]
