@@ -32,7 +32,7 @@ impl VehiclePlacement {
             hosts: (0..n).map(|i| scenario.host_of(i).to_string()).collect(),
             topics: Topics::new(n as usize, graph.max_degree()),
             lidar: (0..n).map(|i| scenario.has_lidar(i)).collect(),
-            beacon_round: scenario.method == model::scenario::MethodKind::Containment,
+            beacon_round: scenario.method.traits().beacon_round,
             radio: scenario.network.radio,
             graph,
         }

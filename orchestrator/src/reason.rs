@@ -4,7 +4,7 @@
 //! waiting for what ([`Vigil`]).
 
 use model::fault::{FaultKind, FaultSpec};
-use model::scenario::MethodKind;
+use model::scenario::MethodTraits;
 use shared::msg::{self, Beacon, BeaconFlags, Failure};
 
 use crate::summary::{EventKind, RunEvent};
@@ -135,7 +135,7 @@ pub struct Seen<'a> {
 
 /// Who is stuck where, waiting for what, at step `k`: the words after
 /// "timeout: ..." (empty: nothing the recorder can name is stuck).
-pub fn stuck(method: MethodKind, k: u64, seen: &[Seen<'_>]) -> Vec<String> {
+pub fn stuck(method: MethodTraits, k: u64, seen: &[Seen<'_>]) -> Vec<String> {
     let old = |s: u64| s + STUCK_STEPS <= k;
     let mut out = Vec::new();
     for s in seen {
@@ -148,7 +148,7 @@ pub fn stuck(method: MethodKind, k: u64, seen: &[Seen<'_>]) -> Vec<String> {
             _ => {}
         }
     }
-    if method == MethodKind::Containment {
+    if method.virtual_leader {
         out.extend(virtual_leader(k, seen));
     } else if let Some(l) = seen
         .iter()
@@ -340,7 +340,7 @@ mod tests {
                 beacon: None,
             },
         ];
-        let words = stuck(MethodKind::Containment, 99, &seen).join("; ");
+        let words = stuck(model::scenario::MethodKind::Containment.traits(), 99, &seen).join("; ");
         assert!(
             words.contains("no whole beacon from vehicle 4 since step 78"),
             "{words}"

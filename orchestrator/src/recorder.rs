@@ -10,7 +10,7 @@ use std::path::Path;
 
 use anyhow::Result;
 use model::fault::FaultSpec;
-use model::scenario::MethodKind;
+use model::scenario::MethodTraits;
 use shared::msg::{self, Beacon, BeaconFlags, Contact, RecordFlags, VehicleRecord};
 
 use shared::outcome::Outcome;
@@ -35,8 +35,9 @@ struct AgentTrack {
 }
 
 pub struct Recorder {
-    /// Which method the swarm flies: what "the leader" means.
-    method: MethodKind,
+    /// The method the swarm flies, as the recorder sees it: what "the
+    /// leader" means, what a stuck run's words name.
+    method: MethodTraits,
     formations: Vec<String>,
     max_steps: u64,
     goal_count: u32,
@@ -70,7 +71,7 @@ pub const WHY_FILE: &str = "why.txt";
 impl Recorder {
     pub fn new(
         run_dir: &Path,
-        method: MethodKind,
+        method: MethodTraits,
         vehicles: usize,
         formations: Vec<String>,
         max_steps: u64,
@@ -323,7 +324,7 @@ impl Recorder {
     /// there attribute 1 is a follower and the leaders are the polygon's
     /// vertices.
     fn los_leader(&self) -> Option<Beacon> {
-        if !self.method.leads_by_attribute() {
+        if !self.method.leads_by_attribute {
             return None;
         }
         // A vehicle lost this step may still claim 1 in its last beacon:
@@ -354,7 +355,7 @@ impl Recorder {
         if changes.is_empty() {
             return;
         }
-        let takeover = self.method.leads_by_attribute().then(|| Takeover {
+        let takeover = self.method.leads_by_attribute.then(|| Takeover {
             leader: leader.map(|b| b.id),
             leader_command_sent_ns: leader
                 .and_then(|b| records.iter().find(|r| r.id == b.id))
@@ -558,6 +559,7 @@ impl Recorder {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use model::scenario::MethodKind;
     use shared::msg::{Stamp, TelemetryHeader};
 
     fn stamp(step: u64) -> Stamp {
@@ -584,12 +586,12 @@ mod tests {
     }
 
     /// Vehicles 0 and 1 swap attributes 1 and 2 at step 2: the event.
-    fn swap(method: MethodKind) -> RunEvent {
+    fn swap(method: MethodTraits) -> RunEvent {
         change_to(method, [2, 1])
     }
 
     /// Vehicles 0 and 1 hold attributes 1 and 2, then `after` from step 2.
-    fn change_to(method: MethodKind, after: [u32; 2]) -> RunEvent {
+    fn change_to(method: MethodTraits, after: [u32; 2]) -> RunEvent {
         let dir = tempfile::tempdir().unwrap();
         let mut rec = Recorder::new(dir.path(), method, 2, Vec::new(), 100, 1).unwrap();
         for (step, attributes) in [(0, [1, 2]), (1, [1, 2]), (2, after), (3, after)] {
@@ -614,7 +616,7 @@ mod tests {
 
     #[test]
     fn los_attribute_change_names_the_vehicle_with_attribute_1() {
-        let e = swap(MethodKind::Los);
+        let e = swap(MethodKind::Los.traits());
         let expected = Takeover {
             leader: Some(1),
             leader_command_sent_ns: Some(101),
@@ -630,7 +632,7 @@ mod tests {
 
     #[test]
     fn los_attribute_change_without_attribute_1_writes_a_null_leader() {
-        let e = change_to(MethodKind::Los, [2, 3]);
+        let e = change_to(MethodKind::Los.traits(), [2, 3]);
         let json = serde_json::to_value(&e).unwrap();
         assert!(json["leader"].is_null(), "{json}");
         assert!(json["leader_command_sent_ns"].is_null(), "{json}");
@@ -641,7 +643,8 @@ mod tests {
     #[test]
     fn a_run_with_a_crash_ends_when_the_survivors_are_done_and_names_it() {
         let dir = tempfile::tempdir().unwrap();
-        let mut rec = Recorder::new(dir.path(), MethodKind::Los, 4, Vec::new(), 1000, 1).unwrap();
+        let mut rec =
+            Recorder::new(dir.path(), MethodKind::Los.traits(), 4, Vec::new(), 1000, 1).unwrap();
         for step in 0..12 {
             let mut f = frame(step, 4);
             if step >= 2 {
@@ -683,7 +686,8 @@ mod tests {
     #[test]
     fn a_run_whose_every_vehicle_is_down_fails_at_once() {
         let dir = tempfile::tempdir().unwrap();
-        let mut rec = Recorder::new(dir.path(), MethodKind::Los, 2, Vec::new(), 1000, 1).unwrap();
+        let mut rec =
+            Recorder::new(dir.path(), MethodKind::Los.traits(), 2, Vec::new(), 1000, 1).unwrap();
         for step in 0..6 {
             let mut f = frame(step, 2);
             if step >= 2 {
@@ -715,7 +719,8 @@ mod tests {
     #[test]
     fn why_txt_keeps_the_recorders_words_current() {
         let dir = tempfile::tempdir().unwrap();
-        let mut rec = Recorder::new(dir.path(), MethodKind::Los, 2, Vec::new(), 1000, 1).unwrap();
+        let mut rec =
+            Recorder::new(dir.path(), MethodKind::Los.traits(), 2, Vec::new(), 1000, 1).unwrap();
         for step in 0..22 {
             for id in 0..2u32 {
                 if id == 1 && step > 3 {
@@ -741,7 +746,7 @@ mod tests {
     #[test]
     fn containment_attribute_change_claims_no_leader() {
         // Attribute 1 is a follower there, not the leader.
-        let e = swap(MethodKind::Containment);
+        let e = swap(MethodKind::Containment.traits());
         let EventKind::AttributeChange {
             changes, takeover, ..
         } = &e.kind

@@ -580,7 +580,7 @@ impl LiveRun {
             .collect();
         Recorder::new(
             &self.dir,
-            self.scenario.method,
+            self.scenario.method.traits(),
             self.scenario.vehicles.len(),
             formations,
             self.scenario.max_steps,

@@ -145,6 +145,31 @@ fn the_world_never_reaches_a_method() {
     assert!(found.is_empty(), "the world decides:\n{}", found.join("\n"));
 }
 
+/// A method is added by its `MethodKind` variant, its `traits()` and its
+/// registry arm (docs/adding-a-method.md): the process shells read its
+/// `MethodTraits`, never the kind, so none of them changes.
+#[test]
+fn no_process_shell_names_a_method_kind() {
+    let mut found = Vec::new();
+    for krate in ["agent", "world", "orchestrator", "bridge"] {
+        let mut files = Vec::new();
+        super::rust_files(&root().join(krate), &mut files);
+        for file in files {
+            let text = std::fs::read_to_string(&file).unwrap();
+            // Unit tests may pick a kind to test with.
+            let code = text.split("#[cfg(test)]").next().unwrap_or_default();
+            if code.contains("MethodKind") {
+                found.push(file.display().to_string());
+            }
+        }
+    }
+    assert!(
+        found.is_empty(),
+        "these read the method's kind, not its traits:\n{}",
+        found.join("\n")
+    );
+}
+
 #[test]
 fn every_advisory_waiver_says_why_and_when_it_is_reviewed() {
     let deny = manifest_at("deny.toml");

@@ -15,7 +15,7 @@ mod tests;
 use std::collections::BTreeMap;
 use std::time::{Duration, Instant};
 
-use model::scenario::{MethodKind, Scenario};
+use model::scenario::Scenario;
 use nalgebra::Vector3;
 use runtime::signal::Termination;
 use shared::clock::ClockMode;
@@ -106,7 +106,7 @@ impl PilotConfig {
             max_attribute: scenario.vehicles.len() as u32,
             vehicle_timeout: Duration::from_secs(2),
             staleness: Staleness::of(scenario),
-            beacon_round: (scenario.method == MethodKind::Containment)
+            beacon_round: (scenario.method.traits().beacon_round)
                 .then(|| Duration::from_secs_f64(dt / 4.0).min(Duration::from_millis(20))),
             period: Duration::from_secs_f64(dt),
             // Late: a whole beacon period missed, beyond the step's own jitter.

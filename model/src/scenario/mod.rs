@@ -32,22 +32,59 @@ pub enum MethodKind {
 }
 
 impl MethodKind {
+    /// What everyone outside the method needs to know of it. A new method
+    /// states it here, once; the recorder, the live view, the plots, the
+    /// step protocol and the bridge read these, never the kind.
+    pub fn traits(self) -> MethodTraits {
+        match self {
+            Self::Los => MethodTraits {
+                leads_by_attribute: true,
+                beacon_round: false,
+                lidar: LidarDefault::Everyone,
+                virtual_leader: false,
+            },
+            Self::Containment => MethodTraits {
+                leads_by_attribute: false,
+                beacon_round: true,
+                lidar: LidarDefault::Leaders,
+                virtual_leader: true,
+            },
+        }
+    }
+}
+
+/// A swarm method as the processes around it see it ([`MethodKind::traits`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MethodTraits {
     /// Whether the swarm's one leader is whoever holds attribute 1, so that
     /// leadership changes hands (LOS: the attribute change of thesis ch. 4);
     /// otherwise the leaders are the scenario's own (containment: the LiDAR
     /// vertices round the followers), whatever their attribute.
-    pub fn leads_by_attribute(self) -> bool {
-        match self {
-            Self::Los => true,
-            Self::Containment => false,
-        }
-    }
+    pub leads_by_attribute: bool,
+    /// Whether every agent decides step k on every neighbour's step-k
+    /// beacon (containment replicates state: ARCHITECTURE.md,
+    /// "Determinism"), so that in real time a beacon round precedes the
+    /// decision and a beacon rings its hearers.
+    pub beacon_round: bool,
+    /// Who carries a LiDAR where the scenario does not say.
+    pub lidar: LidarDefault,
+    /// Whether the swarm follows a virtual leader every agent computes,
+    /// whose hold the words of a stuck run name.
+    pub virtual_leader: bool,
+}
+
+/// Who carries a LiDAR by default ([`MethodTraits::lidar`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LidarDefault {
+    Everyone,
+    /// The scenario's leaders only.
+    Leaders,
 }
 
 /// Who leads a swarm ([`Scenario::leadership`]).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Leadership {
-    /// Whoever holds attribute 1 leads ([`MethodKind::leads_by_attribute`]).
+    /// Whoever holds attribute 1 leads ([`MethodTraits::leads_by_attribute`]).
     pub by_attribute: bool,
     /// Otherwise: the scenario's leaders, by vehicle id.
     leaders: Vec<bool>,
@@ -580,7 +617,7 @@ impl Scenario {
     /// the plots share.
     pub fn leadership(&self) -> Leadership {
         Leadership {
-            by_attribute: self.method.leads_by_attribute(),
+            by_attribute: self.method.traits().leads_by_attribute,
             leaders: self
                 .vehicles
                 .iter()
@@ -592,9 +629,9 @@ impl Scenario {
     /// Whether vehicle `id` carries the LiDAR.
     pub fn has_lidar(&self, id: u32) -> bool {
         let v = self.vehicles[id as usize].get_ref();
-        v.lidar.unwrap_or(match self.method {
-            MethodKind::Los => true,
-            MethodKind::Containment => v.role == VehicleRole::Leader,
+        v.lidar.unwrap_or(match self.method.traits().lidar {
+            LidarDefault::Everyone => true,
+            LidarDefault::Leaders => v.role == VehicleRole::Leader,
         })
     }
 

@@ -32,7 +32,7 @@ pub fn load(dir: &Path) -> Result<PlotInput> {
         .as_ref()
         .and_then(|s| s["outcome"].as_str())
         .map(str::to_string);
-    let los = scenario.method.leads_by_attribute();
+    let los = scenario.method.traits().leads_by_attribute;
     let events = summary.as_ref().map(|s| events(s, los)).unwrap_or_default();
     Ok(PlotInput {
         title: match outcome {
