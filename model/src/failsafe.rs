@@ -290,7 +290,7 @@ mod tests {
         );
         for (at, flying) in stops {
             assert_eq!(flying, Vector3::zeros(), "held by now");
-            let towards = (at - me).normalize();
+            let towards = (at - me).try_normalize(0.0).unwrap();
             assert!(w.dot(&towards) <= 1e-9, "closes on {at:?}: {w:?}");
         }
     }

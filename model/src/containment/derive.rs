@@ -112,7 +112,8 @@ pub fn inside_by(vertices: &[Vector2<f64>], p: &Vector2<f64>) -> f64 {
         .map(|k| {
             let (a, b) = (vertices[k], vertices[(k + 1) % n]);
             // Counter-clockwise: the inside is to the left of every edge.
-            (b - a).normalize().perp(&(p - a))
+            // A validated polygon has no zero-length edge.
+            (b - a).try_normalize(0.0).map_or(0.0, |u| u.perp(&(p - a)))
         })
         .fold(f64::INFINITY, f64::min)
 }

@@ -237,7 +237,7 @@ impl Heading {
     /// `None` for a zero or non-finite vector.
     pub fn new(v: Vector2<f64>) -> Option<Self> {
         let ok = v.iter().all(|c| c.is_finite()) && v.norm() > 1e-12;
-        ok.then(|| Self(Unit::new_normalize(v)))
+        ok.then(|| Unit::try_new(v, 0.0)).flatten().map(Self)
     }
 
     pub fn from_angle(rad: f64) -> Self {

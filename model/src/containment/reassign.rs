@@ -187,7 +187,10 @@ fn facing_shift(
     let score = |k: usize| {
         let e = corners[(k + 1) % n] - corners[k];
         let outward = ccw * Vector2::new(e.y, -e.x); // right of a CCW edge is outside
-        outward.normalize().dot(&dir)
+        // A zero-length edge faces nowhere: never the best.
+        outward
+            .try_normalize(0.0)
+            .map_or(f64::NEG_INFINITY, |o| o.dot(&dir))
     };
     let best = (0..n).map(score).fold(f64::NEG_INFINITY, f64::max);
     let tied = (0..n).filter(|&k| score(k) >= best - TIE);
@@ -425,9 +428,12 @@ mod tests {
             .map(|s| p[r.leader(s.leader).index()].xy())
             .collect();
         let centroid = corners.iter().sum::<Vector2<f64>>() / corners.len() as f64;
-        let dir = (goal.xy() - centroid).normalize();
+        let dir = (goal.xy() - centroid).try_normalize(0.0).unwrap();
         let score = |a: Vector2<f64>, b: Vector2<f64>| {
-            Vector2::new(b.y - a.y, a.x - b.x).normalize().dot(&dir)
+            Vector2::new(b.y - a.y, a.x - b.x)
+                .try_normalize(0.0)
+                .unwrap()
+                .dot(&dir)
         };
         let n = corners.len();
         let best = (0..n)
@@ -476,7 +482,12 @@ mod tests {
                 );
             }
             assert!(
-                (re.heading.forward() - (goal - re.virtual_position).xy().normalize()).norm()
+                (re.heading.forward()
+                    - (goal - re.virtual_position)
+                        .xy()
+                        .try_normalize(0.0)
+                        .unwrap())
+                .norm()
                     < 1e-9
             );
         }
@@ -565,7 +576,7 @@ mod tests {
         let mid = Vector3::new(7.7, 1.5, 2.5);
         let h = re.heading.forward();
         assert!((re.virtual_position - (mid + 0.8 * Vector3::new(h.x, h.y, 0.0))).norm() < 1e-9);
-        assert!((h - (goal - mid).xy().normalize()).norm() < 1e-12);
+        assert!((h - (goal - mid).xy().try_normalize(0.0).unwrap()).norm() < 1e-12);
     }
 
     #[test]

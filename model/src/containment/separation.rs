@@ -337,7 +337,10 @@ fn perpendicular(e: &Vector3<f64>) -> Vector3<f64> {
     } else {
         Vector3::x()
     };
-    e.cross(&helper).normalize()
+    // `helper` is never along a non-zero `e`; a zero `e` has no perpendicular.
+    e.cross(&helper)
+        .try_normalize(0.0)
+        .unwrap_or_else(Vector3::zeros)
 }
 
 /// The command nearest `nominal` with which a body at `p` keeps clear of

@@ -454,7 +454,10 @@ impl Method for LeaderFollower {
                 self.holding = true;
                 return Vector3::zeros();
             }
-            return self.speed * (self.aim(own, &goal) - own.position).normalize();
+            // At the aim point there is nowhere to fly.
+            return (self.aim(own, &goal) - own.position)
+                .try_normalize(0.0)
+                .map_or_else(Vector3::zeros, |u| self.speed * u);
         }
         if let Some(b) = n.get(leader_id).or_else(|| self.relay_source(n)) {
             self.formation = FormationId(b.formation);

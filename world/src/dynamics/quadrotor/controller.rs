@@ -34,8 +34,16 @@ pub fn thrust_vector(acceleration: &Vector3<f64>, params: &QuadrotorParams) -> V
 /// y axis crossed with body z, so it has no world-y component.
 /// `thrust_direction` must have a positive z component.
 pub fn desired_attitude(thrust_direction: &Vector3<f64>) -> UnitQuaternion<f64> {
-    let b3 = thrust_direction.normalize();
-    let b1 = Vector3::y().cross(&b3).normalize();
+    // A positive z gives both a direction; anything else is a caller's bug
+    // the world must not fly as NaN: straight up, then.
+    let b3 = thrust_direction
+        .try_normalize(0.0)
+        .filter(|b| b.z > 0.0)
+        .unwrap_or_else(Vector3::z);
+    let b1 = Vector3::y()
+        .cross(&b3)
+        .try_normalize(0.0)
+        .unwrap_or_else(Vector3::x);
     let b2 = b3.cross(&b1);
     let rotation = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[b1, b2, b3]));
     UnitQuaternion::from_rotation_matrix(&rotation)
