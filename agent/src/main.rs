@@ -44,6 +44,10 @@ struct Args {
     /// Real time: simulated seconds per wall-clock second (`up --time-scale`).
     #[arg(long, default_value_t = 1.0)]
     time_scale: f64,
+    /// The scenario was checked by whoever started this agent (the
+    /// orchestrator): parse it without its whole-file checks.
+    #[arg(long)]
+    checked: bool,
 }
 
 /// Vehicle ids as the command line gives them: `3,5,8`, or empty for none.
@@ -122,7 +126,11 @@ fn main() -> Result<()> {
         eprintln!("agent {id} panicked: {info}");
     }));
     let term = Termination::install().context("installing signal handlers")?;
-    let scenario = Scenario::load(&args.scenario)?;
+    let scenario = if args.checked {
+        Scenario::load_checked(&args.scenario)?
+    } else {
+        Scenario::load(&args.scenario)?
+    };
     let n = scenario.vehicles.len();
     if id as usize >= n {
         bail!("--id {id}: the scenario has vehicles 0..{n}");

@@ -117,6 +117,8 @@ fn spawn_agents(
             format!("--neighbours={}", row.join(",")),
             "--max-degree".into(),
             graph.max_degree().to_string(),
+            // Loaded (and so checked) above.
+            "--checked".into(),
         ]);
         let name = format!("agent-{id}");
         let log = dir.join(format!("logs/{name}.log"));

@@ -271,6 +271,8 @@ impl Launch<'_> {
             format!("--neighbours={}", row.join(",")),
             "--max-degree".into(),
             self.graph.max_degree().to_string(),
+            // `up` loaded (and so checked) the file before any process.
+            "--checked".into(),
         ];
         if self.profile {
             let hdr = self.dir.join(format!("profile/agent-{id}.hdr"));

@@ -430,38 +430,46 @@ impl Inbox {
     }
 
     /// Blocks until something arrives or `timeout` passes; returns what
-    /// rang (nothing on timeout).
+    /// rang (nothing on timeout, or on a signal: a spurious wake-up, after
+    /// which the caller re-checks everything anyway).
+    ///
+    /// The wait is a `ppoll` on the listener's socket, then a drain: the
+    /// socket stays in the non-blocking mode draining needs. iceoryx2's
+    /// own timed wait switched it to blocking and back around every wait
+    /// (four `fcntl`s and a `setsockopt`, measured: seven system calls a
+    /// wake-up where this makes three), and its timeout, a socket timeout
+    /// in jiffies, overslept by milliseconds.
     pub fn wait(&self, timeout: Duration) -> Wakes {
-        let mut woke = Wakes::default();
-        // An interrupted wait (a signal) is a spurious wake-up: the caller
-        // re-checks everything anyway.
-        let _ = self.listener.timed_wait(|a| woke.insert(a.id), timeout);
-        woke
+        let woke = self.take();
+        if !woke.is_empty() || !self.readable_within(timeout) {
+            return woke;
+        }
+        self.take()
     }
 
-    /// Like [`Inbox::wait`], but returns on time: a listener's own timed
-    /// wait oversleeps by several milliseconds whatever the timeout (a
-    /// socket timeout in jiffies), which is a large share of a real-time
-    /// period; a wait set's (epoll) is accurate to tens of microseconds.
+    /// Like [`Inbox::wait`]: both return on time (real time's tick).
     pub fn wait_precisely(&self, timeout: Duration) -> Wakes {
-        let mut woke = Wakes::default();
-        let waited = WaitSetBuilder::new()
-            .signal_handling_mode(SignalHandlingMode::Disabled)
-            .create::<Svc>()
-            .ok()
-            .and_then(|set| {
-                let guard = set.attach_notification(&self.listener).ok()?;
-                let _ =
-                    set.wait_and_process_once_with_timeout(|_| CallbackProgression::Stop, timeout);
-                drop(guard);
-                Some(())
-            });
-        if waited.is_none() {
-            // No wait set: the coarse wait still serves.
-            return self.wait(timeout);
-        }
-        let _ = self.listener.try_wait(|a| woke.insert(a.id));
-        woke
+        self.wait(timeout)
+    }
+
+    /// Whether the listener's socket became readable within `timeout`.
+    fn readable_within(&self, timeout: Duration) -> bool {
+        // SAFETY: the descriptor belongs to the listener, which outlives
+        // this call; it is only polled, never closed or read here.
+        let fd = unsafe { self.listener.file_descriptor().native_handle() };
+        let mut pfd = libc::pollfd {
+            fd,
+            events: libc::POLLIN,
+            revents: 0,
+        };
+        let ts = libc::timespec {
+            tv_sec: timeout.as_secs().min(i64::MAX as u64) as libc::time_t,
+            tv_nsec: libc::c_long::from(timeout.subsec_nanos() as i32),
+        };
+        // SAFETY: one valid pollfd and a valid timespec, both on this
+        // stack frame for the call's duration; no signal mask is passed.
+        let ready = unsafe { libc::ppoll(&mut pfd, 1, &ts, std::ptr::null()) };
+        ready > 0
     }
 }
 

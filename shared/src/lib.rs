@@ -3,6 +3,7 @@
 //! the clock ([`clock`]), signal handling ([`signal`]), a run's prefix
 //! ([`run`]) and the lock-step countdowns ([`step_board`]).
 
+pub mod allocations;
 pub mod clock;
 /// The `[containment]` table and its checks (thesis ch. 5-6).
 pub mod containment_spec;

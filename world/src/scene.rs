@@ -72,13 +72,24 @@ pub fn contacts(
     positions: &[Option<Vector3<f64>>],
     radius: f64,
 ) -> Vec<Option<Contact>> {
-    let mut out: Vec<Option<Contact>> = positions
-        .iter()
-        .map(|p| {
-            p.filter(|p| scene.distance(p) < radius)
-                .map(|_| Contact::Obstacle)
-        })
-        .collect();
+    let mut out = Vec::with_capacity(positions.len());
+    contacts_into(scene, positions, radius, &mut out);
+    out
+}
+
+/// [`contacts`] into `out` (cleared first), which a world keeps from step
+/// to step so that a step allocates nothing.
+pub fn contacts_into(
+    scene: &Scene,
+    positions: &[Option<Vector3<f64>>],
+    radius: f64,
+    out: &mut Vec<Option<Contact>>,
+) {
+    out.clear();
+    out.extend(positions.iter().map(|p| {
+        p.filter(|p| scene.distance(p) < radius)
+            .map(|_| Contact::Obstacle)
+    }));
     for (i, a) in positions.iter().enumerate() {
         let Some(a) = a else { continue };
         for (j, b) in positions.iter().enumerate().skip(i + 1) {
@@ -89,7 +100,6 @@ pub fn contacts(
             }
         }
     }
-    out
 }
 
 #[cfg(test)]

@@ -1,6 +1,8 @@
 //! The world's physics state: every vehicle's body, the scene, the LiDAR.
 //! Pure (no I/O), so the step protocol around it can be tested apart.
 
+use std::cell::RefCell;
+
 use nalgebra::Vector3;
 use shared::msg::{self, LidarScan, RecordFlags, VehicleFlags, VehicleRecord, VehicleState};
 use shared::scenario::{DynamicsKind, Scenario};
@@ -8,7 +10,7 @@ use shared::scenario::{DynamicsKind, Scenario};
 use crate::dynamics::{Dynamics, External, Kinematic, Quadrotor, QuadrotorParams};
 use crate::environment::Environment;
 use crate::lidar::{Lidar, add_range_noise};
-use crate::scene::{Contact, Scene, contacts};
+use crate::scene::{Contact, Scene, contacts_into};
 
 /// One vehicle as the world sees it.
 pub struct Vehicle {
@@ -71,6 +73,18 @@ pub struct Sim {
     pub step: u64,
     /// Slices per control period (1 for kinematic points).
     slices: u32,
+    /// Buffers every step reuses, so that a step allocates nothing
+    /// (ARCHITECTURE.md, "Cost of a step").
+    scratch: SimBuffers,
+}
+
+/// [`Sim`]'s per-step buffers, sized at the first step and kept.
+#[derive(Default)]
+struct SimBuffers {
+    /// The other vehicles a scan sees (a scan borrows the world shared).
+    others: RefCell<Vec<Vector3<f64>>>,
+    present: Vec<Option<Vector3<f64>>>,
+    found: Vec<Option<Contact>>,
 }
 
 impl Sim {
@@ -123,6 +137,7 @@ impl Sim {
             dt: s.dt,
             step: 0,
             slices,
+            scratch: SimBuffers::default(),
         })
     }
 
@@ -130,12 +145,14 @@ impl Sim {
         self.step as f64 * self.dt
     }
 
-    /// Vehicles in the scene (not crashed) by id.
-    fn present(&self) -> Vec<Option<Vector3<f64>>> {
-        self.vehicles
-            .iter()
-            .map(|v| (!v.crashed).then(|| v.body.position()))
-            .collect()
+    /// Vehicles in the scene (not crashed) by id, into `out`.
+    fn present(vehicles: &[Vehicle], out: &mut Vec<Option<Vector3<f64>>>) {
+        out.clear();
+        out.extend(
+            vehicles
+                .iter()
+                .map(|v| (!v.crashed).then(|| v.body.position())),
+        );
     }
 
     /// The state the world serves vehicle `i` at the current step (with the
@@ -166,13 +183,15 @@ impl Sim {
     pub fn scan(&self, i: usize, out: &mut LidarScan) {
         let v = &self.vehicles[i];
         // The other vehicles in the scene, in one pass (no per-id list first).
-        let others: Vec<Vector3<f64>> = self
-            .vehicles
-            .iter()
-            .enumerate()
-            .filter(|(j, o)| *j != i && !o.crashed)
-            .map(|(_, o)| o.body.position())
-            .collect();
+        let mut others = self.scratch.others.borrow_mut();
+        others.clear();
+        others.extend(
+            self.vehicles
+                .iter()
+                .enumerate()
+                .filter(|(j, o)| *j != i && !o.crashed)
+                .map(|(_, o)| o.body.position()),
+        );
         let yaw = v.body.attitude().euler_angles().2;
         out.stamp = msg::Stamp::now(self.step);
         out.id = v.id;
@@ -197,9 +216,12 @@ impl Sim {
     /// Detects contacts at the current step; newly crashed vehicles stop.
     /// Returns the ids that crashed at this step.
     pub fn detect_contacts(&mut self) -> Vec<(u32, Contact)> {
-        let found = contacts(&self.scene, &self.present(), self.radius);
+        let SimBuffers { present, found, .. } = &mut self.scratch;
+        Self::present(&self.vehicles, present);
+        contacts_into(&self.scene, present, self.radius, found);
+        // Empty, and so not allocated, unless a vehicle crashed.
         let mut new = Vec::new();
-        for (v, c) in self.vehicles.iter_mut().zip(found) {
+        for (v, c) in self.vehicles.iter_mut().zip(found.iter().copied()) {
             v.contact = c;
             if let Some(c) = c
                 && !v.crashed
@@ -286,9 +308,12 @@ impl Sim {
         let h = self.dt / self.slices as f64;
         let wind = self.env.wind();
         for _ in 0..self.slices {
+            // No downwash: every force is zero, and nothing is allocated.
             let forces = self.downwash();
-            for (v, force) in self.vehicles.iter_mut().zip(forces) {
+            let force_of = |i: usize| forces.as_ref().map_or_else(Vector3::zeros, |f| f[i]);
+            for (i, v) in self.vehicles.iter_mut().enumerate() {
                 if !v.crashed {
+                    let force = force_of(i);
                     v.body.step(&v.command, &External { force, wind }, h);
                 }
             }
@@ -297,20 +322,19 @@ impl Sim {
         self.step += 1;
     }
 
-    /// The downwash on each vehicle now (zeros when off or kinematic).
-    fn downwash(&self) -> Vec<Vector3<f64>> {
-        match &self.quadrotor {
-            Some(params) if self.env.has_downwash() => {
-                let bodies: Vec<_> = self
-                    .vehicles
-                    .iter()
-                    .zip(params)
-                    .map(|(v, p)| (!v.crashed).then(|| (v.body.position(), v.body.thrust(), p)))
-                    .collect();
-                self.env.downwash(&bodies)
-            }
-            _ => vec![Vector3::zeros(); self.vehicles.len()],
-        }
+    /// The downwash on each vehicle now (none when off or kinematic).
+    fn downwash(&self) -> Option<Vec<Vector3<f64>>> {
+        let params = self
+            .quadrotor
+            .as_ref()
+            .filter(|_| self.env.has_downwash())?;
+        let bodies: Vec<_> = self
+            .vehicles
+            .iter()
+            .zip(params)
+            .map(|(v, p)| (!v.crashed).then(|| (v.body.position(), v.body.thrust(), p)))
+            .collect();
+        Some(self.env.downwash(&bodies))
     }
 }
 

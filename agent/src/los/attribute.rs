@@ -26,39 +26,62 @@ impl LosAttribute {
     }
 }
 
-/// Who has which attribute: vehicle id -> attribute.
-#[derive(Debug, Clone, Default, PartialEq, Eq)]
-pub struct Assignment(BTreeMap<u32, LosAttribute>);
+/// Who has which attribute: vehicle id -> attribute. Its leader and digest
+/// are asked every step and change only with the map, so they are kept
+/// beside it: each is a pass over the whole swarm's attributes, which made a
+/// vehicle's step grow with the swarm.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct Assignment {
+    map: BTreeMap<u32, LosAttribute>,
+    leader: Option<u32>,
+    digest: u64,
+}
+
+impl Default for Assignment {
+    fn default() -> Self {
+        Self::of_map(BTreeMap::new())
+    }
+}
 
 impl Assignment {
+    fn of_map(map: BTreeMap<u32, LosAttribute>) -> Self {
+        let leader = holder(&map, LosAttribute::LEADER);
+        let digest = shared::digest::assignment(map.iter().map(|(id, a)| (*id, a.get())));
+        Self {
+            map,
+            leader,
+            digest,
+        }
+    }
+
     pub fn of(&self, id: u32) -> Option<LosAttribute> {
-        self.0.get(&id).copied()
+        self.map.get(&id).copied()
     }
 
     /// The vehicle holding `a`.
     pub fn holder(&self, a: LosAttribute) -> Option<u32> {
-        self.0.iter().find(|(_, x)| **x == a).map(|(id, _)| *id)
+        holder(&self.map, a)
     }
 
     pub fn leader(&self) -> Option<u32> {
-        self.holder(LosAttribute::LEADER)
+        self.leader
     }
 
     pub fn len(&self) -> usize {
-        self.0.len()
+        self.map.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.0.is_empty()
+        self.map.is_empty()
     }
 
     pub fn iter(&self) -> impl Iterator<Item = (u32, LosAttribute)> + '_ {
-        self.0.iter().map(|(id, a)| (*id, *a))
+        self.map.iter().map(|(id, a)| (*id, *a))
     }
 
     /// An assignment given before take-off (`[[vehicles]] attribute`).
     pub fn fixed(attributes: impl IntoIterator<Item = (u32, LosAttribute)>) -> Self {
-        Self(attributes.into_iter().collect())
+        Self::of_map(attributes.into_iter().collect())
     }
 
     /// The assignment after `lost` left the swarm: a lost follower's slot
@@ -71,7 +94,7 @@ impl Assignment {
     /// assignment and who was lost: every agent computes the same one.
     pub fn without(&self, lost: &[u32]) -> Assignment {
         let mut kept: BTreeMap<u32, LosAttribute> = self
-            .0
+            .map
             .iter()
             .filter(|(id, _)| !lost.contains(id))
             .map(|(id, a)| (*id, *a))
@@ -81,7 +104,7 @@ impl Assignment {
         if let (true, Some(heir)) = (leaderless, heir) {
             kept.insert(heir, LosAttribute::LEADER);
         }
-        Assignment(kept)
+        Self::of_map(kept)
     }
 
     /// The follower at the tail: the lowest attribute above the leader's
@@ -96,8 +119,13 @@ impl Assignment {
     /// A digest of the whole assignment: agents that agree carry equal
     /// ones ([`shared::digest`]).
     pub fn digest(&self) -> u64 {
-        shared::digest::assignment(self.iter().map(|(id, a)| (id, a.get())))
+        self.digest
     }
+}
+
+/// The vehicle holding `a` in `map`.
+fn holder(map: &BTreeMap<u32, LosAttribute>, a: LosAttribute) -> Option<u32> {
+    map.iter().find(|(_, x)| **x == a).map(|(id, _)| *id)
 }
 
 /// Assigns attributes by distance to `goal` (listing A.2): the nearest
@@ -119,7 +147,7 @@ pub fn assign_by_distance(positions: &[(u32, Vector3<f64>)], goal: &Vector3<f64>
             (*id, LosAttribute::new(a).expect("attributes start at 1"))
         })
         .collect();
-    Assignment(map)
+    Assignment::of_map(map)
 }
 
 #[cfg(test)]

@@ -23,6 +23,27 @@ pub const NARROW_SCANS: u32 = 3;
 /// A leader aims this far past a gap's narrowest point along its axis, m.
 const GAP_AXIS_M: f64 = 1.0;
 
+/// Buffers a step refills, kept so that a step allocates nothing
+/// (ARCHITECTURE.md, "Cost of a step").
+#[derive(Debug, Default)]
+struct LawBuffers {
+    positions: Vec<(u32, Vector3<f64>)>,
+    others: Vec<Other>,
+    known: Vec<Vector3<f64>>,
+}
+
+impl LawBuffers {
+    /// Room for every vehicle of a swarm of `n` (each is heard, or is a
+    /// ghost, at most once), so that none grows in flight.
+    fn for_swarm(n: usize) -> Self {
+        Self {
+            positions: Vec::with_capacity(n),
+            others: Vec::with_capacity(n),
+            known: Vec::with_capacity(n),
+        }
+    }
+}
+
 pub struct LeaderFollower {
     spec: LosSpec,
     gains: LosGains,
@@ -67,6 +88,10 @@ pub struct LeaderFollower {
     /// for the whole flight instead of ranked by distance (listing A.2),
     /// which needs every agent to hear every other.
     fixed: Option<Assignment>,
+    /// How many neighbours were lost when the assignment was last made from
+    /// [`Self::fixed`]: a loss is for good, so only a new one changes it.
+    fixed_for_lost: Option<usize>,
+    scratch: LawBuffers,
     /// The leader as this agent knew it at its last decision: relayed in
     /// the next beacon (never this step's, so lock-step stays exact).
     sighting: Option<Sighting>,
@@ -113,6 +138,8 @@ impl LeaderFollower {
             failed: None,
             heading: None,
             tracking_error: 0.0,
+            fixed_for_lost: None,
+            scratch: LawBuffers::for_swarm(s.vehicles.len()),
             fixed: s.fixed_attributes().map(|a| {
                 Assignment::fixed(
                     (0u32..)
@@ -129,11 +156,14 @@ impl LeaderFollower {
         &self.assignment
     }
 
-    /// Everyone this agent knows the position of, itself included.
-    fn positions(own: &Own, n: &Neighbours) -> Vec<(u32, Vector3<f64>)> {
-        std::iter::once((own.id, own.position))
-            .chain(n.alive().map(|b| (b.id, shared::msg::v3(b.position))))
-            .collect()
+    /// Everyone this agent knows the position of, itself included, into
+    /// `out` (cleared first).
+    fn positions(own: &Own, n: &Neighbours, out: &mut Vec<(u32, Vector3<f64>)>) {
+        out.clear();
+        out.extend(
+            std::iter::once((own.id, own.position))
+                .chain(n.alive().map(|b| (b.id, shared::msg::v3(b.position)))),
+        );
     }
 
     /// Ranks attributes by distance to the current goal at the start (and
@@ -143,16 +173,28 @@ impl LeaderFollower {
     /// which proposes attribute change on a lost leader and stops there).
     fn keep_assignment_current(&mut self, own: &Own, n: &Neighbours, goal: &Vector3<f64>) {
         if let Some(fixed) = &self.fixed {
-            // A lost vehicle leaves its slot empty; nobody moves up.
-            self.assignment = Assignment::fixed(fixed.iter().filter(|(id, _)| !n.is_lost(*id)));
+            // A lost vehicle leaves its slot empty; nobody moves up. Made
+            // again only after a new loss: it is the whole swarm's, and a
+            // step that rebuilt it grew with the swarm.
+            if self.fixed_for_lost != Some(n.lost_count()) {
+                self.assignment = Assignment::fixed(fixed.iter().filter(|(id, _)| !n.is_lost(*id)));
+                self.fixed_for_lost = Some(n.lost_count());
+            }
             return;
         }
-        let positions = Self::positions(own, n);
+        let mut positions = std::mem::take(&mut self.scratch.positions);
+        Self::positions(own, n, &mut positions);
+        self.rank(own, &positions, goal);
+        self.scratch.positions = positions;
+    }
+
+    /// [`Self::keep_assignment_current`] from everyone's `positions`.
+    fn rank(&mut self, own: &Own, positions: &[(u32, Vector3<f64>)], goal: &Vector3<f64>) {
         let newcomer = positions
             .iter()
             .any(|(id, _)| self.assignment.of(*id).is_none());
         if newcomer {
-            self.assignment = assign_by_distance(&positions, goal);
+            self.assignment = assign_by_distance(positions, goal);
             tracing::info!(step = own.step, leader = ?self.assignment.leader(), "attributes assigned");
             return;
         }
@@ -192,7 +234,9 @@ impl LeaderFollower {
             return;
         }
         if self.fixed.is_none() {
-            self.assignment = assign_by_distance(&Self::positions(own, n), &goals[self.goal_index]);
+            let positions = &mut self.scratch.positions;
+            Self::positions(own, n, positions);
+            self.assignment = assign_by_distance(positions, &goals[self.goal_index]);
         }
         self.holding = true;
         tracing::info!(step = own.step, leader = ?self.assignment.leader(), "attribute change");
@@ -322,20 +366,32 @@ impl LeaderFollower {
         if !self.spec.avoidance {
             return v;
         }
-        let others: Vec<Other> = n
-            .alive()
-            .filter_map(|b| {
-                Some(Other {
-                    attribute: self.assignment.of(b.id)?,
-                    position: shared::msg::v3(b.position),
-                    velocity: shared::msg::v3(b.velocity),
-                })
+        let mut others = std::mem::take(&mut self.scratch.others);
+        others.clear();
+        others.extend(n.alive().filter_map(|b| {
+            Some(Other {
+                attribute: self.assignment.of(b.id)?,
+                position: shared::msg::v3(b.position),
+                velocity: shared::msg::v3(b.velocity),
             })
-            .collect();
+        }));
+        let v = self.avoid_among(own, me, &others, v);
+        self.scratch.others = others;
+        v
+    }
+
+    /// [`Self::avoid`] among `others` (eq. 3.15-3.16).
+    fn avoid_among(
+        &mut self,
+        own: &Own,
+        me: LosAttribute,
+        others: &[Other],
+        v: Vector3<f64>,
+    ) -> Vector3<f64> {
         let radius = self.spec.avoid_radius;
         let yielded = match &self.braking {
-            None => yield_velocity(me, &own.position, &others, radius), // eq. 3.15-3.16
-            Some(b) => yield_velocity_braking(me, &own.position, &own.velocity, &others, radius, b),
+            None => yield_velocity(me, &own.position, others, radius), // eq. 3.15-3.16
+            Some(b) => yield_velocity_braking(me, &own.position, &own.velocity, others, radius, b),
         };
         match (yielded, &self.braking) {
             (Some(y), _) => {
@@ -343,7 +399,7 @@ impl LeaderFollower {
                 y
             }
             (None, None) => v,
-            (None, Some(b)) => cap_closing(me, &own.position, v, &others, radius, b),
+            (None, Some(b)) => cap_closing(me, &own.position, v, others, radius, b),
         }
     }
 }
@@ -360,15 +416,17 @@ impl Method for LeaderFollower {
         let (Some(mount), Some(scan)) = (&self.mount, scan) else {
             return;
         };
-        let known: Vec<Vector3<f64>> = n
-            .alive()
-            .map(|b| shared::msg::v3(b.position))
-            .chain(self.ghosts.positions(own.step))
-            .collect();
+        let known = &mut self.scratch.known;
+        known.clear();
+        known.extend(
+            n.alive()
+                .map(|b| shared::msg::v3(b.position))
+                .chain(self.ghosts.positions(own.step)),
+        );
         let returns = mount.returns(scan, &own.position, own.yaw);
         // The goal marker is not an obstacle (listing A.3).
         let goal = goals.get(self.goal_index);
-        let evidence = unexplained(&returns, &known, goal, self.spec.ignore_radius);
+        let evidence = unexplained(&returns, known, goal, self.spec.ignore_radius);
         self.sees_obstacle = !evidence.is_empty();
         let heading = goal.map(|g| (self.rejoin.unwrap_or(*g) - own.position).xy());
         self.opening =

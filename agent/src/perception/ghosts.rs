@@ -57,26 +57,26 @@ impl Ghosts {
     /// Takes in the living neighbours at `step`: whoever was heard before
     /// and is gone now becomes a ghost; ghosts older than [`LINGER_S`] fade.
     pub fn update(&mut self, step: u64, n: &Neighbours) {
-        let now: BTreeMap<u32, LastHeard> = n
-            .alive()
-            .map(|b| {
-                let s = LastHeard {
-                    position: v3(b.position),
-                    velocity: v3(b.velocity),
-                    step: b.stamp.step,
-                };
-                (b.id, s)
-            })
-            .collect();
+        // `heard` becomes the living neighbours in place: their set changes
+        // rarely, so a step allocates nothing (a map built anew each step
+        // did).
         for (id, last) in &self.heard {
-            if !now.contains_key(id) && n.is_lost(*id) {
+            if n.get(*id).is_none() && n.is_lost(*id) {
                 self.lost.entry(*id).or_insert((*last, step));
             }
+        }
+        self.heard.retain(|id, _| n.get(*id).is_some());
+        for b in n.alive() {
+            let s = LastHeard {
+                position: v3(b.position),
+                velocity: v3(b.velocity),
+                step: b.stamp.step,
+            };
+            self.heard.insert(b.id, s);
         }
         let linger = self.linger_steps;
         self.lost
             .retain(|_, (_, noticed)| step.saturating_sub(*noticed) <= linger);
-        self.heard = now;
     }
 
     /// Where each ghost's body is at `step`, flown on at its last velocity.

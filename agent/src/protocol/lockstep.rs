@@ -18,8 +18,7 @@ impl Pilot<'_> {
         let waiting_since = self.clock.now();
         loop {
             self.take_beacons();
-            let missing = self.neighbours.missing(step);
-            if missing.is_empty() {
+            if self.neighbours.all_in(step) {
                 // Our command of this step is not sent yet, so no neighbour
                 // can send its next beacon before this is known.
                 self.expect_beacons(step + 1);
@@ -32,6 +31,9 @@ impl Pilot<'_> {
                 Event::Beacon | Event::Sensor | Event::Control | Event::PeerDied => false,
             };
             if stalled || self.peer_died {
+                // Who is missing is only collected when it is looked into
+                // (a step allocates nothing); the wait took no beacon in.
+                let missing = self.neighbours.missing(step);
                 let dead = self.dead_among(&missing);
                 self.mark_lost(&dead, step, "node dead");
                 if !dead.is_empty() {

@@ -123,6 +123,20 @@ impl Neighbours {
         self.lost.contains(&id)
     }
 
+    /// How many neighbours are lost: it only grows (a loss is for good).
+    pub fn lost_count(&self) -> usize {
+        self.lost.len()
+    }
+
+    /// Whether every living neighbour's beacon for `step` is in (no
+    /// [`Neighbours::missing`], without collecting them).
+    pub fn all_in(&self, step: u64) -> bool {
+        self.expected
+            .iter()
+            .filter(|id| !self.lost.contains(id))
+            .all(|id| self.slots.get(id).is_some_and(|s| *s >= step))
+    }
+
     /// Neighbours still alive whose beacon for `step` has not arrived.
     pub fn missing(&self, step: u64) -> Vec<u32> {
         self.expected

@@ -8,12 +8,24 @@ use super::{Finding, Scenario, ScenarioError};
 impl Scenario {
     /// Reads, parses and validates `path`.
     pub fn load(path: &Path) -> Result<Self, ScenarioError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
-            file: file.clone(),
-            source,
-        })?;
+        let (file, text) = read(path)?;
         Self::parse(&text, &file)
+    }
+
+    /// Reads and parses `path`, which the orchestrator has loaded (and so
+    /// checked) already: the whole-file checks are not run again, the
+    /// derived parts are. A swarm's every agent reads the file, and the
+    /// checks that compare vehicles with vehicles made each read grow with
+    /// the swarm.
+    pub fn load_checked(path: &Path) -> Result<Self, ScenarioError> {
+        let (file, text) = read(path)?;
+        let mut scenario: Scenario = toml::from_str(&text).map_err(|e| ScenarioError::Parse {
+            file: file.clone(),
+            message: e.to_string().trim_end().to_string(),
+        })?;
+        crate::containment_spec::derive::derive_scenario_edges(&mut scenario)
+            .map_err(|f| locate(&text, &file, f))?;
+        Ok(scenario)
     }
 
     /// [`Scenario::load`] plus the checks of another crate (the world's:
@@ -22,11 +34,7 @@ impl Scenario {
         path: &Path,
         check: impl Fn(&Scenario) -> Result<(), Finding>,
     ) -> Result<Self, ScenarioError> {
-        let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| ScenarioError::Read {
-            file: file.clone(),
-            source,
-        })?;
+        let (file, text) = read(path)?;
         Self::parse_with(&text, &file, check)
     }
 
@@ -55,6 +63,15 @@ impl Scenario {
             return Err(locate(text, file, f));
         }
         Ok(scenario)
+    }
+}
+
+/// The name and text of the file at `path`.
+fn read(path: &Path) -> Result<(String, String), ScenarioError> {
+    let file = path.display().to_string();
+    match std::fs::read_to_string(path) {
+        Ok(text) => Ok((file, text)),
+        Err(source) => Err(ScenarioError::Read { file, source }),
     }
 }
 

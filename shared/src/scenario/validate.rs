@@ -151,10 +151,9 @@ impl Scenario {
             ));
         }
         for (i, v) in self.vehicles.iter().enumerate() {
-            let field = format!("vehicles[{i}].position");
             if !v.get_ref().position.iter().all(|x| x.is_finite()) {
                 return Err(finding(
-                    field,
+                    format!("vehicles[{i}].position"),
                     Some(v.span().start),
                     "must be finite numbers",
                 ));
@@ -162,19 +161,15 @@ impl Scenario {
         }
         self.validate_fixed_attributes()?;
         let min_gap = 2.0 * self.collision_radius;
-        for (i, a) in self.vehicles.iter().enumerate() {
-            for (j, b) in self.vehicles.iter().enumerate().skip(i + 1) {
-                let d = distance(&a.get_ref().position, &b.get_ref().position);
-                if d < min_gap {
-                    return Err(finding(
-                        format!("vehicles[{j}].position"),
-                        Some(b.span().start),
-                        format!(
-                            "is {d:.3} m from vehicles[{i}]: closer than two collision radii ({min_gap:.2} m)"
-                        ),
-                    ));
-                }
-            }
+        let starts: Vec<[f64; 3]> = self.vehicles.iter().map(|v| v.get_ref().position).collect();
+        if let Some((i, j, d)) = first_too_close(&starts, min_gap) {
+            return Err(finding(
+                format!("vehicles[{j}].position"),
+                Some(self.vehicles[j].span().start),
+                format!(
+                    "is {d:.3} m from vehicles[{i}]: closer than two collision radii ({min_gap:.2} m)"
+                ),
+            ));
         }
         Ok(())
     }
@@ -405,8 +400,16 @@ fn validate_slots(
     at: Option<usize>,
     n: u32,
 ) -> Result<(), Finding> {
+    // One pass over the slots, not one per attribute: every agent checks
+    // its scenario, and a formation has a slot per vehicle.
+    let mut counts = vec![0usize; n as usize + 1];
+    for s in &spec.slots {
+        if let Some(c) = counts.get_mut(s.attribute as usize) {
+            *c += 1;
+        }
+    }
     for attr in 2..=n {
-        let count = spec.slots.iter().filter(|s| s.attribute == attr).count();
+        let count = counts[attr as usize];
         if count != 1 {
             return Err(finding(
                 format!("formations[{i}].slots"),
@@ -449,6 +452,42 @@ pub(super) fn finding(
         at,
         message: message.into(),
     }
+}
+
+/// The first pair `(i, j)`, `i < j`, in that order, of `positions` closer
+/// than `min_gap`, with their distance. Compared within cells `min_gap`
+/// wide (each point against its own and the 26 neighbouring cells), so a
+/// swarm's check grows with its size, not its square; the pair found is
+/// the one a comparison of every pair in order would find first.
+fn first_too_close(positions: &[[f64; 3]], min_gap: f64) -> Option<(usize, usize, f64)> {
+    if min_gap.is_nan() || min_gap <= 0.0 {
+        return None;
+    }
+    let cell = |p: &[f64; 3]| p.map(|x| (x / min_gap).floor() as i64);
+    let mut cells: std::collections::BTreeMap<[i64; 3], Vec<usize>> = Default::default();
+    for (i, p) in positions.iter().enumerate() {
+        cells.entry(cell(p)).or_default().push(i);
+    }
+    let mut first: Option<(usize, usize, f64)> = None;
+    for (i, a) in positions.iter().enumerate() {
+        let c = cell(a);
+        let around = (-1i64..=1)
+            .flat_map(|x| (-1i64..=1).flat_map(move |y| (-1i64..=1).map(move |z| [x, y, z])));
+        for o in around {
+            let key = [0, 1, 2].map(|k| c[k].saturating_add(o[k]));
+            for &j in cells.get(&key).into_iter().flatten().filter(|&&j| j > i) {
+                let d = distance(a, &positions[j]);
+                if d < min_gap && first.is_none_or(|(_, fj, _)| j < fj) {
+                    first = Some((i, j, d));
+                }
+            }
+        }
+        if first.is_some() {
+            // Every later i pairs after this one.
+            return first;
+        }
+    }
+    first
 }
 
 fn positive(field: &str, v: f64) -> Result<(), Finding> {
