@@ -6,15 +6,17 @@
 
 use std::time::Duration;
 
-use agent::clock::WallClock;
-use agent::link::{Event, Health, Link};
+use agent::link::{Health, Link};
 use agent::protocol::{Ending, Pilot, PilotConfig};
+use model::scenario::{NeighbourGraph, Scenario};
+use runtime::clock::WallClock;
+use runtime::ipc::Wake;
+use runtime::signal::Termination;
 use shared::allocations::{Counting, allocations};
+use shared::clock::ClockMode;
 use shared::msg::{
     Beacon, Command, LidarScan, MAX_BEAMS, Mission, RunCommand, Stamp, VehicleFlags, VehicleState,
 };
-use shared::scenario::{ClockMode, NeighbourGraph, Scenario};
-use shared::signal::Termination;
 
 #[global_allocator]
 static COUNTING: Counting = Counting;
@@ -192,9 +194,9 @@ impl Link for PlayedSwarm {
         Health::default()
     }
 
-    fn wait(&mut self, _: Duration) -> Event {
+    fn wait(&mut self, _: Duration) -> Option<Wake> {
         // Everything the protocol waits for is there when it looks.
-        Event::Timeout
+        None
     }
 }
 
@@ -207,7 +209,7 @@ fn allocations_of(scenario: &str, id: u32) -> (u64, usize) {
     let neighbours = NeighbourGraph::of(&s).neighbours(id).to_vec();
     let cfg = PilotConfig::new(&s, id, ClockMode::Lockstep, neighbours.clone());
     let mut link = PlayedSwarm::new(&s, id, &neighbours);
-    let mut method = agent::method::build(&s, id, ClockMode::Lockstep).expect("its method");
+    let mut method = model::registry::build(&s, id, ClockMode::Lockstep).expect("its method");
     let term = Termination::install().expect("signal handlers");
     let ending = Pilot::new(cfg, &mut link, method.as_mut(), &WallClock, term).fly();
     assert_eq!(ending, Ending::Stopped, "{scenario}, vehicle {id}");

@@ -3,9 +3,9 @@
 
 use std::cell::RefCell;
 
+use model::scenario::{DynamicsKind, Scenario};
 use nalgebra::Vector3;
 use shared::msg::{self, LidarScan, RecordFlags, VehicleFlags, VehicleRecord, VehicleState};
-use shared::scenario::{DynamicsKind, Scenario};
 
 use crate::dynamics::{Dynamics, External, Kinematic, Quadrotor, QuadrotorParams};
 use crate::environment::Environment;

@@ -9,12 +9,14 @@
 use std::cell::Cell;
 use std::time::Duration;
 
+use model::scenario::Scenario;
+use runtime::clock::WallClock;
+use runtime::ipc::Wake;
+use runtime::signal::Termination;
 use shared::allocations::{Counting, allocations};
+use shared::clock::ClockMode;
 use shared::msg::{Command, LidarScan, RunCommand, Stamp};
-use shared::scenario::{ClockMode, Scenario};
-use shared::signal::Termination;
-use world::clock::MonotonicClock;
-use world::ports::{Arrival, Ports, Waited};
+use world::ports::{Arrival, Ports};
 use world::sim::Sim;
 use world::stepper::{Exit, Lateness, Stepper, StepperConfig};
 
@@ -95,8 +97,8 @@ impl Ports for Answering {
         }
     }
 
-    fn wait(&mut self, _: Duration) -> Waited {
-        Waited::Arrived
+    fn wait(&mut self, _: Duration) -> Option<Wake> {
+        Some(Wake::Command)
     }
 
     fn gone(&mut self, _: &[u32]) -> Vec<u32> {
@@ -125,7 +127,7 @@ fn allocations_of(scenario: &str) -> u64 {
         ..StepperConfig::default()
     };
     let term = Termination::install().expect("signal handlers");
-    let mut stepper = Stepper::new(sim, ports, MonotonicClock::new(), term, config);
+    let mut stepper = Stepper::new(sim, ports, WallClock, term, config);
     assert_eq!(
         stepper.run(ClockMode::Lockstep),
         Exit::Stopped,
