@@ -509,3 +509,41 @@ fn finite(field: &str, v: f64) -> Result<(), Finding> {
         Err(finding(field, None, format!("must be finite, got {v}")))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::{distance, first_too_close};
+
+    /// Every pair in order, as the check compared them before cells.
+    fn every_pair(p: &[[f64; 3]], min_gap: f64) -> Option<(usize, usize, f64)> {
+        (0..p.len())
+            .flat_map(|i| (i + 1..p.len()).map(move |j| (i, j)))
+            .map(|(i, j)| (i, j, distance(&p[i], &p[j])))
+            .find(|(_, _, d)| *d < min_gap)
+    }
+
+    #[test]
+    fn cells_find_the_pair_every_pair_would() {
+        // A fixed linear congruential draw: crowded boxes, some pairs close.
+        let mut x: u64 = 7;
+        let mut draw = || {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for round in 0..200 {
+            let n = 2 + round % 40;
+            let side = 0.5 + (round % 7) as f64;
+            let p: Vec<[f64; 3]> = (0..n)
+                .map(|_| [draw() * side, draw() * side, draw() * side * 0.1 - 3.0])
+                .collect();
+            assert_eq!(
+                first_too_close(&p, 0.3),
+                every_pair(&p, 0.3),
+                "round {round}"
+            );
+        }
+        assert_eq!(first_too_close(&[[0.0; 3], [0.0; 3]], 0.0), None);
+    }
+}
