@@ -460,19 +460,15 @@ impl Inbox {
     /// socket stays in the non-blocking mode draining needs. iceoryx2's
     /// own timed wait switched it to blocking and back around every wait
     /// (four `fcntl`s and a `setsockopt`, measured: seven system calls a
-    /// wake-up where this makes three), and its timeout, a socket timeout
-    /// in jiffies, overslept by milliseconds.
+    /// wake-up where this makes four), and its timeout, a socket timeout
+    /// in jiffies, overslept by milliseconds: this one returns on time, as
+    /// real time's tick needs.
     pub fn wait(&self, timeout: Duration) -> Wakes {
         let woke = self.take();
         if !woke.is_empty() || !self.readable_within(timeout) {
             return woke;
         }
         self.take()
-    }
-
-    /// Like [`Inbox::wait`]: both return on time (real time's tick).
-    pub fn wait_precisely(&self, timeout: Duration) -> Wakes {
-        self.wait(timeout)
     }
 
     /// Whether the listener's socket became readable within `timeout`.

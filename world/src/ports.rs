@@ -225,12 +225,10 @@ impl Ports for IoxPorts {
         self.orchestrator.ring(Wake::Telemetry);
     }
 
+    /// On time: [`Inbox::wait`] is precise, so it serves
+    /// [`Ports::wait_precisely`] too.
     fn wait(&mut self, timeout: Duration) -> Option<Wake> {
         self.inbox.wait(timeout).most_urgent()
-    }
-
-    fn wait_precisely(&mut self, timeout: Duration) -> Option<Wake> {
-        self.inbox.wait_precisely(timeout).most_urgent()
     }
 
     fn expect_commands(&mut self, need: u32) {
