@@ -11,6 +11,7 @@
 //! * [`run`]: a run's name prefix and build id; [`digest`]: the hashes
 //!   both build on.
 
+pub mod allocations;
 pub mod clock;
 pub mod digest;
 pub mod exit;
