@@ -9,10 +9,10 @@ use std::time::Duration;
 use agent::link::{Health, Link};
 use agent::protocol::{Ending, Pilot, PilotConfig};
 use model::scenario::{NeighbourGraph, Scenario};
+use runtime::allocations::{Counting, allocations};
 use runtime::clock::WallClock;
 use runtime::ipc::Wake;
 use runtime::signal::Termination;
-use shared::allocations::{Counting, allocations};
 use shared::clock::ClockMode;
 use shared::msg::{
     Beacon, Command, LidarScan, MAX_BEAMS, Mission, RunCommand, Stamp, VehicleFlags, VehicleState,

@@ -3,8 +3,10 @@
 //! the lock-step countdowns ([`step_board`]), the one rule for waking an
 //! owner on an arrival ([`ringing`]), the clock a process's loop reads,
 //! passed in ([`clock`]: the wall clock, or a fake for unit tests), and
-//! signal handling ([`signal`]).
+//! signal handling ([`signal`]), and a counting allocator for the tests that
+//! hold a per-step path to no allocation ([`allocations`]).
 
+pub mod allocations;
 pub mod clock;
 pub mod ipc;
 pub mod ringing;

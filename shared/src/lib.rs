@@ -11,7 +11,6 @@
 //! * [`run`]: a run's name prefix and build id; [`digest`]: the hashes
 //!   both build on.
 
-pub mod allocations;
 pub mod clock;
 pub mod digest;
 pub mod exit;

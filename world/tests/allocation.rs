@@ -10,10 +10,10 @@ use std::cell::Cell;
 use std::time::Duration;
 
 use model::scenario::Scenario;
+use runtime::allocations::{Counting, allocations};
 use runtime::clock::WallClock;
 use runtime::ipc::Wake;
 use runtime::signal::Termination;
-use shared::allocations::{Counting, allocations};
 use shared::clock::ClockMode;
 use shared::msg::{Command, LidarScan, RunCommand, Stamp};
 use world::ports::{Arrival, Ports};
