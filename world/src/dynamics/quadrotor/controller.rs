@@ -74,6 +74,21 @@ pub fn rate_setpoint(
     )
 }
 
+/// The velocity loop's commanded acceleration: P on the velocity `error`
+/// minus the estimated `disturbance`, within the acceleration limits.
+pub fn velocity_acceleration(
+    error: &Vector3<f64>,
+    disturbance: &Vector3<f64>,
+    c: &ControllerParams,
+) -> Vector3<f64> {
+    let kp = Vector3::new(
+        c.velocity_p_gain_xy,
+        c.velocity_p_gain_xy,
+        c.velocity_p_gain_z,
+    );
+    limit_acceleration(&(kp.component_mul(error) - disturbance), c)
+}
+
 /// Clamps each component to `±limit`.
 fn clamp_components(v: Vector3<f64>, limit: f64) -> Vector3<f64> {
     v.map(|x| x.clamp(-limit, limit))
@@ -81,9 +96,10 @@ fn clamp_components(v: Vector3<f64>, limit: f64) -> Vector3<f64> {
 
 /// Cascaded velocity → attitude → body-rate autopilot (PX4-like).
 ///
-/// 1. Velocity PI: `a = Kp e + Ki ∫e` (world frame, horizontal/vertical
-///    gains), each integral term bounded for anti-windup; then the
-///    acceleration limits.
+/// 1. Velocity loop: `a = Kp e − d̂` (world frame, horizontal/vertical
+///    gains), `d̂` the [`DisturbanceObserver`]'s estimate of every
+///    acceleration the rotors do not make (drag, wind, gusts, downwash);
+///    then the acceleration limits.
 /// 2. Thrust vector `m (a + g ẑ)` with tilt limit; collective thrust is its
 ///    projection on the current body z (Lee et al. 2010), so thrust is not
 ///    spent in a wrong direction while the body is still rotating.
@@ -94,18 +110,87 @@ fn clamp_components(v: Vector3<f64>, limit: f64) -> Vector3<f64> {
 ///
 /// Step response of the default vehicle (measured by the test
 /// `velocity_step_settles_with_small_overshoot`, which asserts settle < 1.0 s
-/// and overshoot < 10 %): 0 → 1 m/s along x settles to within 5 % in 0.56 s
-/// with 1.3 % overshoot. A diagonal 5 m/s step and its reversal reach 34.996°
+/// and overshoot < 10 %): 0 → 1 m/s along x settles to within 5 % in 0.82 s
+/// with no overshoot. In a 2 m/s wind the velocity error settles below
+/// 1e-4 m/s, a 0.7 m/s gust step costs at most 0.061 m/s (`wind_tests`).
+/// A diagonal 5 m/s step and its reversal reach 34.988°
 /// of tilt under the 35° limit (the tilt approaches the limit from below) and
 /// swing the heading by up to 2.5° before the yaw loop brings it back.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct FlightController {
-    /// ∫ velocity error dt, m.
-    velocity_integral: Vector3<f64>,
+    /// What pushes the vehicle besides its rotors; `None` before the first update.
+    observer: Option<DisturbanceObserver>,
     /// ∫ body-rate error dt, rad.
     rate_integral: Vector3<f64>,
     /// Body rates at the previous update, for the D term.
     previous_rates: Option<Vector3<f64>>,
+}
+
+/// Linear extended state observer of the translational dynamics
+/// `v̇ = a_rotors + d` (Han 2009, "From PID to active disturbance rejection
+/// control"): it estimates the velocity and the lumped disturbance `d` (drag
+/// on the air-relative velocity, wind, gusts, downwash, model error) from
+/// the measured velocity and the acceleration the rotors produce now (their
+/// measured speeds along the measured body z, as an autopilot reads its ESCs
+/// and its attitude estimate). Its poles sit at `−ω` (double) per axis, so
+/// `d̂` follows `d` through `(2ω s + ω²) / (s + ω)²`: a steady wind is
+/// cancelled with no steady velocity error, and since `d̂` is driven by what
+/// the rotors actually did, not by the velocity error, a saturated command
+/// cannot wind it up (the PI integral this replaces could).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DisturbanceObserver {
+    /// Estimated world velocity, m/s.
+    velocity: Vector3<f64>,
+    /// Estimated disturbance acceleration, m/s².
+    disturbance: Vector3<f64>,
+}
+
+impl DisturbanceObserver {
+    /// At rest with no disturbance, at the measured `velocity`.
+    pub fn new(velocity: Vector3<f64>) -> Self {
+        Self {
+            velocity,
+            disturbance: Vector3::zeros(),
+        }
+    }
+
+    /// The disturbance estimate, m/s².
+    pub fn disturbance(&self) -> Vector3<f64> {
+        self.disturbance
+    }
+
+    /// One observer period `h` with the measured `velocity` and the world
+    /// acceleration the rotors and gravity produce, `rotor_acceleration`.
+    pub fn update(
+        &mut self,
+        velocity: &Vector3<f64>,
+        rotor_acceleration: &Vector3<f64>,
+        c: &ControllerParams,
+        h: f64,
+    ) {
+        let w = Vector3::new(
+            c.disturbance_bandwidth_xy,
+            c.disturbance_bandwidth_xy,
+            c.disturbance_bandwidth_z,
+        );
+        let innovation = velocity - self.velocity;
+        self.velocity +=
+            h * (rotor_acceleration + self.disturbance + (2.0 * w).component_mul(&innovation));
+        self.disturbance += h * w.component_mul(&w).component_mul(&innovation);
+        self.disturbance = clamp_components(self.disturbance, c.disturbance_limit);
+    }
+}
+
+/// World acceleration of the rotors' measured thrust along body z, plus
+/// gravity: what the vehicle would do in still air.
+pub fn rotor_acceleration(state: &RigidBodyState, params: &QuadrotorParams) -> Vector3<f64> {
+    let thrust: f64 = state
+        .motor_speeds
+        .iter()
+        .map(|w| params.thrust_coefficient * w * w)
+        .sum();
+    state.rotation() * Vector3::new(0.0, 0.0, thrust / params.mass)
+        - Vector3::new(0.0, 0.0, GRAVITY)
 }
 
 impl FlightController {
@@ -119,7 +204,12 @@ impl FlightController {
         h: f64,
     ) -> Vector4<f64> {
         let c = &params.controller;
-        let acceleration = self.velocity_loop(&(velocity_setpoint - state.velocity), c, h);
+        let observer = self
+            .observer
+            .get_or_insert_with(|| DisturbanceObserver::new(state.velocity));
+        observer.update(&state.velocity, &rotor_acceleration(state, params), c, h);
+        let error = velocity_setpoint - state.velocity;
+        let acceleration = velocity_acceleration(&error, &observer.disturbance(), c);
         let force = thrust_vector(&acceleration, params);
         let attitude = state.rotation();
         let thrust = force.dot(&(attitude * Vector3::z())).max(0.0);
@@ -128,31 +218,9 @@ impl FlightController {
         motor_speed_commands(&mixer.rotor_thrusts(thrust, &torque), params)
     }
 
-    fn velocity_loop(
-        &mut self,
-        error: &Vector3<f64>,
-        c: &ControllerParams,
-        h: f64,
-    ) -> Vector3<f64> {
-        let kp = Vector3::new(
-            c.velocity_p_gain_xy,
-            c.velocity_p_gain_xy,
-            c.velocity_p_gain_z,
-        );
-        let ki = Vector3::new(
-            c.velocity_i_gain_xy,
-            c.velocity_i_gain_xy,
-            c.velocity_i_gain_z,
-        );
-        self.velocity_integral += error * h;
-        // Bound the integral term itself, then store the matching integral.
-        let integral_term = clamp_components(
-            ki.component_mul(&self.velocity_integral),
-            c.velocity_integral_limit,
-        );
-        self.velocity_integral =
-            integral_term.zip_map(&ki, |t, k| if k > 0.0 { t / k } else { 0.0 });
-        limit_acceleration(&(kp.component_mul(error) + integral_term), c)
+    /// The disturbance estimate, m/s² (zero before the first update).
+    pub fn disturbance(&self) -> Vector3<f64> {
+        self.observer.map_or(Vector3::zeros(), |o| o.disturbance())
     }
 
     fn rate_loop(

@@ -34,13 +34,16 @@ mod controller;
 mod mixer;
 mod params;
 mod rigid_body;
+#[cfg(test)]
+mod wind_tests;
 
 use std::f64::consts::PI;
 
 use nalgebra::{UnitQuaternion, Vector3};
 
 pub use controller::{
-    FlightController, desired_attitude, limit_acceleration, rate_setpoint, thrust_vector,
+    DisturbanceObserver, FlightController, desired_attitude, limit_acceleration, rate_setpoint,
+    rotor_acceleration, thrust_vector, velocity_acceleration,
 };
 pub use mixer::{Mixer, motor_speed_commands};
 pub use params::{ControllerParams, DownwashParams, ParamError, QuadrotorParams};
@@ -203,6 +206,7 @@ mod tests {
     const OVERSHOOT_BOUND: f64 = 0.10;
     const ENERGY_DRIFT_BOUND_J: f64 = 1e-3;
     const DOWNWASH_DROP_BELOW_M: f64 = 0.05;
+    const WIND_DRIFT_BOUND_M: f64 = 0.15;
 
     fn hovering(position: Vector3<f64>) -> Quadrotor {
         Quadrotor::new(QuadrotorParams::default(), position).unwrap()
@@ -508,16 +512,11 @@ mod tests {
             expected.to_degrees()
         );
         assert!((pitch - expected).abs() < 0.3f64.to_radians());
-        // A velocity-mode autopilot does not return: the velocity integral
-        // that holds the drag acceleration d = c_x w / m is ∫(0 - v) dt, so
-        // the vehicle ends d / K_i downwind (0.595 m).
-        let offset = params.drag_coefficients.x * wind.x
-            / params.mass
-            / params.controller.velocity_i_gain_xy;
-        assert!(
-            (max_drift / offset - 1.0).abs() < 0.05,
-            "{max_drift} vs {offset}"
-        );
+        // A velocity-mode autopilot does not return (it holds velocity, not
+        // position), but the disturbance observer cancels the drag before
+        // the vehicle has drifted far: 0.12 m (the PI integral it replaced
+        // let it drift by the drag over K_i, 0.595 m).
+        assert!(max_drift < WIND_DRIFT_BOUND_M, "blown {max_drift} m");
     }
 
     #[test]

@@ -86,12 +86,17 @@ pub struct ControllerParams {
     pub velocity_p_gain_xy: f64,
     /// Vertical velocity P gain, 1/s.
     pub velocity_p_gain_z: f64,
-    /// Horizontal velocity I gain, (m/s²)/m = 1/s².
-    pub velocity_i_gain_xy: f64,
-    /// Vertical velocity I gain, 1/s².
-    pub velocity_i_gain_z: f64,
-    /// Anti-windup bound on each axis' integral term, m/s².
-    pub velocity_integral_limit: f64,
+    /// Horizontal bandwidth of the disturbance observer (its double pole),
+    /// rad/s. 6: a wind step is taken up within about a second, a 2 s gust
+    /// followed; it need not stay below the attitude loop's 8 rad/s, since
+    /// it reads the thrust the rotors make, not the one commanded.
+    pub disturbance_bandwidth_xy: f64,
+    /// Vertical bandwidth of the disturbance observer, rad/s.
+    pub disturbance_bandwidth_z: f64,
+    /// Bound on each axis of the disturbance estimate, m/s². 6: above the
+    /// drag of a 6 m/s wind on the default vehicle (2.7 m/s²), below what the
+    /// tilt limit can lean against (g tan 35° = 6.9 m/s²).
+    pub disturbance_limit: f64,
     /// Largest commanded horizontal acceleration, m/s².
     pub max_acceleration_xy: f64,
     /// Largest commanded upward acceleration, m/s².
@@ -127,9 +132,9 @@ impl Default for ControllerParams {
         Self {
             velocity_p_gain_xy: 3.5,
             velocity_p_gain_z: 5.0,
-            velocity_i_gain_xy: 1.5,
-            velocity_i_gain_z: 4.0,
-            velocity_integral_limit: 3.0,
+            disturbance_bandwidth_xy: 6.0,
+            disturbance_bandwidth_z: 6.0,
+            disturbance_limit: 6.0,
             max_acceleration_xy: 8.0,
             max_acceleration_up: 4.0,
             max_acceleration_down: 4.0,
@@ -302,12 +307,15 @@ impl ControllerParams {
     fn validate(&self) -> Result<(), ParamError> {
         non_negative("controller.velocity_p_gain_xy", self.velocity_p_gain_xy)?;
         non_negative("controller.velocity_p_gain_z", self.velocity_p_gain_z)?;
-        non_negative("controller.velocity_i_gain_xy", self.velocity_i_gain_xy)?;
-        non_negative("controller.velocity_i_gain_z", self.velocity_i_gain_z)?;
         non_negative(
-            "controller.velocity_integral_limit",
-            self.velocity_integral_limit,
+            "controller.disturbance_bandwidth_xy",
+            self.disturbance_bandwidth_xy,
         )?;
+        non_negative(
+            "controller.disturbance_bandwidth_z",
+            self.disturbance_bandwidth_z,
+        )?;
+        non_negative("controller.disturbance_limit", self.disturbance_limit)?;
         positive("controller.max_acceleration_xy", self.max_acceleration_xy)?;
         positive("controller.max_acceleration_up", self.max_acceleration_up)?;
         within(
