@@ -98,7 +98,13 @@ impl FormationStatus {
     /// Listing B.3: leaders within 0.2 m of their constraints and every
     /// follower strictly inside the leaders' hull.
     pub fn is_complete(&self) -> bool {
-        self.worst_constraint_error_m <= CONSTRAINT_TOLERANCE_M && self.followers_outside.is_empty()
+        self.is_complete_within(CONSTRAINT_TOLERANCE_M)
+    }
+
+    /// The same with the leaders within `tolerance_m` of their constraints
+    /// (widened in the air, [`super::tolerance`]).
+    pub fn is_complete_within(&self, tolerance_m: f64) -> bool {
+        self.worst_constraint_error_m <= tolerance_m && self.followers_outside.is_empty()
     }
 }
 

@@ -20,6 +20,8 @@
 //!   leaders on their way to a new vertex, taken at their places.
 //! * [`separation`]: keeping bodies apart while they move between places.
 //! * [`setup`]: everything an agent builds from the scenario's `[containment]`.
+//! * [`tolerance`]: the formation test and the known-vehicle radius widened
+//!   by the vehicle's own tracking spread (wind, lag, noise).
 //!
 //! The attribute numbering, the topology and the polygon's shape are
 //! [`shared::containment_spec`]'s, so that a scenario is checked with the
@@ -38,6 +40,7 @@ pub mod reassign;
 pub mod scaling;
 pub mod separation;
 pub mod setup;
+pub mod tolerance;
 pub mod virtual_leader;
 
 pub use attribute::{Attribute, LeaderIndex, Post, Roster};
@@ -58,5 +61,6 @@ pub use scaling::{
 pub use setup::{ContainmentSetup, SetupError};
 pub use shared::containment_spec::ContainmentSpec;
 pub use shared::hull::ConvexHull;
+pub use tolerance::{PositionEstimate, TrackingSpread};
 pub use topology::{Edge, Topology, TopologyError};
 pub use virtual_leader::{GOAL_TOLERANCE_M, VirtualMotion, goal_reached};

@@ -66,6 +66,18 @@ impl Separation {
             horizon_s: dt,
         }
     }
+
+    /// Kept `by_m` farther apart (a vehicle's tracking spread in the air,
+    /// [`super::tolerance`]); the same bit for bit at 0.
+    pub fn widened(self, by_m: f64) -> Self {
+        if by_m == 0.0 {
+            return self;
+        }
+        Self {
+            distance_m: self.distance_m + by_m,
+            ..self
+        }
+    }
 }
 
 /// A body as the step's table places it, and the command it will fly.

@@ -10,8 +10,8 @@ use crate::containment::crossing;
 use crate::containment::law::LawError;
 use crate::containment::separation::{self, Body, Separation, Stale};
 use crate::containment::{
-    Attribute, Constraints, Kinematics, LeaderIndex, LossError, Post, Reattach, Scaling,
-    follower_command, formation_status, leader_command, reassign_at_goal_apart,
+    Attribute, CONSTRAINT_TOLERANCE_M, Constraints, Kinematics, LeaderIndex, LossError, Post,
+    Reattach, Scaling, follower_command, formation_status, leader_command, reassign_at_goal_apart,
     shrink_to_survivors_with, spacing_vector,
 };
 use crate::failsafe::Motion;
@@ -19,6 +19,10 @@ use crate::method::Own;
 use crate::radio::neighbours::Neighbours;
 
 use super::{Containment, Virtual, VirtualRule};
+
+/// The separation layer keeps this many tracking spreads more than its
+/// still-air distance.
+const SEPARATION_SPREADS: f64 = 1.0;
 
 impl Containment {
     /// Every body this agent knows, by attribute (own state + beacons),
@@ -380,6 +384,13 @@ impl Containment {
         let Some(sep) = self.separation else {
             return u;
         };
+        // A vehicle that lands off where its command puts it (lag, gusts,
+        // noise) keeps that much more room (docs/algorithms.md §5), up to
+        // the spacing the formation's own geometry keeps at its narrowest,
+        // so the layer never pushes a body out of a shrunk formation
+        // towards a wall.
+        let margin = self.setup.clearance.separation_margin_m / 2.0;
+        let sep = sep.widened((SEPARATION_SPREADS * self.spread.spread_m()).min(margin));
         let (formation, gains) = (&self.setup.formation, &self.setup.gains);
         let c = formation.constraints(self.v.heading, self.setup.scaling.scale());
         let crossing = self.crossing_attributes();
@@ -404,7 +415,10 @@ impl Containment {
         let (formation, gains) = (&self.setup.formation, &self.setup.gains);
         let c = formation.constraints(self.v.heading, self.setup.scaling.scale());
         let status = formation_status(formation.topology(), &c, table);
-        let complete = status.is_ok_and(|s| s.is_complete());
+        let tolerance = self
+            .spread
+            .constraint_tolerance_m(CONSTRAINT_TOLERANCE_M, self.complete);
+        let complete = status.is_ok_and(|s| s.is_complete_within(tolerance));
         let error = self.constraint_error(&c, me, table);
         // Leaders crossing to a new vertex are taken at their places, and
         // wait for the followers to settle before they cross.

@@ -33,8 +33,9 @@ use thiserror::Error;
 use crate::containment::reassign::virtual_for_front_pair;
 use crate::containment::separation::Separation;
 use crate::containment::{
-    Attribute, ContainmentSetup, Corridor, Formation, Heading, Kinematics, LeaderIndex, Post,
-    Scaling, SetupError, Topology, VirtualMotion, goal_reached,
+    Attribute, ContainmentSetup, Corridor, Formation, Heading, Kinematics, LeaderIndex,
+    PositionEstimate, Post, Scaling, SetupError, Topology, TrackingSpread, VirtualMotion,
+    goal_reached,
 };
 use crate::failsafe::Staleness;
 use crate::method::{Method, Own};
@@ -144,6 +145,12 @@ pub struct Containment {
     /// Real time: when a neighbour's beacon is too old to take it as flying
     /// its law; `None` in lock-step, where nothing is ever late.
     staleness: Option<Staleness>,
+    /// How far this vehicle lands from where its commands put it: widens
+    /// the formation test and the known-vehicle radius in the air.
+    spread: TrackingSpread,
+    /// This vehicle's filtered position, and the step it is of.
+    estimate: PositionEstimate,
+    estimated: Option<(u64, Vector3<f64>)>,
 }
 
 impl Containment {
@@ -193,6 +200,9 @@ impl Containment {
             yielded: 0,
             crossing: BTreeSet::new(),
             staleness: None,
+            spread: TrackingSpread::default(),
+            estimate: PositionEstimate::default(),
+            estimated: None,
         })
     }
 
@@ -296,6 +306,15 @@ impl Containment {
         }
     }
 
+    /// `own` with this step's filtered position, once observed
+    /// ([`PositionEstimate`]; in the air, docs/algorithms.md §5).
+    fn filtered(&self, own: &Own) -> Own {
+        match self.estimated {
+            Some((step, position)) if step == own.step => Own { position, ..*own },
+            _ => *own,
+        }
+    }
+
     /// Agents that agree on who is who carry equal digests
     /// ([`shared::digest`]).
     pub fn digest(&self) -> u64 {
@@ -355,6 +374,9 @@ impl Method for Containment {
         n: &Neighbours,
         _goals: &[Vector3<f64>],
     ) {
+        let position = self.estimate.update(&own.position, &own.velocity, self.dt);
+        self.estimated = Some((own.step, position));
+        let own = &self.filtered(own);
         if self.failure.is_some() {
             return;
         }
@@ -381,6 +403,7 @@ impl Method for Containment {
     }
 
     fn beacon(&self, own: &Own) -> Beacon {
+        let own = &self.filtered(own);
         let flags = [
             (self.complete, BeaconFlags::FORMATION_COMPLETE),
             (self.look.blocked || self.hold_v, BeaconFlags::PATH_BLOCKED),
@@ -419,6 +442,32 @@ impl Method for Containment {
     }
 
     fn decide(&mut self, own: &Own, n: &Neighbours, goals: &[Vector3<f64>]) -> Vector3<f64> {
+        self.spread.observe(&own.position, self.dt);
+        let raw = own.position;
+        let u = self.decide_command(&self.filtered(own), n, goals);
+        self.spread.sent(&raw, &u);
+        u
+    }
+
+    fn failure(&self) -> Option<&str> {
+        self.failure.as_ref().map(|(_, why)| why.as_str())
+    }
+
+    /// With a staleness bound its separation layer keeps clear of stale
+    /// neighbours, where every agent can foresee it.
+    fn keeps_clear_of_stale(&self) -> bool {
+        self.staleness.is_some()
+    }
+}
+
+impl Containment {
+    /// One step's command (see the module docs).
+    fn decide_command(
+        &mut self,
+        own: &Own,
+        n: &Neighbours,
+        goals: &[Vector3<f64>],
+    ) -> Vector3<f64> {
         self.holding = false;
         if !self.settle_roster(own, n, goals) {
             return Vector3::zeros();
@@ -466,16 +515,6 @@ impl Method for Containment {
         self.v.position += self.dt * v_vel;
         self.v.heading = Heading::towards(&self.v.position, &goal).unwrap_or(self.v.heading);
         u
-    }
-
-    fn failure(&self) -> Option<&str> {
-        self.failure.as_ref().map(|(_, why)| why.as_str())
-    }
-
-    /// With a staleness bound its separation layer keeps clear of stale
-    /// neighbours, where every agent can foresee it.
-    fn keeps_clear_of_stale(&self) -> bool {
-        self.staleness.is_some()
     }
 }
 

@@ -33,7 +33,8 @@ impl Containment {
                 shared::msg::v3(b.position) + age * self.dt * shared::msg::v3(b.velocity)
             })
             .collect();
-        unexplained(&returns, &known, None, self.setup.ignore_radius_m)
+        let radius = self.spread.ignore_radius_m(self.setup.ignore_radius_m);
+        unexplained(&returns, &known, None, radius)
     }
 
     /// Whether `p` lies where the swarm at its default width would fly:
