@@ -40,6 +40,11 @@ pub fn give_up(b: &Beacon) -> String {
             b.offset_m.abs(),
             if b.offset_m > 0.0 { "left" } else { "right" }
         ),
+        Some(Failure::BlownOffTrack) => format!(
+            "{stopped} short: the wind holds it {:.2} m off its track, more than its wall \
+             margin, so the swarm cannot keep clear of the obstacles",
+            b.offset_m
+        ),
         Some(f) => format!("agent {who} gave up at step {step}: {}", f.describe()),
         None => format!("agent {who} gave up at step {step} (see its log)"),
     }
@@ -284,6 +289,15 @@ mod tests {
         b.failure = Failure::GapOffPath as u32;
         b.offset_m = -0.42;
         assert!(give_up(&b).contains("lies 0.42 m right of the swarm's path"));
+        b.failure = Failure::BlownOffTrack as u32;
+        b.offset_m = 0.61;
+        assert!(
+            give_up(&b).starts_with(
+                "agent 0 stopped the swarm at step 212 short: the wind holds it 0.61 m off"
+            ),
+            "{}",
+            give_up(&b)
+        );
     }
 
     #[test]

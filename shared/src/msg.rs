@@ -202,6 +202,10 @@ pub enum Failure {
     /// narrowing alone cannot get through it (containment; `gap_m`,
     /// `offset_m`).
     GapOffPath = 5,
+    /// The vehicle is blown off its track by more than its wall margin:
+    /// the air is stronger than it can fly against (containment; `offset_m`:
+    /// how far off, m).
+    BlownOffTrack = 6,
     /// The method cannot go on for another reason (see the agent's log).
     Other = 99,
 }
@@ -214,6 +218,7 @@ impl Failure {
             3 => Self::FollowerCutOff,
             4 => Self::PathBlocked,
             5 => Self::GapOffPath,
+            6 => Self::BlownOffTrack,
             99 => Self::Other,
             _ => return None,
         })
@@ -226,6 +231,9 @@ impl Failure {
             Self::FollowerCutOff => "a follower has no path from any leader",
             Self::PathBlocked => "the path ahead stays blocked at the formation's narrowest width",
             Self::GapOffPath => "the gap ahead lies off the swarm's path",
+            Self::BlownOffTrack => {
+                "the wind blows a vehicle off its track by more than its wall margin"
+            }
             Self::Other => "the method cannot go on (see the agent's log)",
         }
     }

@@ -87,6 +87,8 @@ pub struct TrackingSpread {
     /// Position and command of the last step, once there is one.
     sent: Option<(Vector3<f64>, Vector3<f64>)>,
     mean_square_m2: f64,
+    /// The residual's running mean: what noise leaves of a steady drift.
+    mean_residual_m: Vector3<f64>,
 }
 
 impl TrackingSpread {
@@ -99,6 +101,7 @@ impl TrackingSpread {
         let sq = residual.norm_squared();
         if sq.is_finite() {
             self.mean_square_m2 += SPREAD_WEIGHT * (sq - self.mean_square_m2);
+            self.mean_residual_m += SPREAD_WEIGHT * (residual - self.mean_residual_m);
         }
     }
 
@@ -111,6 +114,19 @@ impl TrackingSpread {
     pub fn spread_m(&self) -> f64 {
         let s = self.mean_square_m2.sqrt();
         if s < SPREAD_FLOOR_M { 0.0 } else { s }
+    }
+
+    /// How far a steady drift holds the vehicle off its place, m: a mean
+    /// residual `r` a step against eq. 5.5's position feedback (gain `kp`
+    /// per second, step `dt`) settles `|r| / (kp dt)` off.
+    pub fn track_offset_m(&self, kp: f64, dt: f64) -> f64 {
+        let drift = self.mean_residual_m.norm();
+        let per_step = kp * dt;
+        if drift >= SPREAD_FLOOR_M && per_step > 0.0 {
+            drift / per_step
+        } else {
+            0.0
+        }
     }
 
     /// The formation test's tolerance, from listing B.3's `base_m`: wider
@@ -184,6 +200,8 @@ mod tests {
         let t = flown(200, |k| Vector3::new(0.0, 0.03 * k as f64, 0.0));
         assert!((t.spread_m() - 0.03).abs() < 1e-6, "{}", t.spread_m());
         assert!((t.ignore_radius_m(0.3) - 0.36).abs() < 1e-6);
+        // At k_p = 0.5 and 0.2 s that drift holds it 0.3 m off its place.
+        assert!((t.track_offset_m(0.5, DT) - 0.3).abs() < 1e-6);
     }
 
     #[test]
@@ -199,6 +217,12 @@ mod tests {
         let holding = t.constraint_tolerance_m(0.2, true);
         assert!((forming - (0.2 + 2.0 * s)).abs() < 1e-12);
         assert!((holding - forming - s).abs() < 1e-12);
+        // Noise alone is no drift.
+        assert!(
+            t.track_offset_m(0.5, DT) < 0.05,
+            "{}",
+            t.track_offset_m(0.5, DT)
+        );
     }
 
     #[test]

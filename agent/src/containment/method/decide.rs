@@ -24,6 +24,10 @@ use super::{Containment, Virtual, VirtualRule};
 /// still-air distance.
 const SEPARATION_SPREADS: f64 = 1.0;
 
+/// Steps in a row a vehicle may be held off its track by more than its
+/// wall margin before it stops the mission (2 s at the thesis's period).
+const BLOWN_PATIENCE_STEPS: u32 = 10;
+
 impl Containment {
     /// Every body this agent knows, by attribute (own state + beacons),
     /// each brought forward to our step ([`Self::brought_forward`]).
@@ -153,6 +157,23 @@ impl Containment {
         tracing::warn!(agent = self.id, step, ?lost, redirected = ?survivors.redirected,
             reattached = ?survivors.reattached, leader = ?self.holder(LeaderIndex::FRONT_RIGHT),
             "formation shrunk to the survivors");
+    }
+
+    /// Stops the mission, short of the boxes, once the air holds this
+    /// vehicle off its track by more than its wall margin for
+    /// [`BLOWN_PATIENCE_STEPS`] in a row: the formation's clearance can no
+    /// longer be kept (beyond the thesis, docs/algorithms.md §5).
+    pub(super) fn check_track(&mut self, step: u64) {
+        let offset = self.spread.track_offset_m(self.setup.gains.kp, self.dt);
+        let margin = self.setup.clearance.wall_margin_m;
+        self.blown = if offset > margin { self.blown + 1 } else { 0 };
+        if self.blown > BLOWN_PATIENCE_STEPS && self.failure.is_none() {
+            self.offset_m = offset;
+            let why = format!(
+                "blown {offset:.2} m off its track, more than its {margin:.2} m wall margin"
+            );
+            self.fail(step, Failure::BlownOffTrack, why);
+        }
     }
 
     /// Whether there is a mission to fly this step, after taking in any

@@ -151,6 +151,8 @@ pub struct Containment {
     /// This vehicle's filtered position, and the step it is of.
     estimate: PositionEstimate,
     estimated: Option<(u64, Vector3<f64>)>,
+    /// Steps in a row the air has held this vehicle off its track.
+    blown: u32,
 }
 
 impl Containment {
@@ -203,6 +205,7 @@ impl Containment {
             spread: TrackingSpread::default(),
             estimate: PositionEstimate::default(),
             estimated: None,
+            blown: 0,
         })
     }
 
@@ -443,6 +446,7 @@ impl Method for Containment {
 
     fn decide(&mut self, own: &Own, n: &Neighbours, goals: &[Vector3<f64>]) -> Vector3<f64> {
         self.spread.observe(&own.position, self.dt);
+        self.check_track(own.step);
         let raw = own.position;
         let u = self.decide_command(&self.filtered(own), n, goals);
         self.spread.sent(&raw, &u);
