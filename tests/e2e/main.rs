@@ -10,6 +10,7 @@
 mod foxglove_view;
 mod harness;
 
+mod air;
 mod bad_input;
 mod containment;
 mod containment_auto;

@@ -24,7 +24,7 @@ const MIN_SURFACE_CLEARANCE: f64 = 0.20;
 
 /// The bundled scenario `file` as text, flown on `dynamics`, with `extra`
 /// appended (TOML tables).
-fn scenario_text(file: &str, dynamics: &str, extra: &str) -> String {
+pub(crate) fn scenario_text(file: &str, dynamics: &str, extra: &str) -> String {
     let text = std::fs::read_to_string(root().join(file)).unwrap();
     assert!(text.contains("dynamics = \"kinematic\""), "{file}");
     let text = text.replace(
@@ -43,7 +43,7 @@ fn write_variant(name: &str, text: &str) -> String {
     file.to_str().unwrap().to_string()
 }
 
-fn fly(name: &str, text: &str) -> Run {
+pub(crate) fn fly(name: &str, text: &str) -> Run {
     up(&write_variant(name, text), name, &[])
 }
 
