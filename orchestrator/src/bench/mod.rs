@@ -11,6 +11,7 @@ use anyhow::{Context, Result};
 use nalgebra::Vector3;
 use shared::scenario::Scenario;
 
+mod environment;
 mod scale;
 mod takeover;
 
@@ -364,6 +365,7 @@ pub enum Part {
     Memory,
     Takeover,
     Scale,
+    Environment,
 }
 
 /// Runs `parts` (all when empty) and writes them as `BENCHMARKS.md` at
@@ -399,6 +401,10 @@ pub fn run(out: &Path, parts: &[Part]) -> Result<()> {
         md.push_str(TAKEOVER_TEXT);
         md.push_str(&takeover::table(&exe, &work)?);
     }
+    if wanted(Part::Environment) {
+        md.push_str(ENVIRONMENT_TEXT);
+        md.push_str(&environment::table(&exe, &work)?);
+    }
     if wanted(Part::Lidar) {
         md.push_str(LIDAR_TEXT);
         md.push_str(&rays_table()?);
@@ -429,6 +435,11 @@ const REALTIME_TEXT: &str = "\n## Real time\n\nThe same generated swarms at dt =
 const TAKEOVER_TEXT: &str = "\n## Take-over in real time\n\nFrom `kill -9` of a leader (by the bench, \
     once the run is past step 40, as `orchestrator kill` would) to the first command a survivor sends under \
     the new assignment (`replanned_command_sent_ns` of the run's `attribute_change` event); dt = 50 ms.\n\n";
+const ENVIRONMENT_TEXT: &str = "\n## In the air\n\nEvery bundled scenario on `dynamics = \"quadrotor\"`, \
+    lock-step, in a mean wind of 0, 0.5, 1 and 2 m/s (gusts `gust_std_mps` a third of it, time constant 2 s; \
+    seed 1 blows from 30°, seed 2 from 200°), with downwash, and noise 0, 1x and 2x of 0.02 m on positions, \
+    0.05 m/s on velocities and 0.01 m on ranges; `steps / calm`: the worst completed run against the same \
+    file in still air with no noise (its first row); clearance is of the vehicle's surface.\n\n";
 const LIDAR_TEXT: &str = "\n## LiDAR\n\nOne thread, 2 × 684 beams a scan, the scanning vehicle and its neighbours \
     (in their start layout) marching 10 m through the scene: its boxes and the other vehicles. \
     The planar scanner (`world::lidar::Lidar::scan`) is what the world runs; the parry3d column \
