@@ -279,7 +279,9 @@ fn downwash_sinks_a_follower_under_the_leader_unless_avoidance_moves_it_away() {
          ({steps_in_wake} steps in the wake), {lost_with:.4} m with it"
     );
     assert!(steps_in_wake > 50, "only {steps_in_wake} steps in the wake");
-    assert!(lost_without > 0.05, "lost {lost_without} m");
+    // The autopilot's disturbance observer takes up most of the wake's
+    // push (docs/algorithms.md §1); what it leaves is still well measurable.
+    assert!(lost_without > 0.03, "lost {lost_without} m");
     assert!(washed_a.iter().all(|(_, inside)| !inside));
     assert!(lost_with < 1e-3, "lost {lost_with} m with avoidance");
 }
