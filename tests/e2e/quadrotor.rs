@@ -24,7 +24,7 @@ const MIN_SURFACE_CLEARANCE: f64 = 0.20;
 
 /// The bundled scenario `file` as text, flown on `dynamics`, with `extra`
 /// appended (TOML tables).
-fn scenario_text(file: &str, dynamics: &str, extra: &str) -> String {
+pub(crate) fn scenario_text(file: &str, dynamics: &str, extra: &str) -> String {
     let text = std::fs::read_to_string(root().join(file)).unwrap();
     assert!(text.contains("dynamics = \"kinematic\""), "{file}");
     let text = text.replace(
@@ -43,7 +43,7 @@ fn write_variant(name: &str, text: &str) -> String {
     file.to_str().unwrap().to_string()
 }
 
-fn fly(name: &str, text: &str) -> Run {
+pub(crate) fn fly(name: &str, text: &str) -> Run {
     up(&write_variant(name, text), name, &[])
 }
 
@@ -279,7 +279,9 @@ fn downwash_sinks_a_follower_under_the_leader_unless_avoidance_moves_it_away() {
          ({steps_in_wake} steps in the wake), {lost_with:.4} m with it"
     );
     assert!(steps_in_wake > 50, "only {steps_in_wake} steps in the wake");
-    assert!(lost_without > 0.05, "lost {lost_without} m");
+    // The autopilot's disturbance observer takes up most of the wake's
+    // push (docs/algorithms.md §1); what it leaves is still well measurable.
+    assert!(lost_without > 0.03, "lost {lost_without} m");
     assert!(washed_a.iter().all(|(_, inside)| !inside));
     assert!(lost_with < 1e-3, "lost {lost_with} m with avoidance");
 }

@@ -20,6 +20,8 @@
 //!   leaders on their way to a new vertex, taken at their places.
 //! * [`separation`]: keeping bodies apart while they move between places.
 //! * [`setup`]: everything an agent builds from the scenario's `[containment]`.
+//! * [`tolerance`]: the formation test and the known-vehicle radius widened
+//!   by the vehicle's own tracking spread (wind, lag, noise).
 //! * [`spec`]: the scenario's `[containment]` table and its checks, with
 //!   [`derive`](mod@derive) (the interaction graph derived from the polygon) and
 //!   [`edge_list`]: the same types as the laws, so that a scenario is
@@ -40,5 +42,6 @@ pub mod scaling;
 pub mod separation;
 pub mod setup;
 pub mod spec;
+pub mod tolerance;
 pub mod topology;
 pub mod virtual_leader;

@@ -10,8 +10,9 @@ use crate::containment::crossing;
 use crate::containment::law::LawError;
 use crate::containment::separation::{self, Body, Separation, Stale};
 use crate::containment::{
-    attribute::Attribute, attribute::LeaderIndex, attribute::Post, formation::formation_status,
-    law::Kinematics, law::follower_command, law::leader_command, loss::LossError, loss::Reattach,
+    attribute::Attribute, attribute::LeaderIndex, attribute::Post,
+    formation::CONSTRAINT_TOLERANCE_M, formation::formation_status, law::Kinematics,
+    law::follower_command, law::leader_command, loss::LossError, loss::Reattach,
     loss::shrink_to_survivors_with, polygon::Constraints, reassign::reassign_at_goal_apart,
     scaling::Scaling, scaling::spacing_vector,
 };
@@ -20,6 +21,14 @@ use crate::method::Own;
 use crate::neighbours::Neighbours;
 
 use super::{Containment, Virtual, VirtualRule};
+
+/// The separation layer keeps this many tracking spreads more than its
+/// still-air distance.
+const SEPARATION_SPREADS: f64 = 1.0;
+
+/// Steps in a row a vehicle may be held off its track by more than its
+/// wall margin before it stops the mission (2 s at the thesis's period).
+const BLOWN_PATIENCE_STEPS: u32 = 10;
 
 impl Containment {
     /// Every body this agent knows, by attribute (own state + beacons),
@@ -150,6 +159,23 @@ impl Containment {
         tracing::warn!(agent = self.id, step, ?lost, redirected = ?survivors.redirected,
             reattached = ?survivors.reattached, leader = ?self.holder(LeaderIndex::FRONT_RIGHT),
             "formation shrunk to the survivors");
+    }
+
+    /// Stops the mission, short of the boxes, once the air holds this
+    /// vehicle off its track by more than its wall margin for
+    /// [`BLOWN_PATIENCE_STEPS`] in a row: the formation's clearance can no
+    /// longer be kept (beyond the thesis, docs/algorithms.md §5).
+    pub(super) fn check_track(&mut self, step: u64) {
+        let offset = self.spread.track_offset_m(self.setup.gains.kp, self.dt);
+        let margin = self.setup.clearance.wall_margin_m;
+        self.blown = if offset > margin { self.blown + 1 } else { 0 };
+        if self.blown > BLOWN_PATIENCE_STEPS && self.failure.is_none() {
+            self.offset_m = offset;
+            let why = format!(
+                "blown {offset:.2} m off its track, more than its {margin:.2} m wall margin"
+            );
+            self.fail(step, Failure::BlownOffTrack, why);
+        }
     }
 
     /// Whether there is a mission to fly this step, after taking in any
@@ -381,6 +407,13 @@ impl Containment {
         let Some(sep) = self.separation else {
             return u;
         };
+        // A vehicle that lands off where its command puts it (lag, gusts,
+        // noise) keeps that much more room (docs/algorithms.md §5), up to
+        // the spacing the formation's own geometry keeps at its narrowest,
+        // so the layer never pushes a body out of a shrunk formation
+        // towards a wall.
+        let margin = self.setup.clearance.separation_margin_m / 2.0;
+        let sep = sep.widened((SEPARATION_SPREADS * self.spread.spread_m()).min(margin));
         let (formation, gains) = (&self.setup.formation, &self.setup.gains);
         let c = formation.constraints(self.v.heading, self.setup.scaling.scale());
         let crossing = self.crossing_attributes();
@@ -405,7 +438,10 @@ impl Containment {
         let (formation, gains) = (&self.setup.formation, &self.setup.gains);
         let c = formation.constraints(self.v.heading, self.setup.scaling.scale());
         let status = formation_status(formation.topology(), &c, table);
-        let complete = status.is_ok_and(|s| s.is_complete());
+        let tolerance = self
+            .spread
+            .constraint_tolerance_m(CONSTRAINT_TOLERANCE_M, self.complete);
+        let complete = status.is_ok_and(|s| s.is_complete_within(tolerance));
         let error = self.constraint_error(&c, me, table);
         // Leaders crossing to a new vertex are taken at their places, and
         // wait for the followers to settle before they cross.
