@@ -6,7 +6,9 @@
 //! * [`los`]: LOS leader-follower (thesis ch. 3-4), decided by
 //!   [`los::LeaderFollower`];
 //! * [`containment`]: formation-containment with scaling (thesis ch. 5-6),
-//!   decided by [`containment::method::Containment`].
+//!   decided by [`containment::method::Containment`];
+//! * [`python`]: a method written in Python, flown in a Python child of
+//!   the agent ([`python::PythonMethod`]).
 //!
 //! Shared by both:
 //! * [`method`]: what a swarm method answers each step;
@@ -35,4 +37,5 @@ pub mod perception;
 /// Latency histograms of the agent's hops (`up --profile`).
 pub mod profile;
 pub mod protocol;
+pub mod python;
 pub mod radio;

@@ -6,11 +6,12 @@ use std::path::PathBuf;
 use agent::clock::WallClock;
 use agent::link::iox::IoxLink;
 use agent::protocol::{Ending, Pilot, PilotConfig};
+use agent::python::PythonSetup;
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use shared::exit::ExitCode;
 use shared::ringing::Ringing;
-use shared::scenario::{ClockMode, NeighbourGraph, Scenario};
+use shared::scenario::{ClockMode, MethodKind, NeighbourGraph, Scenario};
 use shared::signal::{self, Termination};
 use shared::topic::Topics;
 
@@ -44,6 +45,14 @@ struct Args {
     /// Real time: simulated seconds per wall-clock second (`up --time-scale`).
     #[arg(long, default_value_t = 1.0)]
     time_scale: f64,
+    /// A Python method's source, if not `[python] file` beside the
+    /// scenario (the orchestrator passes the original: agents read the run
+    /// directory's copy of the scenario).
+    #[arg(long)]
+    python_file: Option<PathBuf>,
+    /// Where to write why this vehicle's method failed, for the recorder.
+    #[arg(long)]
+    last_words: Option<PathBuf>,
 }
 
 /// Vehicle ids as the command line gives them: `3,5,8`, or empty for none.
@@ -108,6 +117,27 @@ fn connect(args: &Args, scenario: &Scenario, clock: ClockMode) -> Result<(PilotC
     Ok((pilot_cfg, link))
 }
 
+/// What this vehicle's Python method is started with, if it flies one.
+fn python_setup(
+    args: &Args,
+    scenario: &Scenario,
+    neighbours: &[u32],
+) -> Result<Option<PythonSetup>> {
+    if scenario.method_of(args.id) != MethodKind::Python {
+        return Ok(None);
+    }
+    let source = agent::python::source_of(scenario, &args.scenario, args.python_file.as_deref())
+        .context("the scenario names no Python source")?;
+    let scenario_text = std::fs::read_to_string(&args.scenario)
+        .with_context(|| format!("reading {}", args.scenario.display()))?;
+    Ok(Some(PythonSetup {
+        source,
+        scenario_text,
+        last_words: args.last_words.clone(),
+        neighbours: neighbours.to_vec(),
+    }))
+}
+
 fn main() -> Result<()> {
     signal::die_with_parent();
     tracing_subscriber::fmt()
@@ -129,7 +159,8 @@ fn main() -> Result<()> {
     }
     let clock = args.clock.unwrap_or(scenario.clock);
     let (pilot_cfg, mut link) = connect(&args, &scenario, clock)?;
-    let mut method = agent::method::build(&scenario, id, clock)
+    let python = python_setup(&args, &scenario, &pilot_cfg.neighbours)?;
+    let mut method = agent::method::build_with(&scenario, id, clock, python.as_ref())
         .map_err(|e| anyhow::anyhow!(e))
         .with_context(|| format!("agent {id}: building the {:?} method", scenario.method))?;
     let mut pilot = Pilot::new(pilot_cfg, &mut link, method.as_mut(), &WallClock, term);

@@ -7,6 +7,7 @@ use shared::scenario::{ClockMode, MethodKind, Scenario};
 use crate::containment::method::{Containment, VirtualRule};
 use crate::failsafe::Staleness;
 use crate::los::LeaderFollower;
+use crate::python::{PythonMethod, PythonSetup};
 use crate::radio::neighbours::Neighbours;
 
 /// The agent's own vehicle at this step, from its state topic.
@@ -77,15 +78,31 @@ pub trait Method {
 pub type MethodError = Box<dyn std::error::Error + Send + Sync>;
 
 /// The registry of swarm methods: the one vehicle `id` flies, as the
-/// scenario's `method` names it, on `clock`. A new method gets a
-/// [`MethodKind`] variant and an arm here (docs/adding-a-method.md).
+/// scenario's `method` (or the vehicle's own) names it, on `clock`. A new
+/// method gets a [`MethodKind`] variant and an arm here
+/// (docs/adding-a-method.md). A Python method needs its [`PythonSetup`]
+/// ([`build_with`]).
 pub fn build(
     scenario: &Scenario,
     id: u32,
     clock: ClockMode,
 ) -> Result<Box<dyn Method>, MethodError> {
-    Ok(match scenario.method {
+    build_with(scenario, id, clock, None)
+}
+
+/// [`build`], with what a Python method is started with.
+pub fn build_with(
+    scenario: &Scenario,
+    id: u32,
+    clock: ClockMode,
+    python: Option<&PythonSetup>,
+) -> Result<Box<dyn Method>, MethodError> {
+    Ok(match scenario.method_of(id) {
         MethodKind::Los => Box::new(LeaderFollower::new(scenario, id)),
+        MethodKind::Python => {
+            let setup = python.ok_or("a Python method needs its source and setup")?;
+            Box::new(PythonMethod::start(scenario, id, clock, setup)?)
+        }
         MethodKind::Containment => {
             let c = Containment::new(scenario, id)?;
             Box::new(match clock {

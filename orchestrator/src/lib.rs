@@ -23,6 +23,7 @@ pub mod plot;
 pub mod precedence;
 pub mod preflight;
 pub mod profile;
+pub mod python;
 pub mod real_time;
 pub mod reason;
 pub mod rebuild;

@@ -177,7 +177,7 @@ fn fly(args: up::UpArgs) -> Result<ExitCode> {
 
 /// `orchestrator check`: validates a scenario without flying it.
 fn check(scenario: &std::path::Path) -> Result<ExitCode> {
-    let s = shared::scenario::Scenario::load_with(scenario, world::validate)?;
+    let s = orchestrator::python::load(scenario)?;
     println!(
         "{}: ok ({} vehicles, {} goals)",
         scenario.display(),

@@ -14,6 +14,26 @@ const STILL_M: f64 = 0.1;
 /// Steps without a whole beacon, or standing still, before it counts.
 const STUCK_STEPS: u64 = 10;
 
+/// Where agent `id` writes why its method failed ([`Failure::Method`]: a
+/// Python method raised, returned what cannot be flown, or gave up), in
+/// the run directory's `logs/`.
+pub fn last_words_file(logs: &std::path::Path, id: u32) -> std::path::PathBuf {
+    logs.join(format!("agent-{id}.why"))
+}
+
+/// What agent `b.id` says about why it gave up, from its beacon (sent at
+/// `b.stamp.step`, the step after it decided) and, for a failed method,
+/// its last words in `logs` ([`last_words_file`]).
+pub fn give_up_in(b: &Beacon, logs: &std::path::Path) -> String {
+    let words = std::fs::read_to_string(last_words_file(logs, b.id));
+    match (Failure::from_code(b.failure), words) {
+        (Some(Failure::Method), Ok(w)) if !w.trim().is_empty() => {
+            format!("agent {}'s method {}", b.id, w.trim())
+        }
+        _ => give_up(b),
+    }
+}
+
 /// What agent `b.id` says about why it gave up, from its beacon (sent at
 /// `b.stamp.step`, the step after it decided).
 pub fn give_up(b: &Beacon) -> String {
@@ -40,6 +60,9 @@ pub fn give_up(b: &Beacon) -> String {
             b.offset_m.abs(),
             if b.offset_m > 0.0 { "left" } else { "right" }
         ),
+        Some(Failure::Method) => {
+            format!("agent {who}'s method failed at step {step} (see logs/agent-{who}.log)")
+        }
         Some(f) => format!("agent {who} gave up at step {step}: {}", f.describe()),
         None => format!("agent {who} gave up at step {step} (see its log)"),
     }

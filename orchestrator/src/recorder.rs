@@ -57,6 +57,8 @@ pub struct Recorder {
     /// The scenario's channel faults (drop, corrupt): named in a failure
     /// they preceded. The orchestrator's own are in `events`.
     channel_faults: Vec<FaultSpec>,
+    /// The run's `logs/`, where a failed method's words are.
+    logs: std::path::PathBuf,
     /// `why.txt` in the run directory, and what it says now.
     why_path: std::path::PathBuf,
     why: String,
@@ -107,6 +109,7 @@ impl Recorder {
             last_t: 0.0,
             verdict: None,
             channel_faults: Vec::new(),
+            logs: run_dir.join("logs"),
             why_path: run_dir.join(WHY_FILE),
             why: String::new(),
         })
@@ -450,7 +453,9 @@ impl Recorder {
             .iter()
             .find(|b| b.flags.contains(BeaconFlags::FAILED))
         {
-            Some(Outcome::Failed(self.with_fault(reason::give_up(b), k)))
+            Some(Outcome::Failed(
+                self.with_fault(reason::give_up_in(b, &self.logs), k),
+            ))
         } else if !living.is_empty()
             && living.iter().all(|b| b.flags.contains(BeaconFlags::DONE))
             && self.goals_reached >= self.goal_count

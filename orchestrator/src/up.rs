@@ -137,6 +137,7 @@ pub fn up(args: UpArgs, term: Termination) -> Result<Summary> {
         profile: args.profile,
         graph: &graph,
         hosts: &args.hosts,
+        python: crate::python::PythonLaunch::new(&scenario, &args.scenario),
     };
     let mut run = plan.spawn(scenario, ground, prefix, term)?;
     let result = run.fly(started, &mut flight);
@@ -170,7 +171,7 @@ fn plot_into(dir: &Path) {
 /// The scenario, the clock it flies on and the binaries' folder, once
 /// everything is checked that can be before a file is written.
 fn checked(args: &UpArgs) -> Result<(Scenario, ClockMode, PathBuf)> {
-    let scenario = Scenario::load_with(&args.scenario, world::validate)?;
+    let scenario = crate::python::load(&args.scenario)?;
     crate::hosts::check(&scenario, &args.hosts)?;
     let clock = args.clock.unwrap_or(scenario.clock);
     crate::capacity::check_clock(&scenario, clock, args.time_scale, args.force)?;
@@ -227,6 +228,8 @@ struct Launch<'a> {
     graph: &'a NeighbourGraph,
     /// Other hosts: the bridge's endpoint, how long to wait for them.
     hosts: &'a crate::hosts::HostArgs,
+    /// What the Python vehicles' agents are told.
+    python: crate::python::PythonLaunch,
 }
 
 /// The vehicles of `scenario` flying on other hosts.
@@ -276,6 +279,7 @@ impl Launch<'_> {
             let hdr = self.dir.join(format!("profile/agent-{id}.hdr"));
             a.extend(["--profile".into(), hdr.display().to_string()]);
         }
+        a.extend(self.python.agent_args(self.dir, id));
         self.args(&a)
     }
 

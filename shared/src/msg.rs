@@ -202,6 +202,10 @@ pub enum Failure {
     /// narrowing alone cannot get through it (containment; `gap_m`,
     /// `offset_m`).
     GapOffPath = 5,
+    /// The method itself failed: a Python method raised, returned what
+    /// cannot be flown, or gave up (its words in the run directory,
+    /// `logs/agent-<id>.why`; the traceback in the agent's log).
+    Method = 6,
     /// The method cannot go on for another reason (see the agent's log).
     Other = 99,
 }
@@ -214,6 +218,7 @@ impl Failure {
             3 => Self::FollowerCutOff,
             4 => Self::PathBlocked,
             5 => Self::GapOffPath,
+            6 => Self::Method,
             99 => Self::Other,
             _ => return None,
         })
@@ -226,6 +231,7 @@ impl Failure {
             Self::FollowerCutOff => "a follower has no path from any leader",
             Self::PathBlocked => "the path ahead stays blocked at the formation's narrowest width",
             Self::GapOffPath => "the gap ahead lies off the swarm's path",
+            Self::Method => "its method failed (see the agent's log)",
             Self::Other => "the method cannot go on (see the agent's log)",
         }
     }

@@ -59,7 +59,7 @@ impl Scenario {
 }
 
 /// `f` as an error of `file` (whose text is `text`), with its line.
-fn locate(text: &str, file: &str, f: Finding) -> ScenarioError {
+pub(super) fn locate(text: &str, file: &str, f: Finding) -> ScenarioError {
     let line =
         f.at.map_or(1, |at| line_of(text, field_offset(text, at, &f.field)));
     ScenarioError::Invalid {

@@ -12,10 +12,12 @@ mod gaps;
 mod graph;
 mod hosts;
 mod load;
+mod python;
 mod validate;
 
 pub use graph::NeighbourGraph;
 pub use hosts::{MAIN_HOST, NetworkSpec, RadioSpec};
+pub use python::{PYTHON_RUNNER, PythonSpec, python_interpreter};
 
 use serde::Deserialize;
 use toml::Spanned;
@@ -28,6 +30,9 @@ pub enum MethodKind {
     Los,
     /// Formation-containment with a virtual leader (thesis ch. 5-6).
     Containment,
+    /// The class the `[python]` table names, flown in a Python child of
+    /// each agent (docs/adding-a-method.md, "Your method in Python").
+    Python,
 }
 
 impl MethodKind {
@@ -36,9 +41,19 @@ impl MethodKind {
     /// otherwise the leaders are the scenario's own (containment: the LiDAR
     /// vertices round the followers), whatever their attribute.
     pub fn leads_by_attribute(self) -> bool {
+        self.family() == Self::Los
+    }
+
+    /// The method whose rules the scenario's checks, the labels and the
+    /// rates apply: a Python method flies as LOS does (attribute 1 leads,
+    /// formations by attribute, every vehicle a LiDAR, no beacon round), so
+    /// Python and Rust LOS vehicles fly in one swarm. Containment has no
+    /// Python form: its replicated virtual leader needs every agent to do
+    /// the same floating-point operations (ARCHITECTURE.md, "Determinism").
+    pub fn family(self) -> Self {
         match self {
-            Self::Los => true,
-            Self::Containment => false,
+            Self::Los | Self::Python => Self::Los,
+            Self::Containment => Self::Containment,
         }
     }
 }
@@ -191,6 +206,10 @@ pub struct Scenario {
     /// The links between hosts (`[[vehicles]] host`), see `hosts`.
     #[serde(default)]
     pub network: NetworkSpec,
+    /// The Python method (`method = "python"`, or a vehicle's own
+    /// `method = "python"`): its file, class and settings.
+    #[serde(default)]
+    pub python: Option<Spanned<PythonSpec>>,
 }
 
 /// What the world adds to the vehicles' own physics, optionally:
@@ -487,6 +506,9 @@ pub struct VehicleSpec {
     /// The host its agent flies on (`orchestrator join --host <name>`);
     /// none: the main host, which runs `up`.
     pub host: Option<String>,
+    /// The method this vehicle flies, if not the scenario's: `"python"` in
+    /// an LOS swarm, or `"los"` in a Python one (a mixed swarm).
+    pub method: Option<MethodKind>,
 }
 
 /// A box obstacle: its centre, size and yaw.
@@ -574,6 +596,19 @@ impl Scenario {
             .collect()
     }
 
+    /// The method vehicle `id` flies: its own `method`, else the scenario's.
+    pub fn method_of(&self, id: u32) -> MethodKind {
+        self.vehicles
+            .get(id as usize)
+            .and_then(|v| v.get_ref().method)
+            .unwrap_or(self.method)
+    }
+
+    /// Whether any vehicle flies `kind`.
+    pub fn flies(&self, kind: MethodKind) -> bool {
+        (0..self.vehicles.len() as u32).any(|i| self.method_of(i) == kind)
+    }
+
     /// Index of the formation named `name`.
     pub fn formation_index(&self, name: &str) -> Option<usize> {
         self.formations
@@ -602,9 +637,9 @@ impl Scenario {
     /// Whether vehicle `id` carries the LiDAR.
     pub fn has_lidar(&self, id: u32) -> bool {
         let v = self.vehicles[id as usize].get_ref();
-        v.lidar.unwrap_or(match self.method {
-            MethodKind::Los => true,
+        v.lidar.unwrap_or(match self.method.family() {
             MethodKind::Containment => v.role == VehicleRole::Leader,
+            _ => true,
         })
     }
 

@@ -26,6 +26,7 @@ impl Scenario {
         crate::containment_spec::validate_scenario(self)?;
         self.validate_faults()?;
         self.validate_hosts()?;
+        self.validate_python()?;
         Ok(())
     }
 
@@ -67,7 +68,7 @@ impl Scenario {
         }
         let stride = self.speed * self.dt;
         let sphere = 2.0 * self.los.goal_tolerance;
-        if self.method == MethodKind::Los && stride > sphere {
+        if self.method.family() == MethodKind::Los && stride > sphere {
             return Err(finding(
                 "speed",
                 None,
@@ -135,9 +136,9 @@ impl Scenario {
     }
 
     fn validate_vehicles(&self) -> Result<(), Finding> {
-        let min_vehicles = match self.method {
-            MethodKind::Los => 1,
+        let min_vehicles = match self.method.family() {
             MethodKind::Containment => 4,
+            _ => 1,
         };
         if self.vehicles.len() < min_vehicles {
             return Err(finding(
@@ -192,7 +193,7 @@ impl Scenario {
         };
         let at = |i: usize| Some(self.vehicles[i].span().start);
         let field = |i: usize| format!("vehicles[{i}].attribute");
-        if self.method != MethodKind::Los {
+        if self.method.family() != MethodKind::Los {
             return Err(finding(
                 field(*first),
                 at(*first),
@@ -275,7 +276,7 @@ impl Scenario {
     }
 
     fn validate_formations(&self) -> Result<(), Finding> {
-        if self.method != MethodKind::Los {
+        if self.method.family() != MethodKind::Los {
             return Ok(());
         }
         let n = self.vehicles.len() as u32;
