@@ -132,6 +132,7 @@ fn python_setup(
         .with_context(|| format!("reading {}", args.scenario.display()))?;
     Ok(Some(PythonSetup {
         source,
+        scenario_file: args.scenario.clone(),
         scenario_text,
         last_words: args.last_words.clone(),
         neighbours: neighbours.to_vec(),

@@ -19,7 +19,8 @@ m/s, in the world frame (z up). Everything is plain Python (numpy is
 never needed). Nothing here reads a clock or draws a random number: in
 lock-step a run is reproduced to the byte.
 
-Run by the agent as ``python3 -c <this file> serve FILE CLASS``; by
+Run by the agent as ``python3 -c <this file> serve FILE CLASS SCENARIO``
+(the scenario's path only names whose child it is); by
 ``orchestrator check`` as ``... check FILE CLASS``. Importable as a
 module too (``PYTHONPATH=shared/python``) for a method's own tests.
 """
@@ -327,7 +328,11 @@ def _raised(call, e, source):
     mine = [f for f in frames if os.path.abspath(f.filename) == source]
     at = (mine or frames or [None])[-1]
     where = "%s:%d" % (os.path.basename(at.filename), at.lineno) if at else call
-    tb = "".join(traceback.format_exception(type(e), e, e.__traceback__))
+    # The runner's own frames (`<string>`) are left out of the traceback.
+    tb = "Traceback (most recent call last):\n%s%s" % (
+        "".join(traceback.StackSummary.from_list(frames).format()),
+        "".join(traceback.format_exception_only(type(e), e)),
+    )
     return {"words": "raised %s at %s" % (type(e).__name__, where), "detail": tb}
 
 

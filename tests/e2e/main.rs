@@ -24,6 +24,7 @@ mod multi_host;
 mod nothing_lost;
 mod overload;
 mod profile;
+mod python;
 mod quadrotor;
 mod scale;
 mod soak;

@@ -39,13 +39,21 @@ pub struct PythonChild {
 }
 
 impl PythonChild {
-    /// Starts `python -c <runner> serve <source> <class>`.
-    pub fn start(source: &Path, class: &str, term: Termination) -> Result<Self, ChildError> {
+    /// Starts `python -c <runner> serve <source> <class> <scenario>`: the
+    /// scenario's path (the run directory's copy) only names whose child
+    /// it is, in the process table.
+    pub fn start(
+        source: &Path,
+        class: &str,
+        scenario: &Path,
+        term: Termination,
+    ) -> Result<Self, ChildError> {
         let python = shared::scenario::python_interpreter();
         let mut cmd = Command::new(&python);
         cmd.args(["-c", shared::scenario::PYTHON_RUNNER, "serve"])
             .arg(source)
             .arg(class)
+            .arg(scenario)
             // Set iteration order does not depend on a per-run seed.
             .env("PYTHONHASHSEED", "0")
             .env("PYTHONDONTWRITEBYTECODE", "1")

@@ -27,7 +27,9 @@ use codec::{FrameKind, PyFrame, ScanMount};
 pub struct PythonSetup {
     /// The Python source.
     pub source: PathBuf,
-    /// The scenario's text, handed to the class as a dict.
+    /// The scenario file this agent read, and its text (handed to the
+    /// class as a dict).
+    pub scenario_file: PathBuf,
     pub scenario_text: String,
     /// Where the words of the method's failure go for the recorder
     /// (`logs/agent-<id>.why`), if anywhere.
@@ -73,7 +75,12 @@ impl PythonMethod {
     ) -> Result<Self, StartError> {
         let spec = s.python.as_ref().ok_or(StartError::NoTable)?.get_ref();
         let term = Termination::install().map_err(|e| ChildError::Ended(e.to_string()))?;
-        let child = PythonChild::start(&setup.source, spec.class.get_ref(), term)?;
+        let child = PythonChild::start(
+            &setup.source,
+            spec.class.get_ref(),
+            &setup.scenario_file,
+            term,
+        )?;
         let mut m = Self {
             id,
             child: Some(child),
