@@ -34,7 +34,7 @@ pub mod link;
 pub mod los;
 pub mod method;
 pub mod perception;
-/// Latency histograms of the agent's hops (`up --profile`).
+/// Latency histograms of the agent's hops (`up --profile`); its CPU.
 pub mod profile;
 pub mod protocol;
 pub mod python;

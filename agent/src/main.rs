@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use agent::clock::WallClock;
 use agent::link::iox::IoxLink;
+use agent::profile::CpuOf;
 use agent::protocol::{Ending, Pilot, PilotConfig};
 use agent::python::PythonSetup;
 use anyhow::{Context, Result, bail};
@@ -185,6 +186,14 @@ fn main() -> Result<()> {
     drop(pilot);
     drop(method);
     drop(link);
+    // After the method: a Python method's child is reaped by then, so its
+    // CPU is among the children's (`orchestrator bench`, "Python methods").
+    tracing::info!(
+        agent = id,
+        cpu_us = agent::profile::cpu_us(CpuOf::Process),
+        children_cpu_us = agent::profile::cpu_us(CpuOf::ReapedChildren),
+        "agent CPU"
+    );
     match ending {
         Ending::Stopped => Ok(()),
         Ending::Terminated => ExitCode::Terminated.exit(),

@@ -1,6 +1,7 @@
 //! Latency profiling on the agent's side of each hop (`up --profile`):
 //! the world -> agent state hop, the neighbour -> agent beacon hop, and the
-//! agent's own compute time per step, as HDR histograms in nanoseconds.
+//! agent's own compute time per step, as HDR histograms in nanoseconds; and
+//! the CPU an agent spent, said in its log when it ends ([`cpu_us`]).
 
 use std::path::Path;
 
@@ -49,4 +50,31 @@ impl Profile {
         }
         std::fs::write(path, out)
     }
+}
+
+/// Whose CPU [`cpu_us`] reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum CpuOf {
+    /// This process, every thread.
+    Process,
+    /// Its children that have ended and been reaped (a Python method's
+    /// process, once the method is dropped).
+    ReapedChildren,
+}
+
+/// User plus system CPU of `who` so far, µs (`orchestrator bench`,
+/// "Python methods", reads it from the agent's last log line).
+pub fn cpu_us(who: CpuOf) -> u64 {
+    let who = match who {
+        CpuOf::Process => libc::RUSAGE_SELF,
+        CpuOf::ReapedChildren => libc::RUSAGE_CHILDREN,
+    };
+    // SAFETY: getrusage only fills the struct it is given.
+    let u = unsafe {
+        let mut u: libc::rusage = std::mem::zeroed();
+        libc::getrusage(who, &mut u);
+        u
+    };
+    let us = |t: libc::timeval| t.tv_sec as u64 * 1_000_000 + t.tv_usec as u64;
+    us(u.ru_utime) + us(u.ru_stime)
 }

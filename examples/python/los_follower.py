@@ -63,23 +63,32 @@ def horizontal(a):
 
 
 def mat_vec(m, v):
-    return tuple(r[0] * v[0] + r[1] * v[1] + r[2] * v[2] for r in m)
+    (a, b, c), (d, e, f), (g, h, i) = m
+    x, y, z = v
+    return (a * x + b * y + c * z, d * x + e * y + f * z, g * x + h * y + i * z)
 
 
-def mat_mul(a, b):
-    return tuple(
-        tuple(a[i][0] * b[0][j] + a[i][1] * b[1][j] + a[i][2] * b[2][j] for j in range(3))
-        for i in range(3)
+def mat_mul(m, n):
+    (a, b, c), (d, e, f), (g, h, i) = m
+    (p, q, r), (s, t, u), (v, w, x) = n
+    return (
+        (a * p + b * s + c * v, a * q + b * t + c * w, a * r + b * u + c * x),
+        (d * p + e * s + f * v, d * q + e * t + f * w, d * r + e * u + f * x),
+        (g * p + h * s + i * v, g * q + h * t + i * w, g * r + h * u + i * x),
     )
 
 
 def rodrigues(u, theta):
-    """R(u, θ) = cosθ I + sinθ [u]x + (1 − cosθ) u uᵀ (eq. 3.5)."""
+    """R(u, θ) = cosθ I + sinθ [u]x + (1 − cosθ) u uᵀ (eq. 3.5), term by
+    term in nalgebra's order (the zeros' products kept: their signs)."""
     s, c = math.sin(theta), math.cos(theta)
-    k = ((0.0, -u[2], u[1]), (u[2], 0.0, -u[0]), (-u[1], u[0], 0.0))
-    return tuple(
-        tuple(IDENTITY[i][j] * c + k[i][j] * s + (u[i] * u[j]) * (1.0 - c) for j in range(3))
-        for i in range(3)
+    x, y, z = u
+    t = 1.0 - c
+    one, zero = 1.0 * c, 0.0 * c
+    return (
+        (one + 0.0 * s + (x * x) * t, zero + (-z) * s + (x * y) * t, zero + y * s + (x * z) * t),
+        (zero + z * s + (y * x) * t, one + 0.0 * s + (y * y) * t, zero + (-x) * s + (y * z) * t),
+        (zero + (-y) * s + (z * x) * t, zero + x * s + (z * y) * t, one + 0.0 * s + (z * z) * t),
     )
 
 
@@ -102,7 +111,9 @@ def slot_offset(slot, v_hat):
     """D_vec = D R(x_l, φ) R(z_l, ψ) v̂_l (eq. 3.4)."""
     distance, yaw, pitch = slot
     x_l, z_l = leader_axes(v_hat)
-    r1 = tuple(tuple(distance * e for e in row) for row in rodrigues(x_l, pitch))
+    (a, b, c), (d, e, f), (g, h, i) = rodrigues(x_l, pitch)
+    r1 = ((distance * a, distance * b, distance * c), (distance * d, distance * e, distance * f),
+          (distance * g, distance * h, distance * i))
     return mat_vec(mat_mul(r1, rodrigues(z_l, yaw)), v_hat)
 
 
@@ -208,10 +219,11 @@ class LosFollower:
         self.assignment, self.formation, self.goal_index = {}, self.open, 0
         self.done = self.holding = self.avoiding = self.sees_obstacle = False
         self.heading, self.tracking_error, self.sighting = None, 0.0, None
+        self._digested = (None, 0)
 
     # -- the four calls --------------------------------------------------
     def observe(self, own, scan, neighbours, goals):
-        if scan is None:
+        if scan is None or not self.scans:
             return
         known = [b.position for b in neighbours.alive()]
         goal = goals[self.goal_index] if self.goal_index < len(goals) else None
@@ -235,7 +247,7 @@ class LosFollower:
         b = Beacon(
             attribute=self.assignment.get(own.id, 0), formation=self.formation,
             goal_index=self.goal_index, flags=flags, leader_id=leader_of(self.assignment),
-            assignment_hash=digest(self.assignment), position=own.position,
+            assignment_hash=self.digest(), position=own.position,
             velocity=own.velocity, tracking_error=self.tracking_error,
         )
         if self.sighting is not None:
@@ -268,6 +280,13 @@ class LosFollower:
 
     def failure(self):
         return None
+
+    def digest(self):
+        """The assignment's digest, computed again only when it changed."""
+        key = tuple(self.assignment.items())
+        if key != self._digested[0]:
+            self._digested = (key, digest(self.assignment))
+        return self._digested[1]
 
     # -- as agent::los::method does it -------------------------------------
     def positions(self, own, neighbours):

@@ -14,6 +14,10 @@ makes one instance, ``MyMethod(setup)``, and calls it every step k:
 * ``failure() -> str | None``: after each step; a string ends the run
   with it as the reason.
 
+An instance whose ``scans`` attribute is False after ``__init__`` is sent
+no scans (``scan`` is always None): decoding a LiDAR scan every step costs
+CPU a method that does not look at it need not spend.
+
 Positions and velocities are 3-tuples of floats (x, y, z), metres and
 m/s, in the world frame (z up). Everything is plain Python (numpy is
 never needed). Nothing here reads a clock or draws a random number: in
@@ -143,7 +147,8 @@ class Beacon:
 class Neighbours:
     """What this vehicle knows of its neighbours: ``beacons`` maps each
     living neighbour's id to its latest beacon (in id order), ``lost`` the
-    ids of those known gone."""
+    ids of those known gone. The beacons are read-only: one beacon object
+    serves every call that sees it."""
 
     __slots__ = ("beacons", "lost")
 
@@ -212,12 +217,14 @@ def _vec(v, what):
         out = (float(x), float(y), float(z))
     except (TypeError, ValueError):
         raise Refused("%s: %s, not 3 numbers" % (what, type(v).__name__)) from None
-    if not all(math.isfinite(c) for c in out):
+    if not (math.isfinite(out[0]) and math.isfinite(out[1]) and math.isfinite(out[2])):
         raise Refused("%s: not finite %r" % (what, out))
     return out
 
 
 def _int(v, what, top):
+    if type(v) is int and 0 <= v <= top:
+        return v
     if isinstance(v, bool) or not isinstance(v, int):
         try:
             if v == int(v):
@@ -232,6 +239,8 @@ def _int(v, what, top):
 
 
 def _real(v, what, inf_ok=False):
+    if type(v) is float and math.isfinite(v):
+        return v
     try:
         v = float(v)
     except (TypeError, ValueError):
@@ -271,6 +280,9 @@ class Decoder:
 
     def __init__(self):
         self.goals_bytes, self.goals = None, []
+        # Each neighbour's last record and its Beacon: decide(k-1) and
+        # observe(k) see the same beacons, decoded once.
+        self.seen = {}
 
     def own(self, buf, at):
         id, step, px, py, pz, vx, vy, vz, yaw = OWN.unpack_from(buf, at)
@@ -296,11 +308,18 @@ class Decoder:
     def neighbours(self, buf, at):
         (n,) = COUNT.unpack_from(buf, at)
         at += 4
-        beacons = {}
+        beacons, seen, size = {}, self.seen, BEACON.size
         for _ in range(n):
-            b = _beacon_from(BEACON.unpack_from(buf, at))
-            beacons[b.id] = b
-            at += BEACON.size
+            raw = bytes(buf[at:at + size])
+            (id,) = COUNT.unpack_from(raw)
+            held = seen.get(id)
+            if held is not None and held[0] == raw:
+                b = held[1]
+            else:
+                b = _beacon_from(BEACON.unpack(raw))
+                seen[id] = (raw, b)
+            beacons[id] = b
+            at += size
         (m,) = COUNT.unpack_from(buf, at)
         at += 4
         lost = frozenset(struct.unpack_from("<%dI" % m, buf, at))
@@ -379,7 +398,9 @@ class Runner:
             self.method = self.cls(Setup(**setup))
         except Exception as e:  # noqa: BLE001
             self.fail(_raised("__init__", e, self.source))
-        self.send(READY, b"")
+        # A method that sets `scans = False` is sent no scans: decoding
+        # 2 x 684 ranges a step is CPU for nothing (scan is then None).
+        self.send(READY, struct.pack("<B", bool(getattr(self.method, "scans", True))))
 
     def observe(self, buf):
         d = self.decode

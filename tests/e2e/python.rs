@@ -258,3 +258,16 @@ fn a_class_without_the_four_calls_is_refused() {
     let e = refused("py-no-class", &fixture("incomplete.py"), "Absent");
     assert!(e.contains("defines no class Absent"), "{e}");
 }
+
+#[test]
+fn the_potential_field_example_follows_the_rust_leader_without_a_collision() {
+    let run = up(
+        "examples/python/los-follow-potential.toml",
+        "py-potential",
+        &[],
+    );
+    assert_eq!(run.outcome(), Outcome::Completed, "{}", run.stderr());
+    assert_eq!(run.summary["collisions"].as_array().unwrap().len(), 0);
+    assert!(run.summary["min_separation_m"].as_f64().unwrap() > 0.30);
+    nothing_left(&run);
+}

@@ -57,6 +57,9 @@ pub struct PythonMethod {
     frame: PyFrame,
     reply: Vec<u8>,
     mount: ScanMount,
+    /// Whether the method looks at scans (`scans = False` in Python: none
+    /// is sent).
+    scans: bool,
     /// What `beacon` answers: the runner's reply to this step's observe.
     beacon: Beacon,
     /// Why the method cannot go on, in the words of the run's outcome
@@ -87,6 +90,7 @@ impl PythonMethod {
             frame: PyFrame::default(),
             reply: Vec::new(),
             mount: ScanMount::new(&s.lidar),
+            scans: true,
             beacon: Beacon::default(),
             failed: None,
             last_words: setup.last_words.clone(),
@@ -95,7 +99,10 @@ impl PythonMethod {
         m.frame.start(FrameKind::Init);
         m.frame.bytes(init.as_bytes());
         match m.ask()? {
-            Some(FrameKind::Ready) => Ok(m),
+            Some(FrameKind::Ready) => {
+                m.scans = m.reply.first() != Some(&0);
+                Ok(m)
+            }
             _ => Err(StartError::Failed {
                 id,
                 words: m.failed.clone().unwrap_or_default(),
@@ -206,7 +213,8 @@ impl Method for PythonMethod {
     ) {
         self.frame.start(FrameKind::Observe);
         self.frame.own(own);
-        self.frame.scan(scan, own, &self.mount);
+        self.frame
+            .scan(scan.filter(|_| self.scans), own, &self.mount);
         self.frame.neighbours(n);
         self.frame.goals(goals);
         match self.ask() {

@@ -11,6 +11,7 @@ use anyhow::{Context, Result};
 use nalgebra::Vector3;
 use shared::scenario::Scenario;
 
+mod python;
 mod scale;
 mod takeover;
 
@@ -364,6 +365,7 @@ pub enum Part {
     Memory,
     Takeover,
     Scale,
+    Python,
 }
 
 /// Runs `parts` (all when empty) and writes them as `BENCHMARKS.md` at
@@ -399,6 +401,10 @@ pub fn run(out: &Path, parts: &[Part]) -> Result<()> {
         md.push_str(TAKEOVER_TEXT);
         md.push_str(&takeover::table(&exe, &work)?);
     }
+    if wanted(Part::Python) {
+        md.push_str(PYTHON_TEXT);
+        md.push_str(&python::table(&exe, &work)?);
+    }
     if wanted(Part::Lidar) {
         md.push_str(LIDAR_TEXT);
         md.push_str(&rays_table()?);
@@ -433,4 +439,8 @@ const LIDAR_TEXT: &str = "\n## LiDAR\n\nOne thread, 2 × 684 beams a scan, the s
     (in their start layout) marching 10 m through the scene: its boxes and the other vehicles. \
     The planar scanner (`world::lidar::Lidar::scan`) is what the world runs; the parry3d column \
     casts the same beams as 3-D rays (`Lidar::scan_3d`, the reference its tests compare against).\n\n";
+const PYTHON_TEXT: &str = "\n## Python methods\n\nlos-follow in lock-step with its four followers flying \
+    the Rust LOS method, then the Python port (`examples/python/los-follow-mixed.toml`), one Python child per \
+    agent: CPU (user + system) of the follower agents and their children, per agent-step, start-up left out \
+    (each swarm flown whole and for 40 steps; the difference over the difference in steps).\n\n";
 const MEMORY_TEXT: &str = "\n## Memory\n\nDuring a real-time `los-chokepoint` flight, from `/proc/<pid>/smaps_rollup`.\n\n";
