@@ -2,8 +2,8 @@
 //! layouts, every `f64` as its 8 bytes (Python's `struct.pack('<d')`), so a
 //! number crosses exactly and a lock-step run stays reproducible to the
 //! byte. The runner's side is `shared/python/swarmpass.py` (`Decoder`,
-//! `pack_beacon`); the layouts here and there must agree, which the
-//! round-trip tests check against the real runner.
+//! `pack_beacon`); the layouts here and there must agree, which flying the
+//! Python port against `agent::los` over the real runner checks (`tests.rs`).
 
 use std::f64::consts::PI;
 

@@ -9,6 +9,8 @@
 
 pub mod child;
 pub mod codec;
+#[cfg(test)]
+mod tests;
 
 use std::path::{Path, PathBuf};
 

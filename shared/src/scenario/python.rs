@@ -173,3 +173,84 @@ fn run_check(source: &Path, class: &str) -> Result<(), CheckFailure> {
         }),
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const BASE: &str = r#"
+name = "t"
+method = "los"
+dt = 0.05
+speed = 1.0
+goals = [[5.0, 0.0, 2.0]]
+[[formations]]
+name = "spread"
+slots = [{ attribute = 2, distance = 1.0, yaw_deg = 180.0 }]
+[[vehicles]]
+position = [0.0, 0.0, 2.0]
+[[vehicles]]
+position = [-1.0, 0.0, 2.0]
+"#;
+    const TABLE: &str = "\n[python]\nfile = \"m.py\"\nclass = \"M\"\nsettings = { gain = 2.0 }\n";
+
+    fn parse(text: &str) -> Result<Scenario, ScenarioError> {
+        Scenario::parse(text, "t.toml")
+    }
+
+    fn second_flies(method: &str) -> String {
+        BASE.replacen(
+            "position = [-1.0, 0.0, 2.0]",
+            &format!("position = [-1.0, 0.0, 2.0]\nmethod = \"{method}\""),
+            1,
+        )
+    }
+
+    #[test]
+    fn a_vehicle_of_an_los_swarm_may_fly_python() {
+        let s = parse(&format!("{}{TABLE}", second_flies("python"))).unwrap();
+        assert_eq!(s.method_of(0), MethodKind::Los);
+        assert_eq!(s.method_of(1), MethodKind::Python);
+        let spec = s.python.as_ref().unwrap().get_ref();
+        assert_eq!(spec.source(Path::new("a/b/t.toml")), Path::new("a/b/m.py"));
+        assert_eq!(spec.settings["gain"].as_float(), Some(2.0));
+        // A Python swarm flies as LOS does: attribute 1 leads.
+        assert!(s.leadership().by_attribute && s.has_lidar(1));
+    }
+
+    #[test]
+    fn python_needs_its_table_and_the_table_a_python_vehicle() {
+        let e = parse(&second_flies("python")).unwrap_err().to_string();
+        assert!(
+            e.contains("`python`") && e.contains("[python] table"),
+            "{e}"
+        );
+        let e = parse(&format!("{BASE}{TABLE}")).unwrap_err().to_string();
+        assert!(
+            e.contains("t.toml:15") && e.contains("no vehicle flies"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn containment_has_no_python_form() {
+        let e = parse(&format!("{}{TABLE}", second_flies("containment")))
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("vehicles[1].method"), "{e}");
+    }
+
+    #[test]
+    fn a_missing_source_is_named_with_the_scenarios_line() {
+        let text = format!("{}{TABLE}", second_flies("python"));
+        let s = parse(&text).unwrap();
+        let e = s
+            .check_python(Path::new("/nowhere/t.toml"), &text)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("/nowhere/t.toml:17") && e.contains("/nowhere/m.py"),
+            "{e}"
+        );
+    }
+}
