@@ -271,3 +271,22 @@ fn the_potential_field_example_follows_the_rust_leader_without_a_collision() {
     assert!(run.summary["min_separation_m"].as_f64().unwrap() > 0.30);
     nothing_left(&run);
 }
+
+#[test]
+fn a_python_method_slower_than_dt_is_a_late_agent_in_real_time() {
+    // Vehicle 3's decide takes 0.2 s (four periods) from step 10: the world
+    // does not wait for it, it flies its last command, the swarm goes on.
+    let source = fixture("failing.py");
+    let settings = "{ fail = \"slow\", agent = 3, at_step = 10, sleep_s = 0.2 }";
+    let file = los_follow_with("py-slow", &[1, 2, 3, 4], &source, "Failing", settings);
+    let run = up(&file, "py-slow", &["--clock", "realtime"]);
+    assert!(run.outcome().is_completed(), "{}", run.stderr());
+    let oldest = run.summary["real_time"]["oldest_command_s"]
+        .as_f64()
+        .unwrap();
+    assert!(
+        oldest >= 0.2,
+        "the slow agent's commands were {oldest} s old at most"
+    );
+    nothing_left(&run);
+}
