@@ -1,6 +1,7 @@
 //! Python methods flown as real processes (docs/adding-a-method.md, "Your
-//! method in Python"): the LOS port in lock-step and real time, alone and
-//! beside Rust vehicles, against the all-Rust flight; a method that raises,
+//! method in Python"): the examples of `examples/python/` (the LOS port in
+//! lock-step and real time, alone and beside a Rust leader, against the
+//! all-Rust flight; the potential field); a method that raises,
 //! returns the wrong type or a NaN ends the run in words that name it; a
 //! missing file, a syntax error or a class without the four calls is
 //! refused before anything starts; nothing is left running.
@@ -10,11 +11,7 @@ use std::path::{Path, PathBuf};
 use crate::harness::{Run, bin_dir, orchestrator, processes_mentioning, root, run_dir, up};
 use shared::outcome::Outcome;
 
-/// The LOS port and the failing fixture, absolute.
-fn example(file: &str) -> PathBuf {
-    root().join("examples/python").join(file)
-}
-
+/// A Python fixture, absolute.
 fn fixture(file: &str) -> PathBuf {
     root().join("tests/fixtures/python").join(file)
 }
@@ -82,10 +79,9 @@ fn nothing_left(run: &Run) {
 fn python_followers_fly_the_rust_leaders_swarm_as_rust_followers_do() {
     let rust = up("scenarios/los-follow.toml", "py-rust-reference", &[]);
     assert_eq!(rust.outcome(), Outcome::Completed, "{}", rust.stderr());
-    let source = example("los_follower.py");
-    // The mixed swarm: the Rust leader (vehicle 0) and four Python followers.
-    let file = los_follow_with("py-mixed", &[1, 2, 3, 4], &source, "LosFollower", "{}");
-    let mixed = up(&file, "py-mixed", &[]);
+    // The mixed swarm (los-follow but for its followers' `method`): the
+    // Rust leader (vehicle 0) and four Python followers.
+    let mixed = up("examples/python/los-follow-mixed.toml", "py-mixed", &[]);
     assert_eq!(mixed.outcome(), Outcome::Completed, "{}", mixed.stderr());
     // The port does the Rust laws' operations in their order: the same
     // floating-point results (eq. 3.3-3.16), so the same flight to 1e-9 m.
@@ -96,10 +92,9 @@ fn python_followers_fly_the_rust_leaders_swarm_as_rust_followers_do() {
 
 #[test]
 fn a_python_swarm_repeats_to_the_byte_in_lock_step() {
-    let source = example("los_follower.py");
-    let file = los_follow_with("py-all", &[0, 1, 2, 3, 4], &source, "LosFollower", "{}");
-    let first = up(&file, "py-all-1", &[]);
-    let second = up(&file, "py-all-2", &[]);
+    let file = "examples/python/los-follow-python.toml";
+    let first = up(file, "py-all-1", &[]);
+    let second = up(file, "py-all-2", &[]);
     assert_eq!(first.outcome(), Outcome::Completed, "{}", first.stderr());
     let trace = |r: &Run| std::fs::read(r.dir.join("trace.csv")).unwrap();
     assert_eq!(
@@ -108,13 +103,19 @@ fn a_python_swarm_repeats_to_the_byte_in_lock_step() {
         "trace.csv differs between runs"
     );
     nothing_left(&second);
+    // The Python leader flies the Rust one's open-field law too.
+    let rust = up("scenarios/los-follow.toml", "py-all-rust", &[]);
+    let apart = farthest_apart(&rust, &first);
+    assert!(apart <= 1e-9, "the Python swarm flew {apart:e} m off");
 }
 
 #[test]
 fn a_python_swarm_flies_in_real_time() {
-    let source = example("los_follower.py");
-    let file = los_follow_with("py-rt", &[1, 2, 3, 4], &source, "LosFollower", "{}");
-    let run = up(&file, "py-rt", &["--clock", "realtime"]);
+    let run = up(
+        "examples/python/los-follow-python.toml",
+        "py-rt",
+        &["--clock", "realtime"],
+    );
     assert!(run.outcome().is_completed(), "{}", run.stderr());
     assert_eq!(run.summary["collisions"].as_array().unwrap().len(), 0);
     nothing_left(&run);

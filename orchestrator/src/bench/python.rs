@@ -147,7 +147,8 @@ pub fn table(exe: &Path, work: &Path) -> Result<String> {
     );
     let _ = writeln!(
         t,
-        "| Python doing nothing (`examples/python/hover.py`: the frames and two round trips) | {hover:.1} | - |"
+        "| Python doing nothing (`examples/python/hover.py`: the frames and two round trips) | {hover:.1} | {:.1} |",
+        hover - rust
     );
     eprintln!(
         "python: {rust:.1} µs Rust, {python:.1} µs Python LOS, {hover:.1} µs Python hover per follower-step"
