@@ -1,7 +1,7 @@
 //! Latency profiling on the agent's side of each hop (`up --profile`):
 //! the world -> agent state hop, the neighbour -> agent beacon hop, and the
 //! agent's own compute time per step, as HDR histograms in nanoseconds; and
-//! the CPU an agent spent, said in its log when it ends ([`cpu_us`]).
+//! the CPU an agent spent, said in its log when it ends (`cpu_us`).
 
 use std::path::Path;
 

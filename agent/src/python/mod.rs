@@ -65,7 +65,7 @@ pub struct PythonMethod {
     /// What `beacon` answers: the runner's reply to this step's observe.
     beacon: Beacon,
     /// Why the method cannot go on, in the words of the run's outcome
-    /// (after "agent <id>'s method "); the child is gone by then.
+    /// (after `agent <id>'s method`); the child is gone by then.
     failed: Option<String>,
     last_words: Option<PathBuf>,
 }
