@@ -3,17 +3,18 @@
 
 use std::path::PathBuf;
 
-use agent::clock::WallClock;
 use agent::link::iox::IoxLink;
 use agent::profile::CpuOf;
 use agent::protocol::{Ending, Pilot, PilotConfig};
 use agent::python::PythonSetup;
 use anyhow::{Context, Result, bail};
 use clap::Parser;
+use model::scenario::{MethodKind, NeighbourGraph, Scenario};
+use runtime::clock::WallClock;
+use runtime::ringing::Ringing;
+use runtime::signal::{self, Termination};
+use shared::clock::ClockMode;
 use shared::exit::ExitCode;
-use shared::ringing::Ringing;
-use shared::scenario::{ClockMode, MethodKind, NeighbourGraph, Scenario};
-use shared::signal::{self, Termination};
 use shared::topic::Topics;
 
 #[derive(Parser)]
@@ -29,7 +30,7 @@ struct Args {
     #[arg(long)]
     id: u32,
     /// Overrides the scenario's clock.
-    #[arg(long, value_enum)]
+    #[arg(long)]
     clock: Option<ClockMode>,
     /// Write latency histograms to this file at exit.
     #[arg(long)]
@@ -88,7 +89,7 @@ fn graph_row(args: &Args, scenario: &Scenario) -> (Vec<u32>, usize) {
 /// topics and whom it rings (the step board: ARCHITECTURE.md).
 fn connect(args: &Args, scenario: &Scenario, clock: ClockMode) -> Result<(PilotConfig, IoxLink)> {
     let (id, n) = (args.id, scenario.vehicles.len());
-    let cfg = shared::ipc::load_config(&args.iox_config)?;
+    let cfg = runtime::ipc::load_config(&args.iox_config)?;
     let (neighbours, degree) = graph_row(args, scenario);
     if let Some(bad) = neighbours.iter().find(|&&j| j as usize >= n || j == id) {
         bail!("--neighbours: vehicle {bad} is not another vehicle of the scenario (0..{n})");
@@ -162,7 +163,7 @@ fn main() -> Result<()> {
     let clock = args.clock.unwrap_or(scenario.clock);
     let (pilot_cfg, mut link) = connect(&args, &scenario, clock)?;
     let python = python_setup(&args, &scenario, &pilot_cfg.neighbours)?;
-    let mut method = agent::method::build_with(&scenario, id, clock, python.as_ref())
+    let mut method = agent::python::build(&scenario, id, clock, python.as_ref())
         .map_err(|e| anyhow::anyhow!(e))
         .with_context(|| format!("agent {id}: building the {:?} method", scenario.method))?;
     let mut pilot = Pilot::new(pilot_cfg, &mut link, method.as_mut(), &WallClock, term);

@@ -11,7 +11,7 @@ use std::process::ExitCode;
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 use orchestrator::{bench, generate, plot, profile, registry, replay, up};
-use shared::signal::Termination;
+use runtime::signal::Termination;
 
 #[derive(Parser)]
 #[command(about = "swarmpass: quadrotor swarms through chokepoints, one process per vehicle")]

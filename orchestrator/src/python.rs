@@ -8,7 +8,8 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use shared::scenario::{MethodKind, Scenario};
+use model::scenario::{MethodKind, PythonEntry, Scenario};
+use runtime::python::Refusal;
 
 /// Reads and checks scenario `path` as `check` and `up` do: the schema,
 /// the world's checks, and a Python method's source.
@@ -16,7 +17,12 @@ pub fn load(path: &Path) -> Result<Scenario> {
     let scenario = Scenario::load_with(path, world::validate)?;
     let text =
         std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?;
-    scenario.check_python(path, &text)?;
+    scenario.check_python(path, &text, |source, class| {
+        runtime::python::check_source(source, class).map_err(|r| match r {
+            Refusal::File(why) => (PythonEntry::File, why),
+            Refusal::Class(why) => (PythonEntry::Class, why),
+        })
+    })?;
     Ok(scenario)
 }
 

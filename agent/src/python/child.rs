@@ -11,7 +11,7 @@ use std::os::unix::process::CommandExt;
 use std::path::Path;
 use std::process::{Child, ChildStdin, ChildStdout, Command, Stdio};
 
-use shared::signal::Termination;
+use runtime::signal::Termination;
 
 use super::codec::{FrameKind, HEADER};
 
@@ -48,9 +48,9 @@ impl PythonChild {
         scenario: &Path,
         term: Termination,
     ) -> Result<Self, ChildError> {
-        let python = shared::scenario::python_interpreter();
+        let python = runtime::python::interpreter();
         let mut cmd = Command::new(&python);
-        cmd.args(["-c", shared::scenario::PYTHON_RUNNER, "serve"])
+        cmd.args(["-c", runtime::python::RUNNER, "serve"])
             .arg(source)
             .arg(class)
             .arg(scenario)

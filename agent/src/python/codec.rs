@@ -1,18 +1,18 @@
 //! The frames between an agent and its Python runner: little-endian, fixed
 //! layouts, every `f64` as its 8 bytes (Python's `struct.pack('<d')`), so a
 //! number crosses exactly and a lock-step run stays reproducible to the
-//! byte. The runner's side is `shared/python/swarmpass.py` (`Decoder`,
+//! byte. The runner's side is `runtime/python/swarmpass.py` (`Decoder`,
 //! `pack_beacon`); the layouts here and there must agree, which flying the
 //! Python port against `agent::los` over the real runner checks (`tests.rs`).
 
 use std::f64::consts::PI;
 
+use model::scenario::LidarSpec;
 use nalgebra::{Vector2, Vector3};
 use shared::msg::{Beacon, BeaconFlags, LidarScan, MaybeId, SCANNERS, Stamp};
-use shared::scenario::LidarSpec;
 
-use crate::method::Own;
-use crate::radio::neighbours::Neighbours;
+use model::method::Own;
+use model::neighbours::Neighbours;
 
 /// What a frame carries, its first byte.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

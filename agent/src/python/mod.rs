@@ -1,6 +1,6 @@
 //! A swarm method written in Python (docs/adding-a-method.md, "Your
 //! method in Python"): the agent starts one Python child running the
-//! runner (`shared/python/swarmpass.py`) and answers the [`Method`] calls
+//! runner (`runtime/python/swarmpass.py`) and answers the [`Method`] calls
 //! with it, one round trip for `observe` + `beacon`, one for `decide` +
 //! `failure`, every number as its 8 bytes. The step protocol, the radio,
 //! faults and recording stay the agent's: a Python vehicle is a vehicle
@@ -14,15 +14,16 @@ mod tests;
 
 use std::path::{Path, PathBuf};
 
+use model::scenario::{PythonSpec, Scenario};
 use nalgebra::Vector3;
+use runtime::signal::Termination;
+use shared::clock::ClockMode;
 use shared::msg::{Beacon, BeaconFlags, Failure, LidarScan};
-use shared::scenario::{ClockMode, PythonSpec, Scenario};
-use shared::signal::Termination;
 
-use crate::method::{Method, Own};
-use crate::radio::neighbours::Neighbours;
 use child::{ChildError, PythonChild};
 use codec::{FrameKind, PyFrame, ScanMount};
+use model::method::{Method, Own};
+use model::neighbours::Neighbours;
 
 /// What a Python method is started with beyond the scenario.
 #[derive(Debug, Clone)]
@@ -266,4 +267,21 @@ pub fn source_of(s: &Scenario, scenario_file: &Path, explicit: Option<&Path>) ->
     explicit
         .map(Path::to_path_buf)
         .or_else(|| Some(s.python.as_ref()?.get_ref().source(scenario_file)))
+}
+
+/// The method vehicle `id` flies: a Python one started here with `python`
+/// (a process of its own, which the pure [`model::registry`] does not
+/// start), any other from the registry.
+pub fn build(
+    s: &Scenario,
+    id: u32,
+    clock: ClockMode,
+    python: Option<&PythonSetup>,
+) -> Result<Box<dyn Method>, model::registry::MethodError> {
+    match (s.method_of(id), python) {
+        (model::scenario::MethodKind::Python, Some(setup)) => {
+            Ok(Box::new(PythonMethod::start(s, id, clock, setup)?))
+        }
+        _ => model::registry::build(s, id, clock),
+    }
 }

@@ -5,14 +5,15 @@
 
 use std::path::PathBuf;
 
+use model::scenario::Scenario;
 use nalgebra::Vector3;
+use shared::clock::ClockMode;
 use shared::msg::{Beacon, BeaconFlags, Failure, Stamp};
-use shared::scenario::{ClockMode, Scenario};
 
 use super::{PythonMethod, PythonSetup};
-use crate::los::LeaderFollower;
-use crate::method::{Method, Own};
-use crate::radio::neighbours::Neighbours;
+use model::los::method::LeaderFollower;
+use model::method::{Method, Own};
+use model::neighbours::Neighbours;
 
 fn root() -> PathBuf {
     PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..")
