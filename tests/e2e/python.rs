@@ -291,3 +291,17 @@ fn a_python_method_slower_than_dt_is_a_late_agent_in_real_time() {
     );
     nothing_left(&run);
 }
+
+#[test]
+fn a_python_agent_killed_takes_its_python_process_with_it() {
+    let source = root().join("examples/python/los_follower.py");
+    let file = los_follow_with("py-kill", &[1, 2, 3, 4], &source, "LosFollower", "{}");
+    let kill = "\n[[faults]]\nagent = 2\nat_step = 40\nkind = \"kill\"\n";
+    let text = std::fs::read_to_string(&file).unwrap();
+    std::fs::write(&file, format!("{text}{kill}")).unwrap();
+    let run = up(&file, "py-kill", &[]);
+    // The survivors fly on, the lost follower's slot empty (LOS, as in Rust).
+    assert!(run.outcome().is_completed(), "{}", run.stderr());
+    assert_eq!(run.events("agent_lost").len(), 1, "{}", run.stderr());
+    nothing_left(&run);
+}
