@@ -9,7 +9,7 @@ use agent::protocol::{Ending, Pilot, PilotConfig};
 use agent::python::PythonSetup;
 use anyhow::{Context, Result, bail};
 use clap::Parser;
-use model::scenario::{MethodKind, NeighbourGraph, Scenario};
+use model::scenario::{NeighbourGraph, Scenario};
 use runtime::clock::WallClock;
 use runtime::ringing::Ringing;
 use runtime::signal::{self, Termination};
@@ -125,7 +125,7 @@ fn python_setup(
     scenario: &Scenario,
     neighbours: &[u32],
 ) -> Result<Option<PythonSetup>> {
-    if scenario.method_of(args.id) != MethodKind::Python {
+    if !scenario.flies_python(args.id) {
         return Ok(None);
     }
     let source = agent::python::source_of(scenario, &args.scenario, args.python_file.as_deref())

@@ -8,7 +8,7 @@
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, Result};
-use model::scenario::{MethodKind, PythonEntry, Scenario};
+use model::scenario::{PythonEntry, Scenario};
 use runtime::python::Refusal;
 
 /// Reads and checks scenario `path` as `check` and `up` do: the schema,
@@ -43,7 +43,7 @@ impl PythonLaunch {
             std::path::absolute(&s).unwrap_or(s)
         });
         let flies = (0..scenario.vehicles.len() as u32)
-            .map(|i| scenario.method_of(i) == MethodKind::Python)
+            .map(|i| scenario.flies_python(i))
             .collect();
         Self { source, flies }
     }

@@ -278,10 +278,8 @@ pub fn build(
     clock: ClockMode,
     python: Option<&PythonSetup>,
 ) -> Result<Box<dyn Method>, model::registry::MethodError> {
-    match (s.method_of(id), python) {
-        (model::scenario::MethodKind::Python, Some(setup)) => {
-            Ok(Box::new(PythonMethod::start(s, id, clock, setup)?))
-        }
-        _ => model::registry::build(s, id, clock),
+    match python.filter(|_| s.flies_python(id)) {
+        Some(setup) => Ok(Box::new(PythonMethod::start(s, id, clock, setup)?)),
+        None => model::registry::build(s, id, clock),
     }
 }

@@ -37,20 +37,35 @@ pub enum MethodKind {
 }
 
 impl MethodKind {
-    /// Whether the swarm's one leader is whoever holds attribute 1, so that
-    /// leadership changes hands (LOS: the attribute change of thesis ch. 4);
-    /// otherwise the leaders are the scenario's own (containment: the LiDAR
-    /// vertices round the followers), whatever their attribute.
-    pub fn leads_by_attribute(self) -> bool {
-        self.family() == Self::Los
+    /// What everyone outside the method needs to know of it. A new method
+    /// states it here, once; the recorder, the live view, the plots, the
+    /// step protocol and the bridge read these, never the kind.
+    pub fn traits(self) -> MethodTraits {
+        match self {
+            // A Python vehicle flies as an LOS one ([`MethodKind::family`]).
+            Self::Los | Self::Python => MethodTraits {
+                leads_by_attribute: true,
+                beacon_round: false,
+                lidar: LidarDefault::Everyone,
+                virtual_leader: false,
+            },
+            Self::Containment => MethodTraits {
+                leads_by_attribute: false,
+                beacon_round: true,
+                lidar: LidarDefault::Leaders,
+                virtual_leader: true,
+            },
+        }
     }
+}
 
-    /// The method whose rules the scenario's checks, the labels and the
-    /// rates apply: a Python method flies as LOS does (attribute 1 leads,
-    /// formations by attribute, every vehicle a LiDAR, no beacon round), so
-    /// Python and Rust LOS vehicles fly in one swarm. Containment has no
-    /// Python form: its replicated virtual leader needs every agent to do
-    /// the same floating-point operations (ARCHITECTURE.md, "Determinism").
+impl MethodKind {
+    /// The method whose rules the scenario's checks apply: a Python method
+    /// flies as LOS does (attribute 1 leads, formations by attribute, every
+    /// vehicle a LiDAR, no beacon round), so Python and Rust LOS vehicles fly
+    /// in one swarm. Containment has no Python form: its replicated virtual
+    /// leader needs every agent to do the same floating-point operations
+    /// (ARCHITECTURE.md, "Determinism").
     pub fn family(self) -> Self {
         match self {
             Self::Los | Self::Python => Self::Los,
@@ -59,10 +74,38 @@ impl MethodKind {
     }
 }
 
+/// A swarm method as the processes around it see it ([`MethodKind::traits`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MethodTraits {
+    /// Whether the swarm's one leader is whoever holds attribute 1, so that
+    /// leadership changes hands (LOS: the attribute change of thesis ch. 4);
+    /// otherwise the leaders are the scenario's own (containment: the LiDAR
+    /// vertices round the followers), whatever their attribute.
+    pub leads_by_attribute: bool,
+    /// Whether every agent decides step k on every neighbour's step-k
+    /// beacon (containment replicates state: ARCHITECTURE.md,
+    /// "Determinism"), so that in real time a beacon round precedes the
+    /// decision and a beacon rings its hearers.
+    pub beacon_round: bool,
+    /// Who carries a LiDAR where the scenario does not say.
+    pub lidar: LidarDefault,
+    /// Whether the swarm follows a virtual leader every agent computes,
+    /// whose hold the words of a stuck run name.
+    pub virtual_leader: bool,
+}
+
+/// Who carries a LiDAR by default ([`MethodTraits::lidar`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LidarDefault {
+    Everyone,
+    /// The scenario's leaders only.
+    Leaders,
+}
+
 /// Who leads a swarm ([`Scenario::leadership`]).
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Leadership {
-    /// Whoever holds attribute 1 leads ([`MethodKind::leads_by_attribute`]).
+    /// Whoever holds attribute 1 leads ([`MethodTraits::leads_by_attribute`]).
     pub by_attribute: bool,
     /// Otherwise: the scenario's leaders, by vehicle id.
     leaders: Vec<bool>,
@@ -594,6 +637,13 @@ impl Scenario {
             .unwrap_or(self.method)
     }
 
+    /// Whether vehicle `id` flies the `[python]` class: its agent starts
+    /// it in a process of its own (the process shells ask this, never the
+    /// kind).
+    pub fn flies_python(&self, id: u32) -> bool {
+        self.method_of(id) == MethodKind::Python
+    }
+
     /// Whether any vehicle flies `kind`.
     pub fn flies(&self, kind: MethodKind) -> bool {
         (0..self.vehicles.len() as u32).any(|i| self.method_of(i) == kind)
@@ -615,7 +665,7 @@ impl Scenario {
     /// the plots share.
     pub fn leadership(&self) -> Leadership {
         Leadership {
-            by_attribute: self.method.leads_by_attribute(),
+            by_attribute: self.method.traits().leads_by_attribute,
             leaders: self
                 .vehicles
                 .iter()
@@ -627,9 +677,9 @@ impl Scenario {
     /// Whether vehicle `id` carries the LiDAR.
     pub fn has_lidar(&self, id: u32) -> bool {
         let v = self.vehicles[id as usize].get_ref();
-        v.lidar.unwrap_or(match self.method.family() {
-            MethodKind::Containment => v.role == VehicleRole::Leader,
-            _ => true,
+        v.lidar.unwrap_or(match self.method.traits().lidar {
+            LidarDefault::Everyone => true,
+            LidarDefault::Leaders => v.role == VehicleRole::Leader,
         })
     }
 
