@@ -10,13 +10,17 @@
 //! * the time the protocol reads is passed in ([`runtime::clock`]: wall or fake);
 //! * [`radio`]: what the agent's own transmitter sends under the scenario's
 //!   scheduled channel faults;
-//! * [`profile`]: latency histograms.
+//! * [`profile`]: latency histograms, the agent's CPU;
+//! * [`python`]: a method written in Python, flown in one Python child of
+//!   the agent ([`python::PythonMethod`]), which the agent builds itself
+//!   ([`python::build`]; the others come from [`model::registry`]).
 //!
 //! The methods, their laws and the scenario they read are the pure
 //! [`model`] crate's.
 
 pub mod link;
-/// Latency histograms of the agent's hops (`up --profile`).
+/// Latency histograms of the agent's hops (`up --profile`); its CPU.
 pub mod profile;
 pub mod protocol;
+pub mod python;
 pub mod radio;

@@ -4,7 +4,9 @@
 use std::path::PathBuf;
 
 use agent::link::iox::IoxLink;
+use agent::profile::CpuOf;
 use agent::protocol::{Ending, Pilot, PilotConfig};
+use agent::python::PythonSetup;
 use anyhow::{Context, Result, bail};
 use clap::Parser;
 use model::scenario::{NeighbourGraph, Scenario};
@@ -49,6 +51,14 @@ struct Args {
     /// orchestrator): parse it without its whole-file checks.
     #[arg(long)]
     checked: bool,
+    /// A Python method's source, if not `[python] file` beside the
+    /// scenario (the orchestrator passes the original: agents read the run
+    /// directory's copy of the scenario).
+    #[arg(long)]
+    python_file: Option<PathBuf>,
+    /// Where to write why this vehicle's method failed, for the recorder.
+    #[arg(long)]
+    last_words: Option<PathBuf>,
 }
 
 /// Vehicle ids as the command line gives them: `3,5,8`, or empty for none.
@@ -113,6 +123,28 @@ fn connect(args: &Args, scenario: &Scenario, clock: ClockMode) -> Result<(PilotC
     Ok((pilot_cfg, link))
 }
 
+/// What this vehicle's Python method is started with, if it flies one.
+fn python_setup(
+    args: &Args,
+    scenario: &Scenario,
+    neighbours: &[u32],
+) -> Result<Option<PythonSetup>> {
+    if !scenario.flies_python(args.id) {
+        return Ok(None);
+    }
+    let source = agent::python::source_of(scenario, &args.scenario, args.python_file.as_deref())
+        .context("the scenario names no Python source")?;
+    let scenario_text = std::fs::read_to_string(&args.scenario)
+        .with_context(|| format!("reading {}", args.scenario.display()))?;
+    Ok(Some(PythonSetup {
+        source,
+        scenario_file: args.scenario.clone(),
+        scenario_text,
+        last_words: args.last_words.clone(),
+        neighbours: neighbours.to_vec(),
+    }))
+}
+
 fn main() -> Result<()> {
     signal::die_with_parent();
     tracing_subscriber::fmt()
@@ -138,7 +170,8 @@ fn main() -> Result<()> {
     }
     let clock = args.clock.unwrap_or(scenario.clock);
     let (pilot_cfg, mut link) = connect(&args, &scenario, clock)?;
-    let mut method = model::registry::build(&scenario, id, clock)
+    let python = python_setup(&args, &scenario, &pilot_cfg.neighbours)?;
+    let mut method = agent::python::build(&scenario, id, clock, python.as_ref())
         .map_err(|e| anyhow::anyhow!(e))
         .with_context(|| format!("agent {id}: building the {:?} method", scenario.method))?;
     let mut pilot = Pilot::new(pilot_cfg, &mut link, method.as_mut(), &WallClock, term);
@@ -162,6 +195,14 @@ fn main() -> Result<()> {
     drop(pilot);
     drop(method);
     drop(link);
+    // After the method: a Python method's child is reaped by then, so its
+    // CPU is among the children's (`orchestrator bench`, "Python methods").
+    tracing::info!(
+        agent = id,
+        cpu_us = agent::profile::cpu_us(CpuOf::Process),
+        children_cpu_us = agent::profile::cpu_us(CpuOf::ReapedChildren),
+        "agent CPU"
+    );
     match ending {
         Ending::Stopped => Ok(()),
         Ending::Terminated => ExitCode::Terminated.exit(),

@@ -15,15 +15,18 @@ use crate::scenario::{MethodKind, Scenario};
 pub type MethodError = Box<dyn std::error::Error + Send + Sync>;
 
 /// The registry of swarm methods: the one vehicle `id` flies, as the
-/// scenario's `method` names it, on `clock`. A new method gets a
+/// scenario's `method` (or the vehicle's own) names it, on `clock`. A new method gets a
 /// [`MethodKind`] variant and an arm here (docs/adding-a-method.md).
 pub fn build(
     scenario: &Scenario,
     id: u32,
     clock: ClockMode,
 ) -> Result<Box<dyn Method>, MethodError> {
-    Ok(match scenario.method {
+    Ok(match scenario.method_of(id) {
         MethodKind::Los => Box::new(LeaderFollower::new(scenario, id)),
+        // A process of its own, which this pure crate does not start: the
+        // agent does (`agent::python`, docs/adding-a-method.md §5).
+        MethodKind::Python => return Err("a Python method is started by its agent".into()),
         MethodKind::Containment => {
             let c = Containment::new(scenario, id)?;
             Box::new(match clock {

@@ -206,6 +206,10 @@ pub enum Failure {
     /// the air is stronger than it can fly against (containment; `offset_m`:
     /// how far off, m).
     BlownOffTrack = 6,
+    /// The method itself failed: a Python method raised, returned what
+    /// cannot be flown, or gave up (its words in the run directory,
+    /// `logs/agent-<id>.why`; the traceback in the agent's log).
+    Method = 7,
     /// The method cannot go on for another reason (see the agent's log).
     Other = 99,
 }
@@ -219,6 +223,7 @@ impl Failure {
             4 => Self::PathBlocked,
             5 => Self::GapOffPath,
             6 => Self::BlownOffTrack,
+            7 => Self::Method,
             99 => Self::Other,
             _ => return None,
         })
@@ -234,6 +239,7 @@ impl Failure {
             Self::BlownOffTrack => {
                 "the wind blows a vehicle off its track by more than its wall margin"
             }
+            Self::Method => "its method failed (see the agent's log)",
             Self::Other => "the method cannot go on (see the agent's log)",
         }
     }

@@ -12,10 +12,12 @@ mod gaps;
 mod graph;
 mod hosts;
 mod load;
+mod python;
 mod validate;
 
 pub use graph::NeighbourGraph;
 pub use hosts::{MAIN_HOST, NetworkSpec, RadioSpec};
+pub use python::{PythonEntry, PythonSpec};
 
 use serde::Deserialize;
 use shared::clock::ClockMode;
@@ -29,6 +31,9 @@ pub enum MethodKind {
     Los,
     /// Formation-containment with a virtual leader (thesis ch. 5-6).
     Containment,
+    /// The class the `[python]` table names, flown in a Python child of
+    /// each agent (docs/adding-a-method.md, "Your method in Python").
+    Python,
 }
 
 impl MethodKind {
@@ -37,7 +42,8 @@ impl MethodKind {
     /// step protocol and the bridge read these, never the kind.
     pub fn traits(self) -> MethodTraits {
         match self {
-            Self::Los => MethodTraits {
+            // A Python vehicle flies as an LOS one ([`MethodKind::family`]).
+            Self::Los | Self::Python => MethodTraits {
                 leads_by_attribute: true,
                 beacon_round: false,
                 lidar: LidarDefault::Everyone,
@@ -49,6 +55,21 @@ impl MethodKind {
                 lidar: LidarDefault::Leaders,
                 virtual_leader: true,
             },
+        }
+    }
+}
+
+impl MethodKind {
+    /// The method whose rules the scenario's checks apply: a Python method
+    /// flies as LOS does (attribute 1 leads, formations by attribute, every
+    /// vehicle a LiDAR, no beacon round), so Python and Rust LOS vehicles fly
+    /// in one swarm. Containment has no Python form: its replicated virtual
+    /// leader needs every agent to do the same floating-point operations
+    /// (ARCHITECTURE.md, "Determinism").
+    pub fn family(self) -> Self {
+        match self {
+            Self::Los | Self::Python => Self::Los,
+            Self::Containment => Self::Containment,
         }
     }
 }
@@ -218,6 +239,10 @@ pub struct Scenario {
     /// The links between hosts (`[[vehicles]] host`), see `hosts`.
     #[serde(default)]
     pub network: NetworkSpec,
+    /// The Python method (`method = "python"`, or a vehicle's own
+    /// `method = "python"`): its file, class and settings.
+    #[serde(default)]
+    pub python: Option<Spanned<PythonSpec>>,
 }
 
 /// What the world adds to the vehicles' own physics, optionally:
@@ -514,6 +539,9 @@ pub struct VehicleSpec {
     /// The host its agent flies on (`orchestrator join --host <name>`);
     /// none: the main host, which runs `up`.
     pub host: Option<String>,
+    /// The method this vehicle flies, if not the scenario's: `"python"` in
+    /// an LOS swarm, or `"los"` in a Python one (a mixed swarm).
+    pub method: Option<MethodKind>,
 }
 
 /// A box obstacle: its centre, size and yaw.
@@ -599,6 +627,26 @@ impl Scenario {
             .iter()
             .map(|v| v.get_ref().attribute)
             .collect()
+    }
+
+    /// The method vehicle `id` flies: its own `method`, else the scenario's.
+    pub fn method_of(&self, id: u32) -> MethodKind {
+        self.vehicles
+            .get(id as usize)
+            .and_then(|v| v.get_ref().method)
+            .unwrap_or(self.method)
+    }
+
+    /// Whether vehicle `id` flies the `[python]` class: its agent starts
+    /// it in a process of its own (the process shells ask this, never the
+    /// kind).
+    pub fn flies_python(&self, id: u32) -> bool {
+        self.method_of(id) == MethodKind::Python
+    }
+
+    /// Whether any vehicle flies `kind`.
+    pub fn flies(&self, kind: MethodKind) -> bool {
+        (0..self.vehicles.len() as u32).any(|i| self.method_of(i) == kind)
     }
 
     /// Index of the formation named `name`.

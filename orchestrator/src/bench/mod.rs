@@ -12,6 +12,7 @@ use model::scenario::Scenario;
 use nalgebra::Vector3;
 
 mod environment;
+mod python;
 mod scale;
 mod takeover;
 
@@ -366,6 +367,7 @@ pub enum Part {
     Takeover,
     Scale,
     Environment,
+    Python,
 }
 
 /// Runs `parts` (all when empty) and writes them as `BENCHMARKS.md` at
@@ -404,6 +406,10 @@ pub fn run(out: &Path, parts: &[Part]) -> Result<()> {
     if wanted(Part::Environment) {
         md.push_str(ENVIRONMENT_TEXT);
         md.push_str(&environment::table(&exe, &work)?);
+    }
+    if wanted(Part::Python) {
+        md.push_str(PYTHON_TEXT);
+        md.push_str(&python::table(&exe, &work)?);
     }
     if wanted(Part::Lidar) {
         md.push_str(LIDAR_TEXT);
@@ -444,4 +450,8 @@ const LIDAR_TEXT: &str = "\n## LiDAR\n\nOne thread, 2 × 684 beams a scan, the s
     (in their start layout) marching 10 m through the scene: its boxes and the other vehicles. \
     The planar scanner (`world::lidar::Lidar::scan`) is what the world runs; the parry3d column \
     casts the same beams as 3-D rays (`Lidar::scan_3d`, the reference its tests compare against).\n\n";
+const PYTHON_TEXT: &str = "\n## Python methods\n\nlos-follow in lock-step with its four followers flying \
+    the Rust LOS method, then the Python port (`examples/python/los-follow-mixed.toml`), one Python child per \
+    agent: CPU (user + system) of the follower agents and their children, per agent-step, start-up left out \
+    (each swarm flown whole and for 40 steps; the difference over the difference in steps).\n\n";
 const MEMORY_TEXT: &str = "\n## Memory\n\nDuring a real-time `los-chokepoint` flight, from `/proc/<pid>/smaps_rollup`.\n\n";

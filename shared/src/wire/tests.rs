@@ -33,7 +33,7 @@ fn a_command_has_these_bytes_on_the_wire() {
     // these bytes is a new wire version.
     let golden = concat!(
         "53575042", // magic
-        "0300",     // version, fixed width
+        "0400",     // version, fixed width
         "03",       // kind: Command is variant 3
         "2a",       // seq 42
         "03",       // id
@@ -63,7 +63,7 @@ fn a_command_has_these_bytes_on_the_wire() {
 fn a_lost_agent_is_a_bare_header() {
     let bytes = encoded(1, &Packet::Lost(5));
     // Magic, version, kind (Lost is variant 7), seq, id; no body.
-    assert_eq!(hex(&bytes), concat!("53575042", "0300", "07", "01", "05"));
+    assert_eq!(hex(&bytes), concat!("53575042", "0400", "07", "01", "05"));
     assert!(matches!(decode(&bytes).unwrap().frame, Packet::Lost(5)));
 }
 
@@ -150,15 +150,15 @@ fn every_kind_keeps_its_encoding() {
     // reordering a field in `msg` changes them. Regenerate them only with a
     // new VERSION.
     let pinned: [(Kind, usize, u64); 9] = [
-        (Kind::Beacon, 179, 0xc27c_1a42_5fe2_acac),
-        (Kind::State, 131, 0x26cd_3959_7fd4_555d),
-        (Kind::Scan, 8215, 0x58cc_e4fe_c7a7_ac85),
-        (Kind::Command, 46, 0x90c8_cd5b_33ed_cc9b),
-        (Kind::Mission, 790, 0x85d0_4c3c_bb2d_e1a1),
-        (Kind::Control, 22, 0xaac8_4e19_8972_e251),
-        (Kind::Ready, 18, 0x3e0a_adb7_411f_bbef),
-        (Kind::Lost, 9, 0x5680_d621_1a72_552c),
-        (Kind::Log, 33, 0x76fa_14d0_4c57_7b65),
+        (Kind::Beacon, 179, 0x940c_f687_2e45_1999),
+        (Kind::State, 131, 0x5dd6_88d2_7f43_52d4),
+        (Kind::Scan, 8215, 0xf33c_2aa5_a99f_15b4),
+        (Kind::Command, 46, 0xac32_3b33_1b6f_bef0),
+        (Kind::Mission, 790, 0x20df_860b_0a74_107a),
+        (Kind::Control, 22, 0xa4af_5920_c6e1_90c6),
+        (Kind::Ready, 18, 0x6bfb_50d5_c957_08bc),
+        (Kind::Lost, 9, 0x6df2_604c_d929_2ccd),
+        (Kind::Log, 33, 0x9870_9c91_61ad_ebac),
     ];
     let got: Vec<(Kind, usize, u64)> = one_of_each()
         .iter()
@@ -336,11 +336,11 @@ fn the_handshake_opens_as_in_every_version() {
     // Magic, version; then build 1, host "b", mixed builds refused.
     assert_eq!(
         hex(&req.encode().unwrap()),
-        concat!("5357504a", "0300", "01", "0162", "00")
+        concat!("5357504a", "0400", "01", "0162", "00")
     );
     let refusal = JoinReply::Refused("no".into()).encode().unwrap();
     assert_eq!(refusal, b"SWPJ\0\0\0\0\x02\0\0\0no");
-    assert_eq!(hex(&welcome().encode().unwrap()[..8]), "5357504a03000000");
+    assert_eq!(hex(&welcome().encode().unwrap()[..8]), "5357504a04000000");
     // A request of wire version 2, laid out as that version did: refused
     // for its version, whatever follows.
     let mut v2 = b"SWPJ\x02\x00".to_vec();
