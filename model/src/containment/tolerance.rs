@@ -41,7 +41,7 @@ const POSITION_GAIN: f64 = 0.4;
 
 /// This vehicle's own position, filtered: the last estimate carried
 /// forward by the velocity measured at the end of the step, corrected
-/// towards the measured position by [`POSITION_GAIN`] of the difference (a
+/// towards the measured position by `POSITION_GAIN` of the difference (a
 /// fixed-gain estimator, as a flight computer fuses a noisy fix with its
 /// velocity). For a vehicle that flies its commands exactly (its velocity
 /// the command, its position moved by it) the difference is exactly 0,
@@ -110,7 +110,7 @@ impl TrackingSpread {
         self.sent = Some((*position, *command));
     }
 
-    /// The spread, m; exactly 0 below [`SPREAD_FLOOR_M`].
+    /// The spread, m; exactly 0 below `SPREAD_FLOOR_M`.
     pub fn spread_m(&self) -> f64 {
         let s = self.mean_square_m2.sqrt();
         if s < SPREAD_FLOOR_M { 0.0 } else { s }
