@@ -2,8 +2,23 @@
 
 use std::collections::BTreeMap;
 
+use std::path::Path;
+
+use anyhow::{Context, Result};
 use serde::{Deserialize, Deserializer, Serialize};
 use shared::outcome::Outcome;
+
+/// A run directory's `summary.json`, if the run left one: the one way
+/// back from the file (plots, replay, the soak).
+pub fn read(path: &Path) -> Result<Option<Summary>> {
+    match std::fs::read_to_string(path) {
+        Ok(text) => Ok(Some(
+            serde_json::from_str(&text).with_context(|| format!("reading {}", path.display()))?,
+        )),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
+        Err(e) => Err(e).with_context(|| format!("reading {}", path.display())),
+    }
+}
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Summary {
@@ -70,16 +85,65 @@ pub struct Collision {
 }
 
 /// One thing that happened, at the step it was decided.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct RunEvent {
     pub step: u64,
     #[serde(flatten)]
     pub kind: EventKind,
 }
 
+/// Read back as written; an event of a kind a later build added reads as
+/// [`EventKind::Later`] (its kind and fields), so an older `plot` still
+/// draws a newer run. A known kind with bad fields is still an error.
+impl<'de> Deserialize<'de> for RunEvent {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        use serde::de::Error;
+        let v = serde_json::Value::deserialize(d)?;
+        let step = v
+            .get("step")
+            .and_then(serde_json::Value::as_u64)
+            .ok_or_else(|| D::Error::missing_field("step"))?;
+        let kind = v
+            .get("kind")
+            .and_then(serde_json::Value::as_str)
+            .ok_or_else(|| D::Error::missing_field("kind"))?;
+        let kind = match EventKind::KNOWN.contains(&kind) {
+            true => EventKind::deserialize(&v).map_err(D::Error::custom)?,
+            false => EventKind::Later(LaterEvent::of(kind, &v)),
+        };
+        Ok(Self { step, kind })
+    }
+}
+
+/// An event of a kind this build does not know: its kind and its fields.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LaterEvent {
+    pub kind: String,
+    pub fields: BTreeMap<String, serde_json::Value>,
+}
+
+impl LaterEvent {
+    fn of(kind: &str, event: &serde_json::Value) -> Self {
+        let fields = event
+            .as_object()
+            .into_iter()
+            .flatten()
+            .filter(|(k, _)| *k != "step" && *k != "kind")
+            .map(|(k, v)| (k.clone(), v.clone()))
+            .collect();
+        Self {
+            kind: kind.to_string(),
+            fields,
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(tag = "kind", rename_all = "snake_case")]
 pub enum EventKind {
+    /// Read back only, never written ([`RunEvent`]'s reading).
+    #[serde(skip)]
+    Later(LaterEvent),
     AttributeChange {
         /// id -> [old, new] for every vehicle whose attribute changed.
         #[serde(deserialize_with = "id_keys")]
@@ -120,6 +184,33 @@ pub enum EventKind {
         host: String,
         vehicles: Vec<u32>,
     },
+}
+
+impl EventKind {
+    /// The kinds this build writes, as `summary.json` names them.
+    const KNOWN: [&'static str; 7] = [
+        "attribute_change",
+        "formation_change",
+        "goal_reached",
+        "agent_lost",
+        "collision",
+        "fault",
+        "host_lost",
+    ];
+
+    /// Its name in `summary.json` (`kind`).
+    pub fn name(&self) -> &str {
+        match self {
+            Self::Later(e) => &e.kind,
+            Self::AttributeChange { .. } => "attribute_change",
+            Self::FormationChange { .. } => "formation_change",
+            Self::GoalReached { .. } => "goal_reached",
+            Self::AgentLost { .. } => "agent_lost",
+            Self::Collision { .. } => "collision",
+            Self::Fault { .. } => "fault",
+            Self::HostLost { .. } => "host_lost",
+        }
+    }
 }
 
 /// Who leads after an LOS attribute change (attribute 1).
@@ -276,5 +367,61 @@ mod tests {
         assert!(text.contains(r#""leader":4"#) && text.contains(r#""leader":null"#));
         let back: Vec<RunEvent> = serde_json::from_str(&text).unwrap();
         assert_eq!(back, events);
+    }
+
+    #[test]
+    fn a_later_kind_reads_with_its_fields_and_a_bad_known_one_is_refused() {
+        let later: RunEvent =
+            serde_json::from_str(r#"{"step": 3, "kind": "gust", "speed": 2.5}"#).unwrap();
+        let EventKind::Later(e) = &later.kind else {
+            panic!("{later:?}");
+        };
+        assert_eq!((later.step, e.kind.as_str()), (3, "gust"));
+        assert_eq!(e.fields["speed"], 2.5);
+        let bad = serde_json::from_str::<RunEvent>(r#"{"step": 3, "kind": "goal_reached"}"#);
+        assert!(
+            bad.unwrap_err().to_string().contains("goal"),
+            "a missing field is named"
+        );
+    }
+
+    #[test]
+    fn every_kind_is_named_as_it_is_written() {
+        let kinds = [
+            EventKind::GoalReached { goal: 0 },
+            EventKind::AgentLost { id: 1 },
+            EventKind::Collision {
+                vehicle: 1,
+                with: "obstacle".into(),
+            },
+            EventKind::Fault {
+                agent: 1,
+                fault: "kill".into(),
+            },
+            EventKind::HostLost {
+                host: "b".into(),
+                vehicles: vec![1],
+            },
+            EventKind::FormationChange {
+                from: "a".into(),
+                to: "b".into(),
+                by: 0,
+            },
+            EventKind::AttributeChange {
+                changes: BTreeMap::new(),
+                takeover: None,
+                replanned_command_sent_ns: None,
+            },
+        ];
+        assert_eq!(kinds.len(), EventKind::KNOWN.len());
+        for kind in kinds {
+            let json = serde_json::to_value(RunEvent {
+                step: 0,
+                kind: kind.clone(),
+            })
+            .unwrap();
+            assert_eq!(json["kind"], kind.name());
+            assert!(EventKind::KNOWN.contains(&kind.name()));
+        }
     }
 }

@@ -10,8 +10,7 @@ use model::scenario::{self, Scenario};
 use serde_json::Value;
 
 use crate::plot::{EventLabel, Obstacle, PlotInput, Role, read_trace_csv, render};
-use crate::summary::{EventKind, RunEvent};
-use serde::Deserialize;
+use crate::summary::{self, EventKind, LaterEvent, Summary};
 
 /// Writes `top.png`, `tracking_error.png`, `leader_velocity.png` and
 /// `separation.png` into `dir`; returns their paths.
@@ -25,13 +24,10 @@ pub fn load(dir: &Path) -> Result<PlotInput> {
     let scenario_path = dir.join("scenario.toml");
     let scenario = Scenario::load(&scenario_path)
         .with_context(|| format!("{} is not a run directory", dir.display()))?;
-    let summary = read_summary(&dir.join("summary.json"))?;
+    let summary = summary::read(&dir.join("summary.json"))?;
     let roles = roles(&scenario);
     let rows = read_trace_csv(dir.join("trace.csv"), &roles)?;
-    let outcome = summary
-        .as_ref()
-        .and_then(|s| s["outcome"].as_str())
-        .map(str::to_string);
+    let outcome = summary.as_ref().map(|s| s.outcome.to_string());
     let los = scenario.method.traits().leads_by_attribute;
     let events = summary.as_ref().map(|s| events(s, los)).unwrap_or_default();
     Ok(PlotInput {
@@ -51,16 +47,6 @@ pub fn load(dir: &Path) -> Result<PlotInput> {
         events,
         dt: scenario.dt,
     })
-}
-
-fn read_summary(path: &Path) -> Result<Option<Value>> {
-    match std::fs::read_to_string(path) {
-        Ok(text) => Ok(Some(
-            serde_json::from_str(&text).with_context(|| format!("reading {}", path.display()))?,
-        )),
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
-        Err(e) => Err(e).with_context(|| format!("reading {}", path.display())),
-    }
 }
 
 /// Who is a leader, at a step ([`Scenario::leadership`]).
@@ -84,47 +70,39 @@ fn footprint(o: &scenario::ObstacleSpec) -> Obstacle {
 /// Who stopped flying, from `summary.json`'s events: a lost agent from the
 /// step it was lost at, a vehicle that hit something from that step (the
 /// world stops a crashed body where it hit).
-fn gone(summary: &Value) -> BTreeMap<u32, u64> {
+fn gone(summary: &Summary) -> BTreeMap<u32, u64> {
     let mut out = BTreeMap::new();
-    for e in summary["events"].as_array().into_iter().flatten() {
-        let (Some(step), Ok(known)) = (e["step"].as_u64(), RunEvent::deserialize(e)) else {
-            continue;
-        };
-        let id = match known.kind {
+    for e in &summary.events {
+        let id = match e.kind {
             EventKind::AgentLost { id } => id,
             EventKind::Collision { vehicle, .. } => vehicle,
             _ => continue,
         };
         out.entry(id)
-            .and_modify(|s: &mut u64| *s = (*s).min(step))
-            .or_insert(step);
+            .and_modify(|s: &mut u64| *s = (*s).min(e.step))
+            .or_insert(e.step);
     }
     out
 }
 
 /// `summary.json`'s events with a short label each (`los`: the run's
-/// attribute 1 is its leader). Each event reads as the recorder's
-/// [`RunEvent`]; one this build does not know (a later kind) is labelled
-/// with its kind and fields.
-pub fn events(summary: &Value, los: bool) -> Vec<EventLabel> {
-    let Some(list) = summary["events"].as_array() else {
-        return Vec::new();
-    };
-    list.iter()
-        .filter_map(|e| {
-            let step = e["step"].as_u64()?;
-            let kind = e["kind"].as_str()?.to_string();
-            let label = match RunEvent::deserialize(e) {
-                Ok(known) => label(&known.kind, los),
-                Err(_) => unknown_label(&kind, e),
-            };
-            Some(EventLabel { step, kind, label })
+/// attribute 1 is its leader); one of a kind this build does not know (a
+/// later kind) is labelled with its kind and fields.
+pub fn events(summary: &Summary, los: bool) -> Vec<EventLabel> {
+    summary
+        .events
+        .iter()
+        .map(|e| EventLabel {
+            step: e.step,
+            kind: e.kind.name().to_string(),
+            label: label(&e.kind, los),
         })
         .collect()
 }
 
 fn label(kind: &EventKind, los: bool) -> String {
     match kind {
+        EventKind::Later(e) => later_label(e),
         EventKind::FormationChange { from, to, .. } => format!("{from} -> {to}"),
         EventKind::AttributeChange {
             changes, takeover, ..
@@ -149,20 +127,18 @@ fn label(kind: &EventKind, los: bool) -> String {
 }
 
 /// A kind added after this build: the kind and its fields.
-fn unknown_label(kind: &str, e: &Value) -> String {
+fn later_label(e: &LaterEvent) -> String {
     let value = |v: &Value| match v {
         Value::Null => "none".to_string(),
         Value::String(s) => s.clone(),
         other => other.to_string(),
     };
     let fields: Vec<String> = e
-        .as_object()
-        .into_iter()
-        .flatten()
-        .filter(|(k, _)| *k != "step" && *k != "kind")
+        .fields
+        .iter()
         .map(|(k, v)| format!("{k} {}", value(v)))
         .collect();
-    let name = kind.replace('_', " ");
+    let name = e.kind.replace('_', " ");
     if fields.is_empty() {
         name
     } else {

@@ -38,9 +38,8 @@ pub fn record(run_dir: &Path) -> Result<Vec<u8>> {
 
 /// summary.json's outcome, if the run left one.
 fn outcome(run_dir: &Path) -> Option<Outcome> {
-    let text = std::fs::read_to_string(run_dir.join("summary.json")).ok()?;
-    let summary: serde_json::Value = serde_json::from_str(&text).ok()?;
-    serde_json::from_value(summary["outcome"].clone()).ok()
+    let summary = crate::summary::read(&run_dir.join("summary.json")).ok()??;
+    Some(summary.outcome)
 }
 
 fn beacon(step: u64, r: &TraceRow) -> Beacon {

@@ -12,7 +12,6 @@ use model::scenario::Scenario;
 use super::draw::SoakRun;
 use super::hosts::Namespaces;
 use super::{Fault, RunEnd, SoakArgs, verdict};
-use crate::summary::Summary;
 
 /// The processes of one run: `up`, and `join` on host b across hosts.
 struct Processes {
@@ -238,10 +237,7 @@ fn kill_world(dir: &Path) {
 
 /// The run's outcome and how many collisions it had, from its summary.
 fn read_outcome(dir: &Path) -> (String, usize) {
-    let summary = std::fs::read_to_string(dir.join("summary.json"))
-        .ok()
-        .and_then(|t| serde_json::from_str::<Summary>(&t).ok());
-    if let Some(s) = summary {
+    if let Ok(Some(s)) = crate::summary::read(&dir.join("summary.json")) {
         return (s.outcome.to_string(), s.collisions.len());
     }
     let log = std::fs::read_to_string(dir.with_extension("log")).unwrap_or_default();

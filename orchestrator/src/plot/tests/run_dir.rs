@@ -38,7 +38,25 @@ fn run_dir(scenario_file: &str, vehicles: u32, steps: u64, swap: u64) -> tempfil
     }
     std::fs::write(dir.path().join("trace.csv"), csv).unwrap();
     let summary = serde_json::json!({
+        "scenario": scenario_file,
         "outcome": "completed",
+        "goals_reached": 1,
+        "steps": steps,
+        "sim_time_s": steps as f64 * 0.05,
+        "wall_time_s": 1.0,
+        "startup_s": 0.1,
+        "flight_wall_time_s": 0.9,
+        "collisions": [],
+        "min_separation_m": 0.5,
+        "min_obstacle_clearance_m": null,
+        "agents": [],
+        "assignment_disagreements": 0,
+        "discarded_beacons": 0,
+        "discarded_commands": 0,
+        "run_dir": "",
+        "prefix": "",
+        "world_pid": 1,
+        // A later build's kind among them ("fault_injected").
         "events": [
             {"step": 10, "kind": "formation_change", "from": "spread", "to": "line", "by": 0},
             {"step": swap, "kind": "attribute_change", "changes": {"0": [1, 2], "1": [2, 1]}, "leader": 1},
