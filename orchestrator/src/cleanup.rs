@@ -117,10 +117,12 @@ pub fn finished_run() {
     remove_run(&shared::run::prefix(pid));
 }
 
-/// `orchestrator clean`: [`stale_runs`], said aloud.
+/// `orchestrator clean`: [`stale_runs`], and the network namespaces of
+/// dead soaks ([`crate::soak::hosts::remove_stale`]), said aloud.
 pub fn clean() -> usize {
     let n = stale_runs();
-    println!("cleaned {n} dead run(s)");
+    let spaces = crate::soak::hosts::remove_stale();
+    println!("cleaned {n} dead run(s), {spaces} dead soak namespace(s)");
     n
 }
 

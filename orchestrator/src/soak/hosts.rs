@@ -53,7 +53,10 @@ impl Namespaces {
             return Err(HostsError::NotRoot);
         }
         let n = NEXT.fetch_add(1, Ordering::SeqCst);
-        let tag = format!("{}{}", std::process::id() % 100_000, n);
+        // The maker's pid, whole, so that a dead maker's namespaces can be
+        // told apart (`stale`); at most 7 + 1 + 4 characters, which keeps
+        // `va<tag>` within a device name's 15.
+        let tag = format!("{}-{}", std::process::id(), n % 10_000);
         let subnet = 10 + (std::process::id() + n * 7) % 200;
         let h = Self {
             main: format!("spm{tag}"),
@@ -146,6 +149,38 @@ fn private_tmp(keep: &[&Path]) -> String {
     sh + &format!(" && mount --move {stage} /tmp && rmdir {stage}")
 }
 
+/// The pid of the process that made namespace `name` (`spm<pid>-<n>` or
+/// `spb<pid>-<n>`), if it is one of ours.
+fn maker(name: &str) -> Option<u32> {
+    let rest = name
+        .strip_prefix("spm")
+        .or_else(|| name.strip_prefix("spb"))?;
+    let (pid, n) = rest.split_once('-')?;
+    n.parse::<u32>().ok()?;
+    pid.parse().ok()
+}
+
+/// Removes the namespaces of makers that died without removing them (a
+/// soak killed mid-run): those whose maker is gone and which hold no
+/// process. Returns how many; 0 where `ip` cannot list them (not root).
+pub fn remove_stale() -> usize {
+    let Ok(list) = ip(&["netns", "list"]) else {
+        return 0;
+    };
+    let alive = |pid: u32| Path::new(&format!("/proc/{pid}")).exists();
+    let stale: Vec<&str> = list
+        .lines()
+        .filter_map(|l| l.split_whitespace().next())
+        .filter(|name| maker(name).is_some_and(|pid| !alive(pid)))
+        .filter(|name| ip(&["netns", "pids", name]).is_ok_and(|p| p.trim().is_empty()))
+        .collect();
+    for name in &stale {
+        let _ = ip(&["netns", "del", name]);
+        tracing::info!(name, "removed a dead soak's network namespace");
+    }
+    stale.len()
+}
+
 impl Drop for Namespaces {
     fn drop(&mut self) {
         // Deleting a namespace deletes its end of the veth, and so the pair.
@@ -157,6 +192,15 @@ impl Drop for Namespaces {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_namespace_names_its_maker_and_others_are_not_ours() {
+        assert_eq!(maker("spm3088012-0"), Some(3088012));
+        assert_eq!(maker("spb17-42"), Some(17));
+        assert_eq!(maker("spm3088012"), None, "no counter: not of this build");
+        assert_eq!(maker("netns-of-someone"), None);
+        assert_eq!(maker("spx12-1"), None);
+    }
 
     #[test]
     fn only_folders_under_tmp_are_bound_into_the_private_tmp() {

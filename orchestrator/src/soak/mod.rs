@@ -176,6 +176,9 @@ type Row = (Fault, &'static str, &'static str);
 pub fn run(args: &SoakArgs) -> Result<bool> {
     let root = args.out.join(format!("soak-{}", args.seed));
     std::fs::create_dir_all(&root).with_context(|| format!("creating {}", root.display()))?;
+    // A soak killed mid-run could not remove its two hosts: the leftover
+    // check below would count them against this one.
+    hosts::remove_stale();
     let mut dice = Dice(args.seed);
     let mut table: BTreeMap<Row, Vec<RunEnd>> = BTreeMap::new();
     for r in 0..args.runs {
