@@ -162,24 +162,12 @@ mod tests {
     use super::super::Scenario;
     use super::MAIN_HOST;
 
-    const TWO_HOSTS: &str = r#"
-name = "t"
-method = "los"
-dt = 0.05
-speed = 1.0
-goals = [[5.0, 0.0, 2.0]]
+    use crate::scenario::tests::MINIMAL;
 
-[[formations]]
-name = "spread"
-slots = [{ attribute = 2, distance = 1.0, yaw_deg = 180.0 }]
-
-[[vehicles]]
-position = [0.0, 0.0, 2.0]
-
-[[vehicles]]
-position = [-1.0, 0.0, 2.0]
-host = "b"
-"#;
+    /// The second vehicle (the file's last line) flies on host b.
+    fn two_hosts() -> String {
+        format!("{MINIMAL}host = \"b\"\n")
+    }
 
     fn err(text: &str) -> String {
         Scenario::parse(text, "s.toml").unwrap_err().to_string()
@@ -187,7 +175,7 @@ host = "b"
 
     #[test]
     fn vehicles_fly_on_main_unless_given_a_host() {
-        let s = Scenario::parse(TWO_HOSTS, "s.toml").unwrap();
+        let s = Scenario::parse(&two_hosts(), "s.toml").unwrap();
         assert_eq!((s.host_of(0), s.host_of(1)), (MAIN_HOST, "b"));
         assert_eq!(s.remote_hosts(), ["b"]);
         assert_eq!(s.vehicles_on("b"), [1]);
@@ -196,7 +184,7 @@ host = "b"
 
     #[test]
     fn a_bad_host_name_is_refused_with_its_line() {
-        let e = err(&TWO_HOSTS.replace("host = \"b\"", "host = \"B/x\""));
+        let e = err(&two_hosts().replace("host = \"b\"", "host = \"B/x\""));
         assert!(e.contains("s.toml:17: `vehicles[1].host`"), "{e}");
         assert!(e.contains("no host name"), "{e}");
     }
@@ -204,20 +192,23 @@ host = "b"
     #[test]
     fn a_fault_on_a_remote_vehicle_of_any_kind_is_taken() {
         for kind in ["kind = \"kill\"", "kind = \"stall\"\nms = 300"] {
-            let text = format!("{TWO_HOSTS}\n[[faults]]\n{kind}\nagent = 1\nat_step = 10\n");
+            let text = format!(
+                "{}\n[[faults]]\n{kind}\nagent = 1\nat_step = 10\n",
+                two_hosts()
+            );
             assert!(Scenario::parse(&text, "s").is_ok(), "{kind}");
         }
     }
 
     #[test]
     fn the_radio_is_checked() {
-        let with = |radio: &str| format!("{TWO_HOSTS}\n[network]\nradio = {{ {radio} }}\n");
+        let with = |radio: &str| format!("{}\n[network]\nradio = {{ {radio} }}\n", two_hosts());
         assert!(
             Scenario::parse(&with("delay_ms = 20.0, jitter_ms = 5.0, loss = 0.05"), "s").is_ok()
         );
         assert!(err(&with("delay_ms = 20.0, loss = 1.0")).contains("network.radio.loss"));
         assert!(err(&with("delay_ms = 2.0, jitter_ms = 5.0")).contains("network.radio.jitter_ms"));
-        let e = err(&format!("{TWO_HOSTS}\n[network]\nlease_ms = 5\n"));
+        let e = err(&format!("{}\n[network]\nlease_ms = 5\n", two_hosts()));
         assert!(e.contains("network.lease_ms"), "{e}");
     }
 }

@@ -1,7 +1,9 @@
 use super::validate::finding;
 use super::*;
 
-const MINIMAL: &str = r#"
+/// The smallest flyable scenario: two LOS vehicles, one goal (also the
+/// base of the host tests).
+pub(super) const MINIMAL: &str = r#"
 name = "t"
 method = "los"
 dt = 0.05
