@@ -5,7 +5,7 @@
 //! * [`protocol`]: the [`protocol::Pilot`] flying a method step by step, in
 //!   lock-step or real time;
 //! * [`link`]: the one messaging seam, trait [`link::Link`] whose waits
-//!   return the most urgent [`runtime::ipc::Wake`]; [`link::iox`] over iceoryx2, [`link::fake`]
+//!   return the most urgent [`runtime::ipc::Wake`]; [`link::iox`] over iceoryx2, `link::fake`
 //!   in memory for tests;
 //! * the time the protocol reads is passed in ([`runtime::clock`]: wall or fake);
 //! * [`radio`]: what the agent's own transmitter sends under the scenario's

@@ -24,18 +24,18 @@ use shared::clock::ClockMode;
 
 /// CPU a real-time vehicle-step costs, in pipe round trips between two
 /// threads of the same machine (`orchestrator bench`, "real time").
-pub const ROUND_TRIPS_PER_VEHICLE_STEP: f64 = 16.0;
+pub(crate) const ROUND_TRIPS_PER_VEHICLE_STEP: f64 = 16.0;
 /// Share of the cores a real-time swarm may use and still keep its ticks.
-pub const USABLE_SHARE: f64 = 0.5;
+pub(crate) const USABLE_SHARE: f64 = 0.5;
 /// Pins the calibration's round trip, µs (e.g. `SWARMPASS_ROUND_TRIP_US=18.7`
 /// estimates for a machine whose pipe round trip takes 18.7 µs).
-pub const ROUND_TRIP_ENV: &str = "SWARMPASS_ROUND_TRIP_US";
+pub(crate) const ROUND_TRIP_ENV: &str = "SWARMPASS_ROUND_TRIP_US";
 /// Round trips the calibration makes.
 const CALIBRATION_TRIPS: u32 = 2000;
 
 /// What this machine can fly in real time.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Estimate {
+pub(crate) struct Estimate {
     /// One round trip, as measured now.
     pub round_trip: Duration,
     /// Cores the machine offers this process.
@@ -47,7 +47,7 @@ pub struct Estimate {
 impl Estimate {
     /// Measures this machine now; [`ROUND_TRIP_ENV`] pins the round trip
     /// instead (µs), to reproduce a verdict of another machine.
-    pub fn measure() -> Result<Self> {
+    pub(crate) fn measure() -> Result<Self> {
         let cores = std::thread::available_parallelism().map_or(1, usize::from);
         let rt = match std::env::var(ROUND_TRIP_ENV) {
             Ok(us) => match us.parse::<f64>() {
@@ -60,7 +60,7 @@ impl Estimate {
     }
 
     /// The estimate for a round trip of `round_trip` on `cores` cores.
-    pub fn from(round_trip: Duration, cores: usize) -> Self {
+    pub(crate) fn from(round_trip: Duration, cores: usize) -> Self {
         let per_step = round_trip.as_secs_f64() * ROUND_TRIPS_PER_VEHICLE_STEP;
         Self {
             round_trip,
@@ -71,18 +71,18 @@ impl Estimate {
 
     /// The most vehicles kept at control period `dt` on a time scale of
     /// `scale` (0.25: a tick every 4 `dt` of wall time).
-    pub fn vehicles(&self, dt: f64, scale: f64) -> usize {
+    pub(crate) fn vehicles(&self, dt: f64, scale: f64) -> usize {
         (self.vehicle_steps_per_s * dt / scale).floor() as usize
     }
 
     /// The largest time scale at which `n` vehicles at `dt` fit (at most 1).
-    pub fn time_scale_for(&self, n: usize, dt: f64) -> f64 {
+    pub(crate) fn time_scale_for(&self, n: usize, dt: f64) -> f64 {
         (self.vehicle_steps_per_s * dt / n.max(1) as f64).min(1.0)
     }
 
     /// Refuses `n` vehicles at `dt` on time scale `scale` if they do not
     /// fit, saying what would.
-    pub fn check(&self, n: usize, dt: f64, scale: f64) -> Result<()> {
+    pub(crate) fn check(&self, n: usize, dt: f64, scale: f64) -> Result<()> {
         let most = self.vehicles(dt, scale);
         if n <= most {
             return Ok(());
@@ -116,7 +116,12 @@ impl Estimate {
 
 /// Refuses a time scale outside real time, and (unless forced) a real-time
 /// swarm this machine cannot keep (`up --time-scale`, `--force`).
-pub fn check_clock(scenario: &Scenario, clock: ClockMode, scale: f64, force: bool) -> Result<()> {
+pub(crate) fn check_clock(
+    scenario: &Scenario,
+    clock: ClockMode,
+    scale: f64,
+    force: bool,
+) -> Result<()> {
     if !(scale.is_finite() && scale > 0.0) {
         bail!("--time-scale: must be a positive number, got {scale}");
     }
@@ -152,7 +157,7 @@ pub fn check_clock(scenario: &Scenario, clock: ClockMode, scale: f64, force: boo
 /// The median of `trips` round trips between two threads over a pair of
 /// Unix sockets: two context switches each on one core, two wake-ups across
 /// cores.
-pub fn round_trip(trips: u32) -> Result<Duration> {
+pub(crate) fn round_trip(trips: u32) -> Result<Duration> {
     let (mut a, mut b) = UnixStream::pair()?;
     let echo = std::thread::spawn(move || -> std::io::Result<()> {
         let mut byte = [0u8; 1];

@@ -35,27 +35,27 @@ struct Watched {
 /// Whose death it is: an agent's node is removed through its command
 /// topic; the world's (rare) through a listing of every node.
 #[derive(Debug, Clone, Copy)]
-pub enum Whom {
+pub(crate) enum Whom {
     World,
     Agent(u32),
 }
 
 /// Whom to ring once a dead agent's node is gone: the world and the dead
 /// agent's neighbours (`ringing[id]`).
-pub struct Mourners {
+pub(crate) struct Mourners {
     pub topics: Topics,
     pub neighbours: Vec<Vec<u32>>,
 }
 
 /// The watching thread; stops (and is joined) when dropped.
-pub struct DeathWatch {
+pub(crate) struct DeathWatch {
     stop: Arc<AtomicBool>,
     thread: Option<JoinHandle<()>>,
 }
 
 impl DeathWatch {
     /// Watches `pids` of the run whose iceoryx2 config is `cfg`.
-    pub fn start(cfg: Config, mourners: Mourners, pids: &[(Whom, u32)]) -> Result<Self> {
+    pub(crate) fn start(cfg: Config, mourners: Mourners, pids: &[(Whom, u32)]) -> Result<Self> {
         let watched = pids
             .iter()
             .map(|&(who, pid)| {

@@ -35,7 +35,7 @@ impl HostArgs {
 }
 
 /// Refuses a scenario with remote hosts but nothing to join, and the reverse.
-pub fn check(scenario: &Scenario, args: &HostArgs) -> Result<()> {
+pub(crate) fn check(scenario: &Scenario, args: &HostArgs) -> Result<()> {
     let remote = scenario.remote_hosts();
     match (&args.listen, remote.is_empty()) {
         (None, false) => bail!(
@@ -52,17 +52,17 @@ pub fn check(scenario: &Scenario, args: &HostArgs) -> Result<()> {
 }
 
 /// Where the bridge records the hosts.
-pub fn hosts_dir(run_dir: &Path) -> PathBuf {
+pub(crate) fn hosts_dir(run_dir: &Path) -> PathBuf {
     run_dir.join("hosts")
 }
 
-pub fn has_joined(run_dir: &Path, host: &str) -> bool {
+pub(crate) fn has_joined(run_dir: &Path, host: &str) -> bool {
     hosts_dir(run_dir).join(format!("{host}.joined")).exists()
 }
 
 /// The hosts the bridge found lost, sorted, each with the step the world
 /// was at then (as far as the bridge knew).
-pub fn lost(run_dir: &Path) -> Vec<(String, Option<u64>)> {
+pub(crate) fn lost(run_dir: &Path) -> Vec<(String, Option<u64>)> {
     let mut v: Vec<(String, Option<u64>)> = std::fs::read_dir(hosts_dir(run_dir))
         .map(|d| {
             d.flatten()
@@ -81,7 +81,7 @@ pub fn lost(run_dir: &Path) -> Vec<(String, Option<u64>)> {
 
 /// The first host (by name) whose bridge said the run stops: it was told to
 /// end there (Ctrl-C or a signal), so the run ends everywhere.
-pub fn stopped_by(run_dir: &Path) -> Option<String> {
+pub(crate) fn stopped_by(run_dir: &Path) -> Option<String> {
     let mut hosts: Vec<String> = std::fs::read_dir(hosts_dir(run_dir))
         .ok()?
         .flatten()
@@ -96,7 +96,7 @@ pub fn stopped_by(run_dir: &Path) -> Option<String> {
 
 /// The build id of the swarm in `bins` (its agent binary), as the bridges
 /// compare it, in hexadecimal.
-pub fn build_id(bins: &Path) -> Result<String> {
+pub(crate) fn build_id(bins: &Path) -> Result<String> {
     let agent = bins.join("agent");
     let id = shared::run::build_id(&agent)
         .map_err(|e| anyhow::anyhow!("reading {}: {e}", agent.display()))?;
@@ -104,7 +104,7 @@ pub fn build_id(bins: &Path) -> Result<String> {
 }
 
 /// What the main host's bridge is started with.
-pub struct ServePlan<'a> {
+pub(crate) struct ServePlan<'a> {
     pub bins: &'a Path,
     pub dir: &'a Path,
     pub scenario: &'a Path,
@@ -117,7 +117,7 @@ pub struct ServePlan<'a> {
 }
 
 /// Starts the main host's bridge (`bridge serve`).
-pub fn spawn_bridge(p: &ServePlan) -> Result<Proc> {
+pub(crate) fn spawn_bridge(p: &ServePlan) -> Result<Proc> {
     let clock = p.clock.name();
     let mut args: Vec<String> = vec![
         "serve".into(),
@@ -149,7 +149,7 @@ pub fn spawn_bridge(p: &ServePlan) -> Result<Proc> {
 
 /// Fails naming every host of `scenario` that has not joined within
 /// `timeout`.
-pub fn all_joined(scenario: &Scenario, run_dir: &Path, timeout: Duration) -> Result<()> {
+pub(crate) fn all_joined(scenario: &Scenario, run_dir: &Path, timeout: Duration) -> Result<()> {
     let missing: Vec<String> = scenario
         .remote_hosts()
         .into_iter()
@@ -175,7 +175,7 @@ pub fn all_joined(scenario: &Scenario, run_dir: &Path, timeout: Duration) -> Res
 }
 
 /// The agents not ready yet, each with its host.
-pub fn missing(scenario: &Scenario, agents_missing: &[u32]) -> Vec<String> {
+pub(crate) fn missing(scenario: &Scenario, agents_missing: &[u32]) -> Vec<String> {
     agents_missing
         .iter()
         .map(|&i| format!("agent-{i} (host {})", scenario.host_of(i)))
@@ -183,7 +183,7 @@ pub fn missing(scenario: &Scenario, agents_missing: &[u32]) -> Vec<String> {
 }
 
 /// A failed verdict says which hosts were lost before it.
-pub fn name_lost(verdict: Outcome, events: &[RunEvent]) -> Outcome {
+pub(crate) fn name_lost(verdict: Outcome, events: &[RunEvent]) -> Outcome {
     let lost: Vec<String> = events
         .iter()
         .filter_map(|e| match &e.kind {

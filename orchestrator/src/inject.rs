@@ -10,12 +10,12 @@ use model::fault::{FaultKind, FaultSpec};
 use crate::launch::Proc;
 use crate::summary::{EventKind, RunEvent};
 
-pub struct Injector {
+pub(crate) struct Injector {
     pending: Vec<FaultSpec>,
 }
 
 impl Injector {
-    pub fn new(faults: impl IntoIterator<Item = FaultSpec>) -> Self {
+    pub(crate) fn new(faults: impl IntoIterator<Item = FaultSpec>) -> Self {
         Self {
             pending: faults
                 .into_iter()
@@ -27,7 +27,7 @@ impl Injector {
     /// Injects the faults due at `step` into `agents` (found by name:
     /// `agent-<id>`). A vehicle flying on another host has none here: its
     /// host injects the fault at the same step, and here it is recorded.
-    pub fn at(&mut self, step: u64, agents: &mut [Proc], events: &mut Vec<RunEvent>) {
+    pub(crate) fn at(&mut self, step: u64, agents: &mut [Proc], events: &mut Vec<RunEvent>) {
         let (due, later): (Vec<FaultSpec>, Vec<FaultSpec>) =
             self.pending.iter().partition(|f| f.at_step <= step);
         self.pending = later;

@@ -9,26 +9,26 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 
 /// A child process and what it is.
-pub struct Proc {
+pub(crate) struct Proc {
     pub name: String,
     pub child: Child,
     pub exit: Option<std::process::ExitStatus>,
 }
 
 impl Proc {
-    pub fn pid(&self) -> u32 {
+    pub(crate) fn pid(&self) -> u32 {
         self.child.id()
     }
 
     /// Whether it has exited (reaping it if so).
-    pub fn poll(&mut self) -> Option<std::process::ExitStatus> {
+    pub(crate) fn poll(&mut self) -> Option<std::process::ExitStatus> {
         if self.exit.is_none() {
             self.exit = self.child.try_wait().ok().flatten();
         }
         self.exit
     }
 
-    pub fn describe_exit(&self) -> String {
+    pub(crate) fn describe_exit(&self) -> String {
         match self.exit {
             None => "running".into(),
             Some(s) if s.success() => "ok".into(),
@@ -44,7 +44,7 @@ impl Proc {
 
 /// Where the `world` and `agent` binaries are: `--bin-dir`, else beside
 /// this executable.
-pub fn bin_dir(explicit: Option<&Path>) -> Result<PathBuf> {
+pub(crate) fn bin_dir(explicit: Option<&Path>) -> Result<PathBuf> {
     if let Some(d) = explicit {
         return Ok(d.to_path_buf());
     }
@@ -54,7 +54,7 @@ pub fn bin_dir(explicit: Option<&Path>) -> Result<PathBuf> {
 
 /// Checks the binaries `names` exist in `dir` before anything starts,
 /// naming the missing one and the command that builds it.
-pub fn check_binaries(dir: &Path, names: &[&str]) -> Result<()> {
+pub(crate) fn check_binaries(dir: &Path, names: &[&str]) -> Result<()> {
     for &name in names {
         let p = dir.join(name);
         if !p.is_file() {
@@ -74,7 +74,7 @@ pub fn check_binaries(dir: &Path, names: &[&str]) -> Result<()> {
 
 /// Spawns `bin` with `args`, its output into `log`, killed by the kernel if
 /// the orchestrator dies (PR_SET_PDEATHSIG).
-pub fn spawn(name: &str, bin: &Path, args: &[String], log: &Path) -> Result<Proc> {
+pub(crate) fn spawn(name: &str, bin: &Path, args: &[String], log: &Path) -> Result<Proc> {
     let out = std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
     let err = out.try_clone()?;
     let mut cmd = Command::new(bin);
@@ -104,7 +104,7 @@ pub fn spawn(name: &str, bin: &Path, args: &[String], log: &Path) -> Result<Proc
 
 /// [`spawn`], with the child's standard output piped to this process (the
 /// bridge says on it when it is ready); its errors still go to `log`.
-pub fn spawn_piped(name: &str, bin: &Path, args: &[String], log: &Path) -> Result<Proc> {
+pub(crate) fn spawn_piped(name: &str, bin: &Path, args: &[String], log: &Path) -> Result<Proc> {
     let err = std::fs::File::create(log).with_context(|| format!("creating {}", log.display()))?;
     let mut cmd = Command::new(bin);
     cmd.args(args)
@@ -130,7 +130,7 @@ pub fn spawn_piped(name: &str, bin: &Path, args: &[String], log: &Path) -> Resul
 
 /// Waits up to `grace` for every child to exit, then SIGTERM, then SIGKILL;
 /// every child is reaped on return.
-pub fn reap_all(procs: &mut [Proc], grace: Duration) {
+pub(crate) fn reap_all(procs: &mut [Proc], grace: Duration) {
     let wait_all = |procs: &mut [Proc], d: Duration| {
         let until = Instant::now() + d;
         while procs.iter_mut().any(|p| p.poll().is_none()) && Instant::now() < until {

@@ -20,7 +20,7 @@ use std::fmt;
 
 /// How much precedence the world got.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Precedence {
+pub(crate) enum Precedence {
     /// The world runs `SCHED_FIFO` (priority 1).
     RealTimeClass,
     /// The world runs at nice −15.
@@ -42,11 +42,11 @@ impl fmt::Display for Precedence {
 }
 
 /// The nice value the agents get when the world could not be raised.
-pub const AGENT_NICE: i32 = 5;
+pub(crate) const AGENT_NICE: i32 = 5;
 
 /// Gives process `world` precedence over the agents about to be spawned;
 /// says how.
-pub fn raise_world(world: u32) -> Precedence {
+pub(crate) fn raise_world(world: u32) -> Precedence {
     if fifo(world) {
         Precedence::RealTimeClass
     } else if nice(world, -15) {
@@ -59,14 +59,14 @@ pub fn raise_world(world: u32) -> Precedence {
 /// Raises this process (the recorder drains the world's telemetry: it must
 /// not starve either), once every agent is spawned: children inherit a
 /// nice value.
-pub fn raise_orchestrator(precedence: Precedence) {
+pub(crate) fn raise_orchestrator(precedence: Precedence) {
     if precedence != Precedence::AgentsLowered && !nice(std::process::id(), -10) {
         tracing::warn!("the orchestrator could not raise its own priority");
     }
 }
 
 /// Lowers agent `pid` where the world could not be raised.
-pub fn lower_agent(precedence: Precedence, pid: u32) {
+pub(crate) fn lower_agent(precedence: Precedence, pid: u32) {
     if precedence == Precedence::AgentsLowered && !nice(pid, AGENT_NICE) {
         tracing::warn!(pid, "could not lower an agent's priority");
     }
@@ -85,21 +85,21 @@ fn nice(pid: u32, value: i32) -> bool {
     unsafe { libc::setpriority(libc::PRIO_PROCESS, pid as libc::id_t, value) == 0 }
 }
 
-/// `pid`'s nice value, if it can be read.
-pub fn nice_of(pid: u32) -> Option<i32> {
-    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
-    // Field 19 (nice), counted after the command name's closing parenthesis.
-    stat.rsplit_once(')')?
-        .1
-        .split_whitespace()
-        .nth(16)?
-        .parse()
-        .ok()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// `pid`'s nice value, if it can be read.
+    fn nice_of(pid: u32) -> Option<i32> {
+        let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+        // Field 19 (nice), counted after the command name's closing parenthesis.
+        stat.rsplit_once(')')?
+            .1
+            .split_whitespace()
+            .nth(16)?
+            .parse()
+            .ok()
+    }
 
     #[test]
     fn a_lowered_agent_runs_at_the_agents_nice_value() {

@@ -26,7 +26,7 @@ const BASE: u64 = 1000;
 
 /// Checks (and where it may, raises) the limits a run of `vehicles` needs;
 /// `shm` is where the run's iceoryx2 root lives.
-pub fn check(vehicles: usize, shm: &Path) -> Result<()> {
+pub(crate) fn check(vehicles: usize, shm: &Path) -> Result<()> {
     let n = vehicles as u64;
     open_files(FDS_PER_VEHICLE * n + BASE)?;
     processes(n + 16)?;

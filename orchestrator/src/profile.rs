@@ -10,9 +10,9 @@
 //! step's command sent by the agent: what the swarm adds to a control
 //! period) and `compute` (the agent's own observe + decide time per step).
 //! These count this host's vehicles only; across hosts the remote ones are
-//! `remote` ([`remote`]), beside a Zenoh ping-pong baseline.
+//! `remote` (`remote`), beside a Zenoh ping-pong baseline.
 
-pub mod remote;
+pub(crate) mod remote;
 
 use std::io::Read;
 use std::path::Path;
@@ -147,7 +147,7 @@ pub struct Report {
     pub baseline_paced: Stats,
     pub hops: Hops,
     /// Across hosts only: the remote vehicles' hops, measured on the main
-    /// host's clock ([`remote::Remote`]).
+    /// host's clock (`remote::Remote`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub remote: Option<remote::Remote>,
 }

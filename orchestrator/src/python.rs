@@ -3,7 +3,7 @@
 //! Python vehicle's agent is told: the source as written beside the
 //! original scenario (agents read the run directory's copy, beside which
 //! a relative `[python] file` is not), and where to leave the words of its
-//! method's failure for the recorder ([`crate::reason::last_words_file`]).
+//! method's failure for the recorder (`crate::reason::last_words_file`).
 
 use std::path::{Path, PathBuf};
 

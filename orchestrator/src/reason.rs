@@ -17,14 +17,14 @@ const STUCK_STEPS: u64 = 10;
 /// Where agent `id` writes why its method failed ([`Failure::Method`]: a
 /// Python method raised, returned what cannot be flown, or gave up), in
 /// the run directory's `logs/`.
-pub fn last_words_file(logs: &std::path::Path, id: u32) -> std::path::PathBuf {
+pub(crate) fn last_words_file(logs: &std::path::Path, id: u32) -> std::path::PathBuf {
     logs.join(format!("agent-{id}.why"))
 }
 
 /// What agent `b.id` says about why it gave up, from its beacon (sent at
 /// `b.stamp.step`, the step after it decided) and, for a failed method,
 /// its last words in `logs` ([`last_words_file`]).
-pub fn give_up_in(b: &Beacon, logs: &std::path::Path) -> String {
+pub(crate) fn give_up_in(b: &Beacon, logs: &std::path::Path) -> String {
     let words = std::fs::read_to_string(last_words_file(logs, b.id));
     match (Failure::from_code(b.failure), words) {
         (Some(Failure::Method), Ok(w)) if !w.trim().is_empty() => {
@@ -36,7 +36,7 @@ pub fn give_up_in(b: &Beacon, logs: &std::path::Path) -> String {
 
 /// What agent `b.id` says about why it gave up, from its beacon (sent at
 /// `b.stamp.step`, the step after it decided).
-pub fn give_up(b: &Beacon) -> String {
+pub(crate) fn give_up(b: &Beacon) -> String {
     let (who, step) = (b.id, b.stamp.step.saturating_sub(1));
     let stopped = format!("agent {who} stopped the swarm at step {step}");
     match Failure::from_code(b.failure) {
@@ -75,7 +75,11 @@ pub fn give_up(b: &Beacon) -> String {
 
 /// The last fault before `step`, in words: a scheduled channel fault of
 /// the scenario, or one the orchestrator injected, or a host lost.
-pub fn fault_before(step: u64, channel: &[FaultSpec], events: &[RunEvent]) -> Option<String> {
+pub(crate) fn fault_before(
+    step: u64,
+    channel: &[FaultSpec],
+    events: &[RunEvent],
+) -> Option<String> {
     let channel = channel
         .iter()
         .filter(|f| f.at_step <= step)
@@ -117,7 +121,7 @@ pub fn fault_before(step: u64, channel: &[FaultSpec], events: &[RunEvent]) -> Op
 /// What the recorder keeps of one vehicle to say, at `max_steps`, whether
 /// and how it is stuck.
 #[derive(Debug, Clone, Default)]
-pub struct Vigil {
+pub(crate) struct Vigil {
     /// Step of its last beacon that came whole (not dropped, not unfit).
     last_whole: Option<u64>,
     /// Where it stood at `still_since`, and since when it has stayed
@@ -131,7 +135,7 @@ pub struct Vigil {
 }
 
 impl Vigil {
-    pub fn beacon(&mut self, b: &Beacon) {
+    pub(crate) fn beacon(&mut self, b: &Beacon) {
         let step = b.stamp.step;
         if b.flags.contains(BeaconFlags::DROPPED) || !b.is_sane(u32::MAX) {
             return;
@@ -143,7 +147,7 @@ impl Vigil {
         }
     }
 
-    pub fn position(&mut self, step: u64, p: [f64; 3]) {
+    pub(crate) fn position(&mut self, step: u64, p: [f64; 3]) {
         let moved = self
             .anchor
             .is_none_or(|a| (msg::v3(a) - msg::v3(p)).norm() > STILL_M);
@@ -155,7 +159,7 @@ impl Vigil {
 }
 
 /// One living vehicle as the recorder last knew it.
-pub struct Seen<'a> {
+pub(crate) struct Seen<'a> {
     pub id: u32,
     pub vigil: &'a Vigil,
     pub beacon: Option<&'a Beacon>,
@@ -163,7 +167,7 @@ pub struct Seen<'a> {
 
 /// Who is stuck where, waiting for what, at step `k`: the words after
 /// "timeout: ..." (empty: nothing the recorder can name is stuck).
-pub fn stuck(method: MethodTraits, k: u64, seen: &[Seen<'_>]) -> Vec<String> {
+pub(crate) fn stuck(method: MethodTraits, k: u64, seen: &[Seen<'_>]) -> Vec<String> {
     let old = |s: u64| s + STUCK_STEPS <= k;
     let mut out = Vec::new();
     for s in seen {

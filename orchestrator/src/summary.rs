@@ -10,7 +10,7 @@ use shared::outcome::Outcome;
 
 /// A run directory's `summary.json`, if the run left one: the one way
 /// back from the file (plots, replay, the soak).
-pub fn read(path: &Path) -> Result<Option<Summary>> {
+pub(crate) fn read(path: &Path) -> Result<Option<Summary>> {
     match std::fs::read_to_string(path) {
         Ok(text) => Ok(Some(
             serde_json::from_str(&text).with_context(|| format!("reading {}", path.display()))?,

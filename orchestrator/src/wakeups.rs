@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 /// Voluntary context switches of the world and of every agent, by pid
 /// order of the run's processes (the world first).
 #[derive(Debug, Clone)]
-pub struct Switches(Vec<Option<u64>>);
+pub(crate) struct Switches(Vec<Option<u64>>);
 
 /// Wake-ups per step over a flight (`summary.json`'s `wakeups`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -30,14 +30,14 @@ fn voluntary(pid: u32) -> Option<u64> {
 
 impl Switches {
     /// Reads the counters of `pids` (the world's first) now.
-    pub fn sample(pids: impl IntoIterator<Item = u32>) -> Self {
+    pub(crate) fn sample(pids: impl IntoIterator<Item = u32>) -> Self {
         Self(pids.into_iter().map(voluntary).collect())
     }
 
     /// The wake-ups from `self` to `later` over `steps` steps; agents that
     /// died in between (no later counter) are left out. None without
     /// `/proc` or steps.
-    pub fn since(&self, later: &Switches, steps: u64) -> Option<Wakeups> {
+    pub(crate) fn since(&self, later: &Switches, steps: u64) -> Option<Wakeups> {
         let deltas: Vec<Option<u64>> = self
             .0
             .iter()

@@ -201,7 +201,7 @@ fn a_scan_message_is_a_laser_scan_with_returns_from_the_boxes_and_replay_seeks()
 
 /// `orchestrator replay` serves the recording; a seek to mid-flight plays
 /// on from there, the vehicles where trace.csv has them.
-pub fn replay_seeks(dir: &Path, rows: &[orchestrator::trace::TraceRow]) {
+pub(crate) fn replay_seeks(dir: &Path, rows: &[orchestrator::trace::TraceRow]) {
     let mut child = std::process::Command::new(bin_dir().join("orchestrator"))
         .current_dir(root())
         .args(["replay", dir.to_str().unwrap(), "--addr", "127.0.0.1:0"])

@@ -19,7 +19,7 @@ use tungstenite::{Message, WebSocket};
 
 /// One message of a recording or a live stream, decoded.
 #[derive(Debug)]
-pub enum Decoded {
+pub(crate) enum Decoded {
     Scene(SceneUpdate),
     Transforms(FrameTransforms),
     Scan(LaserScan),
@@ -54,7 +54,7 @@ fn json<T: Encode + serde::de::DeserializeOwned>(schema: &mcap::Schema, data: &[
 }
 
 /// Decodes `data` with the schema its channel names.
-pub fn decode(schema: &mcap::Schema, data: &[u8]) -> Decoded {
+pub(crate) fn decode(schema: &mcap::Schema, data: &[u8]) -> Decoded {
     match schema.name.as_str() {
         "foxglove.SceneUpdate" => Decoded::Scene(protobuf(schema, data)),
         "foxglove.FrameTransforms" => Decoded::Transforms(protobuf(schema, data)),
@@ -68,7 +68,7 @@ pub fn decode(schema: &mcap::Schema, data: &[u8]) -> Decoded {
 
 /// Asserts each vehicle of a `/scene/vehicles` update at `step` is where
 /// trace.csv says; returns how many were checked.
-pub fn matches_trace(update: &SceneUpdate, step: u64, rows: &[TraceRow]) -> usize {
+pub(crate) fn matches_trace(update: &SceneUpdate, step: u64, rows: &[TraceRow]) -> usize {
     let mut checked = 0;
     for r in rows.iter().filter(|r| r.step == step) {
         let id = format!("vehicle_{}", r.id);
@@ -82,7 +82,7 @@ pub fn matches_trace(update: &SceneUpdate, step: u64, rows: &[TraceRow]) -> usiz
 }
 
 /// What a viewer receives.
-pub enum Received {
+pub(crate) enum Received {
     Data {
         topic: String,
         t: u64,
@@ -97,7 +97,7 @@ pub enum Received {
 }
 
 /// A viewer connected to a Foxglove WebSocket server.
-pub struct Viewer {
+pub(crate) struct Viewer {
     ws: WebSocket<MaybeTlsStream<TcpStream>>,
     /// Advertised channels: topic -> (id, schema).
     pub channels: BTreeMap<String, (u64, mcap::Schema<'static>)>,
@@ -106,7 +106,7 @@ pub struct Viewer {
 
 /// The `ws://host:port` a child prints on stderr as `<prefix> ws://...`;
 /// stderr is then drained by a thread.
-pub fn printed_address(child: &mut Child, prefix: &str) -> String {
+pub(crate) fn printed_address(child: &mut Child, prefix: &str) -> String {
     let stderr = child.stderr.take().expect("stderr piped");
     let (tx, rx) = mpsc::channel();
     let prefix = prefix.to_string();
@@ -123,7 +123,7 @@ pub fn printed_address(child: &mut Child, prefix: &str) -> String {
 }
 
 impl Viewer {
-    pub fn connect(url: &str) -> Self {
+    pub(crate) fn connect(url: &str) -> Self {
         let mut req = url.into_client_request().unwrap();
         req.headers_mut()
             .insert("Sec-WebSocket-Protocol", "foxglove.sdk.v1".parse().unwrap());
@@ -163,7 +163,7 @@ impl Viewer {
     }
 
     /// The next data message or playback state (advertisements are noted).
-    pub fn next(&mut self) -> Received {
+    pub(crate) fn next(&mut self) -> Received {
         loop {
             let Ok(msg) = self.ws.read() else {
                 return Received::Closed;
@@ -193,7 +193,7 @@ impl Viewer {
     }
 
     /// Subscribes to `topics` once all are advertised.
-    pub fn subscribe(&mut self, topics: &[&str]) {
+    pub(crate) fn subscribe(&mut self, topics: &[&str]) {
         let deadline = Instant::now() + Duration::from_secs(30);
         while !topics.iter().all(|t| self.channels.contains_key(*t)) {
             assert!(Instant::now() < deadline, "never advertised: {topics:?}");
@@ -215,12 +215,12 @@ impl Viewer {
     }
 
     /// Decodes a data message of `topic` with its advertised schema.
-    pub fn decode(&self, topic: &str, data: &[u8]) -> Decoded {
+    pub(crate) fn decode(&self, topic: &str, data: &[u8]) -> Decoded {
         decode(&self.channels[topic].1, data)
     }
 
     /// Asks to play at `speed` from `seek` (Foxglove's playback control).
-    pub fn play_from(&mut self, seek: u64, speed: f32) {
+    pub(crate) fn play_from(&mut self, seek: u64, speed: f32) {
         let mut b = vec![0x03, 0x00];
         b.extend_from_slice(&speed.to_le_bytes());
         b.push(1);

@@ -10,7 +10,7 @@ use std::sync::OnceLock;
 use orchestrator::trace::{self, TraceRow};
 
 /// The workspace root.
-pub fn root() -> PathBuf {
+pub(crate) fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .parent()
         .unwrap()
@@ -18,7 +18,7 @@ pub fn root() -> PathBuf {
 }
 
 /// `tests/fixtures/<name>.toml`: a scenario made for one test.
-pub fn fixture_path(name: &str) -> PathBuf {
+pub(crate) fn fixture_path(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("fixtures")
         .join(format!("{name}.toml"))
@@ -30,7 +30,7 @@ pub fn fixture_path(name: &str) -> PathBuf {
 /// those of the code under test and nothing is built while the tests run.
 /// The orchestrator is always told to take its `world` and `agent` from
 /// here (`--bin-dir`): beside its own executable are the workspace's.
-pub fn bin_dir() -> &'static Path {
+pub(crate) fn bin_dir() -> &'static Path {
     static DIR: OnceLock<PathBuf> = OnceLock::new();
     DIR.get_or_init(|| {
         let dir = run_dir("bin");
@@ -48,7 +48,7 @@ pub fn bin_dir() -> &'static Path {
 }
 
 /// A finished `orchestrator up`.
-pub struct Run {
+pub(crate) struct Run {
     pub dir: PathBuf,
     pub output: Output,
     pub summary: serde_json::Value,
@@ -76,28 +76,28 @@ impl Run {
     }
 
     /// summary.json's outcome; panics if it is not one.
-    pub fn outcome(&self) -> Outcome {
+    pub(crate) fn outcome(&self) -> Outcome {
         serde_json::from_value(self.summary["outcome"].clone()).expect("summary.json: outcome")
     }
 
     /// Rows of vehicle `id`, in step order.
-    pub fn of(&self, id: u32) -> Vec<&TraceRow> {
+    pub(crate) fn of(&self, id: u32) -> Vec<&TraceRow> {
         self.rows.iter().filter(|r| r.id == id).collect()
     }
 
     /// Rows of step `step`.
-    pub fn at(&self, step: u64) -> Vec<&TraceRow> {
+    pub(crate) fn at(&self, step: u64) -> Vec<&TraceRow> {
         self.rows.iter().filter(|r| r.step == step).collect()
     }
 
-    pub fn events(&self, kind: &str) -> Vec<&serde_json::Value> {
+    pub(crate) fn events(&self, kind: &str) -> Vec<&serde_json::Value> {
         self.summary["events"]
             .as_array()
             .map(|a| a.iter().filter(|e| e["kind"] == kind).collect())
             .unwrap_or_default()
     }
 
-    pub fn pids(&self) -> Vec<u32> {
+    pub(crate) fn pids(&self) -> Vec<u32> {
         let agents = self.summary["agents"].as_array().unwrap();
         let mut pids: Vec<u32> = agents
             .iter()
@@ -107,13 +107,13 @@ impl Run {
         pids
     }
 
-    pub fn stderr(&self) -> String {
+    pub(crate) fn stderr(&self) -> String {
         String::from_utf8_lossy(&self.output.stderr).into_owned()
     }
 }
 
 /// A fresh run directory for `name` under the target folder.
-pub fn run_dir(name: &str) -> PathBuf {
+pub(crate) fn run_dir(name: &str) -> PathBuf {
     let dir = root()
         .join("target")
         .join("test-runs")
@@ -123,7 +123,7 @@ pub fn run_dir(name: &str) -> PathBuf {
 }
 
 /// `orchestrator <args>` from the workspace root.
-pub fn orchestrator(args: &[&str]) -> Output {
+pub(crate) fn orchestrator(args: &[&str]) -> Output {
     Command::new(bin_dir().join("orchestrator"))
         .current_dir(root())
         .env("RUST_LOG", "warn")
@@ -141,7 +141,7 @@ fn up_args<'a>(scenario: &'a str, dir: &'a str, extra: &[&'a str]) -> Vec<&'a st
 }
 
 /// Flies `scenario` (relative to the workspace root) to its end.
-pub fn up(scenario: &str, name: &str, extra: &[&str]) -> Run {
+pub(crate) fn up(scenario: &str, name: &str, extra: &[&str]) -> Run {
     let dir = run_dir(name);
     let d = dir.display().to_string();
     let args = up_args(scenario, &d, extra);
@@ -150,7 +150,7 @@ pub fn up(scenario: &str, name: &str, extra: &[&str]) -> Run {
 }
 
 /// Whether a process with `pid` still exists (zombies count as gone).
-pub fn alive(pid: u32) -> bool {
+pub(crate) fn alive(pid: u32) -> bool {
     match std::fs::read_to_string(format!("/proc/{pid}/stat")) {
         Ok(stat) => !stat
             .rsplit(')')
@@ -163,7 +163,7 @@ pub fn alive(pid: u32) -> bool {
 }
 
 /// Processes whose command line mentions `needle`.
-pub fn processes_mentioning(needle: &str) -> Vec<u32> {
+pub(crate) fn processes_mentioning(needle: &str) -> Vec<u32> {
     let mut out = Vec::new();
     for entry in std::fs::read_dir("/proc").unwrap().flatten() {
         let Ok(pid) = entry.file_name().to_string_lossy().parse::<u32>() else {
@@ -181,7 +181,7 @@ pub fn processes_mentioning(needle: &str) -> Vec<u32> {
 
 /// A copy of bundled `scenario` with `extra` TOML appended (faults, say),
 /// written under the test's run directory; returns its path.
-pub fn scenario_with(scenario: &str, name: &str, extra: &str) -> String {
+pub(crate) fn scenario_with(scenario: &str, name: &str, extra: &str) -> String {
     let text = std::fs::read_to_string(root().join(scenario)).unwrap();
     let dir = run_dir(&format!("{name}-scenario"));
     std::fs::create_dir_all(&dir).unwrap();
@@ -191,7 +191,11 @@ pub fn scenario_with(scenario: &str, name: &str, extra: &str) -> String {
 }
 
 /// `orchestrator up` started in the background; finish it with [`finish`].
-pub fn spawn_up(scenario: &str, name: &str, extra: &[&str]) -> (std::process::Child, PathBuf) {
+pub(crate) fn spawn_up(
+    scenario: &str,
+    name: &str,
+    extra: &[&str],
+) -> (std::process::Child, PathBuf) {
     let dir = run_dir(name);
     let d = dir.display().to_string();
     let child = Command::new(bin_dir().join("orchestrator"))
@@ -206,18 +210,18 @@ pub fn spawn_up(scenario: &str, name: &str, extra: &[&str]) -> (std::process::Ch
 }
 
 /// The run a finished `orchestrator up` (started elsewhere) left in `dir`.
-pub fn load_run(dir: PathBuf, output: Output) -> Run {
+pub(crate) fn load_run(dir: PathBuf, output: Output) -> Run {
     Run::load(dir, output)
 }
 
 /// Waits for a background `up` and reads its run directory.
-pub fn finish(child: std::process::Child, dir: PathBuf) -> Run {
+pub(crate) fn finish(child: std::process::Child, dir: PathBuf) -> Run {
     let output = child.wait_with_output().unwrap();
     Run::load(dir, output)
 }
 
 /// `orchestrator ls --json`: the runs flying now.
-pub fn ls() -> Vec<serde_json::Value> {
+pub(crate) fn ls() -> Vec<serde_json::Value> {
     let out = orchestrator(&["ls", "--json"]);
     assert!(
         out.status.success(),

@@ -40,6 +40,17 @@ fn assert_clean_pass(run: &Run, goals: u64) {
 /// assignments. That window must stay within the take-over bound.
 const REALTIME_TAKEOVER_STEPS: u64 = 3;
 
+/// The take-over bound of a real-time run: [`REALTIME_TAKEOVER_STEPS`] on
+/// a machine that keeps the clock, plus the steps by which the machine ran
+/// late (the oldest command a vehicle flew): on a loaded machine the
+/// survivors' own ticks, and so their reading of the death, come late.
+fn realtime_takeover_steps(run: &Run, dt: f64) -> u64 {
+    let oldest = run.summary["real_time"]["oldest_command_s"]
+        .as_f64()
+        .expect("a real-time run reports the oldest command");
+    REALTIME_TAKEOVER_STEPS + (oldest / dt).ceil() as u64
+}
+
 fn assert_clean_pass_disagreeing_at_most(run: &Run, goals: u64, steps: u64) {
     // In real time a loaded machine may not keep the clock: the verdict
     // then says so, and the swarm must still pass.
@@ -156,9 +167,11 @@ fn los_leader_killed_with_kill_9_from_ls() {
         .as_u64()
         .unwrap() as u32;
     let (lost, change, leader) = loss_and_takeover(&run, lost_id);
+    // los-chokepoint's dt.
+    let bound = realtime_takeover_steps(&run, 0.05);
     assert!(
-        change <= lost + REALTIME_TAKEOVER_STEPS,
-        "lost at {lost}, new leader at {change}"
+        change <= lost + bound,
+        "lost at {lost}, new leader at {change}, at most {bound} steps allowed"
     );
     assert_ne!(leader.expect("LOS names the new leader"), lost_id as u64);
 }

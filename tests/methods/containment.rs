@@ -14,10 +14,10 @@ use shared::msg::{BeaconFlags, Failure};
 use crate::swarm::{Swarm, scenario};
 
 /// Every vehicle flying the containment method.
-pub type ContainmentSwarm = Swarm<Containment>;
+pub(crate) type ContainmentSwarm = Swarm<Containment>;
 
 /// The swarm of scenario `s`.
-pub fn containment_swarm(s: Scenario) -> ContainmentSwarm {
+pub(crate) fn containment_swarm(s: Scenario) -> ContainmentSwarm {
     Swarm::new(s, |s, i| Containment::new(s, i).unwrap())
 }
 

@@ -29,7 +29,7 @@ use shared::msg::{Beacon, LidarScan, Stamp, VehicleFlags};
 use world::sim::Sim;
 
 /// N agents flown over one world.
-pub struct Swarm<M: Method> {
+pub(crate) struct Swarm<M: Method> {
     pub s: Scenario,
     pub agents: Vec<M>,
     pub world: Sim,
@@ -48,7 +48,7 @@ pub struct Swarm<M: Method> {
 
 impl<M: Method> Swarm<M> {
     /// The world of `s`, with `build(s, id)` as every vehicle's method.
-    pub fn new(s: Scenario, build: impl Fn(&Scenario, u32) -> M) -> Self {
+    pub(crate) fn new(s: Scenario, build: impl Fn(&Scenario, u32) -> M) -> Self {
         let n = s.vehicles.len() as u32;
         let agents = (0..n).map(|i| build(&s, i)).collect();
         let graph = model::scenario::NeighbourGraph::of(&s);
@@ -72,29 +72,29 @@ impl<M: Method> Swarm<M> {
     }
 
     /// Vehicle `i` as its agent sees itself at the current step.
-    pub fn own(&self, i: usize) -> Own {
+    pub(crate) fn own(&self, i: usize) -> Own {
         Own::from_state(&self.world.state(i))
     }
 
     /// Vehicle `i`'s true position.
-    pub fn position(&self, i: usize) -> Vector3<f64> {
+    pub(crate) fn position(&self, i: usize) -> Vector3<f64> {
         self.world.vehicles[i].body().position()
     }
 
     /// Vehicle `i`'s true velocity.
-    pub fn velocity(&self, i: usize) -> Vector3<f64> {
+    pub(crate) fn velocity(&self, i: usize) -> Vector3<f64> {
         self.world.vehicles[i].body().velocity()
     }
 
     /// The agents still flying.
-    pub fn living(&self) -> Vec<usize> {
+    pub(crate) fn living(&self) -> Vec<usize> {
         (0..self.agents.len())
             .filter(|&i| self.running[i])
             .collect()
     }
 
     /// The beacon agent `i` broadcasts at the current step.
-    pub fn beacon(&self, i: usize) -> Beacon {
+    pub(crate) fn beacon(&self, i: usize) -> Beacon {
         let mut b = self.agents[i].beacon(&self.own(i));
         b.stamp = Stamp {
             step: self.step,
@@ -106,20 +106,20 @@ impl<M: Method> Swarm<M> {
     }
 
     /// Kills agent `i` after the current step (its process gone).
-    pub fn kill(&mut self, i: usize) {
+    pub(crate) fn kill(&mut self, i: usize) {
         self.running[i] = false;
         self.pending.push(i);
     }
 
     /// Why the first agent that gave up did, if one has.
-    pub fn failed(&self) -> Option<&str> {
+    pub(crate) fn failed(&self) -> Option<&str> {
         self.living()
             .into_iter()
             .find_map(|i| self.agents[i].failure())
     }
 
     /// One lock-step: sensors, observe, beacons, decide, contacts, physics.
-    pub fn step(&mut self) {
+    pub(crate) fn step(&mut self) {
         self.stop_crashed();
         let living = self.living();
         let scanning = self.step.is_multiple_of(self.s.lidar.scan_every as u64);
@@ -201,12 +201,12 @@ impl<M: Method> Swarm<M> {
     }
 
     /// Distance from vehicle `i`'s body to the nearest obstacle, m.
-    pub fn wall_clearance(&self, i: usize) -> f64 {
+    pub(crate) fn wall_clearance(&self, i: usize) -> f64 {
         self.world.scene.distance(&self.position(i)) - self.world.radius
     }
 
     /// The two living vehicles nearest each other, centre to centre.
-    pub fn closest_pair(&self) -> Option<(usize, usize, f64)> {
+    pub(crate) fn closest_pair(&self) -> Option<(usize, usize, f64)> {
         let living = self.living();
         let mut best = None;
         for (k, &i) in living.iter().enumerate() {
@@ -222,14 +222,14 @@ impl<M: Method> Swarm<M> {
 
     /// A contact as `world::scene` counts one between vehicles: centres
     /// closer than two collision radii.
-    pub fn contact(&self) -> Option<(usize, usize, f64)> {
+    pub(crate) fn contact(&self) -> Option<(usize, usize, f64)> {
         let r = self.world.radius;
         self.closest_pair().filter(|(_, _, d)| *d < 2.0 * r)
     }
 }
 
 /// A bundled scenario, by name.
-pub fn scenario(name: &str) -> Scenario {
+pub(crate) fn scenario(name: &str) -> Scenario {
     let path =
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../scenarios/{name}.toml"));
     Scenario::load(&path).unwrap()

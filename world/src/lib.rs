@@ -4,7 +4,7 @@
 //! * [`environment`]: downwash between vehicles, wind, sensor noise (seeded);
 //! * [`scene`]: obstacles (parry3d) and contacts;
 //! * [`lidar`]: the two planar scanners of every sensing vehicle;
-//! * [`section`]: the scene cut at a scanner's height, where beams are 2-D rays;
+//! * `section`: the scene cut at a scanner's height, where beams are 2-D rays;
 //! * [`sim`]: every vehicle's state, pure;
 //! * [`failsafe`]: the flight controller's hold on a stale command (real time);
 //! * [`ports`]: what the stepper sends and receives (a trait), over iceoryx2;
@@ -17,7 +17,7 @@ pub mod failsafe;
 pub mod lidar;
 pub mod ports;
 pub mod scene;
-pub mod section;
+pub(crate) mod section;
 pub mod sim;
 pub mod stepper;
 

@@ -3,7 +3,7 @@
 //! docs/algorithms.md §1.
 //!
 //! Beams are horizontal, so a scan is cast in the scene's cross-section at
-//! the scanner's height ([`crate::section`]): each shape in range is cast
+//! the scanner's height (`crate::section`): each shape in range is cast
 //! only for the beams inside its angular span, instead of every beam
 //! against every shape. [`Lidar::scan_3d`] is the same scan cast with
 //! parry3d in 3-D: the reference the tests hold the planar scan to.

@@ -43,7 +43,7 @@ impl Footprint {
 
 /// The disc a sphere of `radius` at `centre` cuts in the plane at height
 /// `z`, if it reaches it.
-pub fn disc(centre: &Vector3<f64>, radius: f64, z: f64) -> Option<Shape> {
+pub(crate) fn disc(centre: &Vector3<f64>, radius: f64, z: f64) -> Option<Shape> {
     let dz = centre.z - z;
     (dz.abs() < radius).then(|| Shape::Disc {
         centre: centre.xy(),

@@ -17,7 +17,7 @@ use runtime::clock::{Clock, FakeClock};
 
 /// One thing that reaches the agent (or happens to a peer).
 #[derive(Debug, Clone)]
-pub enum Incoming {
+pub(crate) enum Incoming {
     /// The vehicle's state.
     State(VehicleState),
     /// The vehicle's LiDAR scan.
@@ -68,7 +68,7 @@ struct Batch {
 /// The fake link. Outbound traffic is kept, stamped with the fake time
 /// since the link was made.
 #[derive(Debug)]
-pub struct FakeLink {
+pub(crate) struct FakeLink {
     clock: FakeClock,
     start: Instant,
     script: VecDeque<Batch>,
@@ -96,7 +96,7 @@ pub struct FakeLink {
 }
 
 impl FakeLink {
-    pub fn new(clock: FakeClock) -> Self {
+    pub(crate) fn new(clock: FakeClock) -> Self {
         Self {
             start: clock.now(),
             clock,
@@ -121,14 +121,14 @@ impl FakeLink {
     /// Makes `arrivals` land `at` after the link was made (after the ones
     /// already scheduled for the same time). Each batch ends one wait, so
     /// batches at the same time are read by successive waits, in order.
-    pub fn schedule(&mut self, at: Duration, arrivals: Vec<Incoming>) -> &mut Self {
+    pub(crate) fn schedule(&mut self, at: Duration, arrivals: Vec<Incoming>) -> &mut Self {
         let i = self.script.partition_point(|b| b.at <= at);
         self.script.insert(i, Batch { at, arrivals });
         self
     }
 
     /// Makes `arrivals` land right away, before any wait.
-    pub fn deliver(&mut self, arrivals: Vec<Incoming>) -> &mut Self {
+    pub(crate) fn deliver(&mut self, arrivals: Vec<Incoming>) -> &mut Self {
         for a in arrivals {
             self.land(a);
         }
@@ -136,13 +136,8 @@ impl FakeLink {
     }
 
     /// Fake time since the link was made.
-    pub fn elapsed(&self) -> Duration {
+    pub(crate) fn elapsed(&self) -> Duration {
         self.clock.since(self.start)
-    }
-
-    /// Whether scripted arrivals are still to land.
-    pub fn pending(&self) -> usize {
-        self.script.len()
     }
 
     fn land(&mut self, a: Incoming) {

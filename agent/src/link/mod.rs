@@ -4,7 +4,8 @@
 //! can travel over another transport (e.g. Zenoh between hosts) by adding an
 //! implementation, without touching the control laws.
 
-pub mod fake;
+#[cfg(test)]
+pub(crate) mod fake;
 pub mod iox;
 
 use std::time::Duration;

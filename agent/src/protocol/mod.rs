@@ -4,7 +4,7 @@
 //! waits return the most urgent [`Wake`], and time only through a [`Clock`], so its
 //! unit tests fly it on a fake link and a fake clock.
 
-pub mod fitness;
+pub(crate) mod fitness;
 #[cfg(test)]
 mod fuzz_tests;
 mod lockstep;

@@ -31,7 +31,7 @@ pub enum ChildError {
     Terminated,
 }
 
-pub struct PythonChild {
+pub(crate) struct PythonChild {
     child: Child,
     to: ChildStdin,
     from: ChildStdout,
@@ -42,7 +42,7 @@ impl PythonChild {
     /// Starts `python -c <runner> serve <source> <class> <scenario>`: the
     /// scenario's path (the run directory's copy) only names whose child
     /// it is, in the process table.
-    pub fn start(
+    pub(crate) fn start(
         source: &Path,
         class: &str,
         scenario: &Path,
@@ -88,7 +88,11 @@ impl PythonChild {
     }
 
     /// Sends `frame` and reads the answer into `reply`: its kind.
-    pub fn ask(&mut self, frame: &[u8], reply: &mut Vec<u8>) -> Result<FrameKind, ChildError> {
+    pub(crate) fn ask(
+        &mut self,
+        frame: &[u8],
+        reply: &mut Vec<u8>,
+    ) -> Result<FrameKind, ChildError> {
         if self
             .to
             .write_all(frame)
@@ -148,7 +152,7 @@ impl PythonChild {
     }
 
     /// Ends the child and reaps it.
-    pub fn kill(&mut self) {
+    pub(crate) fn kill(&mut self) {
         let _ = self.child.kill();
         let _ = self.child.wait();
     }

@@ -17,7 +17,7 @@ use model::neighbours::Neighbours;
 /// What a frame carries, its first byte.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 #[repr(u8)]
-pub enum FrameKind {
+pub(crate) enum FrameKind {
     Init = 1,
     Observe = 2,
     Decide = 3,
@@ -28,7 +28,7 @@ pub enum FrameKind {
 }
 
 impl FrameKind {
-    pub fn from_byte(b: u8) -> Option<Self> {
+    pub(crate) fn from_byte(b: u8) -> Option<Self> {
         [
             Self::Init,
             Self::Observe,
@@ -44,23 +44,21 @@ impl FrameKind {
 }
 
 /// Bytes of a frame's header: kind (u8), payload length (u32).
-pub const HEADER: usize = 5;
-/// Bytes of one beacon record (`BEACON` in the runner).
-pub const BEACON_BYTES: usize = 208;
+pub(crate) const HEADER: usize = 5;
 
 /// A frame being written.
 #[derive(Debug, Default)]
-pub struct PyFrame(pub Vec<u8>);
+pub(crate) struct PyFrame(pub Vec<u8>);
 
 impl PyFrame {
     /// Starts a frame of `kind` (its length is patched in by [`PyFrame::finish`]).
-    pub fn start(&mut self, kind: FrameKind) {
+    pub(crate) fn start(&mut self, kind: FrameKind) {
         self.0.clear();
         self.0.push(kind as u8);
         self.0.extend_from_slice(&[0; 4]);
     }
 
-    pub fn finish(&mut self) -> &[u8] {
+    pub(crate) fn finish(&mut self) -> &[u8] {
         let n = (self.0.len() - HEADER) as u32;
         self.0[1..HEADER].copy_from_slice(&n.to_le_bytes());
         &self.0
@@ -84,11 +82,11 @@ impl PyFrame {
     fn v3(&mut self, v: &[f64; 3]) {
         v.iter().for_each(|x| self.f64(*x));
     }
-    pub fn bytes(&mut self, b: &[u8]) {
+    pub(crate) fn bytes(&mut self, b: &[u8]) {
         self.0.extend_from_slice(b);
     }
 
-    pub fn own(&mut self, o: &Own) {
+    pub(crate) fn own(&mut self, o: &Own) {
         self.u32(o.id);
         self.u64(o.step);
         self.v3(&shared::msg::a3(&o.position));
@@ -100,7 +98,7 @@ impl PyFrame {
     /// first beam's world angle and field of view (beam k at
     /// `first + k fov / beams`, as `perception::chokepoint::Mount` casts
     /// them), then the ranges.
-    pub fn scan(&mut self, scan: Option<&LidarScan>, own: &Own, mount: &ScanMount) {
+    pub(crate) fn scan(&mut self, scan: Option<&LidarScan>, own: &Own, mount: &ScanMount) {
         let Some(scan) = scan else {
             self.u8(0);
             return;
@@ -121,7 +119,7 @@ impl PyFrame {
         }
     }
 
-    pub fn beacon(&mut self, b: &Beacon) {
+    pub(crate) fn beacon(&mut self, b: &Beacon) {
         self.u32(b.id);
         self.u64(b.stamp.step);
         for v in [b.attribute, b.formation, b.goal_index, b.flags.bits()] {
@@ -150,7 +148,7 @@ impl PyFrame {
     }
 
     /// The living neighbours' latest beacons (id order), then the lost.
-    pub fn neighbours(&mut self, n: &Neighbours) {
+    pub(crate) fn neighbours(&mut self, n: &Neighbours) {
         let alive: Vec<&Beacon> = n.alive().collect();
         self.u32(alive.len() as u32);
         alive.into_iter().for_each(|b| self.beacon(b));
@@ -159,7 +157,7 @@ impl PyFrame {
         lost.into_iter().for_each(|j| self.u32(j));
     }
 
-    pub fn goals(&mut self, goals: &[Vector3<f64>]) {
+    pub(crate) fn goals(&mut self, goals: &[Vector3<f64>]) {
         self.u32(goals.len() as u32);
         goals.iter().for_each(|g| self.v3(&shared::msg::a3(g)));
     }
@@ -167,13 +165,13 @@ impl PyFrame {
 
 /// Where the LiDAR's two scanners sit on the body (`[lidar]`).
 #[derive(Debug, Clone, Copy)]
-pub struct ScanMount {
+pub(crate) struct ScanMount {
     pub fov: f64,
     pub offset: f64,
 }
 
 impl ScanMount {
-    pub fn new(spec: &LidarSpec) -> Self {
+    pub(crate) fn new(spec: &LidarSpec) -> Self {
         Self {
             fov: spec.fov_deg.to_radians(),
             offset: spec.offset,
@@ -207,7 +205,7 @@ impl Reader<'_> {
 /// The beacon a runner replied with (its `id` and `stamp` are the
 /// protocol's to fill in); `None` if the record is short or its flags
 /// undefined.
-pub fn read_beacon(bytes: &[u8]) -> Option<Beacon> {
+pub(crate) fn read_beacon(bytes: &[u8]) -> Option<Beacon> {
     let mut r = Reader(bytes);
     let (_id, _step) = (r.u32()?, r.u64()?);
     let (attribute, formation, goal_index) = (r.u32()?, r.u32()?, r.u32()?);
@@ -241,7 +239,7 @@ pub fn read_beacon(bytes: &[u8]) -> Option<Beacon> {
 
 /// A runner's answer to a decide frame: the velocity and, if the method
 /// gave up, why.
-pub fn read_command(bytes: &[u8]) -> Option<(Vector3<f64>, Option<String>)> {
+pub(crate) fn read_command(bytes: &[u8]) -> Option<(Vector3<f64>, Option<String>)> {
     let mut r = Reader(bytes);
     let v = r.v3()?;
     let (&gave_up, why) = r.0.split_first()?;
@@ -252,6 +250,9 @@ pub fn read_command(bytes: &[u8]) -> Option<(Vector3<f64>, Option<String>)> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Bytes of one beacon record (`BEACON` in the runner).
+    const BEACON_BYTES: usize = 208;
 
     #[test]
     fn a_beacon_record_has_the_runners_size_and_reads_back() {

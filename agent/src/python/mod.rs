@@ -7,8 +7,8 @@
 //! like any other. Why one child per agent, and what it costs:
 //! ARCHITECTURE.md, "Python methods".
 
-pub mod child;
-pub mod codec;
+pub(crate) mod child;
+pub(crate) mod codec;
 #[cfg(test)]
 mod tests;
 

@@ -31,13 +31,13 @@ use super::polygon::Polygon;
 /// A convex polygon as half-planes `n · (p − a) ≥ 0` (n the inward unit
 /// normal of the edge starting at vertex a), vertices counter-clockwise.
 #[derive(Clone, Debug)]
-pub struct HalfPlanes {
+pub(crate) struct HalfPlanes {
     vertices: Vec<Vector2<f64>>,
     normals: Vec<Vector2<f64>>,
 }
 
 impl HalfPlanes {
-    pub fn new(polygon: &Polygon) -> Self {
+    pub(crate) fn new(polygon: &Polygon) -> Self {
         let vertices: Vec<Vector2<f64>> = polygon.slots().iter().map(|s| s.at).collect();
         let n = vertices.len();
         let normals = (0..n)
@@ -58,16 +58,16 @@ impl HalfPlanes {
     }
 
     /// Distance of `p` inside the polygon (negative outside).
-    pub fn margin(&self, p: &Vector2<f64>) -> f64 {
+    pub(crate) fn margin(&self, p: &Vector2<f64>) -> f64 {
         self.edge_margins(p).fold(f64::INFINITY, f64::min)
     }
 
-    pub fn centroid(&self) -> Vector2<f64> {
+    pub(crate) fn centroid(&self) -> Vector2<f64> {
         self.vertices.iter().sum::<Vector2<f64>>() / self.vertices.len() as f64
     }
 
     /// (rearmost, foremost) local forward coordinate.
-    pub fn forward_range(&self) -> (f64, f64) {
+    pub(crate) fn forward_range(&self) -> (f64, f64) {
         let xs = self.vertices.iter().map(|v| v.x);
         let lo = xs.clone().fold(f64::INFINITY, f64::min);
         (lo, xs.fold(f64::NEG_INFINITY, f64::max))
@@ -75,7 +75,7 @@ impl HalfPlanes {
 
     /// The polygon's (right, left) extent across the heading at forward
     /// coordinate `x`; `None` outside it.
-    pub fn section(&self, x: f64) -> Option<(f64, f64)> {
+    pub(crate) fn section(&self, x: f64) -> Option<(f64, f64)> {
         let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
         for (a, n) in self.vertices.iter().zip(&self.normals) {
             let c = a.y - n.x * (x - a.x) / n.y;
@@ -92,7 +92,7 @@ impl HalfPlanes {
 
     /// Mean value coordinates of `p` (strictly inside): positive weights
     /// summing to 1 with `Σ λ_i v_i = p`, one per vertex, in slot order.
-    pub fn mean_value(&self, p: &Vector2<f64>) -> Vec<f64> {
+    pub(crate) fn mean_value(&self, p: &Vector2<f64>) -> Vec<f64> {
         let r: Vec<Vector2<f64>> = self.vertices.iter().map(|v| v - p).collect();
         let n = r.len();
         // tan(α_k / 2), α_k the angle at p from vertex k to vertex k + 1.
@@ -112,14 +112,14 @@ impl HalfPlanes {
 
 /// One surviving follower as [`rest_points`] sees it.
 #[derive(Clone, Copy, Debug)]
-pub struct Follower {
+pub(crate) struct Follower {
     /// Where it rested before the loss (local, unscaled).
     pub old_rest: Vector2<f64>,
 }
 
 /// How [`rest_points`] lays followers out.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Layout {
+pub(crate) struct Layout {
     /// How far apart two vehicle centres must stay, m.
     pub spacing_m: f64,
     /// The narrowest lateral factor the swarm is expected to fly at (the
@@ -130,7 +130,7 @@ pub struct Layout {
 
 /// Rest points (local, unscaled) for `followers` in `polygon`, in the same
 /// order. `polygon_unchanged`: no leader was lost (see the module docs).
-pub fn rest_points(
+pub(crate) fn rest_points(
     polygon: &Polygon,
     followers: &[Follower],
     layout: Layout,
@@ -280,7 +280,7 @@ fn row_counts(sections: &[(f64, f64)], m: usize) -> Vec<usize> {
 /// leader edges; it grows if the follower edges pull hard enough that the
 /// compensating point would leave the polygon (it keeps half of `rest`'s
 /// margin). `rest` must be strictly inside.
-pub fn anchor_edges(
+pub(crate) fn anchor_edges(
     polygon: &Polygon,
     rest: &Vector2<f64>,
     follower_edges: &[(f64, Vector2<f64>)],

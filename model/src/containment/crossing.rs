@@ -42,7 +42,7 @@ use super::polygon::Constraints;
 /// A follower this close to its rest point has settled, m: the layouts
 /// keep rest points a separation margin (0.1 m) farther apart than two
 /// bodies touch; half of it is left for the follower's own error.
-pub const SETTLED_M: f64 = 0.05;
+pub(crate) const SETTLED_M: f64 = 0.05;
 
 /// Where leader `a` belongs now, and V's velocity: how the others take it
 /// while it crosses. `None` without V or a vertex.
@@ -61,7 +61,7 @@ fn place(
 
 /// `table` as agent `me`'s laws see it: every leader of `crossing` but `me`
 /// at its place. Borrowed unchanged when none crosses.
-pub fn view<'t>(
+pub(crate) fn view<'t>(
     table: &'t BTreeMap<Attribute, Kinematics>,
     crossing: &[Attribute],
     me: Attribute,
@@ -85,7 +85,7 @@ pub fn view<'t>(
 /// the followers to settle (see the module docs); `None` if it flies its
 /// law. One that sits within `room_m` (two bodies' spacing) of a
 /// follower's new rest point is in that follower's way and goes at once.
-pub fn held(
+pub(crate) fn held(
     formation: &Formation,
     constraints: &Constraints<'_>,
     table: &BTreeMap<Attribute, Kinematics>,
@@ -126,7 +126,7 @@ pub fn held(
 }
 
 /// Whether leader `a` is within the listing B.3 tolerance of its place.
-pub fn arrived(
+pub(crate) fn arrived(
     constraints: &Constraints<'_>,
     table: &BTreeMap<Attribute, Kinematics>,
     a: Attribute,

@@ -102,7 +102,7 @@ impl FormationStatus {
     }
 
     /// The same with the leaders within `tolerance_m` of their constraints
-    /// (widened in the air, [`super::tolerance`]).
+    /// (widened in the air, `super::tolerance`).
     pub fn is_complete_within(&self, tolerance_m: f64) -> bool {
         self.worst_constraint_error_m <= tolerance_m && self.followers_outside.is_empty()
     }

@@ -7,7 +7,7 @@
 //! * [`method`]: the containment method as one agent runs it
 //!   ([`method::Containment`]), its observe and decide halves.
 //! * [`attribute`]: attribute numbers and their posts (F 1..M, L M+1..M+L, V).
-//! * [`topology`]: the validated interaction graph (fig. 5.3).
+//! * `topology`: the validated interaction graph (fig. 5.3).
 //! * [`polygon`]: leader polygon, heading, scaling vector, δ_ij (B.4).
 //! * [`law`]: leader and follower commands (eq. 5.1-5.10).
 //! * [`formation`]: the formation-complete test (B.3), on [`ConvexHull`](crate::hull::ConvexHull).
@@ -16,22 +16,22 @@
 //!   measurement, the B.7 gain table.
 //! * [`reassign`]: attribute change at a goal, any direction (B.6, B.8).
 //! * [`loss`]: shrinking the formation to the survivors of a loss;
-//!   [`anchor`]: where the surviving followers come to rest; [`crossing`]:
+//!   `anchor`: where the surviving followers come to rest; `crossing`:
 //!   leaders on their way to a new vertex, taken at their places.
 //! * [`separation`]: keeping bodies apart while they move between places.
 //! * [`setup`]: everything an agent builds from the scenario's `[containment]`.
-//! * [`tolerance`]: the formation test and the known-vehicle radius widened
+//! * `tolerance`: the formation test and the known-vehicle radius widened
 //!   by the vehicle's own tracking spread (wind, lag, noise).
 //! * [`spec`]: the scenario's `[containment]` table and its checks, with
 //!   [`derive`](mod@derive) (the interaction graph derived from the polygon) and
-//!   [`edge_list`]: the same types as the laws, so that a scenario is
+//!   `edge_list`: the same types as the laws, so that a scenario is
 //!   checked with the laws' own rules before any process starts.
 
-pub mod anchor;
+pub(crate) mod anchor;
 pub mod attribute;
-pub mod crossing;
+pub(crate) mod crossing;
 pub mod derive;
-pub mod edge_list;
+pub(crate) mod edge_list;
 pub mod formation;
 pub mod law;
 pub mod loss;
@@ -42,6 +42,6 @@ pub mod scaling;
 pub mod separation;
 pub mod setup;
 pub mod spec;
-pub mod tolerance;
-pub mod topology;
+pub(crate) mod tolerance;
+pub(crate) mod topology;
 pub mod virtual_leader;

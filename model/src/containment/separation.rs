@@ -68,7 +68,7 @@ impl Separation {
     }
 
     /// Kept `by_m` farther apart (a vehicle's tracking spread in the air,
-    /// [`super::tolerance`]); the same bit for bit at 0.
+    /// `super::tolerance`); the same bit for bit at 0.
     pub fn widened(self, by_m: f64) -> Self {
         if by_m == 0.0 {
             return self;
@@ -118,8 +118,8 @@ pub fn priority(
 /// Every body's command under its law (eq. 5.5 for leaders with the
 /// eq. 5.7 spacing gain, 5.8 for followers) from the shared table, each on
 /// the view its own agent has of it (leaders in `crossing` at their
-/// places, holding while the followers settle, [`super::crossing`], with
-/// `room_m` its [`super::crossing::held`]); zero for one whose law lacks a
+/// places, holding while the followers settle, `super::crossing`, with
+/// `room_m` its `super::crossing::held`); zero for one whose law lacks a
 /// neighbour (its agent then holds).
 pub fn commands(
     formation: &Formation,

@@ -4,7 +4,7 @@
 //!
 //! It is checked with the laws' own types: the attribute numbering
 //! ([`attribute`](super::attribute)), the interaction topology
-//! ([`topology`](super::topology); written out, or derived by
+//! (`topology`; written out, or derived by
 //! [`derive`](super::derive)) and the leader polygon
 //! ([`polygon`](super::polygon)).
 //!

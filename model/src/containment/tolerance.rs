@@ -21,17 +21,17 @@ const SPREAD_FLOOR_M: f64 = 1e-6;
 
 /// The formation test's tolerance grows by this many spreads: a
 /// constraint error is the difference of two noisy positions.
-pub const CONSTRAINT_SPREADS: f64 = 2.0;
+pub(crate) const CONSTRAINT_SPREADS: f64 = 2.0;
 
 /// Once complete, the formation stays complete until its error exceeds
 /// the tolerance by this many spreads more (hysteresis), so noise around
 /// the threshold does not start and stop V.
-pub const RELEASE_SPREADS: f64 = 1.0;
+pub(crate) const RELEASE_SPREADS: f64 = 1.0;
 
 /// The known-vehicle radius grows by this many spreads: a neighbour's
 /// body is placed from its noisy beacon and seen from a noisy own
 /// position.
-pub const IGNORE_SPREADS: f64 = 2.0;
+pub(crate) const IGNORE_SPREADS: f64 = 2.0;
 
 /// How much of the measured position enters the estimate each step: the
 /// rest is the last estimate carried by the measured velocity. 0.4 about
@@ -47,14 +47,14 @@ const POSITION_GAIN: f64 = 0.4;
 /// the command, its position moved by it) the difference is exactly 0,
 /// and the estimate is the measurement to the bit.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct PositionEstimate {
+pub(crate) struct PositionEstimate {
     estimate: Option<Vector3<f64>>,
 }
 
 impl PositionEstimate {
     /// The estimate after this step's `measured` position and `velocity`,
     /// `dt` after the last one.
-    pub fn update(
+    pub(crate) fn update(
         &mut self,
         measured: &Vector3<f64>,
         velocity: &Vector3<f64>,
@@ -83,7 +83,7 @@ impl PositionEstimate {
 /// put it, `p_k − (p_{k−1} + dt · u_{k−1})` (lag, wind drift and position
 /// noise alike).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
-pub struct TrackingSpread {
+pub(crate) struct TrackingSpread {
     /// Position and command of the last step, once there is one.
     sent: Option<(Vector3<f64>, Vector3<f64>)>,
     mean_square_m2: f64,
@@ -93,7 +93,7 @@ pub struct TrackingSpread {
 
 impl TrackingSpread {
     /// Takes in the position measured this step, `dt` after the last one.
-    pub fn observe(&mut self, position: &Vector3<f64>, dt: f64) {
+    pub(crate) fn observe(&mut self, position: &Vector3<f64>, dt: f64) {
         let Some((before, command)) = self.sent else {
             return;
         };
@@ -106,12 +106,12 @@ impl TrackingSpread {
     }
 
     /// Notes the command flown from `position` this step.
-    pub fn sent(&mut self, position: &Vector3<f64>, command: &Vector3<f64>) {
+    pub(crate) fn sent(&mut self, position: &Vector3<f64>, command: &Vector3<f64>) {
         self.sent = Some((*position, *command));
     }
 
     /// The spread, m; exactly 0 below `SPREAD_FLOOR_M`.
-    pub fn spread_m(&self) -> f64 {
+    pub(crate) fn spread_m(&self) -> f64 {
         let s = self.mean_square_m2.sqrt();
         if s < SPREAD_FLOOR_M { 0.0 } else { s }
     }
@@ -119,7 +119,7 @@ impl TrackingSpread {
     /// How far a steady drift holds the vehicle off its place, m: a mean
     /// residual `r` a step against eq. 5.5's position feedback (gain `kp`
     /// per second, step `dt`) settles `|r| / (kp dt)` off.
-    pub fn track_offset_m(&self, kp: f64, dt: f64) -> f64 {
+    pub(crate) fn track_offset_m(&self, kp: f64, dt: f64) -> f64 {
         let drift = self.mean_residual_m.norm();
         let per_step = kp * dt;
         if drift >= SPREAD_FLOOR_M && per_step > 0.0 {
@@ -132,7 +132,7 @@ impl TrackingSpread {
     /// The formation test's tolerance, from listing B.3's `base_m`: wider
     /// by [`CONSTRAINT_SPREADS`], and by [`RELEASE_SPREADS`] more while
     /// the formation `was_complete`.
-    pub fn constraint_tolerance_m(&self, base_m: f64, was_complete: bool) -> f64 {
+    pub(crate) fn constraint_tolerance_m(&self, base_m: f64, was_complete: bool) -> f64 {
         let spreads = if was_complete {
             CONSTRAINT_SPREADS + RELEASE_SPREADS
         } else {
@@ -142,7 +142,7 @@ impl TrackingSpread {
     }
 
     /// The known-vehicle radius, from listing B.2's `base_m`.
-    pub fn ignore_radius_m(&self, base_m: f64) -> f64 {
+    pub(crate) fn ignore_radius_m(&self, base_m: f64) -> f64 {
         widen(base_m, IGNORE_SPREADS, self.spread_m())
     }
 }

@@ -204,7 +204,7 @@ impl Topology {
 }
 
 /// Which agents (indexed by attribute) `sources` reach along `edges`.
-pub fn reachable(
+pub(crate) fn reachable(
     roster: Roster,
     edges: &[Edge],
     sources: impl Iterator<Item = Attribute>,

@@ -132,7 +132,10 @@ fn holder(map: &BTreeMap<u32, LosAttribute>, a: LosAttribute) -> Option<u32> {
 /// becomes 1 (leader), the rest N, N−1, ..., 2 in order of increasing
 /// distance, so the farthest is 2. Ties break by id, so every agent that
 /// knows the same positions computes the same assignment.
-pub fn assign_by_distance(positions: &[(u32, Vector3<f64>)], goal: &Vector3<f64>) -> Assignment {
+pub(crate) fn assign_by_distance(
+    positions: &[(u32, Vector3<f64>)],
+    goal: &Vector3<f64>,
+) -> Assignment {
     let mut order: Vec<(f64, u32)> = positions
         .iter()
         .map(|(id, p)| ((goal - p).norm(), *id))

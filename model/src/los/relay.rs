@@ -9,7 +9,7 @@ use shared::msg::{Beacon, v3};
 
 /// What an agent knows of the leader: where it was, how fast it flew, when.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Sighting {
+pub(crate) struct Sighting {
     pub position: Vector3<f64>,
     pub velocity: Vector3<f64>,
     pub step: u64,
@@ -17,7 +17,7 @@ pub struct Sighting {
 
 impl Sighting {
     /// The sighting a beacon relays, if it carries one.
-    pub fn relayed_by(b: &Beacon) -> Option<Self> {
+    pub(crate) fn relayed_by(b: &Beacon) -> Option<Self> {
         (b.reference_step != u64::MAX).then(|| Self {
             position: v3(b.reference),
             velocity: v3(b.reference_velocity),
@@ -26,7 +26,7 @@ impl Sighting {
     }
 
     /// Writes this sighting (or "none") into the reference fields of `b`.
-    pub fn relay(sighting: Option<&Self>, b: &mut Beacon) {
+    pub(crate) fn relay(sighting: Option<&Self>, b: &mut Beacon) {
         b.reference_step = sighting.map_or(u64::MAX, |s| s.step);
         if let Some(s) = sighting {
             b.reference = shared::msg::a3(&s.position);
@@ -36,7 +36,7 @@ impl Sighting {
 
     /// Where the leader is at step `now` had it flown on at the sighted
     /// velocity, and that velocity (steps of `dt` seconds).
-    pub fn at(&self, now: u64, dt: f64) -> (Vector3<f64>, Vector3<f64>) {
+    pub(crate) fn at(&self, now: u64, dt: f64) -> (Vector3<f64>, Vector3<f64>) {
         let age = now.saturating_sub(self.step) as f64 * dt;
         (self.position + age * self.velocity, self.velocity)
     }
@@ -44,7 +44,7 @@ impl Sighting {
 
 /// The freshest sighting among `beacons`; ties go to the first (beacons come
 /// in id order, so every run picks the same one).
-pub fn freshest<'a>(beacons: impl IntoIterator<Item = &'a Beacon>) -> Option<Sighting> {
+pub(crate) fn freshest<'a>(beacons: impl IntoIterator<Item = &'a Beacon>) -> Option<Sighting> {
     beacons
         .into_iter()
         .filter_map(Sighting::relayed_by)

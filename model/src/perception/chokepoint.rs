@@ -10,13 +10,13 @@ use std::f64::consts::PI;
 
 /// The agent's own LiDAR mounting, from its configuration.
 #[derive(Debug, Clone)]
-pub struct Mount {
+pub(crate) struct Mount {
     fov: f64,
     offset: f64,
 }
 
 impl Mount {
-    pub fn new(spec: &LidarSpec) -> Self {
+    pub(crate) fn new(spec: &LidarSpec) -> Self {
         Self {
             fov: spec.fov_deg.to_radians(),
             offset: spec.offset,
@@ -25,7 +25,12 @@ impl Mount {
 
     /// Every return (< max range) of `scan` as a world point (x, y), taken
     /// from a body at `p` with yaw `yaw`; same geometry as the world's.
-    pub fn returns(&self, scan: &LidarScan, p: &Vector3<f64>, yaw: f64) -> Vec<Vector2<f64>> {
+    pub(crate) fn returns(
+        &self,
+        scan: &LidarScan,
+        p: &Vector3<f64>,
+        yaw: f64,
+    ) -> Vec<Vector2<f64>> {
         let mut out = Vec::new();
         let beams = scan.beams as usize;
         for s in 0..shared::msg::SCANNERS {
@@ -45,7 +50,7 @@ impl Mount {
 
 /// The returns that nothing known explains: farther than `ignore_radius`
 /// (horizontally) from every known vehicle position and from the goal.
-pub fn unexplained(
+pub(crate) fn unexplained(
     returns: &[Vector2<f64>],
     known: &[Vector3<f64>],
     goal: Option<&Vector3<f64>>,
@@ -64,11 +69,11 @@ pub fn unexplained(
 /// returns lie closer: adjacent beams 4 m out are 0.03 m apart on a face
 /// seen head-on, and the last beams before a vehicle's silhouette edge
 /// under 0.09 m from the one before.
-pub const BODY_LINK_M: f64 = 0.1;
+pub(crate) const BODY_LINK_M: f64 = 0.1;
 
 /// What the obstacle points ahead leave free along a path.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Opening {
+pub(crate) enum Opening {
     /// Obstacles on both sides of the path: the nearest pair of points
     /// across it, one left of the path line and one right of it, each of
     /// another body (its jaws).
@@ -90,7 +95,7 @@ impl Opening {
     /// the cosine of the angle it crosses the gap at). One side only: that
     /// side's distance counts twice (the corridor is at most symmetric
     /// about the path). A body across the path: none.
-    pub fn width(&self) -> Option<f64> {
+    pub(crate) fn width(&self) -> Option<f64> {
         match self {
             Opening::Gap { left, right } => Some((left - right).norm()),
             Opening::OneSide { lateral } => Some(2.0 * lateral),
@@ -101,7 +106,7 @@ impl Opening {
     /// Where to fly through a gap, `beyond` past its narrowest point along
     /// its axis (the normal to its jaws, the way `heading` goes): through
     /// the middle, whoever is off its centre line.
-    pub fn through(&self, heading: &Vector2<f64>, beyond: f64) -> Option<Vector2<f64>> {
+    pub(crate) fn through(&self, heading: &Vector2<f64>, beyond: f64) -> Option<Vector2<f64>> {
         let Opening::Gap { left, right } = self else {
             return None;
         };
@@ -117,7 +122,7 @@ impl Opening {
 /// The body each point belongs to: points within [`BODY_LINK_M`] of each
 /// other, directly or through others, share a label (single linkage, on a
 /// grid of that cell size; labels in order of first appearance).
-pub fn bodies(points: &[Vector2<f64>]) -> Vec<usize> {
+pub(crate) fn bodies(points: &[Vector2<f64>]) -> Vec<usize> {
     let cell = |q: &Vector2<f64>| {
         (
             (q.x / BODY_LINK_M).floor() as i64,
@@ -174,7 +179,7 @@ type Side = Vec<(f64, Vector2<f64>, usize)>;
 /// measured gap). The points are clustered into bodies first, so that two
 /// returns of one body either side of the path line are never a gap's
 /// jaws. `None`: nothing ahead.
-pub fn opening(
+pub(crate) fn opening(
     points: &[Vector2<f64>],
     origin: &Vector2<f64>,
     heading: &Vector2<f64>,

@@ -18,7 +18,7 @@ use shared::msg::v3;
 use crate::neighbours::Neighbours;
 
 /// How long a lost neighbour's body is expected to linger, s.
-pub const LINGER_S: f64 = 1.0;
+pub(crate) const LINGER_S: f64 = 1.0;
 
 /// Where a neighbour was last heard: position, velocity, step.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -30,7 +30,7 @@ struct LastHeard {
 
 /// The neighbours heard last step, and the ghosts of those lost since.
 #[derive(Debug, Clone)]
-pub struct Ghosts {
+pub(crate) struct Ghosts {
     heard: BTreeMap<u32, LastHeard>,
     /// Lost neighbour -> its last sighting and the step it was noticed lost.
     lost: BTreeMap<u32, (LastHeard, u64)>,
@@ -40,7 +40,7 @@ pub struct Ghosts {
 
 impl Ghosts {
     /// For a control period of `dt` seconds.
-    pub fn new(dt: f64) -> Self {
+    pub(crate) fn new(dt: f64) -> Self {
         let linger_steps = if dt > 0.0 {
             (LINGER_S / dt).ceil() as u64
         } else {
@@ -56,7 +56,7 @@ impl Ghosts {
 
     /// Takes in the living neighbours at `step`: whoever was heard before
     /// and is gone now becomes a ghost; ghosts older than [`LINGER_S`] fade.
-    pub fn update(&mut self, step: u64, n: &Neighbours) {
+    pub(crate) fn update(&mut self, step: u64, n: &Neighbours) {
         // `heard` becomes the living neighbours in place: their set changes
         // rarely, so a step allocates nothing (a map built anew each step
         // did).
@@ -80,7 +80,7 @@ impl Ghosts {
     }
 
     /// Where each ghost's body is at `step`, flown on at its last velocity.
-    pub fn positions(&self, step: u64) -> impl Iterator<Item = Vector3<f64>> + '_ {
+    pub(crate) fn positions(&self, step: u64) -> impl Iterator<Item = Vector3<f64>> + '_ {
         self.lost.values().map(move |(s, _)| {
             let age = step.saturating_sub(s.step) as f64 * self.dt;
             s.position + age * s.velocity

@@ -128,7 +128,7 @@ fn short(outcome: &str) -> String {
 }
 
 /// The sweep's table.
-pub fn table(exe: &Path, work: &Path) -> Result<String> {
+pub(super) fn table(exe: &Path, work: &Path) -> Result<String> {
     let mut t = String::from(
         "| scenario | wind m/s | noise | completed | steps / calm (worst) | min separation m | \
          min surface clearance m | other outcomes |\n|---|---|---|---|---|---|---|---|\n",

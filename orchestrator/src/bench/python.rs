@@ -122,7 +122,7 @@ fn hovering(exe: &Path, work: &Path) -> Result<f64> {
 }
 
 /// The table: CPU per follower-step, Rust and Python, and the difference.
-pub fn table(exe: &Path, work: &Path) -> Result<String> {
+pub(super) fn table(exe: &Path, work: &Path) -> Result<String> {
     let rust = per_step(&costs(
         exe,
         work,

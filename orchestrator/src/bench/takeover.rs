@@ -38,7 +38,7 @@ const CASES: [KillCase; 2] = [
 ];
 
 /// The table of take-over latencies, in control periods.
-pub fn table(exe: &Path, work: &Path) -> Result<String> {
+pub(super) fn table(exe: &Path, work: &Path) -> Result<String> {
     let mut t = String::from(
         "| leader killed | runs | median periods | worst periods | median ms | worst ms |\n|---|---|---|---|---|---|\n",
     );

@@ -25,14 +25,14 @@ use model::scenario::Scenario;
 use super::json::{BeaconMessage, CommandMessage};
 
 /// Topic of the static scene (a late viewer is sent it on subscribing).
-pub const SCENE_STATIC: &str = "/scene/static";
+pub(crate) const SCENE_STATIC: &str = "/scene/static";
 /// Topic of the vehicles' scene.
-pub const SCENE_VEHICLES: &str = "/scene/vehicles";
+pub(crate) const SCENE_VEHICLES: &str = "/scene/vehicles";
 /// Topic of the run's log lines.
-pub const EVENTS: &str = "/events";
+pub(crate) const EVENTS: &str = "/events";
 
 /// Every channel of a flight.
-pub struct Channels {
+pub(crate) struct Channels {
     /// Shared with the live server's listener, which re-sends the scene.
     pub scene_static: Arc<Channel<SceneUpdate>>,
     pub scene_vehicles: Channel<SceneUpdate>,
@@ -46,7 +46,7 @@ pub struct Channels {
 
 impl Channels {
     /// One channel per topic and vehicle of `s`, in `ctx`.
-    pub fn new(ctx: &Arc<Context>, s: &Scenario) -> Self {
+    pub(crate) fn new(ctx: &Arc<Context>, s: &Scenario) -> Self {
         let n = s.vehicles.len() as u32;
         let lidar_meta = BTreeMap::from([
             ("max_range_m".to_string(), s.lidar.max_range.to_string()),

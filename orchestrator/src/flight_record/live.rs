@@ -42,7 +42,7 @@ impl ServerListener for LateViewers {
 }
 
 /// The live server of one flight.
-pub struct LiveView {
+pub(crate) struct LiveView {
     server: WebSocketServerHandle,
     speed: Option<f64>,
     /// Wall time and sim time (ns) of the first paced step.
@@ -52,7 +52,7 @@ pub struct LiveView {
 
 impl LiveView {
     /// Serves `ctx`'s channels at `opts.addr`; prints where.
-    pub fn start(
+    pub(crate) fn start(
         ctx: &Arc<Context>,
         opts: LiveOptions,
         scene_static: Arc<Channel<SceneUpdate>>,
@@ -86,7 +86,7 @@ impl LiveView {
 
     /// Holds the flight until sim time `ns` is due on the wall clock
     /// (lock-step), then tells the viewers the time.
-    pub fn pace(&mut self, ns: u64) {
+    pub(crate) fn pace(&mut self, ns: u64) {
         if let Some(speed) = self.speed {
             let (wall, sim) = *self.anchor.get_or_insert((Instant::now(), ns));
             let due = wall + Duration::from_secs_f64(ns.saturating_sub(sim) as f64 / 1e9 / speed);
@@ -102,7 +102,7 @@ impl LiveView {
     }
 
     /// Closes every viewer's connection.
-    pub fn stop(self) {
+    pub(crate) fn stop(self) {
         self.server.stop().wait_blocking();
     }
 }

@@ -1,6 +1,6 @@
 //! The flight as Foxglove shows it: `flight.mcap` (`up --record`) and the
 //! live view (`up --live`), both sinks of one Foxglove context, so they carry
-//! the same channels ([`channels`]) and the same messages.
+//! the same channels (`channels`) and the same messages.
 //!
 //! Messages are Foxglove's own types (protobuf, `foxglove::messages`) plus
 //! swarmpass's beacons and commands as JSON ([`json`]); timestamps are sim
@@ -23,11 +23,11 @@ pub const BUILD_VIEW: &str =
     "cargo build --release --workspace (or -p swarmpass-orchestrator --features view)";
 
 #[cfg(feature = "view")]
-pub mod channels;
+pub(crate) mod channels;
 #[cfg(feature = "view")]
 pub mod json;
 #[cfg(feature = "view")]
-pub mod live;
+pub(crate) mod live;
 #[cfg(feature = "view")]
 mod record;
 #[cfg(feature = "view")]

@@ -1,7 +1,7 @@
 //! The flight as Foxglove's own messages: the scene (obstacles, goals,
 //! vehicles), the vehicle frames, the LiDAR scans and the log lines.
 //! Pure functions of the run's data; the channels they go out on are in
-//! [`super::channels`].
+//! `super::channels`.
 
 use foxglove::messages::{
     ArrowPrimitive, Color, CubePrimitive, Duration, FrameTransform, FrameTransforms, LaserScan,

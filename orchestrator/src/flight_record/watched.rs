@@ -10,10 +10,10 @@ use anyhow::{Context, Result};
 
 /// The first write error of a recording, shared with its writer.
 #[derive(Clone, Default)]
-pub struct WriteFailure(Arc<Mutex<Option<String>>>);
+pub(super) struct WriteFailure(Arc<Mutex<Option<String>>>);
 
 impl WriteFailure {
-    pub fn get(&self) -> Option<String> {
+    pub(super) fn get(&self) -> Option<String> {
         self.0.lock().ok().and_then(|e| e.clone())
     }
 
@@ -30,14 +30,14 @@ enum Out {
 }
 
 /// A file or an in-memory buffer that notes its first error.
-pub struct WatchedWriter {
+pub(super) struct WatchedWriter {
     out: Out,
     failure: WriteFailure,
 }
 
 impl WatchedWriter {
     /// Creates (or truncates) `path`.
-    pub fn create(path: &Path, failure: WriteFailure) -> Result<Self> {
+    pub(super) fn create(path: &Path, failure: WriteFailure) -> Result<Self> {
         let file = File::create(path).with_context(|| format!("creating {}", path.display()))?;
         Ok(Self {
             out: Out::File(BufWriter::new(file)),
@@ -45,7 +45,7 @@ impl WatchedWriter {
         })
     }
 
-    pub fn memory(failure: WriteFailure) -> Self {
+    pub(super) fn memory(failure: WriteFailure) -> Self {
         Self {
             out: Out::Memory(Cursor::new(Vec::new())),
             failure,
@@ -53,7 +53,7 @@ impl WatchedWriter {
     }
 
     /// What an in-memory writer holds (nothing for a file).
-    pub fn into_bytes(self) -> Vec<u8> {
+    pub(super) fn into_bytes(self) -> Vec<u8> {
         match self.out {
             Out::Memory(c) => c.into_inner(),
             Out::File(_) => Vec::new(),

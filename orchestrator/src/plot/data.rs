@@ -14,7 +14,7 @@ pub(crate) struct Agent<'a> {
 }
 
 impl Agent<'_> {
-    pub fn ever(&self, role: Role) -> bool {
+    pub(super) fn ever(&self, role: Role) -> bool {
         match role {
             Role::Leader => self.leader_rank.is_some(),
             Role::Follower => self.follower_rank.is_some(),
@@ -23,7 +23,7 @@ impl Agent<'_> {
     }
 
     /// The agent's colour while it has `role`.
-    pub fn colour(&self, role: Role) -> RGBColor {
+    pub(super) fn colour(&self, role: Role) -> RGBColor {
         let rank = match role {
             Role::Leader => self.leader_rank,
             Role::Follower => self.follower_rank,
@@ -43,7 +43,7 @@ pub(crate) struct Prepared<'a> {
 }
 
 impl<'a> Prepared<'a> {
-    pub fn new(input: &'a PlotInput) -> Self {
+    pub(super) fn new(input: &'a PlotInput) -> Self {
         let mut sorted: Vec<&Sample> = input.rows.iter().collect();
         sorted.sort_by_key(|r| (r.step, r.id));
         let groups = group_by_step(&sorted);
@@ -63,24 +63,24 @@ impl<'a> Prepared<'a> {
     }
 
     /// `(step, rows at that step)` in step order, rows in id order.
-    pub fn steps(&self) -> impl Iterator<Item = (u64, &[&'a Sample])> + '_ {
+    pub(super) fn steps(&self) -> impl Iterator<Item = (u64, &[&'a Sample])> + '_ {
         self.groups
             .iter()
             .map(|(step, range)| (*step, &self.sorted[range.clone()]))
     }
 
-    pub fn step_count(&self) -> usize {
+    pub(super) fn step_count(&self) -> usize {
         self.groups.len()
     }
 
     /// Rows at `step`, if that step was recorded.
-    pub fn rows_at(&self, step: u64) -> Option<&[&'a Sample]> {
+    pub(super) fn rows_at(&self, step: u64) -> Option<&[&'a Sample]> {
         let i = self.groups.binary_search_by_key(&step, |g| g.0).ok()?;
         Some(&self.sorted[self.groups[i].1.clone()])
     }
 
     /// The recorded step closest to `step`.
-    pub fn nearest_step(&self, step: u64) -> u64 {
+    pub(super) fn nearest_step(&self, step: u64) -> u64 {
         let i = self.groups.partition_point(|g| g.0 < step);
         let after = self.groups.get(i).map(|g| g.0);
         let before = i.checked_sub(1).map(|j| self.groups[j].0);
@@ -93,7 +93,7 @@ impl<'a> Prepared<'a> {
     }
 
     /// First and last step as an x range that is never empty.
-    pub fn step_range(&self) -> (f64, f64) {
+    pub(super) fn step_range(&self) -> (f64, f64) {
         let first = self.groups.first().map_or(0, |g| g.0) as f64;
         let last = self.groups.last().map_or(0, |g| g.0) as f64;
         if last > first {
@@ -104,7 +104,7 @@ impl<'a> Prepared<'a> {
     }
 
     /// "8 vehicles · steps 0–5000 (5001 recorded) · Δt = 0.02 s · 3 events".
-    pub fn subtitle(&self) -> String {
+    pub(super) fn subtitle(&self) -> String {
         let (a, b) = match (self.groups.first(), self.groups.last()) {
             (Some(a), Some(b)) => (a.0, b.0),
             _ => (0, 0),
@@ -126,7 +126,7 @@ impl<'a> Prepared<'a> {
     }
 
     /// Figure title: the run title and what the figure shows.
-    pub fn title(&self, what: &str) -> String {
+    pub(super) fn title(&self, what: &str) -> String {
         if self.input.title.trim().is_empty() {
             what.to_string()
         } else {
@@ -135,7 +135,7 @@ impl<'a> Prepared<'a> {
     }
 
     /// "Δt = 0.02 s" when the time step is known.
-    pub fn step_axis_desc(&self) -> String {
+    pub(super) fn step_axis_desc(&self) -> String {
         if self.input.dt.is_finite() && self.input.dt > 0.0 {
             format!("step  (Δt = {} s)", self.input.dt)
         } else {

@@ -14,7 +14,7 @@ const RADIUS: f64 = 0.3;
 
 /// `vehicles` vehicles (≥ 1) over `steps` steps; with `virtual_leader` the
 /// anchor is also recorded as a [`Role::VirtualLeader`] row (`id = u32::MAX`).
-pub fn synthetic_run(vehicles: usize, steps: u64, virtual_leader: bool) -> PlotInput {
+pub(super) fn synthetic_run(vehicles: usize, steps: u64, virtual_leader: bool) -> PlotInput {
     let steps = steps.max(2);
     let at = |f: f64| (f * steps as f64) as u64;
     let mut events = vec![

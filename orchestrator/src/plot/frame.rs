@@ -91,7 +91,7 @@ pub(crate) struct LegendItem {
 }
 
 impl LegendItem {
-    pub fn new(glyph: Glyph, label: impl Into<String>) -> Self {
+    pub(super) fn new(glyph: Glyph, label: impl Into<String>) -> Self {
         LegendItem {
             glyph,
             label: label.into(),

@@ -11,7 +11,7 @@ pub(crate) struct PxRect {
 }
 
 impl PxRect {
-    pub fn sized(x: i32, y: i32, w: i32, h: i32) -> Self {
+    pub(super) fn sized(x: i32, y: i32, w: i32, h: i32) -> Self {
         PxRect {
             x0: x,
             y0: y,
@@ -21,7 +21,7 @@ impl PxRect {
     }
 
     /// Smallest rectangle holding every point.
-    pub fn around_points(points: &[(i32, i32)]) -> Option<Self> {
+    pub(super) fn around_points(points: &[(i32, i32)]) -> Option<Self> {
         let first = *points.first()?;
         let init = PxRect::sized(first.0, first.1, 0, 0);
         Some(points.iter().fold(init, |r, &(x, y)| PxRect {
@@ -40,7 +40,7 @@ impl PxRect {
         self.x0 >= o.x0 && self.y0 >= o.y0 && self.x1 <= o.x1 && self.y1 <= o.y1
     }
 
-    pub fn centre(&self) -> (i32, i32) {
+    pub(super) fn centre(&self) -> (i32, i32) {
         ((self.x0 + self.x1) / 2, (self.y0 + self.y1) / 2)
     }
 }
@@ -52,7 +52,7 @@ pub(crate) struct LabelPlacer {
 }
 
 impl LabelPlacer {
-    pub fn new(bounds: PxRect) -> Self {
+    pub(super) fn new(bounds: PxRect) -> Self {
         LabelPlacer {
             bounds,
             taken: Vec::new(),
@@ -60,13 +60,13 @@ impl LabelPlacer {
     }
 
     /// Keep labels off `r` (e.g. a marker).
-    pub fn reserve(&mut self, r: PxRect) {
+    pub(super) fn reserve(&mut self, r: PxRect) {
         self.taken.push(r);
     }
 
     /// The index and box of the first candidate inside the bounds that
     /// overlaps no earlier label; that box is then taken.
-    pub fn place(&mut self, candidates: &[PxRect]) -> Option<(usize, PxRect)> {
+    pub(super) fn place(&mut self, candidates: &[PxRect]) -> Option<(usize, PxRect)> {
         let found = candidates
             .iter()
             .enumerate()

@@ -37,7 +37,7 @@ pub fn read_trace_csv(
 
 /// Write samples as the recorder does, plus a `role` column at the end (tests).
 #[cfg(test)]
-pub fn write_trace_csv(path: impl AsRef<Path>, samples: &[Sample]) -> Result<(), PlotError> {
+pub(super) fn write_trace_csv(path: impl AsRef<Path>, samples: &[Sample]) -> Result<(), PlotError> {
     let path = path.as_ref();
     let io = |e: csv::Error| {
         PlotError::Trace(trace::TraceError::Io {

@@ -32,7 +32,7 @@ fn read(path: &Path) -> Result<Histogram<u64>> {
 
 /// What the bridge left in `profile` (a run dir's `profile/`), or `None`
 /// for a run on one host.
-pub fn read_dir(profile: &Path) -> Result<Option<Remote>> {
+pub(crate) fn read_dir(profile: &Path) -> Result<Option<Remote>> {
     let remote = profile.join("remote.hdr");
     if !remote.exists() {
         return Ok(None);

@@ -17,7 +17,7 @@ use crate::trace::{self, TraceRow};
 
 /// flight.mcap's bytes as `up --record` would have written them, from
 /// `<run_dir>/trace.csv` and `<run_dir>/scenario.toml`.
-pub fn record(run_dir: &Path) -> Result<Vec<u8>> {
+pub(crate) fn record(run_dir: &Path) -> Result<Vec<u8>> {
     let scenario_path = run_dir.join("scenario.toml");
     let scenario = Scenario::load_with(&scenario_path, world::validate)
         .with_context(|| format!("{}: no recording to replay", run_dir.display()))?;

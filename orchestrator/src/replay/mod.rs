@@ -7,9 +7,9 @@
 //! (`from_trace`). Serves until interrupted (Ctrl-C).
 
 #[cfg(feature = "view")]
-pub mod from_trace;
+pub(crate) mod from_trace;
 #[cfg(feature = "view")]
-pub mod player;
+pub(crate) mod player;
 #[cfg(feature = "view")]
 mod serve;
 

@@ -21,7 +21,7 @@ struct Message {
 
 /// A recording's channels (re-created in a context) and messages in
 /// log-time order.
-pub struct Recording {
+pub(crate) struct Recording {
     channels: Vec<Arc<RawChannel>>,
     messages: Vec<Message>,
     pub start: u64,
@@ -31,7 +31,7 @@ pub struct Recording {
 impl Recording {
     /// Reads MCAP `bytes` into channels of `ctx` with the same topics,
     /// encodings, schemas and metadata.
-    pub fn load(ctx: &Arc<Context>, bytes: &[u8]) -> Result<Self> {
+    pub(crate) fn load(ctx: &Arc<Context>, bytes: &[u8]) -> Result<Self> {
         let mut index: BTreeMap<u16, usize> = BTreeMap::new();
         let mut channels = Vec::new();
         let mut messages = Vec::new();
@@ -63,12 +63,8 @@ impl Recording {
         })
     }
 
-    pub fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.messages.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.messages.is_empty()
     }
 }
 
@@ -90,7 +86,7 @@ fn raw_channel(ctx: &Arc<Context>, c: &mcap::Channel) -> Result<Arc<RawChannel>>
 type Reseed = (Option<SinkId>, Option<ChannelId>);
 
 /// Where the playback is.
-pub struct Player {
+pub(crate) struct Player {
     rec: Recording,
     status: PlaybackStatus,
     speed: f32,
@@ -108,7 +104,7 @@ pub struct Player {
 
 impl Player {
     /// Paused at the recording's start until the first viewer connects.
-    pub fn new(rec: Recording) -> Self {
+    pub(crate) fn new(rec: Recording) -> Self {
         Self {
             now: rec.start,
             anchor: (Instant::now(), rec.start),
@@ -191,7 +187,7 @@ impl Player {
     }
 
     /// Sends what is due; returns the time to broadcast, if playing.
-    pub fn tick(&mut self) -> Option<u64> {
+    pub(crate) fn tick(&mut self) -> Option<u64> {
         self.send_reseeds();
         if self.status != PlaybackStatus::Playing {
             return None;
@@ -212,14 +208,14 @@ impl Player {
     }
 
     /// A state change to announce to the viewers, once.
-    pub fn take_announcement(&mut self) -> Option<PlaybackState> {
+    pub(crate) fn take_announcement(&mut self) -> Option<PlaybackState> {
         self.announce.take()
     }
 }
 
 /// The server's listener: Foxglove's requests, viewers coming and
 /// subscribing.
-pub struct Controls(pub Arc<Mutex<Player>>);
+pub(crate) struct Controls(pub Arc<Mutex<Player>>);
 
 impl Controls {
     fn player(&self) -> MutexGuard<'_, Player> {

@@ -27,7 +27,7 @@ fn recording_bytes(run_dir: &std::path::Path) -> Result<Vec<u8>> {
 }
 
 /// Serves the run until interrupted.
-pub fn run(args: &ReplayArgs) -> Result<ExitCode> {
+pub(super) fn run(args: &ReplayArgs) -> Result<ExitCode> {
     let term = Termination::install()?;
     let bytes = recording_bytes(&args.run_dir)?;
     let ctx = Context::new();

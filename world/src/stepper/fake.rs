@@ -14,10 +14,10 @@ use runtime::clock::FakeClock;
 use runtime::ipc::Wake;
 
 /// Makes the forged commands of (step, vehicle).
-pub type Forger = Box<dyn FnMut(u64, usize) -> Vec<Arrival>>;
+pub(super) type Forger = Box<dyn FnMut(u64, usize) -> Vec<Arrival>>;
 
 /// How one scripted agent answers the state of step k.
-pub struct ScriptedAgent {
+pub(super) struct ScriptedAgent {
     /// The velocity setpoints it sends for step k (several: the last one is
     /// the newest; none: it stays silent that step).
     pub answer: Box<dyn FnMut(u64) -> Vec<[f64; 3]>>,
@@ -30,7 +30,7 @@ pub struct ScriptedAgent {
 
 impl ScriptedAgent {
     /// Answers every step with `velocity`, at once.
-    pub fn steady(velocity: [f64; 3]) -> Self {
+    pub(super) fn steady(velocity: [f64; 3]) -> Self {
         Self {
             answer: Box::new(move |_| vec![velocity]),
             delay_waits: 0,
@@ -41,7 +41,7 @@ impl ScriptedAgent {
 
 /// What the stepper's telemetry said at one step.
 #[derive(Debug, Clone, PartialEq)]
-pub struct Sent {
+pub(super) struct Sent {
     pub step: u64,
     /// Every vehicle's position, as integrated up to this step.
     pub positions: Vec<[f64; 3]>,
@@ -54,7 +54,7 @@ pub struct Sent {
     pub late_ns: u64,
 }
 
-pub struct FakePorts {
+pub(super) struct FakePorts {
     pub agents: Vec<ScriptedAgent>,
     pub clock: FakeClock,
     /// A stop is published once this many telemetry samples went out.
@@ -80,7 +80,7 @@ pub struct FakePorts {
 }
 
 impl FakePorts {
-    pub fn new(agents: Vec<ScriptedAgent>, clock: FakeClock, stop_after: usize) -> Self {
+    pub(super) fn new(agents: Vec<ScriptedAgent>, clock: FakeClock, stop_after: usize) -> Self {
         Self {
             agents,
             clock,

@@ -24,7 +24,7 @@
 //!   agent is an error.
 //! * Survivors are renumbered compactly, keeping their order: followers
 //!   1..M', leaders M'+1..M'+L', V = M'+L'+1.
-//! * Followers are then re-anchored ([`super::anchor`]): each keeps its
+//! * Followers are then re-anchored (`super::anchor`): each keeps its
 //!   edges from surviving followers and gets edges from every surviving
 //!   leader, weighted so that it comes to rest at a point safely inside the
 //!   new polygon, far enough from the others for the swarm to narrow.
@@ -134,7 +134,7 @@ pub struct Survivors {
     /// Lost edges into leaders, redirected (new numbering, the lost weight).
     pub redirected: Vec<Edge>,
     /// Leaders (new numbering) handed a vertex other than their own: they
-    /// have to cross to it ([`super::crossing`]).
+    /// have to cross to it (`super::crossing`).
     pub moved: Vec<Attribute>,
 }
 

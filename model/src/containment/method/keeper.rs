@@ -45,7 +45,7 @@ pub enum VirtualRule {
 
 /// This vehicle's own recent positions, by step.
 #[derive(Debug, Default)]
-pub struct Track(VecDeque<(u64, Vector3<f64>, Vector3<f64>)>);
+pub(super) struct Track(VecDeque<(u64, Vector3<f64>, Vector3<f64>)>);
 
 impl Track {
     fn record(&mut self, own: &Own) {

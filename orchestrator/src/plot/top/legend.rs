@@ -25,7 +25,7 @@ pub(crate) enum Placement {
 
 impl Placement {
     /// The grid for `keys` legend rows and `events` events under the plot.
-    pub fn below(keys: usize, events: usize) -> Placement {
+    pub(super) fn below(keys: usize, events: usize) -> Placement {
         let key_cols = if events == 0 {
             GRID_COLS
         } else {
@@ -36,7 +36,7 @@ impl Placement {
     }
 
     /// Height the grid needs, px (0 for `Right`).
-    pub fn height(&self) -> u32 {
+    pub(super) fn height(&self) -> u32 {
         match self {
             Placement::Right => 0,
             Placement::Below { rows, .. } => (HEADING_PX + 30 + *rows as i32 * ROW_PX) as u32,
