@@ -187,3 +187,25 @@ fn every_advisory_waiver_says_why_and_when_it_is_reviewed() {
         );
     }
 }
+
+/// A per-crate override in `[profile.dev.package]` names a package of
+/// Cargo.lock: one left behind by a dependency's removal or rename fails
+/// here rather than silently doing nothing.
+#[test]
+fn every_dev_profile_override_names_a_locked_package() {
+    let workspace = manifest_at("Cargo.toml");
+    let overrides = workspace["profile"]["dev"]["package"].as_table().unwrap();
+    let lock = manifest_at("Cargo.lock");
+    let locked: Vec<&str> = lock["package"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter_map(|p| p["name"].as_str())
+        .collect();
+    for name in overrides.keys().filter(|k| *k != "*") {
+        assert!(
+            locked.contains(&name.as_str()),
+            "[profile.dev.package.{name}] names no package of Cargo.lock"
+        );
+    }
+}
