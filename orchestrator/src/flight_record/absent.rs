@@ -14,12 +14,12 @@ use crate::ground::Frame;
 use crate::summary::RunEvent;
 
 /// Nothing asked for, nothing kept.
-pub(super) struct FlightRecord;
+pub struct FlightRecord;
 
 impl FlightRecord {
     /// The recorder of a run that asks for neither `record` nor `live`; a
     /// run asking for either is refused.
-    pub(super) fn open(
+    pub fn open(
         _run_dir: &Path,
         _scenario: &Scenario,
         record: bool,
@@ -34,16 +34,16 @@ impl FlightRecord {
         bail!("{asked} the Foxglove view, which this orchestrator was built without: {BUILD_VIEW}")
     }
 
-    pub(super) fn beacon(&mut self, _: &Beacon) {}
+    pub fn beacon(&mut self, _: &Beacon) {}
 
-    pub(super) fn frame(&mut self, _: &Frame) {}
+    pub fn frame(&mut self, _: &Frame) {}
 
-    pub(super) fn scan(&mut self, _: &LidarScan) {}
+    pub fn scan(&mut self, _: &LidarScan) {}
 
-    pub(super) fn events(&mut self, _: &[RunEvent]) {}
+    pub fn events(&mut self, _: &[RunEvent]) {}
 
     /// No file was written.
-    pub(super) fn finish(self, _: &Outcome) -> Result<Option<PathBuf>> {
+    pub fn finish(self, _: &Outcome) -> Result<Option<PathBuf>> {
         Ok(None)
     }
 }
