@@ -37,9 +37,9 @@ mod watched;
 #[cfg(feature = "view")]
 pub use record::{FlightRecord, McapTarget};
 
-// Built either way, so every build type-checks and tests it; used only
-// without the view.
-#[cfg_attr(feature = "view", allow(dead_code))]
+// Built either way, so every build type-checks and tests it; used (and
+// re-exported, so `pub` as the real one) only without the view.
+#[cfg_attr(feature = "view", allow(dead_code, unreachable_pub))]
 mod absent;
 #[cfg(not(feature = "view"))]
 pub use absent::FlightRecord;
