@@ -44,10 +44,12 @@ const REALTIME_TAKEOVER_STEPS: u64 = 3;
 /// a machine that keeps the clock, plus the steps by which the machine ran
 /// late (the oldest command a vehicle flew): on a loaded machine the
 /// survivors' own ticks, and so their reading of the death, come late.
-fn realtime_takeover_steps(run: &Run, dt: f64) -> u64 {
+fn realtime_takeover_steps(run: &Run) -> u64 {
     let oldest = run.summary["real_time"]["oldest_command_s"]
         .as_f64()
         .expect("a real-time run reports the oldest command");
+    let s = &run.summary;
+    let dt = s["sim_time_s"].as_f64().unwrap() / s["steps"].as_f64().unwrap();
     REALTIME_TAKEOVER_STEPS + (oldest / dt).ceil() as u64
 }
 
@@ -167,8 +169,7 @@ fn los_leader_killed_with_kill_9_from_ls() {
         .as_u64()
         .unwrap() as u32;
     let (lost, change, leader) = loss_and_takeover(&run, lost_id);
-    // los-chokepoint's dt.
-    let bound = realtime_takeover_steps(&run, 0.05);
+    let bound = realtime_takeover_steps(&run);
     assert!(
         change <= lost + bound,
         "lost at {lost}, new leader at {change}, at most {bound} steps allowed"
