@@ -34,6 +34,8 @@ pub struct Staleness {
     /// Centre distance two vehicles keep at the least, m (two collision
     /// radii and a margin).
     pub keep_out_m: f64,
+    /// Centre distance at which two vehicles touch: two collision radii, m.
+    pub contact_m: f64,
 }
 
 /// Where a vehicle is and how fast it flies.
@@ -54,6 +56,7 @@ impl Staleness {
             command_timeout_steps: hold,
             // Two bodies and the LOS avoidance margin (eq. 3.15).
             keep_out_m: 2.0 * scenario.collision_radius + 0.5,
+            contact_m: 2.0 * scenario.collision_radius,
         }
     }
 
@@ -69,6 +72,11 @@ impl Staleness {
     /// rest. That command answered the beacon's step or, stalled between
     /// its beacon and its command, the step before: the vehicle stops one
     /// step sooner. Both, the sooner first.
+    ///
+    /// A command's [`lease`] may hold it sooner still, anywhere on its way
+    /// from where it was heard: only when that command closed on a
+    /// neighbour to contact within the timeout, so the one it closed on
+    /// finds it no farther along than this.
     pub fn if_stalled(
         &self,
         position: Vector3<f64>,
@@ -142,12 +150,80 @@ fn keep_clear(
     s: &Staleness,
 ) -> Option<Vector3<f64>> {
     let heard = (shared::msg::v3(b.position), shared::msg::v3(b.velocity));
+    let stops = s.if_stalled(heard.0, heard.1, age);
+    // Held at either stop, or sooner on a short lease: anywhere on its way
+    // from where it was heard, of which the place nearest to us counts.
+    let nearest = nearest_on((heard.0, stops[1].0), position);
     let mut out = None;
-    for (stops, _) in s.if_stalled(heard.0, heard.1, age) {
+    for at in stops.iter().map(|(at, _)| *at).chain([nearest]) {
         let w = out.unwrap_or(*v);
-        out = away_from(position, &w, &stops, s).or(out);
+        out = away_from(position, &w, &at, s).or(out);
     }
     out
+}
+
+/// The point of segment `(a, b)` nearest to `p`.
+fn nearest_on((a, b): (Vector3<f64>, Vector3<f64>), p: &Vector3<f64>) -> Vector3<f64> {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    if len2 < 1e-18 {
+        return a;
+    }
+    a + ab * ((p - a).dot(&ab) / len2).clamp(0.0, 1.0)
+}
+
+/// How many steps past its state a vehicle at `position`, whose state is of
+/// step `own_step`, may fly command `v` blind before its flight controller
+/// should hold it ([`shared::msg::Command::lease_steps`]): the whole steps
+/// it keeps out of contact with every neighbour, each taken where its
+/// freshest beacon puts it now and flying on as that beacon says, less the
+/// step it takes to stop; at most `command_timeout_steps`.
+///
+/// This is what fails safe when neighbours stall together (beyond the
+/// thesis, docs/algorithms.md §8): the world flies a late agent's last
+/// command until a newer one comes, and two agents of one overloaded host
+/// fall silent at the same steps, so neither can yield to the other. A
+/// follower backing away from the one it yields to (eq. 3.16) at that
+/// one's speed, into the one behind it, closes at twice the swarm's speed
+/// on a line spaced one avoidance radius apart: two steps flown blind
+/// were a collision.
+pub fn lease<'a>(
+    position: &Vector3<f64>,
+    own_step: u64,
+    v: &Vector3<f64>,
+    neighbours: impl Iterator<Item = &'a Beacon>,
+    s: &Staleness,
+) -> u64 {
+    let horizon = s.command_timeout_steps;
+    neighbours
+        .filter_map(|b| {
+            let age = own_step.saturating_sub(b.stamp.step).min(horizon);
+            let velocity = shared::msg::v3(b.velocity);
+            let now = shared::msg::v3(b.position) + velocity * (s.dt * age as f64);
+            let t = time_to_contact(position - now, v - velocity, s.contact_m)?;
+            // Flown at an age of k, the command carries the vehicle to
+            // where it is k + 1 steps past its state.
+            Some(((t / s.dt).floor() as u64).saturating_sub(1))
+        })
+        .fold(horizon, u64::min)
+}
+
+/// When two bodies `r` apart (ours minus theirs), closing at relative
+/// velocity `u` (ours minus theirs), come within `contact` of each other;
+/// `None` if they never do. Zero if they are in contact and not parting.
+fn time_to_contact(r: Vector3<f64>, u: Vector3<f64>, contact: f64) -> Option<f64> {
+    let closing = r.dot(&u);
+    if closing >= 0.0 {
+        return None;
+    }
+    let gap2 = r.norm_squared() - contact * contact;
+    if gap2 <= 0.0 {
+        return Some(0.0);
+    }
+    // |r + u t| = contact: a t² + 2 closing t + gap2 = 0, the first root.
+    let a = u.norm_squared();
+    let disc = closing * closing - a * gap2;
+    (disc >= 0.0).then(|| (-closing - disc.sqrt()) / a)
 }
 
 /// `v` without the part that closes on `stops`, if we are within reach of
@@ -184,6 +260,7 @@ mod tests {
         dt: 0.05,
         command_timeout_steps: 10,
         keep_out_m: 0.8,
+        contact_m: 0.3,
     };
 
     /// Containment's: dt = 0.2 s, both bounds 0.5 s.
@@ -192,6 +269,7 @@ mod tests {
         dt: 0.2,
         command_timeout_steps: 2,
         keep_out_m: 0.8,
+        contact_m: 0.3,
     };
 
     fn beacon(step: u64, position: [f64; 3], velocity: [f64; 3]) -> Beacon {
@@ -311,6 +389,70 @@ mod tests {
         );
         assert_eq!(flown(3), [(0.4, 0.0), (0.6, 0.0)], "held either way");
         assert_eq!(flown(9), [(0.4, 0.0), (0.6, 0.0)]);
+    }
+
+    #[test]
+    fn a_vehicle_held_short_of_its_timeout_is_not_flown_into() {
+        // Heard 10 steps ago at (1.5, 0.5) flying -x at 2 m/s: it stops at
+        // x = 0.5 or 0.4, or, held on a short lease, anywhere on its way
+        // from x = 1.5. We are 0.5 m below the middle of that way, flying
+        // straight at it.
+        let n = [beacon(90, [1.5, 0.5, 0.0], [-2.0, 0.0, 0.0])];
+        let (me, v) = (Vector3::new(1.0, 0.0, 0.0), Vector3::y());
+        let g = guard(&me, 100, &v, n.iter(), &S);
+        assert!(matches!(g, Guarded::KeptClear(_)), "{g:?}");
+        let w = g.command(v);
+        assert!(w.y.abs() < 1e-12, "no closing on its way: {w:?}");
+    }
+
+    #[test]
+    fn a_command_closing_on_nobody_is_leased_for_the_whole_timeout() {
+        let n = [
+            beacon(100, [1.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
+            beacon(100, [0.0, 1.0, 0.0], [0.0, 0.0, 0.0]),
+        ];
+        let v = Vector3::new(1.0, -0.5, 0.0);
+        assert_eq!(lease(&Vector3::zeros(), 100, &v, n.iter(), &S), 10);
+        assert_eq!(lease(&Vector3::zeros(), 100, &v, [].iter(), &S), 10);
+    }
+
+    #[test]
+    fn a_command_backing_into_the_vehicle_behind_is_leased_short() {
+        // The line at the chokepoint (multi-host run, step 186): we back at
+        // 1.96 m/s, the one 0.83 m behind comes on at 1.98 m/s, heard a
+        // step ago. Contact 0.3 m: 0.43 m to go at 3.94 m/s, 2.2 steps.
+        let behind = beacon(99, [-0.93, 0.0, 0.0], [1.98, 0.0, 0.0]);
+        let v = Vector3::new(-1.96, 0.0, 0.0);
+        assert_eq!(lease(&Vector3::zeros(), 100, &v, [behind].iter(), &S), 1);
+        // Already touching and closing: not one step blind.
+        let touching = beacon(100, [-0.2, 0.0, 0.0], [0.0; 3]);
+        assert_eq!(lease(&Vector3::zeros(), 100, &v, [touching].iter(), &S), 0);
+        // Parting, however close: the whole timeout.
+        assert_eq!(
+            lease(&Vector3::zeros(), 100, &-v, [touching].iter(), &S),
+            10
+        );
+    }
+
+    #[test]
+    fn flying_the_lease_blind_keeps_out_of_contact() {
+        // Whatever the geometry, both flying on for lease + 1 steps stay
+        // at least contact apart at every step.
+        let cases = [
+            ([-0.93, 0.0, 0.0], [1.98, 0.0, 0.0], [-1.96, 0.0, 0.0]),
+            ([1.0, 0.4, 0.0], [-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
+            ([0.6, -0.6, 0.1], [0.0, 1.0, 0.0], [0.5, -0.5, 0.0]),
+        ];
+        for (p, vb, v) in cases {
+            let b = beacon(100, p, vb);
+            let v = Vector3::from(v);
+            let k = lease(&Vector3::zeros(), 100, &v, [b].iter(), &S);
+            for j in 0..=k + 1 {
+                let t = S.dt * j as f64;
+                let d = (v * t - (Vector3::from(p) + Vector3::from(vb) * t)).norm();
+                assert!(d >= S.contact_m, "{p:?}: lease {k}, {d:.3} m at step {j}");
+            }
+        }
     }
 
     #[test]

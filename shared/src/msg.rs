@@ -120,8 +120,12 @@ pub struct Command {
     /// Stamp of the [`VehicleState`] this command answers (end-to-end latency).
     pub answers: Stamp,
     pub id: u32,
-    #[serde(skip)]
-    pub _pad: u32,
+    /// Real time: the most steps past the state it answers that the vehicle
+    /// may fly this command before its flight controller brakes to a hover,
+    /// had no newer one come: the agent's own estimate of how long flying
+    /// it blind keeps clear of its neighbours (`model::failsafe::lease`),
+    /// never longer than the world's `[realtime] command_timeout_s`.
+    pub lease_steps: u32,
     /// Velocity setpoint, world frame, m/s.
     pub velocity: [f64; 3],
 }

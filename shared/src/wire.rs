@@ -49,7 +49,7 @@ use crate::msg::{
 };
 
 /// The wire version this build speaks; a peer with another is refused.
-pub const VERSION: u16 = 4;
+pub const VERSION: u16 = 5;
 /// The first bytes of every frame.
 pub const MAGIC: [u8; 4] = *b"SWPB";
 /// The first bytes of a join request or reply.

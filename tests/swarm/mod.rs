@@ -26,7 +26,7 @@ use model::scenario::Scenario;
 use nalgebra::Vector3;
 use shared::clock::ClockMode;
 use shared::msg::{Beacon, LidarScan, Stamp, VehicleFlags};
-use world::sim::Sim;
+use world::sim::{Received, Sim};
 
 /// N agents flown over one world.
 pub(crate) struct Swarm<M: Method> {
@@ -191,13 +191,15 @@ impl<M: Method> Swarm<M> {
     fn answer(&mut self, i: usize, u: Vector3<f64>) {
         let v = &mut self.world.vehicles[i];
         v.command = u;
-        v.last_command = Some((
-            Stamp {
+        v.last_command = Some(Received {
+            stamp: Stamp {
                 step: self.step,
                 sent_ns: 0,
             },
-            0,
-        ));
+            at_ns: 0,
+            // Lock-step: flown at its own step only.
+            lease_steps: 0,
+        });
     }
 
     /// Distance from vehicle `i`'s body to the nearest obstacle, m.

@@ -23,19 +23,30 @@ pub struct Vehicle {
     pub crashed: bool,
     /// The setpoint it flies until the next command.
     pub command: Vector3<f64>,
-    /// Stamp of the last command received, with its arrival time.
-    pub last_command: Option<(msg::Stamp, u64)>,
+    /// The last command received.
+    pub last_command: Option<Received>,
     /// Real time: its command is too old and it holds
     /// ([`crate::failsafe`]).
     pub failsafe: bool,
     pub contact: Option<Contact>,
 }
 
+/// What the world keeps of the last command a vehicle received.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Received {
+    /// The command's stamp: the step of the state it answers.
+    pub stamp: msg::Stamp,
+    /// When it arrived, monotonic ns.
+    pub at_ns: u64,
+    /// Its [`msg::Command::lease_steps`].
+    pub lease_steps: u64,
+}
+
 impl Vehicle {
     /// How many steps old its command is at `step`
     /// ([`crate::failsafe::command_age`]).
     pub fn command_age(&self, step: u64) -> u64 {
-        crate::failsafe::command_age(step, self.last_command.map(|(s, _)| s.step))
+        crate::failsafe::command_age(step, self.last_command.map(|r| r.stamp.step))
     }
 }
 
@@ -242,7 +253,7 @@ impl Sim {
         let v = &self.vehicles[i];
         let q = v.body.attitude();
         let p = v.body.position();
-        let answered = v.last_command.is_some_and(|(s, _)| s.step == self.step);
+        let answered = v.last_command.is_some_and(|r| r.stamp.step == self.step);
         let flags = [
             (v.live, RecordFlags::LIVE),
             (v.crashed, RecordFlags::CRASHED),
@@ -263,8 +274,8 @@ impl Sim {
             command: msg::a3(&v.command),
             motor_speeds: v.body.motor_speeds(),
             obstacle_clearance: self.scene.distance(&p) - self.radius,
-            command_received_ns: v.last_command.map_or(0, |(_, at)| at),
-            command_sent_ns: v.last_command.map_or(0, |(s, _)| s.sent_ns),
+            command_received_ns: v.last_command.map_or(0, |r| r.at_ns),
+            command_sent_ns: v.last_command.map_or(0, |r| r.stamp.sent_ns),
             // Filled in by the ports, which know when the state went out.
             state_sent_ns: 0,
         }
@@ -272,7 +283,8 @@ impl Sim {
 
     /// Integrates every vehicle in the scene over one control period, in
     /// Real time: each live vehicle whose command is older than
-    /// `timeout_steps` brakes and hovers ([`crate::failsafe`]); one that
+    /// `timeout_steps`, or than its lease, brakes and hovers
+    /// ([`crate::failsafe`]); one that
     /// has a fresh command again flies it. Says how many hold and how old
     /// the commands flown are.
     pub fn hold_stale_commands(&mut self, timeout_steps: u64) -> CommandAges {
@@ -280,7 +292,8 @@ impl Sim {
         let mut ages = CommandAges::default();
         for v in self.vehicles.iter_mut().filter(|v| v.live && !v.crashed) {
             let age = v.command_age(step);
-            let set = crate::failsafe::setpoint(v.command, age, timeout_steps);
+            let lease = v.last_command.map_or(timeout_steps, |r| r.lease_steps);
+            let set = crate::failsafe::setpoint(v.command, age, timeout_steps.min(lease));
             let holding = set == crate::failsafe::Setpoint::Hold;
             if holding && !v.failsafe {
                 tracing::warn!(
@@ -386,6 +399,30 @@ mod tests {
         // A kinematic point ignores the wake.
         let mut points = stacked("kinematic", "[environment]\ndownwash = true\n");
         assert_eq!(fly(&mut points, 40), 2.0);
+    }
+
+    #[test]
+    fn a_command_flown_past_its_lease_is_held() {
+        let mut sim = stacked("kinematic", "");
+        for v in &mut sim.vehicles {
+            v.command = Vector3::x();
+        }
+        let received = |lease_steps| Received {
+            stamp: msg::Stamp::now(0),
+            at_ns: 0,
+            lease_steps,
+        };
+        sim.vehicles[0].last_command = Some(received(1));
+        sim.vehicles[1].last_command = Some(received(10));
+        let held = |sim: &mut Sim, step| {
+            sim.step = step;
+            sim.hold_stale_commands(4).held
+        };
+        assert_eq!(held(&mut sim, 1), 0, "within both leases");
+        assert_eq!(held(&mut sim, 2), 1, "past the first's lease");
+        assert_eq!(sim.vehicles[0].command, Vector3::zeros());
+        assert_eq!(sim.vehicles[1].command, Vector3::x());
+        assert_eq!(held(&mut sim, 5), 2, "past the world's timeout");
     }
 
     #[test]

@@ -72,7 +72,7 @@ impl Ports for Answering {
                     sent_ns: 0,
                 },
                 id: i as u32,
-                _pad: 0,
+                lease_steps: 10,
                 velocity: [0.05, 0.0, 0.0],
             },
             at_ns: 0,

@@ -75,6 +75,7 @@ fn pilot_config(has_lidar: bool) -> PilotConfig {
             dt: 0.05,
             command_timeout_steps: 10,
             keep_out_m: 0.8,
+            contact_m: 0.3,
         },
         vehicle_timeout: Duration::from_secs(2),
         late_after: Duration::from_millis(100),

@@ -376,7 +376,8 @@ impl<'a> Pilot<'a> {
             }
             ClockMode::Realtime => Vector3::zeros(),
         };
-        self.send_command(state, &v);
+        let lease = self.lease(&own, &v);
+        self.send_command(state, &v, lease);
         if let Some(p) = &mut self.profile {
             let now = shared::clock::monotonic_ns();
             p.compute
@@ -406,8 +407,25 @@ impl<'a> Pilot<'a> {
         g.command(v)
     }
 
-    /// Sends velocity `v` answering `state`, or a hover if `v` is not finite.
-    fn send_command(&mut self, state: &VehicleState, v: &Vector3<f64>) {
+    /// How many steps past `own`'s state command `v` may be flown blind
+    /// ([`failsafe::lease`]).
+    fn lease(&self, own: &Own, v: &Vector3<f64>) -> u64 {
+        match self.cfg.mode {
+            // Nothing is flown late in lock-step: no lease is needed.
+            ClockMode::Lockstep => self.cfg.staleness.command_timeout_steps,
+            ClockMode::Realtime => failsafe::lease(
+                &own.position,
+                own.step,
+                v,
+                self.neighbours.alive(),
+                &self.cfg.staleness,
+            ),
+        }
+    }
+
+    /// Sends velocity `v` answering `state`, or a hover if `v` is not
+    /// finite, to be flown at most `lease` steps past it.
+    fn send_command(&mut self, state: &VehicleState, v: &Vector3<f64>, lease: u64) {
         let step = state.stamp.step;
         let velocity = if shared::msg::all_finite(v.as_slice()) {
             shared::msg::a3(v)
@@ -423,7 +441,7 @@ impl<'a> Pilot<'a> {
             stamp: Stamp::now(step),
             answers: state.stamp,
             id: self.cfg.id,
-            _pad: 0,
+            lease_steps: u32::try_from(lease).unwrap_or(u32::MAX),
             velocity,
         });
     }

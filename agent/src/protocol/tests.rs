@@ -85,6 +85,7 @@ fn config(mode: ClockMode, neighbours: &[u32]) -> PilotConfig {
             dt: 0.05,
             command_timeout_steps: 10,
             keep_out_m: 0.8,
+            contact_m: 0.3,
         },
         vehicle_timeout: Duration::from_secs(2),
         late_after: 2 * DT,
@@ -421,6 +422,24 @@ fn realtime_a_stale_neighbour_ahead_is_not_flown_into() {
     // Stale past 10 steps (0.5 s): from step 11 on nothing closes on it.
     assert!(x[1..=10].iter().all(|(_, x)| *x == 1.0), "{x:?}");
     assert_eq!(&x[11..], &[(11, 0.0), (12, 0.0)]);
+}
+
+#[test]
+fn realtime_a_command_closing_on_a_neighbour_is_leased_short() {
+    let clock = FakeClock::new();
+    // Neighbour 2 at rest 0.62 m ahead: flying at it at 1 m/s, we touch
+    // it (0.3 m) in 0.32 s, 6.4 steps.
+    let mut link = neighbour_2_silent(&clock, [0.62, 0.0, 0.0]);
+    fly(config(ClockMode::Realtime, &[1, 2]), &mut link, &clock);
+    let rt: Vec<(u64, u32)> = link
+        .commands
+        .iter()
+        .map(|(_, c)| (c.answers.step, c.lease_steps))
+        .collect();
+    // Six whole steps to contact, one to stop: five flown blind.
+    assert!(rt[1..=10].iter().all(|(_, l)| *l == 5), "{rt:?}");
+    // Stale from step 11 on, it is not closed on: the whole timeout.
+    assert_eq!(&rt[11..], &[(11, 10), (12, 10)]);
 }
 
 #[test]

@@ -14,7 +14,7 @@ fn command() -> Command {
             sent_ns: 9,
         },
         id: 3,
-        _pad: 0,
+        lease_steps: 4,
         velocity: [1.0, -0.5, 0.0],
     }
 }
@@ -33,7 +33,7 @@ fn a_command_has_these_bytes_on_the_wire() {
     // these bytes is a new wire version.
     let golden = concat!(
         "53575042", // magic
-        "0400",     // version, fixed width
+        "0500",     // version, fixed width
         "03",       // kind: Command is variant 3
         "2a",       // seq 42
         "03",       // id
@@ -42,6 +42,7 @@ fn a_command_has_these_bytes_on_the_wire() {
         "07",
         "09", // answers
         "03", // id
+        "04", // lease_steps
         "000000000000f03f",
         "000000000000e0bf",
         "0000000000000000", // velocity
@@ -54,8 +55,8 @@ fn a_command_has_these_bytes_on_the_wire() {
         panic!("not a command: {back:?}")
     };
     assert_eq!(
-        (c.id, c.stamp, c.answers, c.velocity),
-        (3, command().stamp, command().answers, command().velocity)
+        (c.id, c.stamp, c.answers, c.lease_steps, c.velocity),
+        (3, command().stamp, command().answers, 4, command().velocity)
     );
 }
 
@@ -63,7 +64,7 @@ fn a_command_has_these_bytes_on_the_wire() {
 fn a_lost_agent_is_a_bare_header() {
     let bytes = encoded(1, &Packet::Lost(5));
     // Magic, version, kind (Lost is variant 7), seq, id; no body.
-    assert_eq!(hex(&bytes), concat!("53575042", "0400", "07", "01", "05"));
+    assert_eq!(hex(&bytes), concat!("53575042", "0500", "07", "01", "05"));
     assert!(matches!(decode(&bytes).unwrap().frame, Packet::Lost(5)));
 }
 
@@ -150,15 +151,15 @@ fn every_kind_keeps_its_encoding() {
     // reordering a field in `msg` changes them. Regenerate them only with a
     // new VERSION.
     let pinned: [(Kind, usize, u64); 9] = [
-        (Kind::Beacon, 179, 0x940c_f687_2e45_1999),
-        (Kind::State, 131, 0x5dd6_88d2_7f43_52d4),
-        (Kind::Scan, 8215, 0xf33c_2aa5_a99f_15b4),
-        (Kind::Command, 46, 0xac32_3b33_1b6f_bef0),
-        (Kind::Mission, 790, 0x20df_860b_0a74_107a),
-        (Kind::Control, 22, 0xa4af_5920_c6e1_90c6),
-        (Kind::Ready, 18, 0x6bfb_50d5_c957_08bc),
-        (Kind::Lost, 9, 0x6df2_604c_d929_2ccd),
-        (Kind::Log, 33, 0x9870_9c91_61ad_ebac),
+        (Kind::Beacon, 179, 0x2f7c_5a78_974e_fa4a),
+        (Kind::State, 131, 0xccda_8814_4552_273f),
+        (Kind::Scan, 8215, 0x294d_e2fe_a55f_367f),
+        (Kind::Command, 47, 0x0559_3f27_8c43_b73f),
+        (Kind::Mission, 790, 0xbc93_36be_19c1_8aff),
+        (Kind::Control, 22, 0xfddf_eb5e_7fbb_661b),
+        (Kind::Ready, 18, 0x4955_4cc1_f02c_bdf5),
+        (Kind::Lost, 9, 0x7266_df22_6581_5382),
+        (Kind::Log, 33, 0xd245_d308_702f_478f),
     ];
     let got: Vec<(Kind, usize, u64)> = one_of_each()
         .iter()
@@ -336,11 +337,11 @@ fn the_handshake_opens_as_in_every_version() {
     // Magic, version; then build 1, host "b", mixed builds refused.
     assert_eq!(
         hex(&req.encode().unwrap()),
-        concat!("5357504a", "0400", "01", "0162", "00")
+        concat!("5357504a", "0500", "01", "0162", "00")
     );
     let refusal = JoinReply::Refused("no".into()).encode().unwrap();
     assert_eq!(refusal, b"SWPJ\0\0\0\0\x02\0\0\0no");
-    assert_eq!(hex(&welcome().encode().unwrap()[..8]), "5357504a04000000");
+    assert_eq!(hex(&welcome().encode().unwrap()[..8]), "5357504a05000000");
     // A request of wire version 2, laid out as that version did: refused
     // for its version, whatever follows.
     let mut v2 = b"SWPJ\x02\x00".to_vec();
@@ -464,11 +465,11 @@ proptest! {
         prop_assert_eq!((back.stamp, back.id, back.flags.bits()), (stamp, id, flags));
         prop_assert_eq!(bits(&[[back.t].as_slice(), &back.position, &back.velocity, &back.attitude, &back.body_rates].concat()),
             bits(&[[t].as_slice(), &p, &v, &q, &p].concat()));
-        let c = Command { stamp, answers: stamp, id, _pad: 0, velocity: v };
+        let c = Command { stamp, answers: stamp, id, lease_steps: id, velocity: v };
         let Packet::Command(back) = decode(&encoded(2, &Packet::Command(c))).unwrap().frame else {
             panic!("kind changed")
         };
-        prop_assert_eq!((back.stamp, back.answers, back.id, bits(&back.velocity)), (stamp, stamp, id, bits(&v)));
+        prop_assert_eq!((back.stamp, back.answers, back.id, back.lease_steps, bits(&back.velocity)), (stamp, stamp, id, id, bits(&v)));
     }
 
     #[test]

@@ -134,6 +134,8 @@ impl Ports for FakePorts {
                 stamp: Stamp::now(sim.step),
                 id: i as u32,
                 velocity,
+                // No lease of its own: as long as the world's timeout.
+                lease_steps: u32::MAX,
                 ..Default::default()
             };
             let arrival = Arrival {

@@ -14,7 +14,7 @@ use shared::msg::RunCommand;
 use shared::topic::RECORDER_WINDOW;
 
 use crate::ports::{Arrival, Ports};
-use crate::sim::Sim;
+use crate::sim::{Received, Sim};
 use runtime::clock::Clock;
 use runtime::ipc::Wake;
 
@@ -181,7 +181,7 @@ impl<P: Ports, C: Clock> Stepper<P, C> {
             let wrong_id = a.command.id as usize != a.index;
             let stale = self.sim.vehicles[a.index]
                 .last_command
-                .is_some_and(|(s, _)| a.command.stamp.step < s.step);
+                .is_some_and(|r| a.command.stamp.step < r.stamp.step);
             if !a.command.is_sane() || a.command.stamp.step > step || wrong_id || stale {
                 self.bad_commands += 1;
                 tracing::warn!(agent = a.index, step, "discarded an unfit command");
@@ -192,7 +192,11 @@ impl<P: Ports, C: Clock> Stepper<P, C> {
                 continue;
             }
             v.command = shared::msg::v3(a.command.velocity);
-            v.last_command = Some((a.command.stamp, a.at_ns));
+            v.last_command = Some(Received {
+                stamp: a.command.stamp,
+                at_ns: a.at_ns,
+                lease_steps: a.command.lease_steps.into(),
+            });
         }
     }
 
@@ -202,7 +206,7 @@ impl<P: Ports, C: Clock> Stepper<P, C> {
             .vehicles
             .iter()
             .filter(|v| v.live && !v.crashed)
-            .all(|v| v.last_command.is_some_and(|(s, _)| s.step == step))
+            .all(|v| v.last_command.is_some_and(|r| r.stamp.step == step))
     }
 
     /// Drops vehicles whose agent node is dead or gone from the lock-step;
@@ -411,7 +415,7 @@ impl<P: Ports, C: Clock> Stepper<P, C> {
             .filter(|v| v.live && !v.crashed)
             .any(|v| {
                 v.last_command
-                    .map_or(step, |(s, _)| step.saturating_sub(s.step))
+                    .map_or(step, |r| step.saturating_sub(r.stamp.step))
                     > steps
             })
     }
