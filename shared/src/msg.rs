@@ -168,7 +168,10 @@ pub struct Beacon {
     /// this agent knows no reference).
     pub reference_step: u64,
     /// Containment in real time, with [`BeaconFlags::RELABEL`]: the step
-    /// whose beacons every agent re-labels from at the current goal.
+    /// whose beacons every agent re-labels from at the current goal;
+    /// without it, the step the attributes in force came from (0 before
+    /// the first change), so an agent that missed the announcement
+    /// re-labels alike.
     pub relabel_step: u64,
     /// Heading of that reference, rad.
     pub reference_heading: f64,

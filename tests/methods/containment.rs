@@ -2,7 +2,7 @@
 //! world's physics and LiDAR ([`crate::swarm`]): the unit tests of its
 //! decisions that need a whole swarm (thesis ch. 5-6; docs/algorithms.md).
 
-use model::containment::method::Containment;
+use model::containment::method::{Containment, VirtualRule};
 use model::containment::separation::Separation;
 use model::containment::setup::ContainmentSetup;
 use model::hull::ConvexHull;
@@ -211,6 +211,60 @@ fn the_turn_relabels_every_agent_alike() {
         f.min_wall > 0.3 && f.min_margin > 0.0 && f.min_separation > 0.3,
         "{f:?}"
     );
+}
+
+/// Real time: the keeper announces the attribute change at a goal in its
+/// beacons until it has re-labelled, a step or two. An agent that heard
+/// none of those (late on a loaded machine, it read the keeper's beacon of
+/// the step before and then the one after) must re-label all the same,
+/// from the same step's beacons, or it keeps the old attributes for good
+/// and two vehicles hold each of two slots.
+#[test]
+fn in_real_time_an_agent_that_missed_the_announcement_relabels_alike() {
+    let s = scenario("containment-turn");
+    let mut swarm = Swarm::new(s, |s, i| {
+        Containment::new(s, i)
+            .unwrap()
+            .with_rule(VirtualRule::Keeper)
+    });
+    swarm.step();
+    let keeper = swarm.beacon(0).leader_id.get().expect("a keeper") as usize;
+    let deaf = (keeper + 3) % swarm.agents.len();
+    let announced = (0..3000).find(|_| {
+        swarm.step();
+        swarm.beacon(keeper).flags.contains(BeaconFlags::RELABEL)
+    });
+    assert!(announced.is_some(), "no re-label announced");
+    // Deaf while the keeper announces and re-labels.
+    swarm.deaf = vec![deaf];
+    while swarm.beacon(keeper).flags.contains(BeaconFlags::RELABEL) {
+        swarm.step();
+    }
+    swarm.step();
+    swarm.deaf.clear();
+    // The keeper's V reaches the others a step late here, so not
+    // `fly`'s agreement to the bit: the same attributes at every step
+    // from the deaf one's re-label on, and no contact.
+    let agreed = |swarm: &ContainmentSwarm| {
+        let d = swarm.agents[keeper].digest();
+        swarm.agents.iter().all(|a| a.digest() == d)
+    };
+    while !agreed(&swarm) && swarm.step < 3000 {
+        swarm.step();
+    }
+    let relabelled = swarm.step;
+    while swarm.step < 3000 && !all_done(&swarm) && swarm.failed().is_none() {
+        swarm.step();
+        assert!(
+            agreed(&swarm),
+            "attributes split again at step {}",
+            swarm.step
+        );
+        assert_eq!(swarm.contact(), None, "step {}", swarm.step);
+    }
+    assert!(all_done(&swarm), "{:?}", swarm.failed());
+    assert!(relabelled < 3000, "the deaf agent kept its attributes");
+    assert_eq!(swarm.agents[deaf].goal_index(), 2);
 }
 
 #[test]

@@ -43,6 +43,9 @@ pub(crate) struct Swarm<M: Method> {
     pending: Vec<usize>,
     /// The step about to be flown.
     pub step: u64,
+    /// Agents that hear no beacon at this step (a radio gone quiet for
+    /// them alone, or an agent too late to read its neighbours).
+    pub deaf: Vec<usize>,
     scan: Box<LidarScan>,
 }
 
@@ -67,6 +70,7 @@ impl<M: Method> Swarm<M> {
             nbrs,
             pending: Vec::new(),
             step: 0,
+            deaf: Vec::new(),
             scan: Box::default(),
         }
     }
@@ -181,7 +185,7 @@ impl<M: Method> Swarm<M> {
             }
             beacons.extend(sent.frame);
         }
-        for &j in living {
+        for &j in living.iter().filter(|j| !self.deaf.contains(j)) {
             for b in beacons.iter().filter(|b| b.id as usize != j) {
                 self.nbrs[j].accept(b.id, *b, self.step);
             }

@@ -21,7 +21,11 @@
 //! ([`BeaconFlags::RELABEL`]) with the step S it was decided at; every agent
 //! holds and re-labels from the beacons of exactly step S (kept for a while
 //! in [`Neighbours::at`]) and its own position at S — the same inputs, so
-//! the same result, whenever each gets them.
+//! the same result, whenever each gets them. The keeper announces only
+//! until it has re-labelled itself, and an agent late by a step or two may
+//! read none of those beacons: the keeper's beacons go on naming the step
+//! its current attributes came from, and an agent that finds the keeper a
+//! goal ahead re-labels from that step all the same.
 
 use std::collections::VecDeque;
 
@@ -93,6 +97,7 @@ impl Containment {
         });
         if let Some(positions) = positions {
             self.relabel = None;
+            self.relabeled_at = Some(step);
             self.relabel_from(own.step, &positions, goals);
         }
         true
@@ -120,6 +125,16 @@ impl Containment {
         if self.done {
             return true;
         }
+        if self.missed_the_announcement(&b) {
+            tracing::info!(
+                agent = self.id,
+                step = own.step,
+                from = b.relabel_step,
+                "the keeper re-labelled unannounced to us: re-labelling alike"
+            );
+            self.relabel = Some(b.relabel_step);
+            return false;
+        }
         if b.goal_index as usize != self.goal_index {
             return false;
         }
@@ -134,6 +149,16 @@ impl Containment {
             self.relabel = Some(b.relabel_step);
         }
         false
+    }
+
+    /// Whether keeper beacon `b` is a goal ahead of us with its re-label
+    /// done: we read none of the beacons that announced it (on a loaded
+    /// machine, the one before and the one after). It names the step it
+    /// re-labelled from, whose beacons we still hold a while.
+    fn missed_the_announcement(&self, b: &shared::msg::Beacon) -> bool {
+        self.relabel.is_none()
+            && b.goal_index as usize == self.goal_index + 1
+            && !b.flags.contains(BeaconFlags::RELABEL)
     }
 
     /// The keeper at V's goal: the last one ends the mission; any other is

@@ -103,6 +103,9 @@ pub struct Containment {
     /// Real time: the step whose beacons the pending re-label at the
     /// current goal is computed from.
     relabel: Option<u64>,
+    /// Real time: the step whose beacons the attributes at the current
+    /// goal came from (none before the first attribute change).
+    relabeled_at: Option<u64>,
     /// Real time: this vehicle's own recent positions, by step.
     own_track: keeper::Track,
     goal_index: usize,
@@ -183,6 +186,7 @@ impl Containment {
             v_velocity: Vector3::zeros(),
             rule: VirtualRule::Replicated,
             relabel: None,
+            relabeled_at: None,
             own_track: keeper::Track::default(),
             goal_index: 0,
             heard: BTreeSet::new(),
@@ -433,7 +437,7 @@ impl Method for Containment {
             reference: shared::msg::a3(&self.v.position),
             reference_velocity: shared::msg::a3(&self.v_velocity),
             reference_heading: self.v.heading.angle(),
-            relabel_step: self.relabel.unwrap_or(0),
+            relabel_step: self.relabel.or(self.relabeled_at).unwrap_or(0),
             scale: self.setup.scaling.lateral(),
             gap_m: self
                 .gap_m
