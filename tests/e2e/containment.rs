@@ -365,7 +365,9 @@ fn containment_hexagon_passes_and_turns() {
 }
 
 /// Every bundled containment scenario on the wall clock, all three
-/// at once: the virtual leader's keeper moves V and everyone follows it. The
+/// at once, at 4x real time (50 ms ticks, as tight as LOS's at 1x, and a
+/// quarter of the wait): the virtual leader's keeper moves V and everyone
+/// follows it. The
 /// mission completes, without contact, with the followers contained from the
 /// formation's first completion on, in a step count within 15 % of the
 /// lock-step flight.
@@ -380,7 +382,11 @@ fn containment_flies_in_real_time() {
         .iter()
         .map(|(case, name)| {
             let rt = format!("{name}-realtime");
-            spawn_up(case.file, &rt, &["--clock", "realtime"])
+            spawn_up(
+                case.file,
+                &rt,
+                &["--clock", "realtime", "--time-scale", "4"],
+            )
         })
         .collect();
     for ((case, name), (child, dir)) in cases.iter().zip(flying) {

@@ -70,9 +70,17 @@ fn real_time_beside_two_busy_loops_flies_every_method_without_a_collision_or_a_l
         ("scenarios/containment-turn.toml", "busy-turn"),
         (killed.as_str(), "busy-los-killed-leader"),
     ];
+    // Containment's 0.2 s steps at 4x real time: 50 ms ticks, as LOS's.
     let flying: Vec<_> = flights
         .iter()
-        .map(|(file, name)| spawn_up(file, name, &["--clock", "realtime"]))
+        .map(|(file, name)| {
+            let scale = if file.contains("containment") {
+                "4"
+            } else {
+                "1"
+            };
+            spawn_up(file, name, &["--clock", "realtime", "--time-scale", scale])
+        })
         .collect();
     for ((_, name), (child, dir)) in flights.iter().zip(flying) {
         let run = finish(child, dir);
