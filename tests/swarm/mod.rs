@@ -26,7 +26,7 @@ use model::scenario::Scenario;
 use nalgebra::Vector3;
 use shared::clock::ClockMode;
 use shared::msg::{Beacon, LidarScan, Stamp, VehicleFlags};
-use world::sim::{Received, Sim};
+use world::sim::{LastCommand, Sim};
 
 /// N agents flown over one world.
 pub(crate) struct Swarm<M: Method> {
@@ -195,7 +195,7 @@ impl<M: Method> Swarm<M> {
     fn answer(&mut self, i: usize, u: Vector3<f64>) {
         let v = &mut self.world.vehicles[i];
         v.command = u;
-        v.last_command = Some(Received {
+        v.last_command = Some(LastCommand {
             stamp: Stamp {
                 step: self.step,
                 sent_ns: 0,

@@ -24,7 +24,7 @@ pub struct Vehicle {
     /// The setpoint it flies until the next command.
     pub command: Vector3<f64>,
     /// The last command received.
-    pub last_command: Option<Received>,
+    pub last_command: Option<LastCommand>,
     /// Real time: its command is too old and it holds
     /// ([`crate::failsafe`]).
     pub failsafe: bool,
@@ -33,7 +33,7 @@ pub struct Vehicle {
 
 /// What the world keeps of the last command a vehicle received.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Received {
+pub struct LastCommand {
     /// The command's stamp: the step of the state it answers.
     pub stamp: msg::Stamp,
     /// When it arrived, monotonic ns.
@@ -407,7 +407,7 @@ mod tests {
         for v in &mut sim.vehicles {
             v.command = Vector3::x();
         }
-        let received = |lease_steps| Received {
+        let received = |lease_steps| LastCommand {
             stamp: msg::Stamp::now(0),
             at_ns: 0,
             lease_steps,

@@ -14,7 +14,7 @@ use shared::msg::RunCommand;
 use shared::topic::RECORDER_WINDOW;
 
 use crate::ports::{Arrival, Ports};
-use crate::sim::{Received, Sim};
+use crate::sim::{LastCommand, Sim};
 use runtime::clock::Clock;
 use runtime::ipc::Wake;
 
@@ -192,7 +192,7 @@ impl<P: Ports, C: Clock> Stepper<P, C> {
                 continue;
             }
             v.command = shared::msg::v3(a.command.velocity);
-            v.last_command = Some(Received {
+            v.last_command = Some(LastCommand {
                 stamp: a.command.stamp,
                 at_ns: a.at_ns,
                 lease_steps: a.command.lease_steps.into(),
