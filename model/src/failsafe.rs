@@ -176,8 +176,8 @@ fn nearest_on((a, b): (Vector3<f64>, Vector3<f64>), p: &Vector3<f64>) -> Vector3
 /// step `own_step`, may fly command `v` blind before its flight controller
 /// should hold it ([`shared::msg::Command::lease_steps`]): the whole steps
 /// it keeps out of contact with every neighbour, each taken where its
-/// freshest beacon puts it now and flying on as that beacon says, less the
-/// step it takes to stop; at most `command_timeout_steps`.
+/// freshest beacon puts it now, flying on as that beacon says or held
+/// there, less the step it takes to stop; at most `command_timeout_steps`.
 ///
 /// This is what fails safe when neighbours stall together (beyond the
 /// thesis, docs/algorithms.md §8): the world flies a late agent's last
@@ -200,7 +200,12 @@ pub fn lease<'a>(
             let age = own_step.saturating_sub(b.stamp.step).min(horizon);
             let velocity = shared::msg::v3(b.velocity);
             let now = shared::msg::v3(b.position) + velocity * (s.dt * age as f64);
-            let t = time_to_contact(position - now, v - velocity, s.contact_m)?;
+            // Flying on as heard, or held where it is: the world holds any
+            // vehicle whose own command is late past its lease.
+            let r = position - now;
+            let flying_on = time_to_contact(r, v - velocity, s.contact_m);
+            let held = time_to_contact(r, *v, s.contact_m);
+            let t = [flying_on, held].into_iter().flatten().reduce(f64::min)?;
             // Flown at an age of k, the command carries the vehicle to
             // where it is k + 1 steps past its state.
             Some(((t / s.dt).floor() as u64).saturating_sub(1))
@@ -435,9 +440,19 @@ mod tests {
     }
 
     #[test]
+    fn following_one_that_may_be_held_is_leased_short() {
+        // In the line at 2 m/s, 0.81 m behind the one ahead: flying on
+        // together nobody closes, but held, it is reached in 0.255 s.
+        let ahead = beacon(100, [0.81, 0.0, 0.0], [2.0, 0.0, 0.0]);
+        let v = Vector3::new(2.0, 0.0, 0.0);
+        assert_eq!(lease(&Vector3::zeros(), 100, &v, [ahead].iter(), &S), 4);
+    }
+
+    #[test]
     fn flying_the_lease_blind_keeps_out_of_contact() {
         // Whatever the geometry, both flying on for lease + 1 steps stay
-        // at least contact apart at every step.
+        // at least contact apart at every step, and so do we and the
+        // neighbour held where it is.
         let cases = [
             ([-0.93, 0.0, 0.0], [1.98, 0.0, 0.0], [-1.96, 0.0, 0.0]),
             ([1.0, 0.4, 0.0], [-1.0, 0.0, 0.0], [1.0, 0.0, 0.0]),
@@ -449,8 +464,10 @@ mod tests {
             let k = lease(&Vector3::zeros(), 100, &v, [b].iter(), &S);
             for j in 0..=k + 1 {
                 let t = S.dt * j as f64;
-                let d = (v * t - (Vector3::from(p) + Vector3::from(vb) * t)).norm();
-                assert!(d >= S.contact_m, "{p:?}: lease {k}, {d:.3} m at step {j}");
+                for w in [Vector3::from(vb), Vector3::zeros()] {
+                    let d = (v * t - (Vector3::from(p) + w * t)).norm();
+                    assert!(d >= S.contact_m, "{p:?}: lease {k}, {d:.3} m at step {j}");
+                }
             }
         }
     }
