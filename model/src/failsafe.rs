@@ -74,9 +74,10 @@ impl Staleness {
     /// step sooner. Both, the sooner first.
     ///
     /// A command's [`lease`] may hold it sooner still, anywhere on its way
-    /// from where it was heard: only when that command closed on a
-    /// neighbour to contact within the timeout, so the one it closed on
-    /// finds it no farther along than this.
+    /// from where it was heard: only when, flying it, the vehicle could
+    /// reach a neighbour (flying on, or held) within the timeout. LOS's
+    /// guard keeps clear of that whole way; containment's separation layer
+    /// takes these two places (docs/algorithms.md §8).
     pub fn if_stalled(
         &self,
         position: Vector3<f64>,
