@@ -3,10 +3,12 @@
 //! setpoint forever when that computer falls behind: PX4 leaves offboard
 //! mode after `COM_OF_LOSS_T` without setpoints and holds. Here, a vehicle
 //! whose newest command answers a state older than `[realtime]
-//! command_timeout_s` brakes to zero velocity and hovers (the velocity
+//! command_timeout_s`, or than the command's own lease (`lease_steps`: how
+//! long its agent found it safe to fly blind), brakes to zero velocity and
+//! hovers (the velocity
 //! autopilot's integral holds it against a steady wind) until a fresh
 //! command comes. It is the vehicle's own controller, not a decision of the
-//! world: it reads only the command's own stamp and the tick.
+//! world: it reads only the command's own stamp and lease, and the tick.
 //!
 //! In lock-step every command answers the step it is flown at, so the
 //! failsafe never acts there.

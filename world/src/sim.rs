@@ -281,12 +281,10 @@ impl Sim {
         }
     }
 
-    /// Integrates every vehicle in the scene over one control period, in
     /// Real time: each live vehicle whose command is older than
     /// `timeout_steps`, or than its lease, brakes and hovers
-    /// ([`crate::failsafe`]); one that
-    /// has a fresh command again flies it. Says how many hold and how old
-    /// the commands flown are.
+    /// ([`crate::failsafe`]); one that has a fresh command again flies it.
+    /// Says how many hold and how old the commands flown are.
     pub fn hold_stale_commands(&mut self, timeout_steps: u64) -> CommandAges {
         let step = self.step;
         let mut ages = CommandAges::default();

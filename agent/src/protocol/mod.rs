@@ -376,8 +376,7 @@ impl<'a> Pilot<'a> {
             }
             ClockMode::Realtime => Vector3::zeros(),
         };
-        let lease = self.lease(&own, &v);
-        self.send_command(state, &v, lease);
+        self.send_command(&own, state, &v);
         if let Some(p) = &mut self.profile {
             let now = shared::clock::monotonic_ns();
             p.compute
@@ -423,26 +422,27 @@ impl<'a> Pilot<'a> {
         }
     }
 
-    /// Sends velocity `v` answering `state`, or a hover if `v` is not
-    /// finite, to be flown at most `lease` steps past it.
-    fn send_command(&mut self, state: &VehicleState, v: &Vector3<f64>, lease: u64) {
+    /// Sends velocity `v` answering `state` (`own`, as the method saw it),
+    /// or a hover if `v` is not finite, leased for what is sent.
+    fn send_command(&mut self, own: &Own, state: &VehicleState, v: &Vector3<f64>) {
         let step = state.stamp.step;
         let velocity = if shared::msg::all_finite(v.as_slice()) {
-            shared::msg::a3(v)
+            *v
         } else {
             tracing::error!(
                 agent = self.cfg.id,
                 step,
                 "method gave a non-finite command: holding"
             );
-            [0.0; 3]
+            Vector3::zeros()
         };
+        let lease = self.lease(own, &velocity);
         self.link.command(&Command {
             stamp: Stamp::now(step),
             answers: state.stamp,
             id: self.cfg.id,
             lease_steps: u32::try_from(lease).unwrap_or(u32::MAX),
-            velocity,
+            velocity: shared::msg::a3(&velocity),
         });
     }
 
