@@ -389,8 +389,8 @@ fn containment_flies_in_real_time() {
             )
         })
         .collect();
-    for ((case, name), (child, dir)) in cases.iter().zip(flying) {
-        let run = finish(child, dir);
+    for ((case, name), flying) in cases.iter().zip(flying) {
+        let run = finish(flying);
         report(&run, case);
         check_flown(&run, case);
         check_contained(&run, case);

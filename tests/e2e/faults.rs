@@ -2,26 +2,29 @@
 //! orchestrator takes its swarm with it, and the next run starts cleanly.
 
 use shared::outcome::Outcome;
-use std::process::{Command, Stdio};
+use std::process::Stdio;
 use std::time::{Duration, Instant};
 
-use crate::harness::{alive, bin_dir, processes_mentioning, root, run_dir, up};
+use crate::harness::{alive, bin_dir, orchestrator_command, processes_mentioning, run_dir, up};
+use crate::machine::Share;
 
 #[test]
 fn killing_the_orchestrator_takes_the_swarm_with_it() {
     let dir = run_dir("orchestrator-killed");
-    let mut orch = Command::new(bin_dir().join("orchestrator"))
-        .current_dir(root())
-        .args([
-            "up",
-            "scenarios/los-follow.toml",
-            "--clock",
-            "realtime",
-            "--bin-dir",
-            bin_dir().to_str().unwrap(),
-            "--out",
-        ])
-        .arg(&dir)
+    let d = dir.display().to_string();
+    let bins = bin_dir().display().to_string();
+    let args = [
+        "up",
+        "scenarios/los-follow.toml",
+        "--clock",
+        "realtime",
+        "--bin-dir",
+        &bins,
+        "--out",
+        &d,
+    ];
+    let share = Share::of(&args);
+    let mut orch = orchestrator_command(&args, &share)
         .stdout(Stdio::null())
         .stderr(Stdio::null())
         .spawn()

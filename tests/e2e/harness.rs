@@ -9,6 +9,8 @@ use std::sync::OnceLock;
 
 use orchestrator::trace::{self, TraceRow};
 
+use crate::machine::Share;
+
 /// The workspace root.
 pub(crate) fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
@@ -122,14 +124,22 @@ pub(crate) fn run_dir(name: &str) -> PathBuf {
     dir
 }
 
-/// `orchestrator <args>` from the workspace root.
+/// `orchestrator <args>` from the workspace root, sharing the machine as
+/// its clock needs (`machine`).
 pub(crate) fn orchestrator(args: &[&str]) -> Output {
-    Command::new(bin_dir().join("orchestrator"))
-        .current_dir(root())
-        .env("RUST_LOG", "warn")
-        .args(args)
+    let share = Share::of(args);
+    orchestrator_command(args, &share)
         .output()
         .expect("running the orchestrator")
+}
+
+/// `orchestrator <args>` from the workspace root, not yet started, its
+/// priority set for `share`.
+pub(crate) fn orchestrator_command(args: &[&str], share: &Share) -> Command {
+    let mut cmd = Command::new(bin_dir().join("orchestrator"));
+    cmd.current_dir(root()).env("RUST_LOG", "warn").args(args);
+    share.prepare(&mut cmd);
+    cmd
 }
 
 /// `up <scenario> --out <dir> --bin-dir <bin_dir()>`, then `extra`.
@@ -190,23 +200,33 @@ pub(crate) fn scenario_with(scenario: &str, name: &str, extra: &str) -> String {
     file.display().to_string()
 }
 
+/// An `orchestrator up` flying in the background.
+pub(crate) struct Flying {
+    pub child: std::process::Child,
+    pub dir: PathBuf,
+    /// Held until the flight is finished.
+    pub share: Share,
+}
+
+impl Flying {
+    /// The run's name, as `orchestrator ls` shows it: its directory's.
+    pub(crate) fn run_name(&self) -> String {
+        self.dir.file_name().unwrap().to_string_lossy().into_owned()
+    }
+}
+
 /// `orchestrator up` started in the background; finish it with [`finish`].
-pub(crate) fn spawn_up(
-    scenario: &str,
-    name: &str,
-    extra: &[&str],
-) -> (std::process::Child, PathBuf) {
+pub(crate) fn spawn_up(scenario: &str, name: &str, extra: &[&str]) -> Flying {
     let dir = run_dir(name);
     let d = dir.display().to_string();
-    let child = Command::new(bin_dir().join("orchestrator"))
-        .current_dir(root())
-        .env("RUST_LOG", "warn")
-        .args(up_args(scenario, &d, extra))
+    let args = up_args(scenario, &d, extra);
+    let share = Share::of(&args);
+    let child = orchestrator_command(&args, &share)
         .stdout(std::process::Stdio::piped())
         .stderr(std::process::Stdio::piped())
         .spawn()
         .expect("starting the orchestrator");
-    (child, dir)
+    Flying { child, dir, share }
 }
 
 /// The run a finished `orchestrator up` (started elsewhere) left in `dir`.
@@ -215,9 +235,9 @@ pub(crate) fn load_run(dir: PathBuf, output: Output) -> Run {
 }
 
 /// Waits for a background `up` and reads its run directory.
-pub(crate) fn finish(child: std::process::Child, dir: PathBuf) -> Run {
-    let output = child.wait_with_output().unwrap();
-    Run::load(dir, output)
+pub(crate) fn finish(flying: Flying) -> Run {
+    let output = flying.child.wait_with_output().unwrap();
+    Run::load(flying.dir, output)
 }
 
 /// `orchestrator ls --json`: the runs flying now.

@@ -124,12 +124,12 @@ fn los_leader_killed_at_step_60_is_replaced_within_3_steps() {
 /// `orchestrator ls` and killed with a plain `kill -9`.
 #[test]
 fn los_leader_killed_with_kill_9_from_ls() {
-    let (child, dir) = spawn_up(
+    let flying = spawn_up(
         "scenarios/los-chokepoint.toml",
         "los-kill-9",
         &["--clock", "realtime"],
     );
-    let run_name = dir.file_name().unwrap().to_str().unwrap().to_string();
+    let run_name = flying.run_name();
     let until = Instant::now() + Duration::from_secs(60);
     let pid = loop {
         assert!(Instant::now() < until, "the run never showed in `ls`");
@@ -158,7 +158,7 @@ fn los_leader_killed_with_kill_9_from_ls() {
             .unwrap()
             .success()
     );
-    let run = finish(child, dir);
+    let run = finish(flying);
     assert_clean_pass_disagreeing_at_most(&run, 2, REALTIME_TAKEOVER_STEPS);
     let lost_id = run.summary["agents"]
         .as_array()
@@ -265,8 +265,8 @@ fn los_losses_in_real_time_never_collide() {
             spawn_up(&file, &name, &["--clock", "realtime"])
         })
         .collect();
-    for ((sc, agent, step), (child, dir)) in cases.iter().zip(flying) {
-        let run = finish(child, dir);
+    for ((sc, agent, step), flying) in cases.iter().zip(flying) {
+        let run = finish(flying);
         let what = format!("{sc}, agent {agent} killed at step {step}");
         assert!(run.outcome().is_completed(), "{what}: {}", run.stderr());
         assert!(
@@ -321,12 +321,12 @@ fn leaders_named_after_loss(
 
 #[test]
 fn world_killed_mid_run_every_agent_exits_and_the_run_fails() {
-    let (child, dir) = spawn_up(
+    let flying = spawn_up(
         "scenarios/los-follow.toml",
         "world-killed",
         &["--clock", "realtime"],
     );
-    let run_name = dir.file_name().unwrap().to_str().unwrap().to_string();
+    let run_name = flying.run_name();
     let until = Instant::now() + Duration::from_secs(60);
     let (world, agents) = loop {
         assert!(Instant::now() < until, "the run never showed in `ls`");
@@ -354,7 +354,7 @@ fn world_killed_mid_run_every_agent_exits_and_the_run_fails() {
         );
         std::thread::sleep(Duration::from_millis(10));
     }
-    let run = finish(child, dir);
+    let run = finish(flying);
     assert!(
         run.outcome().to_string().starts_with("failed: world lost"),
         "{}",
@@ -366,9 +366,9 @@ fn world_killed_mid_run_every_agent_exits_and_the_run_fails() {
 #[test]
 fn two_concurrent_runs_match_solo_runs() {
     let solo = up("scenarios/los-chokepoint.toml", "solo", &[]);
-    let (a, da) = spawn_up("scenarios/los-chokepoint.toml", "concurrent-a", &[]);
-    let (b, db) = spawn_up("scenarios/los-chokepoint.toml", "concurrent-b", &[]);
-    let (a, b) = (finish(a, da), finish(b, db));
+    let a = spawn_up("scenarios/los-chokepoint.toml", "concurrent-a", &[]);
+    let b = spawn_up("scenarios/los-chokepoint.toml", "concurrent-b", &[]);
+    let (a, b) = (finish(a), finish(b));
     let trace = |r: &Run| std::fs::read_to_string(r.dir.join("trace.csv")).unwrap();
     for r in [&a, &b] {
         assert_eq!(r.outcome(), Outcome::Completed);
@@ -403,8 +403,8 @@ fn realtime_takeover_latency() {
     let mut ms = Vec::new();
     for i in 0..10 {
         let name = format!("rt-takeover-{i}");
-        let (child, dir) = spawn_up("scenarios/los-follow.toml", &name, &["--clock", "realtime"]);
-        let run_name = dir.file_name().unwrap().to_str().unwrap().to_string();
+        let flying = spawn_up("scenarios/los-follow.toml", &name, &["--clock", "realtime"]);
+        let run_name = flying.run_name();
         let pid = loop {
             let leader = ls()
                 .into_iter()
@@ -432,7 +432,7 @@ fn realtime_takeover_latency() {
             libc::kill(pid, libc::SIGKILL);
             ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
         };
-        let run = finish(child, dir);
+        let run = finish(flying);
         let change = run
             .events("attribute_change")
             .into_iter()

@@ -16,8 +16,8 @@ const VEHICLES: usize = 5;
 fn a_viewer_sees_the_swarm_fly_live() {
     // Four times real time: long enough to connect, short for the suite.
     let args = ["--live", "127.0.0.1:0", "--speed", "4"];
-    let (mut child, dir) = spawn_up(SCENARIO, "live-viewer", &args);
-    let url = printed_address(&mut child, "live: ");
+    let mut flying = spawn_up(SCENARIO, "live-viewer", &args);
+    let url = printed_address(&mut flying.child, "live: ");
     let mut viewer = Viewer::connect(&url);
     viewer.subscribe(&["/scene/vehicles", "/events"]);
     let mut scenes = Vec::new();
@@ -33,7 +33,7 @@ fn a_viewer_sees_the_swarm_fly_live() {
             Received::Playback { .. } => panic!("a live flight has no playback control"),
         }
     }
-    let run = finish(child, dir);
+    let run = finish(flying);
     assert!(run.outcome().is_completed(), "{}", run.stderr());
     let last = run.rows.iter().map(|r| r.step).max().unwrap();
     let steps: Vec<u64> = scenes.iter().map(|(k, _)| *k).collect();

@@ -9,6 +9,12 @@
 
 mod foxglove_view;
 mod harness;
+mod machine;
+
+// The longest test, named to sort first: libtest starts tests in name
+// order, and started last the soak ran alone at the end of the suite.
+#[path = "soak.rs"]
+mod a_soak;
 
 mod air;
 mod bad_input;
@@ -28,6 +34,5 @@ mod profile;
 mod python;
 mod quadrotor;
 mod scale;
-mod soak;
 mod stale;
 mod stranger;

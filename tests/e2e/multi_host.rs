@@ -11,6 +11,7 @@ use std::time::{Duration, Instant};
 use orchestrator::soak::hosts::Namespaces;
 
 use crate::harness::{self, Run};
+use crate::machine::Share;
 
 /// Two namespaced hosts, `main` and `b` (`orchestrator::soak::hosts`).
 struct Hosts(Namespaces);
@@ -24,8 +25,9 @@ impl Hosts {
         self.0.endpoint()
     }
 
-    /// `orchestrator up` on the main host, in the background.
-    fn up(&self, scenario: &str, dir: &Path, extra: &[&str]) -> Child {
+    /// `orchestrator up` on the main host, in the background, and its
+    /// share of the machine (`machine`), held until it ends.
+    fn up(&self, scenario: &str, dir: &Path, extra: &[&str]) -> (Child, Share) {
         let bins = harness::bin_dir();
         let mut cmd = self.0.on_main(&bins.join("orchestrator"));
         cmd.args(["up", scenario, "--out"])
@@ -37,7 +39,9 @@ impl Hosts {
         if !extra.contains(&"--join-timeout") {
             cmd.args(["--join-timeout", "60"]);
         }
-        spawn(cmd)
+        let share = Share::of(extra);
+        share.prepare(&mut cmd);
+        (spawn(cmd), share)
     }
 
     /// `orchestrator join` on host b, with /dev/shm and /tmp of its own;
@@ -128,7 +132,7 @@ fn fly_split(hosts: &Hosts, scenario: &str, name: &str) -> (Run, Output) {
 fn fly_split_with(hosts: &Hosts, scenario: &str, name: &str, extra: &[&str]) -> (Run, Output) {
     let dir = harness::run_dir(name);
     let b_dir: PathBuf = harness::run_dir(&format!("{name}-b"));
-    let main = hosts.up(scenario, &dir, extra);
+    let (main, _share) = hosts.up(scenario, &dir, extra);
     let b = hosts.join("b", &b_dir, &[]);
     let main = wait(main, Duration::from_secs(240), "up");
     let b = wait(b, Duration::from_secs(30), "join");
@@ -208,7 +212,7 @@ fn bad_peers_are_refused_and_the_run_flies_on() {
     let name = "mh-bad-peers";
     let file = split("scenarios/los-chokepoint.toml", name, &[3, 4]);
     let dir = harness::run_dir(name);
-    let main = hosts.up(&file, &dir, &[]);
+    let (main, _share) = hosts.up(&file, &dir, &[]);
     let stranger = hosts.join("c", &harness::run_dir(&format!("{name}-c")), &[]);
     let stranger = wait(stranger, Duration::from_secs(60), "join --host c");
     assert!(!stranger.status.success(), "host c joined");
@@ -258,7 +262,7 @@ fn a_host_missing_is_named_when_up_gives_up() {
     let name = "mh-missing";
     let file = split("scenarios/los-follow.toml", name, &[4]);
     let dir = harness::run_dir(name);
-    let main = hosts.up(&file, &dir, &["--join-timeout", "2"]);
+    let (main, _share) = hosts.up(&file, &dir, &["--join-timeout", "2"]);
     let out = wait(main, Duration::from_secs(60), "up");
     assert!(!out.status.success());
     let err = stderr(&out);
@@ -275,7 +279,7 @@ fn a_host_lost_mid_flight_is_named_and_its_vehicles_lost() {
     let file = split("scenarios/los-chokepoint.toml", name, &[3, 4]);
     let dir = harness::run_dir(name);
     let b_dir = harness::run_dir(&format!("{name}-b"));
-    let main = hosts.up(&file, &dir, &[]);
+    let (main, _share) = hosts.up(&file, &dir, &[]);
     let mut b = hosts.join("b", &b_dir, &[]);
     await_mid_flight(&dir);
     // Every process of host b dies with its orchestrator (PR_SET_PDEATHSIG).
@@ -347,7 +351,7 @@ fn interrupted_on(on: &str) {
     let file = split("scenarios/los-chokepoint.toml", &name, &[3, 4]);
     let dir = harness::run_dir(&name);
     let b_dir = harness::run_dir(&format!("{name}-b"));
-    let main = hosts.up(&file, &dir, &[]);
+    let (main, _share) = hosts.up(&file, &dir, &[]);
     let b = hosts.join("b", &b_dir, &[]);
     await_mid_flight(&dir);
     assert_ls_on_b_shows_a_step(b.id(), &b_dir);

@@ -17,7 +17,11 @@ fn leftovers(prefix: &str) -> Vec<String> {
 
 #[test]
 fn after_a_kill_9_the_trace_holds_every_step_summary_rebuilds_clean_removes() {
-    let (mut orch, dir) = spawn_up(
+    let crate::harness::Flying {
+        child: mut orch,
+        dir,
+        share: _share,
+    } = spawn_up(
         "scenarios/los-follow.toml",
         "kill-9-trace",
         &["--clock", "realtime"],

@@ -4,7 +4,10 @@
 
 use std::process::{Child, Command};
 
-use crate::harness::{Run, finish, orchestrator, run_dir, scenario_with, spawn_up, up};
+use crate::harness::{
+    Run, finish, orchestrator, orchestrator_command, run_dir, scenario_with, spawn_up, up,
+};
+use crate::machine::{self, Share};
 
 /// Two busy loops, ended when dropped.
 struct BusyLoops(Vec<Child>);
@@ -61,6 +64,8 @@ fn assert_flown_safely(run: &Run, what: &str, lost_ok: &[u64]) {
 
 #[test]
 fn real_time_beside_two_busy_loops_flies_every_method_without_a_collision_or_a_loss() {
+    // Its load is for its own flights alone.
+    let _alone = machine::alone();
     let _busy = BusyLoops::start();
     let kill = "[[faults]]\nagent = 0\nat_step = 60\nkind = \"kill\"\n";
     let killed = scenario_with("scenarios/los-chokepoint.toml", "busy-kill", kill);
@@ -82,8 +87,8 @@ fn real_time_beside_two_busy_loops_flies_every_method_without_a_collision_or_a_l
             spawn_up(file, name, &["--clock", "realtime", "--time-scale", scale])
         })
         .collect();
-    for ((_, name), (child, dir)) in flights.iter().zip(flying) {
-        let run = finish(child, dir);
+    for ((_, name), flying) in flights.iter().zip(flying) {
+        let run = finish(flying);
         let killed_leader = name.ends_with("killed-leader");
         assert_flown_safely(&run, name, if killed_leader { &[0] } else { &[] });
         if killed_leader {
@@ -137,21 +142,25 @@ fn a_swarm_past_the_machines_capacity_is_refused_before_any_agent_starts() {
 /// scale that fits is accepted.
 #[test]
 fn forced_or_slowed_down_the_swarm_flies_and_the_verdict_says_how_late() {
-    let mut forced = Command::new(crate::harness::bin_dir().join("orchestrator"));
     let dir = run_dir("forced");
     let d = dir.display().to_string();
     let bins = crate::harness::bin_dir().display().to_string();
-    let out = forced
-        .current_dir(crate::harness::root())
+    let args = [
+        "up",
+        "scenarios/los-follow.toml",
+        "--clock",
+        "realtime",
+        "--force",
+        "--time-scale",
+        "2",
+        "--out",
+        &d,
+        "--bin-dir",
+        &bins,
+    ];
+    let share = Share::of(&args);
+    let out = orchestrator_command(&args, &share)
         .env("SWARMPASS_ROUND_TRIP_US", "2000")
-        .args([
-            "up",
-            "scenarios/los-follow.toml",
-            "--clock",
-            "realtime",
-            "--force",
-        ])
-        .args(["--time-scale", "2", "--out", &d, "--bin-dir", &bins])
         .output()
         .unwrap();
     let run = crate::harness::load_run(dir, out);

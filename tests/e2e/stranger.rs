@@ -16,10 +16,10 @@ const STALL: &str = "[[faults]]\nagent = 1\nat_step = 5\nkind = \"stall\"\nms = 
 
 fn fly(name: &str, stranger: bool) -> Vec<u8> {
     let file = scenario_with("scenarios/los-follow.toml", name, STALL);
-    let (child, dir) = spawn_up(&file, name, &[]);
+    let flying = spawn_up(&file, name, &[]);
     if stranger {
-        let prefix = shared::run::prefix(child.id());
-        let trace = dir.join("trace.csv");
+        let prefix = shared::run::prefix(flying.child.id());
+        let trace = flying.dir.join("trace.csv");
         let until = Instant::now() + Duration::from_secs(60);
         while std::fs::read_to_string(&trace).map_or(0, |t| t.lines().count()) < 1 + 5 * 5 {
             assert!(Instant::now() < until, "the flight never reached step 5");
@@ -39,7 +39,7 @@ fn fly(name: &str, stranger: bool) -> Vec<u8> {
             "a stranger may publish agent 1's commands"
         );
     }
-    let run = finish(child, dir);
+    let run = finish(flying);
     assert!(run.outcome().is_completed(), "{}", run.stderr());
     std::fs::read(run.dir.join("trace.csv")).unwrap()
 }
