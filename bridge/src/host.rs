@@ -69,9 +69,16 @@ pub struct JoiningHostArgs {
     /// Claim another wire version (tests of the refusal).
     #[arg(long, hide = true)]
     wire_version: Option<u16>,
-    /// How long to wait for the main host to answer, s.
-    #[arg(long, default_value_t = 30)]
+    /// How long to wait for the main host to listen and answer, s (as
+    /// long as `up --join-timeout` waits for the hosts, by default).
+    #[arg(long, default_value_t = 120)]
     timeout: u64,
+}
+
+impl JoiningHostArgs {
+    fn patience(&self) -> Duration {
+        Duration::from_secs(self.timeout)
+    }
 }
 
 fn build_id(hex: &str) -> Result<u64, BridgeError> {
@@ -162,10 +169,10 @@ pub fn join(a: &JoiningHostArgs, term: Termination) -> Result<(), BridgeError> {
         allow_mixed_builds: a.allow_mixed_builds,
     };
     let hello = net::open(
-        net::config(None, Some(&a.connect), 500)?,
+        net::config(None, Some((&a.connect, a.patience())), 500)?,
         &format!("joining {}", a.connect),
     )?;
-    let reply = handshake::ask(&hello, &req, Duration::from_secs(a.timeout));
+    let reply = handshake::ask(&hello, &req, a.patience());
     let _ = hello.close().wait();
     let welcome = match reply? {
         JoinReply::Accepted(welcome) => welcome,
@@ -196,7 +203,11 @@ fn fly_joined(
     // This host's own board: its /dev/shm is its own. Created in real time
     // too, as the main host's: a beacon round counts on it.
     runtime::step_board::StepBoard::create(&a.prefix, scenario.vehicles.len())?;
-    let cfg = net::config(None, Some(&a.connect), scenario.network.lease_ms)?;
+    let cfg = net::config(
+        None,
+        Some((&a.connect, a.patience())),
+        scenario.network.lease_ms,
+    )?;
     let session = net::open(cfg, &format!("connecting to {}", a.connect))?;
     let transport = ZenohTransport::open(&session, run, &a.host)?;
     let ipc = LocalIpc {

@@ -35,6 +35,9 @@ pub struct JoinArgs {
     /// Where the `agent` and `bridge` binaries are (default: beside this one).
     #[arg(long)]
     pub bin_dir: Option<PathBuf>,
+    /// How long to wait for the main host to listen and answer, s.
+    #[arg(long, default_value_t = 120, value_name = "S")]
+    pub timeout: u64,
     /// Claim another wire version (to test the main host's refusal).
     #[arg(long, hide = true)]
     pub wire_version: Option<u16>,
@@ -179,6 +182,8 @@ fn spawn_bridge(
         crate::hosts::build_id(bins)?,
         "--dir".into(),
         dir.display().to_string(),
+        "--timeout".into(),
+        args.timeout.to_string(),
     ];
     if args.allow_mixed_builds {
         a.push("--allow-mixed-builds".into());

@@ -13,16 +13,24 @@ fn kill_fault(agent: u32, step: u64) -> String {
 /// The step `agent` was lost, the first attribute change at or after it
 /// and the leader that change names (LOS only: containment has none).
 fn loss_and_takeover(run: &Run, agent: u32) -> (u64, u64, Option<u64>) {
+    loss_and_takeover_since(run, agent, None)
+}
+
+/// As [`loss_and_takeover`], the take-over looked for from step `since`
+/// (when the agent was killed) if given: in real time the survivors may
+/// hear of a death before the orchestrator records it.
+fn loss_and_takeover_since(run: &Run, agent: u32, since: Option<u64>) -> (u64, u64, Option<u64>) {
     let lost = run
         .events("agent_lost")
         .iter()
         .find(|e| e["id"] == agent)
         .map(|e| e["step"].as_u64().unwrap())
         .expect("an agent_lost event");
+    let from = since.unwrap_or(lost).min(lost);
     let change = run
         .events("attribute_change")
         .into_iter()
-        .find(|e| e["step"].as_u64().unwrap() >= lost)
+        .find(|e| e["step"].as_u64().unwrap() >= from && e["leader"] != agent)
         .expect("an attribute change after the loss");
     (
         lost,
@@ -131,22 +139,23 @@ fn los_leader_killed_with_kill_9_from_ls() {
     );
     let run_name = flying.run_name();
     let until = Instant::now() + Duration::from_secs(60);
-    let pid = loop {
+    let (pid, seen) = loop {
         assert!(Instant::now() < until, "the run never showed in `ls`");
         let runs = ls();
         let leader = runs
             .iter()
             .find(|r| r["run"] == run_name.as_str())
             .and_then(|r| {
+                let step = r["step"].as_u64().filter(|&s| s > 5)?;
                 r["agents"]
                     .as_array()
                     .unwrap()
                     .iter()
-                    .find(|a| a["attribute"] == 1 && r["step"].as_u64() > Some(5))
-                    .cloned()
+                    .find(|a| a["attribute"] == 1)
+                    .map(|a| (a["pid"].as_u64().unwrap() as i32, step))
             });
-        if let Some(a) = leader {
-            break a["pid"].as_u64().unwrap() as i32;
+        if let Some(found) = leader {
+            break found;
         }
         std::thread::sleep(Duration::from_millis(5));
     };
@@ -168,7 +177,7 @@ fn los_leader_killed_with_kill_9_from_ls() {
         .unwrap()["id"]
         .as_u64()
         .unwrap() as u32;
-    let (lost, change, leader) = loss_and_takeover(&run, lost_id);
+    let (lost, change, leader) = loss_and_takeover_since(&run, lost_id, Some(seen));
     let bound = realtime_takeover_steps(&run);
     assert!(
         change <= lost + bound,

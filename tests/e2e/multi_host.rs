@@ -39,9 +39,9 @@ impl Hosts {
         if !extra.contains(&"--join-timeout") {
             cmd.args(["--join-timeout", "60"]);
         }
-        let share = Share::of(extra);
-        share.prepare(&mut cmd);
-        (spawn(cmd), share)
+        // Not lowered for lock-step (`Share::prepare`): the link between the
+        // hosts holds a lease on the wall clock whatever the run's clock.
+        (spawn(cmd), Share::of(extra))
     }
 
     /// `orchestrator join` on host b, with /dev/shm and /tmp of its own;
@@ -136,6 +136,12 @@ fn fly_split_with(hosts: &Hosts, scenario: &str, name: &str, extra: &[&str]) -> 
     let b = hosts.join("b", &b_dir, &[]);
     let main = wait(main, Duration::from_secs(240), "up");
     let b = wait(b, Duration::from_secs(30), "join");
+    assert!(
+        dir.join("summary.json").is_file(),
+        "{name}: no summary.json\nup's stderr:\n{}\njoin's stderr:\n{}",
+        stderr(&main),
+        stderr(&b)
+    );
     (harness::load_run(dir, main), b)
 }
 
@@ -316,6 +322,9 @@ fn a_host_lost_mid_flight_is_named_and_its_vehicles_lost() {
 /// Flies `scenario` in real time with vehicles `on_b` on host b, over a
 /// radio of 20 ms +- 5 ms delay and 5 % beacon loss between the hosts.
 fn over_a_bad_radio(scenario: &str, name: &str, on_b: &[usize]) {
+    // The wall clock's share before the hosts' turn, as the soak takes
+    // them: a test waiting for its turn never holds up one that has it.
+    let _share = Share::of(&["realtime"]);
     let Some(hosts) = hosts_or_skip(name) else {
         return;
     };

@@ -26,11 +26,12 @@ pub const JOIN_KEY: &str = "swarmpass/join";
 /// Frames queued for the relay before Zenoh blocks the senders.
 const INLET_QUEUE: usize = 65536;
 
-/// Zenoh's settings for one bridge: `listen` (the main host) or `connect`
-/// (a joining one) on `endpoint`, a lease of `lease_ms`.
+/// Zenoh's settings for one bridge: `listen` (the main host) on an
+/// endpoint, or `connect` (a joining one) to an endpoint for at most a
+/// while; a lease of `lease_ms`.
 pub fn config(
     listen: Option<&str>,
-    connect: Option<&str>,
+    connect: Option<(&str, Duration)>,
     lease_ms: u64,
 ) -> Result<Config, TransportError> {
     let list = |e: Option<&str>| match e {
@@ -44,14 +45,20 @@ pub fn config(
     };
     set(&mut c, "mode", r#""peer""#)?;
     set(&mut c, "listen/endpoints", &list(listen))?;
-    set(&mut c, "connect/endpoints", &list(connect))?;
+    set(&mut c, "connect/endpoints", &list(connect.map(|(e, _)| e)))?;
     set(&mut c, "scouting/multicast/enabled", "false")?;
     // The silent side's lease counts: every host sets the scenario's.
     set(&mut c, "transport/link/tx/lease", &lease_ms.to_string())?;
     set(&mut c, "transport/link/tx/keep_alive", "4")?;
-    if connect.is_some() {
-        // Fail instead of waiting forever for a main host that is not there.
-        set(&mut c, "connect/timeout_ms", "10000")?;
+    if let Some((_, patience)) = connect {
+        // Fail instead of waiting forever for a main host that is not there,
+        // but wait as long as asked: on a busy machine the main host may
+        // take a while to listen, or be started after this one.
+        set(
+            &mut c,
+            "connect/timeout_ms",
+            &patience.as_millis().to_string(),
+        )?;
         set(&mut c, "connect/exit_on_failure", "true")?;
     }
     Ok(c)
@@ -191,5 +198,20 @@ impl Inlet for ZenohInlet {
 
     fn lapsed(&mut self) -> Vec<String> {
         self.lapsed.try_iter().collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_joining_bridge_keeps_trying_the_main_host_as_long_as_asked() {
+        let patience = Duration::from_secs(120);
+        let c = config(None, Some(("tcp/10.0.0.1:7447", patience)), 500).unwrap();
+        assert_eq!(c.get_json("connect/timeout_ms").unwrap(), "120000");
+        assert_eq!(c.get_json("connect/exit_on_failure").unwrap(), "true");
+        let main = config(Some("tcp/10.0.0.1:7447"), None, 500).unwrap();
+        assert_eq!(main.get_json("connect/endpoints").unwrap(), "[]");
     }
 }

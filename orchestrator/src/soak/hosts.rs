@@ -4,7 +4,14 @@
 //! crosses hosts. Needs root (CAP_SYS_ADMIN); [`Namespaces::create`] says
 //! why not where it cannot. The soak flies its two-host runs here, and the
 //! multi-host tests theirs.
+//!
+//! One pair at a time per machine ([`TURN_FILE`]): with two pairs flying at
+//! once on a loaded 2-core machine, now and then a joined host's agents
+//! never reached the main host as ready (`not ready after 90s`, a few runs
+//! in a hundred; the cause is not found). Two real machines share no
+//! kernel, so this limits the stand-in, not the bridge.
 
+use std::fs::File;
 use std::path::Path;
 use std::process::Command;
 use std::sync::atomic::{AtomicU32, Ordering};
@@ -16,7 +23,12 @@ pub enum HostsError {
     NotRoot,
     #[error("`ip {args}`: {why}")]
     Ip { args: String, why: String },
+    #[error("waiting for the turn of two hosts on this machine ({TURN_FILE}): {0}")]
+    Turn(std::io::Error),
 }
+
+/// Locked while a pair of namespaced hosts exists on this machine.
+pub const TURN_FILE: &str = "/run/swarmpass-two-hosts.lock";
 
 /// Two namespaced hosts, `main` and `b`, removed on drop.
 #[derive(Debug)]
@@ -25,6 +37,9 @@ pub struct Namespaces {
     b: String,
     /// The main host's address on the veth.
     main_ip: String,
+    /// This pair's turn: the lock on [`TURN_FILE`], released on drop,
+    /// after the namespaces are deleted.
+    _turn: File,
 }
 
 static NEXT: AtomicU32 = AtomicU32::new(0);
@@ -52,6 +67,7 @@ impl Namespaces {
         if unsafe { libc::geteuid() } != 0 {
             return Err(HostsError::NotRoot);
         }
+        let turn = take_turn()?;
         let n = NEXT.fetch_add(1, Ordering::SeqCst);
         // The maker's pid, whole, so that a dead maker's namespaces can be
         // told apart (`stale`); at most 7 + 1 + 4 characters, which keeps
@@ -62,6 +78,7 @@ impl Namespaces {
             main: format!("spm{tag}"),
             b: format!("spb{tag}"),
             main_ip: format!("10.214.{subnet}.1"),
+            _turn: turn,
         };
         let (va, vb) = (format!("va{tag}"), format!("vb{tag}"));
         let b_ip = format!("10.214.{subnet}.2/24");
@@ -147,6 +164,20 @@ fn private_tmp(keep: &[&Path]) -> String {
         sh += &format!(" && mkdir -p {stage}/{rel} && mount --bind /tmp/{rel} {stage}/{rel}");
     }
     sh + &format!(" && mount --move {stage} /tmp && rmdir {stage}")
+}
+
+/// Waits until no other pair of hosts exists on this machine, and holds
+/// the turn until the returned file is closed (a process that dies
+/// releases it with its files).
+fn take_turn() -> Result<File, HostsError> {
+    let file = File::options()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(TURN_FILE)
+        .map_err(HostsError::Turn)?;
+    file.lock().map_err(HostsError::Turn)?;
+    Ok(file)
 }
 
 /// The pid of the process that made namespace `name` (`spm<pid>-<n>` or
