@@ -69,9 +69,8 @@ pub struct JoiningHostArgs {
     /// Claim another wire version (tests of the refusal).
     #[arg(long, hide = true)]
     wire_version: Option<u16>,
-    /// How long to wait for the main host to listen and answer, s (as
-    /// long as `up --join-timeout` waits for the hosts, by default).
-    #[arg(long, default_value_t = 120)]
+    /// How long to wait for the main host to listen and answer, s.
+    #[arg(long, default_value_t = wire::JOIN_TIMEOUT_S)]
     timeout: u64,
 }
 

@@ -24,7 +24,7 @@ pub struct HostArgs {
     #[arg(long, value_name = "ENDPOINT")]
     pub listen: Option<String>,
     /// How long `up` waits for every host to join, s.
-    #[arg(long, default_value_t = 120, value_name = "S")]
+    #[arg(long, default_value_t = shared::wire::JOIN_TIMEOUT_S, value_name = "S")]
     pub join_timeout: u64,
 }
 

@@ -36,7 +36,7 @@ pub struct JoinArgs {
     #[arg(long)]
     pub bin_dir: Option<PathBuf>,
     /// How long to wait for the main host to listen and answer, s.
-    #[arg(long, default_value_t = 120, value_name = "S")]
+    #[arg(long, default_value_t = shared::wire::JOIN_TIMEOUT_S, value_name = "S")]
     pub timeout: u64,
     /// Claim another wire version (to test the main host's refusal).
     #[arg(long, hide = true)]

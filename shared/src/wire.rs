@@ -338,6 +338,11 @@ fn holds(frame: &Packet) -> Result<(), WireError> {
     Ok(())
 }
 
+/// How long, by default, the main host waits for the others to join
+/// (`up --join-timeout`) and a joining host for the main one (`join
+/// --timeout`), s: the same on both sides, whichever is started first.
+pub const JOIN_TIMEOUT_S: u64 = 120;
+
 /// A host asking to join a run (`orchestrator join`); on the wire after
 /// [`JOIN_MAGIC`].
 #[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]

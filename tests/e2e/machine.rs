@@ -87,10 +87,22 @@ impl Share {
     /// clock if it flies any of it in real time.
     pub(crate) fn of(args: &[&str]) -> Self {
         let wall_clock = args.contains(&"realtime") || args.first() == Some(&"soak");
-        let alone = ALONE.with(Cell::get);
+        if wall_clock {
+            return Self::wall_clock();
+        }
         Self {
             wall_clock,
-            _seat: (wall_clock && !alone).then(held),
+            _seat: None,
+        }
+    }
+
+    /// A share of the wall clock, for a test that flies on it (or is
+    /// about to: taken before anything else it waits for).
+    pub(crate) fn wall_clock() -> Self {
+        let alone = ALONE.with(Cell::get);
+        Self {
+            wall_clock: true,
+            _seat: (!alone).then(held),
         }
     }
 

@@ -324,7 +324,7 @@ fn a_host_lost_mid_flight_is_named_and_its_vehicles_lost() {
 fn over_a_bad_radio(scenario: &str, name: &str, on_b: &[usize]) {
     // The wall clock's share before the hosts' turn, as the soak takes
     // them: a test waiting for its turn never holds up one that has it.
-    let _share = Share::of(&["realtime"]);
+    let _share = Share::wall_clock();
     let Some(hosts) = hosts_or_skip(name) else {
         return;
     };

@@ -61,7 +61,7 @@ fn fly_shards() -> String {
     let dir = run_dir("soak");
     let (out, bins) = (dir.display().to_string(), bin_dir().display().to_string());
     // One share for all: they fly some runs on the wall clock.
-    let share = Share::of(&["soak"]);
+    let share = Share::wall_clock();
     let flying: Vec<_> = (0..SHARDS)
         .map(|k| {
             let shard = format!("{k}/{SHARDS}");
